@@ -1,0 +1,14 @@
+add_library(demcal_kernel
+  particle_data.cpp
+  micro_parameters.cpp
+  neighbor_list.cpp
+  servo_wall.cpp
+  dem_system.cpp
+  specimen.cpp
+  triaxial_test.cpp
+  effects/effect_registry.cpp
+  effects/rolling_resistance.cpp
+  effects/platen_friction.cpp
+)
+target_include_directories(demcal_kernel PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(demcal_kernel PUBLIC OpenMP::OpenMP_CXX)

@@ -1,0 +1,555 @@
+#include "dem_system.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <sstream>
+
+#include "effects/rolling_resistance.h"
+#include "linear_contact.h"
+#include "parallel_bond.h"
+
+namespace demcal {
+
+namespace {
+// Fixed chunking of particle loops: reductions are summed chunk by chunk in
+// index order, so results do not depend on the number of threads.
+constexpr size_t kChunk = 256;
+
+inline double Sign(double v) { return (v > 0) - (v < 0); }
+
+// PFC local non-viscous damping: F_d = F - alpha |F| sign(v), per component.
+inline double Damped(double f, double v, double alpha) {
+  return f - alpha * std::fabs(f) * Sign(v);
+}
+}  // namespace
+
+bool SystemOptions::IsValid(std::string* error) const {
+  std::ostringstream s;
+  if (!(skin_ratio > 0 && skin_ratio <= 2))
+    s << "skin_ratio = " << skin_ratio << " must be in (0, 2]";
+  else if (!(timestep_safety > 0 && timestep_safety <= 1))
+    s << "timestep_safety = " << timestep_safety << " must be in (0, 1]";
+  else if (!(timestep >= 0))
+    s << "timestep = " << timestep << " s must be >= 0 (0 = automatic)";
+  else if (threads < 1)
+    s << "threads = " << threads << " must be at least 1";
+  else if (sort_every < 1)
+    s << "sort_every = " << sort_every << " must be at least 1";
+  else if (!(mass_scale > 0))
+    s << "mass_scale = " << mass_scale << " must be positive";
+  else if (!(blowup_step_ratio > 0))
+    s << "blowup_step_ratio must be positive";
+  if (s.str().empty()) return true;
+  if (error) *error = s.str();
+  return false;
+}
+
+DemSystem::DemSystem(ParticleData particles, const PhysicsModel& model,
+                     const CylinderCell& cell, const SystemOptions& options)
+    : p_(std::move(particles)), model_(model), cell_(cell), opt_(options) {
+  std::string err;
+  if (!opt_.IsValid(&err)) throw std::invalid_argument(err);
+  if (p_.size() == 0) throw std::invalid_argument("the system has no particles");
+  rmin_ = *std::min_element(p_.radius.begin(), p_.radius.end());
+  if (!(rmin_ > 0)) throw std::invalid_argument("particle radii must be positive");
+  skin_ = opt_.skin_ratio * rmin_;
+  if (opt_.mass_scale != 1.0)
+    for (size_t i = 0; i < p_.size(); ++i) {
+      p_.mass[i] *= opt_.mass_scale;
+      p_.inertia[i] *= opt_.mass_scale;
+    }
+  chunks_.resize((p_.size() + kChunk - 1) / kChunk);
+  ktran_.resize(p_.size());
+  krot_.resize(p_.size());
+}
+
+void DemSystem::SetModel(const PhysicsModel& model) {
+  model_ = model;
+  need_rebuild_ = true;  // stiffnesses may differ: recompute the time step
+}
+
+void DemSystem::Rebuild() {
+  if (nl_.builds() % static_cast<uint64_t>(opt_.sort_every) == 0)
+    nl_.SortParticlesByCell(p_, skin_);
+  nl_.Build(p_, skin_);
+  const size_t np = nl_.pairs();
+  if (pf_.size() < np) {
+    // Grows only when the list outgrows every earlier one.
+    pf_.resize(np + np / 4);
+    active_.resize(np + np / 4);
+    break_pair_.resize(np + np / 4);
+    break_mode_.resize(np + np / 4);
+  }
+  ComputeTimestep();
+  need_rebuild_ = false;
+}
+
+void DemSystem::ComputeTimestep() {
+  const size_t n = p_.size();
+  // Floor: one contact with an equal sphere, so isolated particles still
+  // bound dt when contacts form before the next rebuild.
+  for (size_t i = 0; i < n; ++i) {
+    const PairParams& pp = model_.pair[p_.group[i]][p_.group[i]];
+    const double kself = LinearNormalStiffness(p_.radius[i], p_.radius[i], pp.modulus);
+    ktran_[i] = kself;
+    krot_[i] = kself * pp.inv_stiffness_ratio * p_.radius[i] * p_.radius[i];
+  }
+  const auto& nl = nl_;
+  for (size_t k = 0; k < nl.pairs(); ++k) {
+    const uint32_t i = nl.row_of[k], j = nl.col[k];
+    const double ri = p_.radius[i], rj = p_.radius[j];
+    const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
+    const double gap = std::sqrt(dx * dx + dy * dy + dz * dz) - ri - rj;
+    const ContactState& st = nl.state[k];
+    if (gap > skin_ && !st.bonded) continue;
+    const PairParams& pp = model_.pair[p_.group[i]][p_.group[j]];
+    const double kn = LinearNormalStiffness(ri, rj, pp.modulus);
+    const double ks = kn * pp.inv_stiffness_ratio;
+    double kt = kn, ksh = ks, kbend = 0;
+    if (pp.rolling_friction > 0) {
+      const double rr = RollingRadius(ri, rj);
+      kbend += ks * rr * rr;
+    }
+    if (st.bonded || pp.bond_modulus > 0) {
+      const BondGeometry g = MakeBondGeometry(ri, rj, pp.bond_radius_multiplier);
+      const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
+      const double ksb = knb * pp.bond_inv_stiffness_ratio;
+      kt += knb * g.area;
+      ksh += ksb * g.area;
+      kbend += knb * g.inertia + ksb * g.polar;
+    }
+    const double kmax = std::max(kt, ksh);
+    ktran_[i] += kmax;
+    ktran_[j] += kmax;
+    krot_[i] += ksh * ri * ri + kbend;
+    krot_[j] += ksh * rj * rj + kbend;
+  }
+  const double zb = cell_.bottom.position, zt = cell_.top.position, rw = cell_.side.position;
+  for (size_t i = 0; i < n; ++i) {
+    const double r = p_.radius[i];
+    const double kw = WallNormalStiffness(r, model_.wall_modulus[p_.group[i]]);
+    const double rxy = std::sqrt(p_.x[i] * p_.x[i] + p_.y[i] * p_.y[i]);
+    int walls = 0;
+    if (p_.z[i] - zb - r < skin_) ++walls;
+    if (zt - p_.z[i] - r < skin_) ++walls;
+    if (rw - rxy - r < skin_) ++walls;
+    ktran_[i] += walls * kw;
+    krot_[i] += walls * kw * model_.wall_inv_stiffness_ratio[p_.group[i]] * r * r;
+  }
+  double crit = INFINITY;
+  for (size_t i = 0; i < n; ++i) {
+    crit = std::min(crit, std::sqrt(p_.mass[i] / ktran_[i]));
+    crit = std::min(crit, std::sqrt(p_.inertia[i] / krot_[i]));
+  }
+  dt_crit_ = crit;
+  if (opt_.timestep > 0) {
+    if (opt_.timestep > dt_crit_) {
+      std::ostringstream s;
+      s << "the time step " << opt_.timestep << " s exceeds the critical time step "
+        << dt_crit_ << " s of this specimen (min sqrt(m/k) over particles) and would "
+        << "be unstable; give a smaller --timestep, leave it automatic (0), or "
+        << "scale the density with --mass-scale";
+      throw SimulationError(s.str());
+    }
+    dt_ = opt_.timestep;
+  } else {
+    dt_ = opt_.timestep_safety * dt_crit_;
+  }
+}
+
+template <bool kRolling>
+void DemSystem::ComputePairForces() {
+  const size_t np = nl_.pairs();
+  const double dt = dt_;
+  const uint32_t* row_of = nl_.row_of.data();
+  const uint32_t* col = nl_.col.data();
+  ContactState* state = const_cast<ContactState*>(nl_.state.data());
+  const double *X = p_.x.data(), *Y = p_.y.data(), *Z = p_.z.data();
+  const double *VX = p_.vx.data(), *VY = p_.vy.data(), *VZ = p_.vz.data();
+  const double *WX = p_.wx.data(), *WY = p_.wy.data(), *WZ = p_.wz.data();
+  const double* R = p_.radius.data();
+  const uint8_t* G = p_.group.data();
+  PairForceOut* out = pf_.data();
+  uint8_t* act = active_.data();
+  std::atomic<uint32_t> nbreak{0};
+  uint32_t* bpair = break_pair_.data();
+  uint8_t* bmode = break_mode_.data();
+
+#pragma omp parallel for schedule(static) num_threads(opt_.threads)
+  for (size_t k = 0; k < np; ++k) {
+    const uint32_t i = row_of[k], j = col[k];
+    ContactState& st = state[k];
+    const double ri = R[i], rj = R[j];
+    const Vec3 d{X[j] - X[i], Y[j] - Y[i], Z[j] - Z[i]};
+    const double d2 = Dot(d, d);
+    const double rsum = ri + rj;
+    if (!st.bonded && d2 >= rsum * rsum) {
+      if (st.touching) st = ContactState{};
+      act[k] = 0;
+      continue;
+    }
+    const double dist = std::sqrt(d2);
+    const Vec3 n = (1.0 / dist) * d;
+    const double overlap = rsum - dist;
+    // Contact point in the middle of the overlap (or of the gap).
+    const Vec3 arm_i = (ri - 0.5 * overlap) * n;
+    const Vec3 arm_j = arm_i - d;
+    const Vec3 wi{WX[i], WY[i], WZ[i]}, wj{WX[j], WY[j], WZ[j]};
+    const Vec3 vrel = (Vec3{VX[j], VY[j], VZ[j]} + Cross(wj, arm_j)) -
+                      (Vec3{VX[i], VY[i], VZ[i]} + Cross(wi, arm_i));
+    const double vn = Dot(vrel, n);
+    const Vec3 vt = vrel - vn * n;
+    const PairParams& pp = model_.pair[G[i]][G[j]];
+    Vec3 f, m;  // force and extra moment on i
+    if (overlap > 0) {
+      if (!st.touching) {
+        st.fs = Vec3{};
+        st.mr = Vec3{};
+        st.touching = 1;
+      }
+      const double kn = LinearNormalStiffness(ri, rj, pp.modulus);
+      const double ks = kn * pp.inv_stiffness_ratio;
+      st.fs = RotateIntoPlane(st.fs, n);
+      bool sliding;
+      const double fn = EvaluateLinearContact(overlap, dt * vt, kn, ks, pp.friction,
+                                              st.fs, &sliding);
+      st.sliding = sliding;
+      f = st.fs - fn * n;
+      if constexpr (kRolling) {
+        if (pp.rolling_friction > 0) {
+          const Vec3 wrel = wj - wi;
+          const Vec3 wb = wrel - Dot(wrel, n) * n;
+          const double rr = RollingRadius(ri, rj);
+          st.mr = RotateIntoPlane(st.mr, n);
+          UpdateRollingMoment(st.mr, dt * wb, ks * rr * rr, pp.rolling_friction * rr * fn);
+          m += st.mr;
+        }
+      }
+    } else if (st.touching) {
+      st.fs = Vec3{};
+      st.mr = Vec3{};
+      st.touching = 0;
+      st.sliding = 0;
+    }
+    if (st.bonded) {
+      const BondGeometry g = MakeBondGeometry(ri, rj, pp.bond_radius_multiplier);
+      const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
+      const Vec3 wrel = wj - wi;
+      const double wn = Dot(wrel, n);
+      BondLoads& b = st.bond;
+      b.fs = RotateIntoPlane(b.fs, n);
+      b.mb = RotateIntoPlane(b.mb, n);
+      IncrementBond(b, g, knb, knb * pp.bond_inv_stiffness_ratio, dt * vn, dt * vt,
+                    dt * wn, dt * (wrel - wn * n));
+      const BondFailure fail = CheckBond(b, g, pp.strength);
+      if (fail != BondFailure::kNone) {
+        const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
+        bpair[slot] = static_cast<uint32_t>(k);
+        bmode[slot] = static_cast<uint8_t>(fail);
+        st.bonded = 0;
+        st.bond = BondLoads{};
+      } else {
+        f += b.fn * n + b.fs;
+        m += b.mt * n + b.mb;
+      }
+    }
+    act[k] = 1;
+    out[k].f = f;
+    out[k].ti = Cross(arm_i, f) + m;
+    out[k].tj = Cross(arm_j, -f) - m;
+  }
+
+  const uint32_t nb = nbreak.load();
+  if (nb > 0) {
+    // Log breaks in pair order, whatever order the threads found them in.
+    std::vector<std::pair<uint32_t, uint8_t>> found(nb);
+    for (uint32_t b = 0; b < nb; ++b) found[b] = {bpair[b], bmode[b]};
+    std::sort(found.begin(), found.end());
+    for (const auto& [k, mode] : found) {
+      const uint32_t i = row_of[k], j = col[k];
+      BondBreak br;
+      br.step = step_;
+      br.tag_i = p_.tag[i];
+      br.tag_j = p_.tag[j];
+      br.mode = static_cast<BondFailure>(mode);
+      br.x = 0.5 * (X[i] + X[j]);
+      br.y = 0.5 * (Y[i] + Y[j]);
+      br.z = 0.5 * (Z[i] + Z[j]);
+      br.group_i = G[i];
+      br.group_j = G[j];
+      breaks_.push_back(br);
+    }
+  }
+}
+
+void DemSystem::IntegrateParticles() {
+  const size_t n = p_.size();
+  const size_t nchunks = chunks_.size();
+  const double dt = dt_;
+  const double alpha = model_.damping;
+  const double zb = cell_.bottom.position, zt = cell_.top.position;
+  const double rw = cell_.side.position;
+  const double vb = cell_.bottom.velocity, vtop = cell_.top.velocity;
+  const double mu_p = model_.platen_friction;
+  const auto& nl = nl_;
+
+#pragma omp parallel for schedule(static) num_threads(opt_.threads)
+  for (size_t c = 0; c < nchunks; ++c) {
+    ChunkSums cs;
+    const size_t end = std::min(n, (c + 1) * kChunk);
+    for (size_t i = c * kChunk; i < end; ++i) {
+      Vec3 F, T;
+      for (uint32_t k = nl.row_start[i]; k < nl.row_start[i + 1]; ++k)
+        if (active_[k]) {
+          F += pf_[k].f;
+          T += pf_[k].ti;
+        }
+      for (uint32_t t = nl.trow_start[i]; t < nl.trow_start[i + 1]; ++t) {
+        const uint32_t k = nl.tpair[t];
+        if (active_[k]) {
+          F -= pf_[k].f;
+          T += pf_[k].tj;
+        }
+      }
+      // Walls.
+      const double r = p_.radius[i];
+      const uint8_t g = p_.group[i];
+      const double kw = WallNormalStiffness(r, model_.wall_modulus[g]);
+      const Vec3 w{p_.wx[i], p_.wy[i], p_.wz[i]};
+      const Vec3 v{p_.vx[i], p_.vy[i], p_.vz[i]};
+      // Platens: index 0 bottom (normal +z into the specimen), 1 top (-z).
+      for (int side = 0; side < 2; ++side) {
+        const double gap = side == 0 ? p_.z[i] - zb - r : zt - p_.z[i] - r;
+        Vec3& hist = side == 0 ? p_.shear_bottom[i] : p_.shear_top[i];
+        if (gap >= 0) {
+          hist = Vec3{};
+          continue;
+        }
+        const double ov = -gap;
+        const double nz = side == 0 ? 1.0 : -1.0;  // wall normal into specimen
+        const double fn = kw * ov;
+        F.z += nz * fn;
+        cs.force[side] += fn;
+        cs.stiffness[side] += kw;
+        ++cs.contacts[side];
+        if (mu_p > 0) {
+          const Vec3 arm{0, 0, -nz * (r - 0.5 * ov)};
+          const Vec3 vc = v + Cross(w, arm);
+          const Vec3 vrel{vc.x, vc.y, 0.0};  // platens move only along z
+          const double ks = kw * model_.wall_inv_stiffness_ratio[g];
+          bool sliding;
+          // Force on the particle opposes its slip relative to the platen.
+          EvaluateLinearContact(ov, -dt * vrel, kw, ks, mu_p, hist, &sliding);
+          F += hist;
+          T += Cross(arm, hist);
+        }
+      }
+      {
+        const double rxy = std::sqrt(p_.x[i] * p_.x[i] + p_.y[i] * p_.y[i]);
+        const double ov = r - (rw - rxy);
+        if (ov > 0 && rxy > 0) {
+          const double fn = kw * ov;
+          F.x -= fn * p_.x[i] / rxy;
+          F.y -= fn * p_.y[i] / rxy;
+          cs.force[2] += fn;
+          cs.stiffness[2] += kw;
+          ++cs.contacts[2];
+        }
+      }
+      p_.fx[i] = F.x;
+      p_.fy[i] = F.y;
+      p_.fz[i] = F.z;
+      p_.tx[i] = T.x;
+      p_.ty[i] = T.y;
+      p_.tz[i] = T.z;
+      if (!p_.fixed[i]) {
+        const double im = dt / p_.mass[i], ii = dt / p_.inertia[i];
+        p_.vx[i] += Damped(F.x, p_.vx[i], alpha) * im;
+        p_.vy[i] += Damped(F.y, p_.vy[i], alpha) * im;
+        p_.vz[i] += Damped(F.z, p_.vz[i], alpha) * im;
+        p_.wx[i] += Damped(T.x, p_.wx[i], alpha) * ii;
+        p_.wy[i] += Damped(T.y, p_.wy[i], alpha) * ii;
+        p_.wz[i] += Damped(T.z, p_.wz[i], alpha) * ii;
+      }
+      const double sx = p_.vx[i] * dt, sy = p_.vy[i] * dt, sz = p_.vz[i] * dt;
+      p_.x[i] += sx;
+      p_.y[i] += sy;
+      p_.z[i] += sz;
+      const double s2 = sx * sx + sy * sy + sz * sz;
+      if (!(s2 < INFINITY)) cs.finite = false;
+      cs.max_step_disp2 = std::max(cs.max_step_disp2, s2);
+      const double ex = p_.x[i] - p_.x0[i], ey = p_.y[i] - p_.y0[i], ez = p_.z[i] - p_.z0[i];
+      cs.max_disp2 = std::max(cs.max_disp2, ex * ex + ey * ey + ez * ez);
+    }
+    chunks_[c] = cs;
+  }
+  (void)vb;
+  (void)vtop;
+}
+
+void DemSystem::Step() {
+  if (need_rebuild_) Rebuild();
+  if (model_.RollingEnabled())
+    ComputePairForces<true>();
+  else
+    ComputePairForces<false>();
+  IntegrateParticles();
+  Wall* walls[3] = {&cell_.bottom, &cell_.top, &cell_.side};
+  for (Wall* w : walls) {
+    w->force = 0;
+    w->stiffness = 0;
+    w->contacts = 0;
+  }
+  double max_disp2 = 0, max_step2 = 0;
+  bool finite = true;
+  for (const ChunkSums& cs : chunks_) {
+    for (int w = 0; w < 3; ++w) {
+      walls[w]->force += cs.force[w];
+      walls[w]->stiffness += cs.stiffness[w];
+      walls[w]->contacts += cs.contacts[w];
+    }
+    max_disp2 = std::max(max_disp2, cs.max_disp2);
+    max_step2 = std::max(max_step2, cs.max_step_disp2);
+    finite = finite && cs.finite;
+  }
+  const double limit = opt_.blowup_step_ratio * rmin_;
+  if (!finite || max_step2 > limit * limit) {
+    std::ostringstream s;
+    s << "blow-up at step " << step_ << " (t = " << time_ << " s): a particle moved "
+      << std::sqrt(max_step2) << " m in one step, more than " << opt_.blowup_step_ratio
+      << " of the smallest radius; the time step " << dt_
+      << " s is too large for these stiffnesses or the loading is too fast. "
+      << "Lower --timestep-safety, the loading rate, or raise --mass-scale";
+    throw SimulationError(s.str());
+  }
+  cell_.Advance(dt_);
+  time_ += dt_;
+  ++step_;
+  if (max_disp2 > 0.25 * skin_ * skin_) need_rebuild_ = true;
+}
+
+size_t DemSystem::InstallBonds(double gap_ratio, Group a, Group b) {
+  if (need_rebuild_) Rebuild();
+  size_t added = 0;
+  for (size_t k = 0; k < nl_.pairs(); ++k) {
+    const uint32_t i = nl_.row_of[k], j = nl_.col[k];
+    const bool match = (p_.group[i] == static_cast<uint8_t>(a) &&
+                        p_.group[j] == static_cast<uint8_t>(b)) ||
+                       (p_.group[i] == static_cast<uint8_t>(b) &&
+                        p_.group[j] == static_cast<uint8_t>(a));
+    ContactState& st = nl_.state[k];
+    if (!match || st.bonded) continue;
+    const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
+    const double gap = std::sqrt(dx * dx + dy * dy + dz * dz) - p_.radius[i] - p_.radius[j];
+    if (gap <= gap_ratio * std::min(p_.radius[i], p_.radius[j])) {
+      st.bonded = 1;
+      st.bond = BondLoads{};  // installed stress-free
+      ++added;
+    }
+  }
+  bonds_installed_ += added;
+  need_rebuild_ = true;  // bond stiffness enters the time step
+  return added;
+}
+
+ContactCounts DemSystem::CountContacts() const {
+  ContactCounts c;
+  double fsum = 0;
+  for (size_t k = 0; k < nl_.pairs(); ++k) {
+    const ContactState& st = nl_.state[k];
+    if (st.touching) {
+      ++c.touching;
+      double fn, fs;
+      PairForce(k, &fn, &fs);
+      fsum += fn;
+      if (st.sliding) ++c.sliding;
+    }
+    if (st.bonded) ++c.bonded;
+    if (st.touching || st.bonded) {
+      ++c.active;
+      if (p_.group[nl_.row_of[k]] == 0 && p_.group[nl_.col[k]] == 0) ++c.soil_active;
+    }
+  }
+  c.mean_normal_force = c.touching ? fsum / c.touching : 0.0;
+  return c;
+}
+
+void DemSystem::PairForce(size_t k, double* fn, double* fs) const {
+  const uint32_t i = nl_.row_of[k], j = nl_.col[k];
+  const ContactState& st = nl_.state[k];
+  const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
+  const double ov = p_.radius[i] + p_.radius[j] - std::sqrt(dx * dx + dy * dy + dz * dz);
+  const PairParams& pp = model_.pair[p_.group[i]][p_.group[j]];
+  *fn = 0;
+  *fs = 0;
+  if (st.touching && ov > 0) {
+    *fn = LinearNormalStiffness(p_.radius[i], p_.radius[j], pp.modulus) * ov;
+    *fs = Norm(st.fs);
+  }
+  if (st.bonded) {
+    *fn -= st.bond.fn;  // bond tension counts against compression
+    *fs = Norm(st.fs + st.bond.fs);
+  }
+}
+
+double DemSystem::UnbalancedForceRatio() const {
+  double net = 0;
+  size_t nfree = 0;
+  for (size_t i = 0; i < p_.size(); ++i) {
+    if (p_.fixed[i]) continue;
+    net += std::sqrt(p_.fx[i] * p_.fx[i] + p_.fy[i] * p_.fy[i] + p_.fz[i] * p_.fz[i]);
+    ++nfree;
+  }
+  const ContactCounts c = CountContacts();
+  if (nfree == 0 || c.mean_normal_force <= 0) return INFINITY;
+  return (net / nfree) / c.mean_normal_force;
+}
+
+double DemSystem::KineticEnergy() const {
+  double e = 0;
+  for (size_t i = 0; i < p_.size(); ++i) {
+    e += 0.5 * p_.mass[i] * (p_.vx[i] * p_.vx[i] + p_.vy[i] * p_.vy[i] + p_.vz[i] * p_.vz[i]);
+    e += 0.5 * p_.inertia[i] * (p_.wx[i] * p_.wx[i] + p_.wy[i] * p_.wy[i] + p_.wz[i] * p_.wz[i]);
+  }
+  return e;
+}
+
+double DemSystem::StrainEnergy() const {
+  double e = 0;
+  for (size_t k = 0; k < nl_.pairs(); ++k) {
+    const uint32_t i = nl_.row_of[k], j = nl_.col[k];
+    const ContactState& st = nl_.state[k];
+    const double ri = p_.radius[i], rj = p_.radius[j];
+    const PairParams& pp = model_.pair[p_.group[i]][p_.group[j]];
+    const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
+    const double ov = ri + rj - std::sqrt(dx * dx + dy * dy + dz * dz);
+    const double kn = LinearNormalStiffness(ri, rj, pp.modulus);
+    if (ov > 0) {
+      e += 0.5 * kn * ov * ov;
+      if (st.touching) e += 0.5 * Dot(st.fs, st.fs) / (kn * pp.inv_stiffness_ratio);
+    }
+    if (st.bonded) {
+      const BondGeometry g = MakeBondGeometry(ri, rj, pp.bond_radius_multiplier);
+      const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
+      const double ksb = knb * pp.bond_inv_stiffness_ratio;
+      e += 0.5 * st.bond.fn * st.bond.fn / (knb * g.area);
+      e += 0.5 * Dot(st.bond.fs, st.bond.fs) / (ksb * g.area);
+      e += 0.5 * st.bond.mt * st.bond.mt / (ksb * g.polar);
+      e += 0.5 * Dot(st.bond.mb, st.bond.mb) / (knb * g.inertia);
+    }
+  }
+  for (size_t i = 0; i < p_.size(); ++i) {
+    const double r = p_.radius[i];
+    const double kw = WallNormalStiffness(r, model_.wall_modulus[p_.group[i]]);
+    const double rxy = std::sqrt(p_.x[i] * p_.x[i] + p_.y[i] * p_.y[i]);
+    for (double ov : {r - (p_.z[i] - cell_.bottom.position),
+                      r - (cell_.top.position - p_.z[i]), r - (cell_.side.position - rxy)})
+      if (ov > 0) e += 0.5 * kw * ov * ov;
+  }
+  return e;
+}
+
+}  // namespace demcal

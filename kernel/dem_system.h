@@ -1,0 +1,133 @@
+// One DEM system: particles, their candidate pairs with history, the rigid
+// cylinder cell, and the time-step loop. It knows no stages or files; the
+// triaxial driver (triaxial_test.h) and the tests drive it through Step().
+#pragma once
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "contact_state.h"
+#include "neighbor_list.h"
+#include "particle_data.h"
+#include "physics_model.h"
+#include "servo_wall.h"
+
+namespace demcal {
+
+struct SystemOptions {
+  double skin_ratio = 0.4;       // Verlet skin as a fraction of the min radius
+  double timestep_safety = 0.8;  // dt = safety * min sqrt(m/k)
+  double timestep = 0;           // fixed dt [s]; 0 = automatic
+  int threads = 1;               // OpenMP threads
+  int sort_every = 20;           // neighbour rebuilds between cell reorders
+  double mass_scale = 1;         // density scaling of the inertial mass
+  // A particle moving more than this fraction of the min radius in one step
+  // means the integration is unstable.
+  double blowup_step_ratio = 0.1;
+
+  bool IsValid(std::string* error) const;
+};
+
+// Raised when a run diverges; the message says what was seen and what to do.
+class SimulationError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct ContactCounts {
+  size_t touching = 0;      // pairs with overlap
+  size_t bonded = 0;        // intact parallel bonds
+  size_t active = 0;        // touching or bonded
+  size_t soil_active = 0;   // active soil-soil pairs
+  size_t sliding = 0;       // touching pairs at the Coulomb limit
+  double mean_normal_force = 0;  // over touching pairs [N]
+};
+
+class DemSystem {
+ public:
+  DemSystem(ParticleData particles, const PhysicsModel& model,
+            const CylinderCell& cell, const SystemOptions& options);
+
+  // Advances one time step.
+  void Step();
+  void Run(uint64_t steps) {
+    for (uint64_t s = 0; s < steps; ++s) Step();
+  }
+
+  // Installs parallel bonds on every candidate pair of groups (a, b) whose
+  // gap is at most gap_ratio * min(R1, R2). Returns how many were added.
+  size_t InstallBonds(double gap_ratio, Group a = Group::kSoil,
+                      Group b = Group::kSoil);
+  // Replaces the physics (e.g. between stages) without touching history.
+  void SetModel(const PhysicsModel& model);
+  // Forces a neighbour rebuild and time-step update before the next step
+  // (after the caller changed radii or positions).
+  void RequestRebuild() { need_rebuild_ = true; }
+
+  ParticleData& particles() { return p_; }
+  const ParticleData& particles() const { return p_; }
+  CylinderCell& cell() { return cell_; }
+  const CylinderCell& cell() const { return cell_; }
+  const NeighborList& pairs() const { return nl_; }
+  const PhysicsModel& model() const { return model_; }
+  const SystemOptions& options() const { return opt_; }
+
+  double timestep() const { return dt_; }
+  double critical_timestep() const { return dt_crit_; }
+  uint64_t step_count() const { return step_; }
+  double time() const { return time_; }
+  uint64_t neighbor_builds() const { return nl_.builds(); }
+  const std::vector<BondBreak>& bond_breaks() const { return breaks_; }
+  size_t bonds_installed() const { return bonds_installed_; }
+
+  ContactCounts CountContacts() const;
+  // Mean |net force| on free particles over the mean contact force.
+  double UnbalancedForceRatio() const;
+  double KineticEnergy() const;
+  // Elastic energy stored in contacts, bonds and wall contacts [J].
+  double StrainEnergy() const;
+  // Normal and shear force of pair k (from its current state) [N].
+  void PairForce(size_t k, double* fn, double* fs) const;
+
+ private:
+  void Rebuild();
+  void ComputeTimestep();
+  template <bool kRolling>
+  void ComputePairForces();
+  void IntegrateParticles();
+
+  struct PairForceOut {
+    Vec3 f;   // on the first particle
+    Vec3 ti;  // torque on the first particle
+    Vec3 tj;  // torque on the second particle
+  };
+  struct ChunkSums {
+    double force[3] = {0, 0, 0};
+    double stiffness[3] = {0, 0, 0};
+    int contacts[3] = {0, 0, 0};
+    double max_disp2 = 0;       // since the last rebuild
+    double max_step_disp2 = 0;  // in this step
+    bool finite = true;
+  };
+
+  ParticleData p_;
+  PhysicsModel model_;
+  CylinderCell cell_;
+  SystemOptions opt_;
+  NeighborList nl_;
+  std::vector<PairForceOut> pf_;
+  std::vector<uint8_t> active_;
+  std::vector<ChunkSums> chunks_;
+  std::vector<uint32_t> break_pair_;
+  std::vector<uint8_t> break_mode_;
+  std::vector<BondBreak> breaks_;
+  std::vector<double> ktran_, krot_;  // scratch for the time step
+  double skin_ = 0, rmin_ = 0;
+  double dt_ = 0, dt_crit_ = 0, time_ = 0;
+  uint64_t step_ = 0;
+  size_t bonds_installed_ = 0;
+  bool need_rebuild_ = true;
+};
+
+}  // namespace demcal

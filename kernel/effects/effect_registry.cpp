@@ -1,0 +1,63 @@
+// The one registration table of optional effects. To add an effect: write
+// effects/NAME.h/.cpp with a NAMEDefinition() and add one row here.
+#include <sstream>
+#include <stdexcept>
+
+#include "effect.h"
+#include "platen_friction.h"
+#include "rolling_resistance.h"
+
+namespace demcal {
+
+const std::vector<EffectDefinition>& EffectTable() {
+  static const std::vector<EffectDefinition> table = {
+      RollingResistanceDefinition(),
+      PlatenFrictionDefinition(),
+  };
+  return table;
+}
+
+const EffectDefinition* FindEffect(const std::string& name) {
+  for (const auto& e : EffectTable())
+    if (e.name == name) return &e;
+  return nullptr;
+}
+
+void ApplyEffects(const std::vector<EffectRequest>& requests,
+                  PhysicsModel& model) {
+  for (const auto& r : requests) {
+    const EffectDefinition* def = FindEffect(r.name);
+    if (!def) {
+      std::ostringstream s;
+      s << "unknown effect '" << r.name << "'; known effects:";
+      for (const auto& e : EffectTable()) s << " " << e.name;
+      s << " (see 'demcal effects')";
+      throw std::invalid_argument(s.str());
+    }
+    std::vector<double> values;
+    for (const auto& p : def->parameters) values.push_back(p.neutral);
+    for (const auto& [key, value] : r.values) {
+      size_t k = 0;
+      while (k < def->parameters.size() && def->parameters[k].name != key) ++k;
+      if (k == def->parameters.size()) {
+        std::ostringstream s;
+        s << "effect '" << r.name << "' has no parameter '" << key
+          << "'; its parameters:";
+        for (const auto& p : def->parameters) s << " " << p.name;
+        throw std::invalid_argument(s.str());
+      }
+      const auto& p = def->parameters[k];
+      if (!(value >= p.lower && value <= p.upper)) {
+        std::ostringstream s;
+        s << "effect '" << r.name << "': " << key << " = " << value << " "
+          << p.unit << " is outside [" << p.lower << ", " << p.upper
+          << "]; neutral (off) is " << p.neutral;
+        throw std::invalid_argument(s.str());
+      }
+      values[k] = value;
+    }
+    def->apply(values, model);
+  }
+}
+
+}  // namespace demcal

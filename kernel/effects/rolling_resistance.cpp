@@ -1,0 +1,16 @@
+#include "rolling_resistance.h"
+
+namespace demcal {
+
+EffectDefinition RollingResistanceDefinition() {
+  return {"rolling_resistance",
+          "rolling moment resisting relative rotation of touching particles "
+          "(PFC rrlinear, kr = ks R^2, |Mr| <= mu_r R Fn)",
+          {{"friction", "-", 0.0, 0.0, 1.0, "rolling friction coefficient mu_r"}},
+          [](const std::vector<double>& v, PhysicsModel& model) {
+            for (auto& row : model.pair)
+              for (auto& p : row) p.rolling_friction = v[0];
+          }};
+}
+
+}  // namespace demcal

@@ -1,0 +1,46 @@
+// Micro-parameters of one bonded-particle material (PFC linearpbond), with a
+// descriptor table giving every parameter a name, SI unit and admissible
+// bounds, so the CLI, the TOML reader and the calibration layer read the same
+// definitions instead of repeating them.
+#pragma once
+#include <string>
+#include <vector>
+
+namespace demcal {
+
+struct MicroParameters {
+  double friction = 0.3;                 // Coulomb coefficient mu [-]
+  double effective_modulus = 4.4e6;      // E* of the linear contact [Pa]
+  double stiffness_ratio = 1.5;          // kappa* = kn/ks [-]
+  double bond_effective_modulus = 33e3;  // parallel-bond E-bar* [Pa]
+  double bond_stiffness_ratio = 1.5;     // kappa-bar* [-]
+  double bond_radius_multiplier = 1.0;   // lambda-bar [-]
+  double bond_tensile_strength = 15e3;   // sigma-bar_c [Pa]
+  double bond_cohesion = 15e3;           // c-bar [Pa]
+  double bond_friction_angle = 0.0;      // phi-bar [deg]
+  double moment_contribution = 1.0;      // beta-bar [-]
+  double density = 2650.0;               // particle density [kg/m^3]
+  double damping = 0.7;                  // local non-viscous damping [-]
+  double porosity = 0.45;                // packing porosity [-]
+
+  // Returns true when every value is inside its admissible bounds; otherwise
+  // fills *error with the first offending parameter and what to do.
+  bool IsValid(std::string* error) const;
+};
+
+struct ParameterInfo {
+  const char* name;
+  const char* unit;  // SI unit of the stored value ("-" for none)
+  double lower;      // admissible range (inclusive lower, exclusive when
+  double upper;      // lower_open is set)
+  bool lower_open;
+  bool log_scale;  // natural scale for a calibration search
+  const char* description;
+  double MicroParameters::*field;
+};
+
+// The descriptor table for MicroParameters, in declaration order.
+const std::vector<ParameterInfo>& MicroParameterTable();
+const ParameterInfo* FindMicroParameter(const std::string& name);
+
+}  // namespace demcal

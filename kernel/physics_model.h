@@ -1,0 +1,68 @@
+// The physics the kernel integrates, as plain data: pair parameters per group
+// pair, wall parameters, damping, and the switches set by optional effects.
+// Built from MicroParameters (and later the geogrid's) by the caller.
+#pragma once
+#include <cmath>
+
+#include "micro_parameters.h"
+#include "parallel_bond.h"
+#include "particle_data.h"
+
+namespace demcal {
+
+struct PairParams {
+  double modulus = 0;              // E* [Pa]
+  double inv_stiffness_ratio = 1;  // 1/kappa*
+  double friction = 0;             // mu
+  double bond_modulus = 0;         // E-bar* [Pa]
+  double bond_inv_stiffness_ratio = 1;
+  double bond_radius_multiplier = 1;
+  BondStrength strength;
+  double rolling_friction = 0;  // effect rolling_resistance; 0 = off
+};
+
+struct PhysicsModel {
+  PairParams pair[kNumGroups][kNumGroups];
+  double wall_modulus[kNumGroups] = {0, 0};  // E* of ball-wall contacts [Pa]
+  double wall_inv_stiffness_ratio[kNumGroups] = {1, 1};
+  double platen_friction = 0;  // effect platen_friction; 0 = frictionless
+  double damping = 0.7;        // local non-viscous damping
+
+  bool RollingEnabled() const {
+    for (const auto& row : pair)
+      for (const auto& p : row)
+        if (p.rolling_friction > 0) return true;
+    return false;
+  }
+};
+
+inline PairParams PairParamsFrom(const MicroParameters& m) {
+  PairParams p;
+  p.modulus = m.effective_modulus;
+  p.inv_stiffness_ratio = 1.0 / m.stiffness_ratio;
+  p.friction = m.friction;
+  p.bond_modulus = m.bond_effective_modulus;
+  p.bond_inv_stiffness_ratio = 1.0 / m.bond_stiffness_ratio;
+  p.bond_radius_multiplier = m.bond_radius_multiplier;
+  p.strength.tensile = m.bond_tensile_strength;
+  p.strength.cohesion = m.bond_cohesion;
+  p.strength.tan_friction = std::tan(m.bond_friction_angle * M_PI / 180.0);
+  p.strength.beta = m.moment_contribution;
+  return p;
+}
+
+// A model in which every group pair uses one material (plain clay).
+inline PhysicsModel SingleMaterialModel(const MicroParameters& m) {
+  PhysicsModel model;
+  const PairParams p = PairParamsFrom(m);
+  for (auto& row : model.pair)
+    for (auto& q : row) q = p;
+  for (int g = 0; g < kNumGroups; ++g) {
+    model.wall_modulus[g] = m.effective_modulus;
+    model.wall_inv_stiffness_ratio[g] = 1.0 / m.stiffness_ratio;
+  }
+  model.damping = m.damping;
+  return model;
+}
+
+}  // namespace demcal

@@ -1,0 +1,100 @@
+// The triaxial test as the seed study ran it in PFC3D: seated packing ->
+// parallel bonds -> isotropic consolidation to sigma3 (servo on all walls) ->
+// strain-controlled axial loading with sigma3 held by the side-wall servo.
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "contact_state.h"
+#include "dem_system.h"
+#include "physics_model.h"
+#include "specimen.h"
+
+namespace demcal {
+
+struct TriaxialOptions {
+  double sigma3 = 100e3;       // confining stress [Pa]
+  double axial_strain = 0.15;  // end of loading [-]
+  double strain_rate = 0;      // [1/s]; 0 = from target_inertial_number
+  double target_inertial_number = 5e-4;
+  double density = 2650;          // particle density [kg/m^3]
+  double bond_gap_ratio = 0.05;   // bond pairs with gap <= ratio * min R
+  double consolidation_tolerance = 0.01;  // |sigma/sigma3 - 1|
+  double consolidation_unbalanced = 0.01;
+  uint64_t max_consolidation_steps = 400000;
+  int record_points = 300;  // curve points over the loading stage
+  std::vector<double> snapshot_strains = {0.15};
+  SystemOptions system;
+  ServoOptions servo;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct CurvePoint {
+  double axial_strain = 0;       // compression positive
+  double deviator_stress = 0;    // q = sigma_a - sigma_r [Pa]
+  double volumetric_strain = 0;  // compression positive
+  double confining_stress = 0;   // measured sigma_r [Pa]
+  double axial_stress = 0;       // [Pa]
+  double coordination_number = 0;
+  size_t intact_bonds = 0;
+  size_t broken_bonds = 0;
+  double porosity = 0;
+  double inertial_number = 0;
+  double time = 0;  // [s] since loading began
+  uint64_t step = 0;
+};
+
+struct ParticleSnapshot {
+  double axial_strain = 0;
+  std::vector<uint32_t> tag;
+  std::vector<double> x, y, z, radius, vx, vy, vz;
+  std::vector<uint8_t> group;
+  // Active contacts (touching or bonded).
+  std::vector<uint32_t> tag_i, tag_j;
+  std::vector<double> fn, fs;  // [N]
+  std::vector<uint8_t> bonded;
+};
+
+struct StageSummary {
+  std::string name;
+  uint64_t steps = 0;
+  double wall_time_s = 0;
+};
+
+struct TriaxialResult {
+  std::vector<CurvePoint> curve;
+  std::vector<ParticleSnapshot> snapshots;
+  std::vector<BondBreak> breaks;
+  std::vector<StageSummary> stages;
+  double peak_deviator = 0;  // [Pa]
+  double axial_strain_at_peak = 0;
+  size_t particles = 0;
+  double contacts_per_particle = 0;  // at the end
+  uint64_t steps = 0;                // all stages
+  uint64_t loading_steps = 0;
+  double timestep = 0;               // during loading [s]
+  double wall_time_s = 0;            // consolidation + loading
+  double particle_steps_per_s = 0;   // over consolidation + loading
+  double max_inertial_number = 0;
+  double strain_rate = 0;
+  size_t bonds_installed = 0;
+  double specimen_height = 0, specimen_diameter = 0;  // after consolidation
+  double porosity_consolidated = 0;
+  int threads = 1;
+  std::vector<std::string> warnings;
+};
+
+// The particle data for a packing (soil group, given density).
+ParticleData ParticlesFromPacking(const Packing& packing, double density);
+CylinderCell CellFromPacking(const Packing& packing);
+// Strain rate that keeps the inertial number at `target` under sigma3.
+double StrainRateForInertialNumber(double target, double mean_diameter,
+                                   double density, double sigma3);
+
+TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
+                           const TriaxialOptions& options,
+                           const ProgressFn& progress = {});
+
+}  // namespace demcal

@@ -1,0 +1,16 @@
+# File I/O, campaigns and the command line. Only this folder reads files.
+add_library(demcal_runs
+  units.cpp
+  params_file.cpp
+  effect_spec.cpp
+  h5_file.cpp
+  packing_cache.cpp
+  triaxial_output.cpp
+)
+target_include_directories(demcal_runs PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(demcal_runs PUBLIC demcal_kernel demcal_objectives ${HDF5_C_LIBRARIES}
+                      tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json fmt::fmt)
+
+add_executable(demcal demcal_main.cpp)
+target_link_libraries(demcal PRIVATE demcal_runs CLI11::CLI11)
+set_target_properties(demcal PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -1,0 +1,262 @@
+// The demcal command line: one program, one subcommand per job.
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "kernel/effects/effect.h"
+#include "kernel/triaxial_test.h"
+#include "runs/effect_spec.h"
+#include "runs/packing_cache.h"
+#include "runs/params_file.h"
+#include "runs/progress.h"
+#include "runs/triaxial_output.h"
+#include "runs/units.h"
+
+namespace demcal {
+namespace {
+
+// Options shared by every subcommand that builds a triaxial specimen.
+struct SpecimenArgs {
+  double sigma3_kpa = 100;
+  double scale = 3;
+  double strain = 0.15;
+  double rate = 0;
+  std::string params;
+  std::vector<std::string> effects;
+  uint64_t seed = 1;
+  int threads = 0;
+  double mass_scale = 1;
+  double timestep = 0;
+  double safety = 0.8;
+  double seating_kpa = 10;
+  std::string cache = DefaultCacheDir();
+  std::vector<double> snapshots = {0.15};
+  bool quiet = false;
+
+  void Add(CLI::App* app, bool full) {
+    app->add_option("--sigma3", sigma3_kpa, "confining pressure [kPa]")->capture_default_str();
+    app->add_option("--scale", scale,
+                    "particle-size scale factor (1 = seed study, ~26,000 particles; 3 = ~1,000)")
+        ->capture_default_str();
+    app->add_option("--strain", strain, "axial strain at the end of loading [-, fraction]")
+        ->capture_default_str();
+    app->add_option("--rate", rate,
+                    "axial strain rate [1/s]; 0 = keep the inertial number at 5e-4")
+        ->capture_default_str();
+    app->add_option("--params", params,
+                    "TOML file of micro-parameters ([clay] section, SI units or unit strings)");
+    app->add_option("--effect", effects,
+                    "switch on an effect, NAME:PARAM=VALUE[,PARAM=VALUE] (repeatable; "
+                    "see 'demcal effects')");
+    app->add_option("--seed", seed, "packing seed")->capture_default_str();
+    app->add_option("--threads", threads, "OpenMP threads; 0 = all cores")->capture_default_str();
+    app->add_option("--mass-scale", mass_scale,
+                    "density scaling of the inertial mass [-] (raises dt by its square root)")
+        ->capture_default_str();
+    app->add_option("--timestep", timestep, "fixed time step [s]; 0 = automatic")
+        ->capture_default_str();
+    app->add_option("--timestep-safety", safety, "dt = safety * critical dt, in (0, 1]")
+        ->capture_default_str();
+    app->add_option("--seating", seating_kpa,
+                    "isotropic seating stress of the packing, before bonding [kPa]")
+        ->capture_default_str();
+    app->add_option("--cache", cache, "folder of cached packings")->capture_default_str();
+    if (full)
+      app->add_option("--snapshot-strains", snapshots,
+                      "axial strains at which particles and contacts are stored in run.h5")
+          ->capture_default_str();
+    app->add_flag("--quiet", quiet, "no progress on stderr");
+  }
+
+  ParamsFile Params() const { return params.empty() ? ParamsFile{} : ReadParamsFile(params); }
+
+  int Threads() const {
+    return threads > 0 ? threads : std::max(1u, std::thread::hardware_concurrency());
+  }
+
+  PackingOptions Packing(const MicroParameters& clay) const {
+    PackingOptions o;
+    o.geometry.scale = scale;
+    o.porosity = clay.porosity;
+    o.density = clay.density;
+    o.effective_modulus = clay.effective_modulus;
+    o.stiffness_ratio = clay.stiffness_ratio;
+    o.friction = clay.friction;
+    o.seating_stress = seating_kpa * 1e3;
+    o.seed = seed;
+    o.threads = Threads();
+    return o;
+  }
+
+  TriaxialOptions Triaxial(const MicroParameters& clay) const {
+    TriaxialOptions o;
+    o.sigma3 = sigma3_kpa * 1e3;
+    o.axial_strain = strain;
+    o.strain_rate = rate;
+    o.density = clay.density;
+    o.snapshot_strains = snapshots;
+    for (double& s : o.snapshot_strains) s = std::min(s, strain);
+    o.system.threads = Threads();
+    o.system.mass_scale = mass_scale;
+    o.system.timestep = timestep;
+    o.system.timestep_safety = safety;
+    return o;
+  }
+
+  PhysicsModel Model(const MicroParameters& clay) const {
+    PhysicsModel m = SingleMaterialModel(clay);
+    std::vector<EffectRequest> req;
+    for (const auto& e : effects) req.push_back(ParseEffectSpec(e));
+    ApplyEffects(req, m);
+    return m;
+  }
+};
+
+TriaxialResult RunSpecimen(const SpecimenArgs& a, const ParamsFile& params, double* pack_time,
+                           bool* cached) {
+  const ProgressFn progress = StderrProgress(a.quiet);
+  const PackingOptions po = a.Packing(params.clay);
+  const PhysicsModel model = a.Model(params.clay);  // validate before packing
+  TriaxialOptions to = a.Triaxial(params.clay);
+  std::string err;
+  if (!po.IsValid(&err) || !to.IsValid(&err)) throw std::invalid_argument(err);
+  const auto t0 = std::chrono::steady_clock::now();
+  const Packing packing = LoadOrGeneratePacking(po, a.cache, progress, cached);
+  *pack_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!a.quiet)
+    std::fprintf(stderr, "packing: %zu particles, %s (%.1f s)\n", packing.size(),
+                 *cached ? "from cache" : "generated", *pack_time);
+  return RunTriaxial(packing, model, to, progress);
+}
+
+int CmdTriaxial(const SpecimenArgs& a, const std::string& out) {
+  const ParamsFile params = a.Params();
+  double pack_time = 0;
+  bool cached = false;
+  const TriaxialResult r = RunSpecimen(a, params, &pack_time, &cached);
+  std::filesystem::create_directories(out);
+  WriteCurveCsv(out + "/curve.csv", r);
+  nlohmann::json j = SummaryJson(r);
+  j["seed"] = a.seed;
+  j["sigma3_kPa"] = a.sigma3_kpa;
+  j["scale"] = a.scale;
+  j["packing_from_cache"] = cached;
+  j["packing_wall_time_s"] = pack_time;
+  j["effects"] = a.effects;
+  std::ofstream(out + "/summary.json") << j.dump(2) << "\n";
+  WriteRunH5(out + "/run.h5", r, FormatParamsToml(params));
+  for (const auto& w : r.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  std::printf(
+      "triaxial: sigma3 %.0f kPa, %zu particles, peak q %.1f kPa at %.2f%% strain, "
+      "%.2e particle-steps/s on %d threads, %.1f s (+%.1f s packing)\n",
+      a.sigma3_kpa, r.particles, r.peak_deviator / 1e3, 100 * r.axial_strain_at_peak,
+      r.particle_steps_per_s, r.threads, r.wall_time_s, pack_time);
+  std::printf("results: %s/curve.csv, %s/summary.json, %s/run.h5\n", out.c_str(), out.c_str(),
+              out.c_str());
+  return 0;
+}
+
+int CmdBench(SpecimenArgs a, double particles, bool json) {
+  // Pick the scale that gives about the requested number of particles.
+  SpecimenGeometry g;
+  a.scale = std::cbrt(g.ExpectedParticles(0.45) / particles);
+  a.snapshots.clear();
+  a.quiet = a.quiet || json;
+  const ParamsFile params = a.Params();
+  double pack_time = 0;
+  bool cached = false;
+  const TriaxialResult r = RunSpecimen(a, params, &pack_time, &cached);
+  const StageSummary& shear = r.stages.back();
+  const double ps = r.particles * static_cast<double>(shear.steps) / shear.wall_time_s;
+  if (json) {
+    nlohmann::json j = {{"particles", r.particles},
+                        {"contacts_per_particle", r.contacts_per_particle},
+                        {"threads", r.threads},
+                        {"steps", shear.steps},
+                        {"wall_time_s", shear.wall_time_s},
+                        {"particle_steps_per_s", ps},
+                        {"timestep_s", r.timestep},
+                        {"scale", a.scale}};
+    std::printf("%s\n", j.dump().c_str());
+  } else {
+    std::printf(
+        "bench: %zu particles (scale %.3f), %.2f contacts/particle, %d threads: %llu shear "
+        "steps in %.2f s = %.3e particle-steps/s\n",
+        r.particles, a.scale, r.contacts_per_particle, r.threads,
+        static_cast<unsigned long long>(shear.steps), shear.wall_time_s, ps);
+  }
+  return 0;
+}
+
+int CmdEffects(bool json) {
+  if (json) {
+    nlohmann::json list = nlohmann::json::array();
+    for (const auto& e : EffectTable()) {
+      nlohmann::json params = nlohmann::json::array();
+      for (const auto& p : e.parameters)
+        params.push_back({{"name", p.name},
+                          {"unit", p.unit},
+                          {"neutral", p.neutral},
+                          {"lower", p.lower},
+                          {"upper", p.upper},
+                          {"description", p.description}});
+      list.push_back({{"name", e.name}, {"description", e.description}, {"parameters", params}});
+    }
+    std::printf("%s\n", list.dump(2).c_str());
+    return 0;
+  }
+  for (const auto& e : EffectTable()) {
+    std::printf("%s\n  %s\n", e.name.c_str(), e.description.c_str());
+    for (const auto& p : e.parameters)
+      std::printf("  - %s [%s]: neutral %g, bounds [%g, %g]; %s\n", p.name.c_str(),
+                  p.unit.c_str(), p.neutral, p.lower, p.upper, p.description.c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace demcal
+
+int main(int argc, char** argv) {
+  using namespace demcal;
+  CLI::App app{
+      "demcal: DEM triaxial kernel for geogrid-reinforced clay, calibrated against lab tests"};
+  app.require_subcommand(1);
+
+  SpecimenArgs tri;
+  std::string tri_out = "results/triaxial";
+  CLI::App* t = app.add_subcommand("triaxial", "run one consolidated triaxial test");
+  tri.Add(t, true);
+  t->add_option("--out", tri_out, "output folder")->capture_default_str();
+
+  SpecimenArgs bench;
+  bench.strain = 0.02;
+  double particles = 3000;
+  bool bench_json = false;
+  CLI::App* b = app.add_subcommand(
+      "bench", "time the shear phase of a consolidated, bonded specimen (particle-steps/s)");
+  bench.Add(b, false);
+  b->add_option("--particles", particles, "approximate particle count (sets --scale)")
+      ->capture_default_str();
+  b->add_flag("--json", bench_json, "print one JSON object");
+
+  bool effects_json = false;
+  CLI::App* e = app.add_subcommand("effects", "list the optional physics effects");
+  e->add_flag("--json", effects_json, "as JSON");
+
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (t->parsed()) return CmdTriaxial(tri, tri_out);
+    if (b->parsed()) return CmdBench(bench, particles, bench_json);
+    if (e->parsed()) return CmdEffects(effects_json);
+  } catch (const std::exception& ex) {
+    std::fprintf(stderr, "demcal: error: %s\n", ex.what());
+    return 2;
+  }
+  return 0;
+}

@@ -1,0 +1,84 @@
+#include "params_file.h"
+
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <toml++/toml.h>
+
+#include "units.h"
+
+namespace demcal {
+
+namespace {
+void ReadSection(const toml::table& section, const std::string& name,
+                 const std::string& source, MicroParameters* m) {
+  for (const auto& [key, node] : section) {
+    const std::string k(key.str());
+    const ParameterInfo* info = FindMicroParameter(k);
+    if (!info) {
+      std::string known;
+      for (const auto& p : MicroParameterTable()) known += std::string(" ") + p.name;
+      throw std::invalid_argument(source + ": unknown key '" + k + "' in [" + name +
+                                  "]; known keys:" + known);
+    }
+    double v;
+    if (auto d = node.value<double>()) {
+      v = *d;
+    } else if (auto s = node.value<std::string>()) {
+      try {
+        v = ParseQuantity(*s, info->unit);
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(source + ": [" + name + "] " + k + ": " + e.what());
+      }
+    } else {
+      throw std::invalid_argument(source + ": [" + name + "] " + k +
+                                  " must be a number in " + info->unit +
+                                  " or a string with a unit");
+    }
+    m->*(info->field) = v;
+  }
+  std::string err;
+  if (!m->IsValid(&err)) throw std::invalid_argument(source + ": [" + name + "] " + err);
+}
+}  // namespace
+
+ParamsFile ParseParamsToml(const std::string& text, const std::string& source) {
+  toml::table tbl;
+  try {
+    tbl = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream s;
+    s << source << ":" << e.source().begin.line << ": " << e.description();
+    throw std::invalid_argument(s.str());
+  }
+  ParamsFile out;
+  for (const auto& [key, node] : tbl) {
+    const std::string k(key.str());
+    if (k == "clay" && node.is_table()) {
+      ReadSection(*node.as_table(), k, source, &out.clay);
+    } else {
+      throw std::invalid_argument(source + ": unknown section or key '" + k +
+                                  "'; this version reads [clay]");
+    }
+  }
+  return out;
+}
+
+ParamsFile ReadParamsFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::invalid_argument("cannot open params file '" + path + "'");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ParseParamsToml(ss.str(), path);
+}
+
+std::string FormatParamsToml(const ParamsFile& params) {
+  std::ostringstream s;
+  s.precision(17);
+  s << "# demcal micro-parameters, SI units\n[clay]\n";
+  for (const auto& p : MicroParameterTable())
+    s << p.name << " = " << params.clay.*(p.field) << "  # " << p.unit << "\n";
+  return s.str();
+}
+
+}  // namespace demcal

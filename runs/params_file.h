@@ -1,0 +1,22 @@
+// Reads a --params TOML file of micro-parameters: sections [clay] (and later
+// [geogrid]); keys are the MicroParameterTable names; values are SI numbers or
+// strings with units. Unknown sections or keys and out-of-range values are
+// errors that name the file, the key and what to do.
+#pragma once
+#include <string>
+
+#include "kernel/micro_parameters.h"
+
+namespace demcal {
+
+struct ParamsFile {
+  MicroParameters clay;
+};
+
+ParamsFile ReadParamsFile(const std::string& path);
+// Same, from TOML text (source names the origin in messages).
+ParamsFile ParseParamsToml(const std::string& text, const std::string& source);
+// The file that ReadParamsFile reads back to `params`.
+std::string FormatParamsToml(const ParamsFile& params);
+
+}  // namespace demcal

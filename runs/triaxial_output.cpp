@@ -1,0 +1,126 @@
+#include "triaxial_output.h"
+
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <stdexcept>
+
+#include "h5_file.h"
+#include "objectives/curve_metrics.h"
+
+namespace demcal {
+
+void WriteCurveCsv(const std::string& path, const TriaxialResult& r) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) throw std::runtime_error("cannot write " + path);
+  fmt::print(f,
+             "axial_strain,deviator_stress_kPa,volumetric_strain,confining_stress_kPa,"
+             "coordination_number,intact_bonds,broken_bonds,axial_stress_kPa,porosity,"
+             "inertial_number,time_s,step\n");
+  for (const CurvePoint& p : r.curve)
+    fmt::print(f, "{:.8g},{:.8g},{:.8g},{:.8g},{:.6g},{},{},{:.8g},{:.6g},{:.4g},{:.8g},{}\n",
+               p.axial_strain, p.deviator_stress / 1e3, p.volumetric_strain,
+               p.confining_stress / 1e3, p.coordination_number, p.intact_bonds,
+               p.broken_bonds, p.axial_stress / 1e3, p.porosity, p.inertial_number, p.time,
+               p.step);
+  std::fclose(f);
+}
+
+nlohmann::json SummaryJson(const TriaxialResult& r) {
+  std::vector<double> e, q;
+  for (const CurvePoint& p : r.curve) {
+    e.push_back(p.axial_strain);
+    q.push_back(p.deviator_stress);
+  }
+  const CurveMetrics m = ComputeCurveMetrics(e, q);
+  nlohmann::json j;
+  j["peak_deviator_kPa"] = r.peak_deviator / 1e3;
+  j["axial_strain_at_peak"] = r.axial_strain_at_peak;
+  j["e50_MPa"] = m.e50 / 1e6;
+  j["particles"] = r.particles;
+  j["contacts_per_particle"] = r.contacts_per_particle;
+  j["bonds_installed"] = r.bonds_installed;
+  j["bonds_broken"] = r.breaks.size();
+  j["steps"] = r.steps;
+  j["loading_steps"] = r.loading_steps;
+  j["timestep_s"] = r.timestep;
+  j["wall_time_s"] = r.wall_time_s;
+  j["particle_steps_per_s"] = r.particle_steps_per_s;
+  j["threads"] = r.threads;
+  j["max_inertial_number"] = r.max_inertial_number;
+  j["strain_rate_per_s"] = r.strain_rate;
+  j["specimen_height_m"] = r.specimen_height;
+  j["specimen_diameter_m"] = r.specimen_diameter;
+  j["porosity_consolidated"] = r.porosity_consolidated;
+  nlohmann::json stages = nlohmann::json::array();
+  for (const StageSummary& s : r.stages)
+    stages.push_back({{"name", s.name}, {"steps", s.steps}, {"wall_time_s", s.wall_time_s}});
+  j["stages"] = stages;
+  j["warnings"] = r.warnings;
+  return j;
+}
+
+void WriteRunH5(const std::string& path, const TriaxialResult& r, const std::string& params_toml) {
+  H5File f(path, H5File::kCreate);
+  auto col = [&](auto get) {
+    std::vector<double> v;
+    for (const CurvePoint& p : r.curve) v.push_back(get(p));
+    return v;
+  };
+  f.Write("/curve/axial_strain", col([](const CurvePoint& p) { return p.axial_strain; }));
+  f.Write("/curve/deviator_stress_Pa", col([](const CurvePoint& p) { return p.deviator_stress; }));
+  f.Write("/curve/volumetric_strain", col([](const CurvePoint& p) { return p.volumetric_strain; }));
+  f.Write("/curve/confining_stress_Pa", col([](const CurvePoint& p) { return p.confining_stress; }));
+  f.Write("/curve/axial_stress_Pa", col([](const CurvePoint& p) { return p.axial_stress; }));
+  f.Write("/curve/coordination_number",
+          col([](const CurvePoint& p) { return p.coordination_number; }));
+  f.Write("/curve/intact_bonds", col([](const CurvePoint& p) { return double(p.intact_bonds); }));
+  f.Write("/curve/broken_bonds", col([](const CurvePoint& p) { return double(p.broken_bonds); }));
+  f.Write("/curve/porosity", col([](const CurvePoint& p) { return p.porosity; }));
+  f.Write("/curve/inertial_number", col([](const CurvePoint& p) { return p.inertial_number; }));
+  f.Write("/curve/time_s", col([](const CurvePoint& p) { return p.time; }));
+  f.Attribute("/", "params_toml", params_toml);
+  f.Attribute("/", "summary_json", SummaryJson(r).dump());
+  std::vector<uint64_t> bstep;
+  std::vector<uint32_t> bi, bj;
+  std::vector<uint8_t> bmode;
+  std::vector<double> bx, by, bz;
+  for (const BondBreak& b : r.breaks) {
+    bstep.push_back(b.step);
+    bi.push_back(b.tag_i);
+    bj.push_back(b.tag_j);
+    bmode.push_back(static_cast<uint8_t>(b.mode));
+    bx.push_back(b.x);
+    by.push_back(b.y);
+    bz.push_back(b.z);
+  }
+  f.Write("/bond_breaks/step", bstep);
+  f.Write("/bond_breaks/tag_i", bi);
+  f.Write("/bond_breaks/tag_j", bj);
+  f.Write("/bond_breaks/mode", bmode);  // 1 tensile, 2 shear
+  f.Write("/bond_breaks/x", bx);
+  f.Write("/bond_breaks/y", by);
+  f.Write("/bond_breaks/z", bz);
+  for (size_t s = 0; s < r.snapshots.size(); ++s) {
+    const ParticleSnapshot& sn = r.snapshots[s];
+    const std::string g = fmt::format("/snapshots/{:02d}", s);
+    f.Group(g);
+    f.Attribute(g, "axial_strain", sn.axial_strain);
+    f.Write(g + "/particles/tag", sn.tag);
+    f.Write(g + "/particles/x", sn.x);
+    f.Write(g + "/particles/y", sn.y);
+    f.Write(g + "/particles/z", sn.z);
+    f.Write(g + "/particles/radius", sn.radius);
+    f.Write(g + "/particles/vx", sn.vx);
+    f.Write(g + "/particles/vy", sn.vy);
+    f.Write(g + "/particles/vz", sn.vz);
+    f.Write(g + "/particles/group", sn.group);
+    f.Write(g + "/contacts/tag_i", sn.tag_i);
+    f.Write(g + "/contacts/tag_j", sn.tag_j);
+    f.Write(g + "/contacts/normal_force_N", sn.fn);
+    f.Write(g + "/contacts/shear_force_N", sn.fs);
+    f.Write(g + "/contacts/bonded", sn.bonded);
+  }
+}
+
+}  // namespace demcal

@@ -1,0 +1,15 @@
+// Writes a triaxial run's results: curve.csv, summary.json, run.h5.
+#pragma once
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "kernel/triaxial_test.h"
+
+namespace demcal {
+
+void WriteCurveCsv(const std::string& path, const TriaxialResult& r);
+nlohmann::json SummaryJson(const TriaxialResult& r);
+void WriteRunH5(const std::string& path, const TriaxialResult& r, const std::string& params_toml);
+
+}  // namespace demcal
