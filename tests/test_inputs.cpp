@@ -1,0 +1,97 @@
+// Bad input gets a clear error that names the problem.
+#include <catch2/catch.hpp>
+
+#include "kernel/effects/effect.h"
+#include "kernel/specimen.h"
+#include "kernel/triaxial_test.h"
+#include "runs/effect_spec.h"
+#include "runs/params_file.h"
+#include "runs/units.h"
+#include "test_helpers.h"
+
+using namespace demcal;
+using Catch::Matchers::Contains;
+
+TEST_CASE("units: numbers are SI, strings convert, wrong kinds are refused", "[inputs]") {
+  CHECK(ParseQuantity("4.4 MPa", "Pa") == Approx(4.4e6));
+  CHECK(ParseQuantity("33kPa", "Pa") == Approx(33e3));
+  CHECK(ParseQuantity("2.65 g/cm^3", "kg/m^3") == Approx(2650));
+  CHECK(ParseQuantity("0.3", "-") == Approx(0.3));
+  CHECK_THROWS_WITH(ParseQuantity("4.4 mm", "Pa"), Contains("not a unit of Pa"));
+  CHECK_THROWS_WITH(ParseQuantity("soft", "Pa"), Contains("not a number"));
+}
+
+TEST_CASE("params TOML: values, unknown keys and sections, bad values", "[inputs]") {
+  const ParamsFile p = ParseParamsToml(
+      "[clay]\nfriction = 0.25\neffective_modulus = \"5 MPa\"\nbond_cohesion = 2e4\n", "t.toml");
+  CHECK(p.clay.friction == 0.25);
+  CHECK(p.clay.effective_modulus == Approx(5e6));
+  CHECK(p.clay.bond_cohesion == 2e4);
+  CHECK(p.clay.bond_tensile_strength == 15e3);  // default kept
+  CHECK_THROWS_WITH(ParseParamsToml("[clay]\nfrction = 0.3\n", "t.toml"),
+                    Contains("unknown key 'frction'"));
+  CHECK_THROWS_WITH(ParseParamsToml("[sand]\nfriction = 0.3\n", "t.toml"),
+                    Contains("unknown section"));
+  CHECK_THROWS_WITH(ParseParamsToml("[clay]\neffective_modulus = -4.4e6\n", "t.toml"),
+                    Contains("effective_modulus"));
+  CHECK_THROWS_WITH(ParseParamsToml("[clay]\nporosity = 1.2\n", "t.toml"),
+                    Contains("porosity"));
+  CHECK_THROWS_WITH(ParseParamsToml("[clay]\nbond_cohesion = \"15 m\"\n", "t.toml"),
+                    Contains("not a unit of Pa"));
+  CHECK_THROWS_WITH(ParseParamsToml("[clay\n", "t.toml"), Contains("t.toml:1"));
+  // Round trip.
+  const ParamsFile back = ParseParamsToml(FormatParamsToml(p), "round.toml");
+  CHECK(back.clay.effective_modulus == p.clay.effective_modulus);
+}
+
+TEST_CASE("effects: unknown names, parameters and out-of-bounds values", "[inputs][effects]") {
+  PhysicsModel m = SingleMaterialModel(MicroParameters{});
+  CHECK_THROWS_WITH(ApplyEffects({ParseEffectSpec("rolling:friction=0.1")}, m),
+                    Contains("unknown effect 'rolling'"));
+  CHECK_THROWS_WITH(ApplyEffects({ParseEffectSpec("rolling_resistance:mu=0.1")}, m),
+                    Contains("no parameter 'mu'"));
+  CHECK_THROWS_WITH(ApplyEffects({ParseEffectSpec("platen_friction:friction=-1")}, m),
+                    Contains("outside"));
+  ApplyEffects({ParseEffectSpec("rolling_resistance:friction=0.2")}, m);
+  CHECK(m.pair[0][0].rolling_friction == 0.2);
+  CHECK(m.RollingEnabled());
+  // Every effect is off at its neutral values.
+  for (const auto& e : EffectTable())
+    for (const auto& p : e.parameters) {
+      CHECK(p.neutral >= p.lower);
+      CHECK(p.neutral <= p.upper);
+      CHECK_FALSE(p.unit.empty());
+    }
+}
+
+TEST_CASE("a time step above the critical one is refused as unstable", "[inputs]") {
+  using namespace demcal::testing;
+  PhysicsModel model = SingleMaterialModel(Material(1e6));
+  DemSystem s = TwoSpheres(1e-3, 1e-3, 2e-3, model, true, 1.0);
+  CHECK_THROWS_WITH(s.Step(), Contains("unstable"));
+}
+
+TEST_CASE("a blow-up mid-run stops with a message", "[inputs]") {
+  using namespace demcal::testing;
+  PhysicsModel model = SingleMaterialModel(Material(1e6));
+  DemSystem s = TwoSpheres(1e-3, 1e-3, 2.5e-3, model, true);
+  s.Step();
+  s.particles().vx[0] = 1e4;  // a numerical explosion
+  CHECK_THROWS_AS(s.Step(), SimulationError);
+}
+
+TEST_CASE("options validation names the bad field", "[inputs]") {
+  std::string err;
+  TriaxialOptions o;
+  o.axial_strain = 15;  // percent instead of a fraction
+  CHECK_FALSE(o.IsValid(&err));
+  CHECK_THAT(err, Contains("fraction"));
+  PackingOptions p;
+  p.geometry.scale = 40;
+  CHECK_FALSE(p.IsValid(&err));
+  CHECK_THAT(err, Contains("scale"));
+  MicroParameters m;
+  m.bond_effective_modulus = -1;
+  CHECK_FALSE(m.IsValid(&err));
+  CHECK_THAT(err, Contains("bond_effective_modulus"));
+}

@@ -1,0 +1,138 @@
+// Parallel-bond beam stiffness and failure against the linearpbond formulas.
+#include <catch2/catch.hpp>
+
+#include "kernel/parallel_bond.h"
+#include "test_helpers.h"
+
+using namespace demcal;
+using namespace demcal::testing;
+
+namespace {
+constexpr double kR = 1e-3, kGap = 1e-9, kDt = 1e-6;
+
+struct BondedPair {
+  DemSystem sys;
+  size_t i, j;
+  double knb, ksb;
+  BondGeometry g;
+};
+
+BondedPair MakeBondedPair(double bond_modulus, double tensile, double cohesion) {
+  MicroParameters m = Material(1e6, 0.5);
+  m.bond_effective_modulus = bond_modulus;
+  m.bond_tensile_strength = tensile;
+  m.bond_cohesion = cohesion;
+  m.bond_stiffness_ratio = 2.0;
+  DemSystem s = TwoSpheres(kR, kR, 2 * kR + kGap, SingleMaterialModel(m), false, kDt);
+  REQUIRE(s.InstallBonds(0.01) == 1);
+  const double knb = bond_modulus / (2 * kR);
+  BondedPair b{std::move(s), 0, 0, knb, knb / 2.0, MakeBondGeometry(kR, kR, 1.0)};
+  b.i = IndexOf(b.sys, 0);
+  b.j = IndexOf(b.sys, 1);
+  return b;
+}
+}  // namespace
+
+TEST_CASE("bond geometry: R = lambda min R, A = pi R^2, I = pi R^4/4, J = 2I", "[bond]") {
+  const BondGeometry g = MakeBondGeometry(2e-3, 1e-3, 0.5);
+  CHECK(g.radius == Approx(0.5e-3));
+  CHECK(g.area == Approx(M_PI * 0.25e-6));
+  CHECK(g.inertia == Approx(M_PI * std::pow(0.5e-3, 4) / 4));
+  CHECK(g.polar == Approx(2 * g.inertia));
+  CHECK(BondNormalStiffness(2e-3, 1e-3, 3e6) == Approx(1e9));
+}
+
+TEST_CASE("bond in tension: F = kn_bar A delta", "[bond]") {
+  BondedPair b = MakeBondedPair(1e6, 1e12, 1e12);
+  const double v = 1e-3;
+  b.sys.particles().vx[b.j] = v;
+  for (int k = 0; k < 10; ++k) b.sys.Step();
+  const double delta = 10 * v * kDt;
+  CHECK(b.sys.particles().fx[b.j] == Approx(-b.knb * b.g.area * delta).epsilon(1e-9));
+  CHECK(b.sys.particles().fx[b.i] == Approx(b.knb * b.g.area * delta).epsilon(1e-9));
+}
+
+TEST_CASE("bond in shear: F = ks_bar A delta_s", "[bond]") {
+  BondedPair b = MakeBondedPair(1e6, 1e12, 1e12);
+  const double v = 1e-3;
+  b.sys.particles().vy[b.j] = v;
+  for (int k = 0; k < 10; ++k) b.sys.Step();
+  const double ds = 10 * v * kDt;
+  CHECK(b.sys.particles().fy[b.j] == Approx(-b.ksb * b.g.area * ds).epsilon(1e-6));
+}
+
+TEST_CASE("bond in bending: M = kn_bar I theta; in twist: M = ks_bar J theta", "[bond]") {
+  const double w = 0.5;
+  {
+    BondedPair b = MakeBondedPair(1e6, 1e12, 1e12);
+    b.sys.particles().wz[b.i] = -w;  // counter-rotation: pure relative bending
+    b.sys.particles().wz[b.j] = w;
+    for (int k = 0; k < 10; ++k) b.sys.Step();
+    const double theta = 2 * w * 10 * kDt;
+    CHECK(b.sys.particles().tz[b.j] == Approx(-b.knb * b.g.inertia * theta).epsilon(1e-6));
+    CHECK(b.sys.particles().tz[b.i] == Approx(b.knb * b.g.inertia * theta).epsilon(1e-6));
+  }
+  {
+    BondedPair b = MakeBondedPair(1e6, 1e12, 1e12);
+    b.sys.particles().wx[b.i] = -w;
+    b.sys.particles().wx[b.j] = w;
+    for (int k = 0; k < 10; ++k) b.sys.Step();
+    const double theta = 2 * w * 10 * kDt;
+    CHECK(b.sys.particles().tx[b.j] == Approx(-b.ksb * b.g.polar * theta).epsilon(1e-9));
+  }
+}
+
+TEST_CASE("bond breaks in tension at sigma_c and the pair reverts to linear", "[bond]") {
+  const double e = 1e6, sc = 2e4;
+  BondedPair b = MakeBondedPair(e, sc, 1e12);
+  const double v = 1e-3;
+  b.sys.particles().vx[b.j] = v;
+  // Opening at failure: sigma_c / kn_bar.
+  const double delta_f = sc / b.knb;
+  const int expected = static_cast<int>(std::ceil(delta_f / (v * kDt)));
+  int broke_at = -1;
+  for (int k = 1; k <= 2 * expected && broke_at < 0; ++k) {
+    b.sys.Step();
+    if (!b.sys.bond_breaks().empty()) broke_at = k;
+  }
+  REQUIRE(broke_at > 0);
+  CHECK(std::abs(broke_at - expected) <= 1);
+  CHECK(b.sys.bond_breaks()[0].mode == BondFailure::kTensile);
+  CHECK(b.sys.particles().fx[b.j] == 0.0);
+  CHECK(b.sys.CountContacts().bonded == 0);
+}
+
+TEST_CASE("bond breaks in shear at c_bar - sigma tan(phi)", "[bond]") {
+  // Small failure displacement, so the pair's rotation stays negligible.
+  const double e = 1e6, c = 1e3;
+  BondedPair b = MakeBondedPair(e, 1e12, c);
+  const double v = 1e-3;
+  b.sys.particles().vy[b.j] = v;
+  const double ds_f = c / b.ksb;  // |Fs|/A = ks_bar ds
+  const int expected = static_cast<int>(std::ceil(ds_f / (v * kDt)));
+  int broke_at = -1;
+  for (int k = 1; k <= 2 * expected && broke_at < 0; ++k) {
+    b.sys.Step();
+    if (!b.sys.bond_breaks().empty()) broke_at = k;
+  }
+  REQUIRE(broke_at > 0);
+  CHECK(std::abs(broke_at - expected) <= 1);
+  CHECK(b.sys.bond_breaks()[0].mode == BondFailure::kShear);
+}
+
+TEST_CASE("CheckBond uses the moment terms and the friction angle", "[bond]") {
+  const BondGeometry g = MakeBondGeometry(1e-3, 1e-3, 1.0);
+  BondStrength s{100.0, 100.0, std::tan(30 * M_PI / 180), 1.0};
+  BondLoads l;
+  l.mb = Vec3{0, 0, 60.0 * g.inertia / g.radius};  // bending stress 60 Pa
+  l.fn = 30.0 * g.area;                            // tension 30 Pa
+  CHECK(CheckBond(l, g, s) == BondFailure::kNone);
+  l.fn = 41.0 * g.area;  // 101 Pa > 100
+  CHECK(CheckBond(l, g, s) == BondFailure::kTensile);
+  BondLoads t;
+  t.fn = -100.0 * g.area;  // compression raises the shear strength to 100 + 57.7
+  t.fs = Vec3{0, 150.0 * g.area, 0};
+  CHECK(CheckBond(t, g, s) == BondFailure::kNone);
+  t.fs = Vec3{0, 160.0 * g.area, 0};
+  CHECK(CheckBond(t, g, s) == BondFailure::kShear);
+}
