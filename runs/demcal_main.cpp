@@ -163,8 +163,10 @@ int CmdTriaxial(const SpecimenArgs& a, const std::string& out) {
 
 int CmdBench(SpecimenArgs a, double particles, bool json) {
   // Pick the scale that gives about the requested number of particles.
-  SpecimenGeometry g;
-  a.scale = std::cbrt(g.ExpectedParticles(0.45) / particles);
+  if (particles > 0) {
+    SpecimenGeometry g;
+    a.scale = std::cbrt(g.ExpectedParticles(0.45) / particles);
+  }
   a.snapshots.clear();
   a.quiet = a.quiet || json;
   const ParamsFile params = a.Params();
@@ -236,12 +238,12 @@ int main(int argc, char** argv) {
 
   SpecimenArgs bench;
   bench.strain = 0.02;
-  double particles = 3000;
+  double particles = 0;
   bool bench_json = false;
   CLI::App* b = app.add_subcommand(
       "bench", "time the shear phase of a consolidated, bonded specimen (particle-steps/s)");
   bench.Add(b, false);
-  b->add_option("--particles", particles, "approximate particle count (sets --scale)")
+  b->add_option("--particles", particles, "approximate particle count (overrides --scale); 0 = use --scale")
       ->capture_default_str();
   b->add_flag("--json", bench_json, "print one JSON object");
 

@@ -5,6 +5,7 @@ add_executable(demcal_tests
   test_neighbor_list.cpp
   test_servo_and_triaxial.cpp
   test_inputs.cpp
+  test_triaxial_regression.cpp
 )
 target_link_libraries(demcal_tests PRIVATE demcal_runs Catch2::Catch2)
 include(Catch)
