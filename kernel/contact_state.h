@@ -13,9 +13,14 @@ struct ContactState {
   Vec3 fs;           // linear shear force on the first particle [N]
   Vec3 mr;           // rolling-resistance moment on the first particle [N m]
   BondLoads bond;    // parallel-bond loads (meaningful when bonded)
-  uint8_t bonded = 0;
-  uint8_t touching = 0;  // linear contact active (overlap > 0)
-  uint8_t sliding = 0;
+};
+
+// Per-pair status bits, kept in their own compact array so the contact loop
+// reads one byte, not a whole ContactState, for the many pairs not in contact.
+enum PairFlag : uint8_t {
+  kTouching = 1,  // linear contact active (overlap > 0)
+  kBonded = 2,    // intact parallel bond
+  kSliding = 4,   // linear contact at the Coulomb limit
 };
 
 // One logged bond failure.

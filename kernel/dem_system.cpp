@@ -103,8 +103,8 @@ void DemSystem::ComputeTimestep() {
     const double ri = p_.radius[i], rj = p_.radius[j];
     const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
     const double gap = std::sqrt(dx * dx + dy * dy + dz * dz) - ri - rj;
-    const ContactState& st = nl.state[k];
-    if (gap > skin_ && !st.bonded) continue;
+    const bool bonded = nl.flags[k] & kBonded;
+    if (gap > skin_ && !bonded) continue;
     const PairParams& pp = model_.pair[p_.group[i]][p_.group[j]];
     const double kn = LinearNormalStiffness(ri, rj, pp.modulus);
     const double ks = kn * pp.inv_stiffness_ratio;
@@ -113,7 +113,7 @@ void DemSystem::ComputeTimestep() {
       const double rr = RollingRadius(ri, rj);
       kbend += ks * rr * rr;
     }
-    if (st.bonded || pp.bond_modulus > 0) {
+    if (bonded || pp.bond_modulus > 0) {
       const BondGeometry g = MakeBondGeometry(ri, rj, pp.bond_radius_multiplier);
       const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
       const double ksb = knb * pp.bond_inv_stiffness_ratio;
@@ -162,104 +162,124 @@ void DemSystem::ComputeTimestep() {
 
 template <bool kRolling>
 void DemSystem::ComputePairForces() {
-  const size_t np = nl_.pairs();
+  const size_t n = p_.size();
   const double dt = dt_;
-  const uint32_t* row_of = nl_.row_of.data();
+  const uint32_t* row_start = nl_.row_start.data();
   const uint32_t* col = nl_.col.data();
-  ContactState* state = const_cast<ContactState*>(nl_.state.data());
+  ContactState* state = nl_.state.data();
+  uint8_t* flags = nl_.flags.data();
   const double *X = p_.x.data(), *Y = p_.y.data(), *Z = p_.z.data();
   const double *VX = p_.vx.data(), *VY = p_.vy.data(), *VZ = p_.vz.data();
   const double *WX = p_.wx.data(), *WY = p_.wy.data(), *WZ = p_.wz.data();
   const double* R = p_.radius.data();
   const uint8_t* G = p_.group.data();
+  double *FX = p_.fx.data(), *FY = p_.fy.data(), *FZ = p_.fz.data();
+  double *TX = p_.tx.data(), *TY = p_.ty.data(), *TZ = p_.tz.data();
   PairForceOut* out = pf_.data();
   uint8_t* act = active_.data();
   std::atomic<uint32_t> nbreak{0};
   uint32_t* bpair = break_pair_.data();
   uint8_t* bmode = break_mode_.data();
 
-#pragma omp parallel for schedule(static) num_threads(opt_.threads)
-  for (size_t k = 0; k < np; ++k) {
-    const uint32_t i = row_of[k], j = col[k];
-    ContactState& st = state[k];
-    const double ri = R[i], rj = R[j];
-    const Vec3 d{X[j] - X[i], Y[j] - Y[i], Z[j] - Z[i]};
-    const double d2 = Dot(d, d);
-    const double rsum = ri + rj;
-    if (!st.bonded && d2 >= rsum * rsum) {
-      if (st.touching) st = ContactState{};
-      act[k] = 0;
-      continue;
-    }
-    const double dist = std::sqrt(d2);
-    const Vec3 n = (1.0 / dist) * d;
-    const double overlap = rsum - dist;
-    // Contact point in the middle of the overlap (or of the gap).
-    const Vec3 arm_i = (ri - 0.5 * overlap) * n;
-    const Vec3 arm_j = arm_i - d;
-    const Vec3 wi{WX[i], WY[i], WZ[i]}, wj{WX[j], WY[j], WZ[j]};
-    const Vec3 vrel = (Vec3{VX[j], VY[j], VZ[j]} + Cross(wj, arm_j)) -
-                      (Vec3{VX[i], VY[i], VZ[i]} + Cross(wi, arm_i));
-    const double vn = Dot(vrel, n);
-    const Vec3 vt = vrel - vn * n;
-    const PairParams& pp = model_.pair[G[i]][G[j]];
-    Vec3 f, m;  // force and extra moment on i
-    if (overlap > 0) {
-      if (!st.touching) {
+  // Rows are owned by one thread: the first particle's force is summed in
+  // registers in row order; the second's is left in `out` for the gather.
+#pragma omp parallel for schedule(static, 64) num_threads(opt_.threads)
+  for (size_t i = 0; i < n; ++i) {
+    const double xi = X[i], yi = Y[i], zi = Z[i], ri = R[i];
+    const Vec3 vi{VX[i], VY[i], VZ[i]}, wi{WX[i], WY[i], WZ[i]};
+    Vec3 fsum, tsum;
+    for (uint32_t k = row_start[i]; k < row_start[i + 1]; ++k) {
+      const uint32_t j = col[k];
+      const double rj = R[j];
+      const Vec3 d{X[j] - xi, Y[j] - yi, Z[j] - zi};
+      const double d2 = Dot(d, d);
+      const double rsum = ri + rj;
+      uint8_t fl = flags[k];
+      if (!(fl & kBonded) && d2 >= rsum * rsum) {
+        if (fl & kTouching) {
+          state[k] = ContactState{};
+          flags[k] = 0;
+        }
+        act[k] = 0;
+        continue;
+      }
+      ContactState& st = state[k];
+      const double dist = std::sqrt(d2);
+      const Vec3 nrm = (1.0 / dist) * d;
+      const double overlap = rsum - dist;
+      // Contact point in the middle of the overlap (or of the gap).
+      const Vec3 arm_i = (ri - 0.5 * overlap) * nrm;
+      const Vec3 arm_j = arm_i - d;
+      const Vec3 wj{WX[j], WY[j], WZ[j]};
+      const Vec3 vrel = (Vec3{VX[j], VY[j], VZ[j]} + Cross(wj, arm_j)) - (vi + Cross(wi, arm_i));
+      const double vn = Dot(vrel, nrm);
+      const Vec3 vt = vrel - vn * nrm;
+      const PairParams& pp = model_.pair[G[i]][G[j]];
+      Vec3 f, m;  // force and extra moment on i
+      if (overlap > 0) {
+        if (!(fl & kTouching)) {
+          st.fs = Vec3{};
+          st.mr = Vec3{};
+          fl |= kTouching;
+        }
+        const double kn = LinearNormalStiffness(ri, rj, pp.modulus);
+        const double ks = kn * pp.inv_stiffness_ratio;
+        st.fs = RotateIntoPlane(st.fs, nrm);
+        bool sliding;
+        const double fn =
+            EvaluateLinearContact(overlap, dt * vt, kn, ks, pp.friction, st.fs, &sliding);
+        fl = sliding ? (fl | kSliding) : (fl & ~kSliding);
+        f = st.fs - fn * nrm;
+        if constexpr (kRolling) {
+          if (pp.rolling_friction > 0) {
+            const Vec3 wrel = wj - wi;
+            const Vec3 wb = wrel - Dot(wrel, nrm) * nrm;
+            const double rr = RollingRadius(ri, rj);
+            st.mr = RotateIntoPlane(st.mr, nrm);
+            UpdateRollingMoment(st.mr, dt * wb, ks * rr * rr, pp.rolling_friction * rr * fn);
+            m += st.mr;
+          }
+        }
+      } else if (fl & kTouching) {
         st.fs = Vec3{};
         st.mr = Vec3{};
-        st.touching = 1;
+        fl &= ~(kTouching | kSliding);
       }
-      const double kn = LinearNormalStiffness(ri, rj, pp.modulus);
-      const double ks = kn * pp.inv_stiffness_ratio;
-      st.fs = RotateIntoPlane(st.fs, n);
-      bool sliding;
-      const double fn = EvaluateLinearContact(overlap, dt * vt, kn, ks, pp.friction,
-                                              st.fs, &sliding);
-      st.sliding = sliding;
-      f = st.fs - fn * n;
-      if constexpr (kRolling) {
-        if (pp.rolling_friction > 0) {
-          const Vec3 wrel = wj - wi;
-          const Vec3 wb = wrel - Dot(wrel, n) * n;
-          const double rr = RollingRadius(ri, rj);
-          st.mr = RotateIntoPlane(st.mr, n);
-          UpdateRollingMoment(st.mr, dt * wb, ks * rr * rr, pp.rolling_friction * rr * fn);
-          m += st.mr;
+      if (fl & kBonded) {
+        const BondGeometry g = MakeBondGeometry(ri, rj, pp.bond_radius_multiplier);
+        const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
+        const Vec3 wrel = wj - wi;
+        const double wn = Dot(wrel, nrm);
+        BondLoads& b = st.bond;
+        b.fs = RotateIntoPlane(b.fs, nrm);
+        b.mb = RotateIntoPlane(b.mb, nrm);
+        IncrementBond(b, g, knb, knb * pp.bond_inv_stiffness_ratio, dt * vn, dt * vt, dt * wn,
+                      dt * (wrel - wn * nrm));
+        const BondFailure fail = CheckBond(b, g, pp.strength);
+        if (fail != BondFailure::kNone) {
+          const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
+          bpair[slot] = k;
+          bmode[slot] = static_cast<uint8_t>(fail);
+          fl &= ~kBonded;
+          b = BondLoads{};
+        } else {
+          f += b.fn * nrm + b.fs;
+          m += b.mt * nrm + b.mb;
         }
       }
-    } else if (st.touching) {
-      st.fs = Vec3{};
-      st.mr = Vec3{};
-      st.touching = 0;
-      st.sliding = 0;
+      if (fl != flags[k]) flags[k] = fl;
+      act[k] = 1;
+      fsum += f;
+      tsum += Cross(arm_i, f) + m;
+      out[k].f = f;
+      out[k].tj = Cross(arm_j, -f) - m;
     }
-    if (st.bonded) {
-      const BondGeometry g = MakeBondGeometry(ri, rj, pp.bond_radius_multiplier);
-      const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
-      const Vec3 wrel = wj - wi;
-      const double wn = Dot(wrel, n);
-      BondLoads& b = st.bond;
-      b.fs = RotateIntoPlane(b.fs, n);
-      b.mb = RotateIntoPlane(b.mb, n);
-      IncrementBond(b, g, knb, knb * pp.bond_inv_stiffness_ratio, dt * vn, dt * vt,
-                    dt * wn, dt * (wrel - wn * n));
-      const BondFailure fail = CheckBond(b, g, pp.strength);
-      if (fail != BondFailure::kNone) {
-        const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
-        bpair[slot] = static_cast<uint32_t>(k);
-        bmode[slot] = static_cast<uint8_t>(fail);
-        st.bonded = 0;
-        st.bond = BondLoads{};
-      } else {
-        f += b.fn * n + b.fs;
-        m += b.mt * n + b.mb;
-      }
-    }
-    act[k] = 1;
-    out[k].f = f;
-    out[k].ti = Cross(arm_i, f) + m;
-    out[k].tj = Cross(arm_j, -f) - m;
+    FX[i] = fsum.x;
+    FY[i] = fsum.y;
+    FZ[i] = fsum.z;
+    TX[i] = tsum.x;
+    TY[i] = tsum.y;
+    TZ[i] = tsum.z;
   }
 
   const uint32_t nb = nbreak.load();
@@ -269,7 +289,7 @@ void DemSystem::ComputePairForces() {
     for (uint32_t b = 0; b < nb; ++b) found[b] = {bpair[b], bmode[b]};
     std::sort(found.begin(), found.end());
     for (const auto& [k, mode] : found) {
-      const uint32_t i = row_of[k], j = col[k];
+      const uint32_t i = nl_.row_of[k], j = col[k];
       BondBreak br;
       br.step = step_;
       br.tag_i = p_.tag[i];
@@ -301,12 +321,8 @@ void DemSystem::IntegrateParticles() {
     ChunkSums cs;
     const size_t end = std::min(n, (c + 1) * kChunk);
     for (size_t i = c * kChunk; i < end; ++i) {
-      Vec3 F, T;
-      for (uint32_t k = nl.row_start[i]; k < nl.row_start[i + 1]; ++k)
-        if (active_[k]) {
-          F += pf_[k].f;
-          T += pf_[k].ti;
-        }
+      // Row sums were left in f/t by the pair loop; add the transposed part.
+      Vec3 F{p_.fx[i], p_.fy[i], p_.fz[i]}, T{p_.tx[i], p_.ty[i], p_.tz[i]};
       for (uint32_t t = nl.trow_start[i]; t < nl.trow_start[i + 1]; ++t) {
         const uint32_t k = nl.tpair[t];
         if (active_[k]) {
@@ -441,11 +457,11 @@ size_t DemSystem::InstallBonds(double gap_ratio, Group a, Group b) {
                        (p_.group[i] == static_cast<uint8_t>(b) &&
                         p_.group[j] == static_cast<uint8_t>(a));
     ContactState& st = nl_.state[k];
-    if (!match || st.bonded) continue;
+    if (!match || (nl_.flags[k] & kBonded)) continue;
     const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
     const double gap = std::sqrt(dx * dx + dy * dy + dz * dz) - p_.radius[i] - p_.radius[j];
     if (gap <= gap_ratio * std::min(p_.radius[i], p_.radius[j])) {
-      st.bonded = 1;
+      nl_.flags[k] |= kBonded;
       st.bond = BondLoads{};  // installed stress-free
       ++added;
     }
@@ -459,16 +475,16 @@ ContactCounts DemSystem::CountContacts() const {
   ContactCounts c;
   double fsum = 0;
   for (size_t k = 0; k < nl_.pairs(); ++k) {
-    const ContactState& st = nl_.state[k];
-    if (st.touching) {
+    const uint8_t fl = nl_.flags[k];
+    if (fl & kTouching) {
       ++c.touching;
       double fn, fs;
       PairForce(k, &fn, &fs);
       fsum += fn;
-      if (st.sliding) ++c.sliding;
+      if (fl & kSliding) ++c.sliding;
     }
-    if (st.bonded) ++c.bonded;
-    if (st.touching || st.bonded) {
+    if (fl & kBonded) ++c.bonded;
+    if (fl & (kTouching | kBonded)) {
       ++c.active;
       if (p_.group[nl_.row_of[k]] == 0 && p_.group[nl_.col[k]] == 0) ++c.soil_active;
     }
@@ -480,16 +496,17 @@ ContactCounts DemSystem::CountContacts() const {
 void DemSystem::PairForce(size_t k, double* fn, double* fs) const {
   const uint32_t i = nl_.row_of[k], j = nl_.col[k];
   const ContactState& st = nl_.state[k];
+  const uint8_t fl = nl_.flags[k];
   const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
   const double ov = p_.radius[i] + p_.radius[j] - std::sqrt(dx * dx + dy * dy + dz * dz);
   const PairParams& pp = model_.pair[p_.group[i]][p_.group[j]];
   *fn = 0;
   *fs = 0;
-  if (st.touching && ov > 0) {
+  if ((fl & kTouching) && ov > 0) {
     *fn = LinearNormalStiffness(p_.radius[i], p_.radius[j], pp.modulus) * ov;
     *fs = Norm(st.fs);
   }
-  if (st.bonded) {
+  if (fl & kBonded) {
     *fn -= st.bond.fn;  // bond tension counts against compression
     *fs = Norm(st.fs + st.bond.fs);
   }
@@ -522,6 +539,7 @@ double DemSystem::StrainEnergy() const {
   for (size_t k = 0; k < nl_.pairs(); ++k) {
     const uint32_t i = nl_.row_of[k], j = nl_.col[k];
     const ContactState& st = nl_.state[k];
+    const uint8_t fl = nl_.flags[k];
     const double ri = p_.radius[i], rj = p_.radius[j];
     const PairParams& pp = model_.pair[p_.group[i]][p_.group[j]];
     const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
@@ -529,9 +547,9 @@ double DemSystem::StrainEnergy() const {
     const double kn = LinearNormalStiffness(ri, rj, pp.modulus);
     if (ov > 0) {
       e += 0.5 * kn * ov * ov;
-      if (st.touching) e += 0.5 * Dot(st.fs, st.fs) / (kn * pp.inv_stiffness_ratio);
+      if (fl & kTouching) e += 0.5 * Dot(st.fs, st.fs) / (kn * pp.inv_stiffness_ratio);
     }
-    if (st.bonded) {
+    if (fl & kBonded) {
       const BondGeometry g = MakeBondGeometry(ri, rj, pp.bond_radius_multiplier);
       const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
       const double ksb = knb * pp.bond_inv_stiffness_ratio;

@@ -98,8 +98,7 @@ class DemSystem {
   void IntegrateParticles();
 
   struct PairForceOut {
-    Vec3 f;   // on the first particle
-    Vec3 ti;  // torque on the first particle
+    Vec3 f;   // on the first particle (the second gets -f)
     Vec3 tj;  // torque on the second particle
   };
   struct ChunkSums {

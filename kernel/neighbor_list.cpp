@@ -88,17 +88,20 @@ void NeighborList::SortParticlesByCell(ParticleData& p, double skin) {
   std::sort(keys_.begin(), keys_.end());
   old_state_.resize(np);
   old_col_.resize(np);
+  old_flags_.resize(np);
   std::fill(row_start.begin(), row_start.end(), 0);
   row_start.resize(n + 1, 0);
   for (size_t k = 0; k < np; ++k) {
     const uint32_t a = static_cast<uint32_t>(keys_[k].first >> 32);
     old_col_[k] = static_cast<uint32_t>(keys_[k].first & 0xffffffffu);
     old_state_[k] = state[keys_[k].second];
+    old_flags_[k] = flags[keys_[k].second];
     ++row_start[a + 1];
   }
   for (size_t i = 0; i < n; ++i) row_start[i + 1] += row_start[i];
   col.swap(old_col_);
   state.swap(old_state_);
+  flags.swap(old_flags_);
 }
 
 void NeighborList::Build(ParticleData& p, double skin) {
@@ -109,13 +112,16 @@ void NeighborList::Build(ParticleData& p, double skin) {
     row_start.assign(n + 1, 0);
     col.clear();
     state.clear();
+    flags.clear();
   }
   old_row_start_.swap(row_start);
   old_col_.swap(col);
   old_state_.swap(state);
+  old_flags_.swap(flags);
   row_start.resize(n + 1);
   col.clear();
   state.clear();
+  flags.clear();
   row_of.clear();
 
   const int nx = dims_[0], ny = dims_[1], nz = dims_[2];
@@ -147,7 +153,7 @@ void NeighborList::Build(ParticleData& p, double skin) {
     }
     // Bonded partners stay listed even when they drifted beyond the skin.
     for (uint32_t k = old_row_start_[i]; k < old_row_start_[i + 1]; ++k)
-      if (old_state_[k].bonded) row_buf_.push_back(old_col_[k]);
+      if (old_flags_[k] & kBonded) row_buf_.push_back(old_col_[k]);
     std::sort(row_buf_.begin(), row_buf_.end());
     row_buf_.erase(std::unique(row_buf_.begin(), row_buf_.end()), row_buf_.end());
     // Merge with the old row (both sorted by j) to carry history over.
@@ -157,7 +163,9 @@ void NeighborList::Build(ParticleData& p, double skin) {
       while (k < kend && old_col_[k] < j) ++k;
       col.push_back(j);
       row_of.push_back(static_cast<uint32_t>(i));
-      state.push_back(k < kend && old_col_[k] == j ? old_state_[k] : ContactState{});
+      const bool known = k < kend && old_col_[k] == j;
+      state.push_back(known ? old_state_[k] : ContactState{});
+      flags.push_back(known ? old_flags_[k] : 0);
     }
     row_start[i + 1] = static_cast<uint32_t>(col.size());
   }

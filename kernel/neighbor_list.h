@@ -18,6 +18,7 @@ class NeighborList {
   std::vector<uint32_t> col;        // partner j of each pair
   std::vector<uint32_t> row_of;     // i of each pair
   std::vector<ContactState> state;  // history of each pair
+  std::vector<uint8_t> flags;       // PairFlag bits of each pair
   // Transposed: pairs in which a particle is the second member.
   std::vector<uint32_t> trow_start;  // size N+1
   std::vector<uint32_t> tpair;       // pair indices, ascending
@@ -46,6 +47,7 @@ class NeighborList {
   // Previous list, kept to transfer history without reallocating.
   std::vector<uint32_t> old_row_start_, old_col_;
   std::vector<ContactState> old_state_;
+  std::vector<uint8_t> old_flags_;
   std::vector<uint32_t> row_buf_;
   std::vector<ContactState> row_state_buf_;
   // Scratch for reordering.

@@ -61,15 +61,20 @@ struct BondStrength {
 
 // sigma_max = Fn/A + beta |Mb| R/I against sigma_c (tension only);
 // tau_max = |Fs|/A + beta |Mt| R/J against c - sigma tan(phi).
+// Compared in squares where possible: this runs for every bond every step.
 inline BondFailure CheckBond(const BondLoads& b, const BondGeometry& g,
                              const BondStrength& s) {
   const double sigma = b.fn / g.area;
-  const double sigma_max = sigma + s.beta * Norm(b.mb) * g.radius / g.inertia;
-  if (sigma_max >= s.tensile) return BondFailure::kTensile;
-  const double tau_max =
-      Norm(b.fs) / g.area + s.beta * std::fabs(b.mt) * g.radius / g.polar;
-  const double tau_c = s.cohesion - sigma * s.tan_friction;
-  if (tau_max >= tau_c) return BondFailure::kShear;
+  // beta |Mb| R / I >= sigma_c - sigma ?
+  const double t_room = s.tensile - sigma;
+  const double kb = s.beta * g.radius / g.inertia;
+  if (t_room <= 0 || kb * kb * Dot(b.mb, b.mb) >= t_room * t_room)
+    return BondFailure::kTensile;
+  // |Fs| / A >= c - sigma tan(phi) - beta |Mt| R / J ?
+  const double s_room =
+      s.cohesion - sigma * s.tan_friction - s.beta * std::fabs(b.mt) * g.radius / g.polar;
+  if (s_room <= 0 || Dot(b.fs, b.fs) >= s_room * s_room * g.area * g.area)
+    return BondFailure::kShear;
   return BondFailure::kNone;
 }
 

@@ -21,7 +21,7 @@ struct Wall {
 
 struct ServoOptions {
   double alpha = 0.8;       // relaxation factor of the servo (0, 1]
-  double max_speed = 0.05;  // speed cap [m/s]
+  double max_speed = 0.05;  // speed cap [m/s] (the triaxial driver may set it)
   // Below this many wall contacts the servo moves at max_speed toward the
   // specimen instead of trusting a near-zero K_c.
   int min_contacts = 1;

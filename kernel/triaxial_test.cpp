@@ -39,15 +39,14 @@ ParticleSnapshot TakeSnapshot(const DemSystem& sys, double strain) {
   s.group = p.group;
   const NeighborList& nl = sys.pairs();
   for (size_t k = 0; k < nl.pairs(); ++k) {
-    const ContactState& st = nl.state[k];
-    if (!st.touching && !st.bonded) continue;
+    if (!(nl.flags[k] & (kTouching | kBonded))) continue;
     double fn, fs;
     sys.PairForce(k, &fn, &fs);
     s.tag_i.push_back(p.tag[nl.row_of[k]]);
     s.tag_j.push_back(p.tag[nl.col[k]]);
     s.fn.push_back(fn);
     s.fs.push_back(fs);
-    s.bonded.push_back(st.bonded);
+    s.bonded.push_back((nl.flags[k] & kBonded) ? 1 : 0);
   }
   return s;
 }
@@ -115,6 +114,11 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
 
   // Bonds on the seated contacts.
   res.bonds_installed = sys.InstallBonds(o.bond_gap_ratio);
+  res.strain_rate = o.strain_rate > 0
+                        ? o.strain_rate
+                        : StrainRateForInertialNumber(o.target_inertial_number, dmean,
+                                                      rho_eff, o.sigma3);
+  if (o.servo.max_speed <= 0) sys.cell().servo.max_speed = res.strain_rate * packing.cell_height;
 
   // Isotropic consolidation.
   auto t0 = std::chrono::steady_clock::now();
@@ -156,10 +160,6 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   res.specimen_height = h0;
   res.specimen_diameter = 2 * c.Radius();
   res.porosity_consolidated = 1 - vsolid / v0;
-  res.strain_rate = o.strain_rate > 0
-                        ? o.strain_rate
-                        : StrainRateForInertialNumber(o.target_inertial_number, dmean,
-                                                      rho_eff, o.sigma3);
   const double predicted_i = res.strain_rate * dmean / std::sqrt(o.sigma3 / rho_eff);
   if (predicted_i > 1e-3) {
     std::ostringstream w;

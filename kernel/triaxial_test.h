@@ -17,7 +17,9 @@ struct TriaxialOptions {
   double sigma3 = 100e3;       // confining stress [Pa]
   double axial_strain = 0.15;  // end of loading [-]
   double strain_rate = 0;      // [1/s]; 0 = from target_inertial_number
-  double target_inertial_number = 5e-4;
+  // Rate-independence measured at scale 3 (docs/performance.md): curves at
+  // I = 2.5e-4, 5e-4 and 8e-4 agree within 1% of the peak.
+  double target_inertial_number = 8e-4;
   double density = 2650;          // particle density [kg/m^3]
   double bond_gap_ratio = 0.05;   // bond pairs with gap <= ratio * min R
   double consolidation_tolerance = 0.01;  // |sigma/sigma3 - 1|
@@ -26,7 +28,10 @@ struct TriaxialOptions {
   int record_points = 300;  // curve points over the loading stage
   std::vector<double> snapshot_strains = {0.15};
   SystemOptions system;
-  ServoOptions servo;
+  // max_speed <= 0: the walls may move as fast as the loading strain rate
+  // times the specimen height, so consolidation takes no more strain-time
+  // than loading does.
+  ServoOptions servo{0.8, 0.0, 1};
 
   bool IsValid(std::string* error) const;
 };

@@ -26,6 +26,7 @@ struct SpecimenArgs {
   double scale = 3;
   double strain = 0.15;
   double rate = 0;
+  double inertial = 8e-4;
   std::string params;
   std::vector<std::string> effects;
   uint64_t seed = 1;
@@ -46,7 +47,11 @@ struct SpecimenArgs {
     app->add_option("--strain", strain, "axial strain at the end of loading [-, fraction]")
         ->capture_default_str();
     app->add_option("--rate", rate,
-                    "axial strain rate [1/s]; 0 = keep the inertial number at 5e-4")
+                    "axial strain rate [1/s]; 0 = from --inertial-number")
+        ->capture_default_str();
+    app->add_option("--inertial-number", inertial,
+                    "inertial number I = rate d / sqrt(sigma3/rho) that sets the default rate "
+                    "(quasi-static below 1e-3)")
         ->capture_default_str();
     app->add_option("--params", params,
                     "TOML file of micro-parameters ([clay] section, SI units or unit strings)");
@@ -98,6 +103,7 @@ struct SpecimenArgs {
     o.sigma3 = sigma3_kpa * 1e3;
     o.axial_strain = strain;
     o.strain_rate = rate;
+    o.target_inertial_number = inertial;
     o.density = clay.density;
     o.snapshot_strains = snapshots;
     for (double& s : o.snapshot_strains) s = std::min(s, strain);

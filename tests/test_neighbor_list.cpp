@@ -67,7 +67,7 @@ TEST_CASE("pair history survives rebuilds and reordering; bonded pairs stay list
   for (size_t k = 0; k < nl.pairs(); ++k) {
     nl.state[k].fs = Vec3{double(p.tag[nl.row_of[k]]), double(p.tag[nl.col[k]]), 0};
     nl.state[k].bond.fn = 1000.0 * p.tag[nl.row_of[k]] + p.tag[nl.col[k]];
-    nl.state[k].bonded = 1;
+    nl.flags[k] = kBonded;
   }
   const size_t before = nl.pairs();
   // Pull everything apart so no pair is within the skin any more.
