@@ -74,7 +74,7 @@ void DemSystem::SetModel(const PhysicsModel& model) {
 void DemSystem::Rebuild() {
   if (nl_.builds() % static_cast<uint64_t>(opt_.sort_every) == 0)
     nl_.SortParticlesByCell(p_, skin_);
-  nl_.Build(p_, skin_);
+  nl_.Build(p_, skin_, opt_.threads);
   const size_t np = nl_.pairs();
   if (pf_.size() < np) {
     // Grows only when the list outgrows every earlier one.
@@ -472,24 +472,42 @@ size_t DemSystem::InstallBonds(double gap_ratio, Group a, Group b) {
 }
 
 ContactCounts DemSystem::CountContacts() const {
-  ContactCounts c;
-  double fsum = 0;
-  for (size_t k = 0; k < nl_.pairs(); ++k) {
-    const uint8_t fl = nl_.flags[k];
-    if (fl & kTouching) {
-      ++c.touching;
-      double fn, fs;
-      PairForce(k, &fn, &fs);
-      fsum += fn;
-      if (fl & kSliding) ++c.sliding;
-    }
-    if (fl & kBonded) ++c.bonded;
-    if (fl & (kTouching | kBonded)) {
-      ++c.active;
-      if (p_.group[nl_.row_of[k]] == 0 && p_.group[nl_.col[k]] == 0) ++c.soil_active;
+  // Fixed chunks summed in order: the mean force (which steers the
+  // equilibrium checks) is the same for any number of threads.
+  constexpr size_t kPairChunk = 4096;
+  const size_t np = nl_.pairs();
+  const size_t nchunks = (np + kPairChunk - 1) / kPairChunk;
+  std::vector<ContactCounts> part(nchunks);
+  std::vector<double> fsum(nchunks, 0.0);
+#pragma omp parallel for schedule(static) num_threads(opt_.threads)
+  for (size_t c = 0; c < nchunks; ++c) {
+    ContactCounts& cc = part[c];
+    for (size_t k = c * kPairChunk; k < std::min(np, (c + 1) * kPairChunk); ++k) {
+      const uint8_t fl = nl_.flags[k];
+      if (!(fl & (kTouching | kBonded))) continue;
+      if (fl & kTouching) {
+        ++cc.touching;
+        double fn, fs;
+        PairForce(k, &fn, &fs);
+        fsum[c] += fn;
+        if (fl & kSliding) ++cc.sliding;
+      }
+      if (fl & kBonded) ++cc.bonded;
+      ++cc.active;
+      if (p_.group[nl_.row_of[k]] == 0 && p_.group[nl_.col[k]] == 0) ++cc.soil_active;
     }
   }
-  c.mean_normal_force = c.touching ? fsum / c.touching : 0.0;
+  ContactCounts c;
+  double total = 0;
+  for (size_t k = 0; k < nchunks; ++k) {
+    c.touching += part[k].touching;
+    c.bonded += part[k].bonded;
+    c.active += part[k].active;
+    c.soil_active += part[k].soil_active;
+    c.sliding += part[k].sliding;
+    total += fsum[k];
+  }
+  c.mean_normal_force = c.touching ? total / c.touching : 0.0;
   return c;
 }
 

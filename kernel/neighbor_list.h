@@ -26,7 +26,9 @@ class NeighborList {
   size_t pairs() const { return col.size(); }
 
   // Rebuilds the list from the current positions; transfers history.
-  void Build(ParticleData& p, double skin);
+  // Rows are built in fixed blocks in parallel; the result does not depend
+  // on the number of threads.
+  void Build(ParticleData& p, double skin, int threads = 1);
 
   // Reorders the particles by cell (for cache locality) and remaps the pair
   // history into the new numbering. Call Build afterwards.
@@ -48,8 +50,14 @@ class NeighborList {
   std::vector<uint32_t> old_row_start_, old_col_;
   std::vector<ContactState> old_state_;
   std::vector<uint8_t> old_flags_;
-  std::vector<uint32_t> row_buf_;
-  std::vector<ContactState> row_state_buf_;
+  // Per-block output of the parallel build, reused between builds.
+  struct Block {
+    std::vector<uint32_t> col, row_len, row_buf;
+    std::vector<ContactState> state;
+    std::vector<uint8_t> flags;
+  };
+  std::vector<Block> blocks_;
+  std::vector<size_t> block_offset_;
   // Scratch for reordering.
   std::vector<uint32_t> perm_, inv_;
   std::vector<std::pair<uint64_t, uint32_t>> keys_;
