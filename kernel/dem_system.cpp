@@ -285,7 +285,8 @@ void DemSystem::ComputePairForces() {
   const uint32_t nb = nbreak.load();
   if (nb > 0) {
     // Log breaks in pair order, whatever order the threads found them in.
-    std::vector<std::pair<uint32_t, uint8_t>> found(nb);
+    std::vector<std::pair<uint32_t, uint8_t>>& found = break_sort_;
+    found.resize(nb);
     for (uint32_t b = 0; b < nb; ++b) found[b] = {bpair[b], bmode[b]};
     std::sort(found.begin(), found.end());
     for (const auto& [k, mode] : found) {
@@ -477,8 +478,10 @@ ContactCounts DemSystem::CountContacts() const {
   constexpr size_t kPairChunk = 4096;
   const size_t np = nl_.pairs();
   const size_t nchunks = (np + kPairChunk - 1) / kPairChunk;
-  std::vector<ContactCounts> part(nchunks);
-  std::vector<double> fsum(nchunks, 0.0);
+  std::vector<ContactCounts>& part = count_parts_;
+  std::vector<double>& fsum = count_force_;
+  part.assign(nchunks, ContactCounts{});  // no allocation once grown
+  fsum.assign(nchunks, 0.0);
 #pragma omp parallel for schedule(static) num_threads(opt_.threads)
   for (size_t c = 0; c < nchunks; ++c) {
     ContactCounts& cc = part[c];

@@ -122,6 +122,9 @@ class DemSystem {
   std::vector<uint8_t> break_mode_;
   std::vector<BondBreak> breaks_;
   std::vector<double> ktran_, krot_;  // scratch for the time step
+  std::vector<std::pair<uint32_t, uint8_t>> break_sort_;
+  mutable std::vector<ContactCounts> count_parts_;
+  mutable std::vector<double> count_force_;
   double skin_ = 0, rmin_ = 0;
   double dt_ = 0, dt_crit_ = 0, time_ = 0;
   uint64_t step_ = 0;

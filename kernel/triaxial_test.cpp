@@ -158,6 +158,7 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   CylinderCell& c = sys.cell();
   const double h0 = c.Height(), v0 = c.Volume();
   res.specimen_height = h0;
+  res.specimen_z_bottom = c.bottom.position;
   res.specimen_diameter = 2 * c.Radius();
   res.porosity_consolidated = 1 - vsolid / v0;
   const double predicted_i = res.strain_rate * dmean / std::sqrt(o.sigma3 / rho_eff);

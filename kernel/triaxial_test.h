@@ -86,6 +86,7 @@ struct TriaxialResult {
   double strain_rate = 0;
   size_t bonds_installed = 0;
   double specimen_height = 0, specimen_diameter = 0;  // after consolidation
+  double specimen_z_bottom = 0;  // bottom platen after consolidation [m]
   double porosity_consolidated = 0;
   int threads = 1;
   std::vector<std::string> warnings;

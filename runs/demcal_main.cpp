@@ -23,7 +23,7 @@ namespace {
 // Options shared by every subcommand that builds a triaxial specimen.
 struct SpecimenArgs {
   double sigma3_kpa = 100;
-  double scale = 3;
+  double scale = 1.5;
   double strain = 0.15;
   double rate = 0;
   double inertial = 8e-4;
@@ -42,7 +42,7 @@ struct SpecimenArgs {
   void Add(CLI::App* app, bool full) {
     app->add_option("--sigma3", sigma3_kpa, "confining pressure [kPa]")->capture_default_str();
     app->add_option("--scale", scale,
-                    "particle-size scale factor (1 = seed study, ~26,000 particles; 3 = ~1,000)")
+                    "particle-size scale factor (1 = seed study, ~26,000 particles; 1.5 = ~7,800; 3 = ~1,000)")
         ->capture_default_str();
     app->add_option("--strain", strain, "axial strain at the end of loading [-, fraction]")
         ->capture_default_str();
@@ -167,19 +167,32 @@ int CmdTriaxial(const SpecimenArgs& a, const std::string& out) {
   return 0;
 }
 
-int CmdBench(SpecimenArgs a, double particles, bool json) {
+int CmdBench(SpecimenArgs a, double particles, bool json, const std::string& export_path) {
   // Pick the scale that gives about the requested number of particles.
   if (particles > 0) {
     SpecimenGeometry g;
     a.scale = std::cbrt(g.ExpectedParticles(0.45) / particles);
   }
   a.snapshots.clear();
+  if (!export_path.empty()) a.snapshots = {0.0};
   a.quiet = a.quiet || json;
   const ParamsFile params = a.Params();
   double pack_time = 0;
   bool cached = false;
   const TriaxialResult r = RunSpecimen(a, params, &pack_time, &cached);
   const StageSummary& shear = r.stages.back();
+  if (!export_path.empty()) {
+    // The consolidated specimen, for peer codes (runs/bench_peers.sh).
+    const ParticleSnapshot& s = r.snapshots.at(0);
+    std::FILE* f = std::fopen(export_path.c_str(), "w");
+    if (!f) throw std::runtime_error("cannot write " + export_path);
+    std::fprintf(f, "# z_bottom %.17g height %.17g radius %.17g timestep %.17g rate %.17g\n",
+                 r.specimen_z_bottom, r.specimen_height, 0.5 * r.specimen_diameter, r.timestep,
+                 r.strain_rate);
+    for (size_t i = 0; i < s.x.size(); ++i)
+      std::fprintf(f, "%.17g %.17g %.17g %.17g\n", s.x[i], s.y[i], s.z[i], s.radius[i]);
+    std::fclose(f);
+  }
   const double ps = r.particles * static_cast<double>(shear.steps) / shear.wall_time_s;
   if (json) {
     nlohmann::json j = {{"particles", r.particles},
@@ -252,6 +265,9 @@ int main(int argc, char** argv) {
   b->add_option("--particles", particles, "approximate particle count (overrides --scale); 0 = use --scale")
       ->capture_default_str();
   b->add_flag("--json", bench_json, "print one JSON object");
+  std::string bench_export;
+  b->add_option("--export-packing", bench_export,
+                "write the consolidated specimen (x y z r per line, SI) for peer codes");
 
   bool effects_json = false;
   CLI::App* e = app.add_subcommand("effects", "list the optional physics effects");
@@ -260,7 +276,7 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     if (t->parsed()) return CmdTriaxial(tri, tri_out);
-    if (b->parsed()) return CmdBench(bench, particles, bench_json);
+    if (b->parsed()) return CmdBench(bench, particles, bench_json, bench_export);
     if (e->parsed()) return CmdEffects(effects_json);
   } catch (const std::exception& ex) {
     std::fprintf(stderr, "demcal: error: %s\n", ex.what());
