@@ -98,34 +98,50 @@ void DemSystem::ComputeTimestep() {
     krot_[i] = kself * pp.inv_stiffness_ratio * p_.radius[i] * p_.radius[i];
   }
   const auto& nl = nl_;
-  for (size_t k = 0; k < nl.pairs(); ++k) {
+  // Stiffness a pair adds to each of its particles (translation, rotation
+  // excluding the R^2 arm factor, and bending), or zero when too far apart.
+  auto pair_stiffness = [&](size_t k, double* kt, double* ksh, double* kbend) {
     const uint32_t i = nl.row_of[k], j = nl.col[k];
     const double ri = p_.radius[i], rj = p_.radius[j];
     const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
     const double gap = std::sqrt(dx * dx + dy * dy + dz * dz) - ri - rj;
     const bool bonded = nl.flags[k] & kBonded;
-    if (gap > skin_ && !bonded) continue;
+    if (gap > skin_ && !bonded) return false;
     const PairParams& pp = model_.pair[p_.group[i]][p_.group[j]];
     const double kn = LinearNormalStiffness(ri, rj, pp.modulus);
     const double ks = kn * pp.inv_stiffness_ratio;
-    double kt = kn, ksh = ks, kbend = 0;
+    *kt = kn;
+    *ksh = ks;
+    *kbend = 0;
     if (pp.rolling_friction > 0) {
       const double rr = RollingRadius(ri, rj);
-      kbend += ks * rr * rr;
+      *kbend += ks * rr * rr;
     }
     if (bonded || pp.bond_modulus > 0) {
       const BondGeometry g = MakeBondGeometry(ri, rj, pp.bond_radius_multiplier);
       const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
       const double ksb = knb * pp.bond_inv_stiffness_ratio;
-      kt += knb * g.area;
-      ksh += ksb * g.area;
-      kbend += knb * g.inertia + ksb * g.polar;
+      *kt += knb * g.area;
+      *ksh += ksb * g.area;
+      *kbend += knb * g.inertia + ksb * g.polar;
     }
-    const double kmax = std::max(kt, ksh);
-    ktran_[i] += kmax;
-    ktran_[j] += kmax;
-    krot_[i] += ksh * ri * ri + kbend;
-    krot_[j] += ksh * rj * rj + kbend;
+    return true;
+  };
+  // Per particle over its row and its transposed pairs, in a fixed order.
+#pragma omp parallel for schedule(static, 256) num_threads(opt_.threads)
+  for (size_t i = 0; i < n; ++i) {
+    const double r2 = p_.radius[i] * p_.radius[i];
+    double kt, ksh, kbend;
+    for (uint32_t k = nl.row_start[i]; k < nl.row_start[i + 1]; ++k)
+      if (pair_stiffness(k, &kt, &ksh, &kbend)) {
+        ktran_[i] += std::max(kt, ksh);
+        krot_[i] += ksh * r2 + kbend;
+      }
+    for (uint32_t t = nl.trow_start[i]; t < nl.trow_start[i + 1]; ++t)
+      if (pair_stiffness(nl.tpair[t], &kt, &ksh, &kbend)) {
+        ktran_[i] += std::max(kt, ksh);
+        krot_[i] += ksh * r2 + kbend;
+      }
   }
   const double zb = cell_.bottom.position, zt = cell_.top.position, rw = cell_.side.position;
   for (size_t i = 0; i < n; ++i) {

@@ -1,5 +1,8 @@
 // The triaxial cell's rigid boundaries: bottom and top platens (planes normal
-// to z) and a cylindrical side wall about the z axis. Each is fixed, driven at
+// to z) and a cylindrical side wall about the z axis. The seed study makes its
+// side wall 1.2 times the specimen height so particles cannot leave past its
+// ends; here the side wall is unbounded in z, which is the same thing since
+// every particle stays between the platens. Each is fixed, driven at
 // a prescribed velocity, or servo-controlled to a target stress (PFC's servo:
 // v = G (F_measured - F_target), G = alpha / (K_c dt), speed-capped).
 #pragma once

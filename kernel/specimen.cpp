@@ -23,8 +23,6 @@ bool SpecimenGeometry::IsValid(std::string* error) const {
   else if (radius_max * scale * 4 > diameter)
     s << "scale = " << scale << " makes the largest particle (" << radius_max * scale
       << " m) too big for a " << diameter << " m specimen; use a smaller --scale";
-  else if (!(cell_height_factor >= 1))
-    s << "cell_height_factor must be at least 1";
   if (s.str().empty()) return true;
   if (error) *error = s.str();
   return false;

@@ -18,7 +18,6 @@ struct SpecimenGeometry {
   double radius_max = 1.8e-3;  // [m], before scaling
   // Multiplies every radius: scale 3 gives about 1/27 of the particles.
   double scale = 1.0;
-  double cell_height_factor = 1.2;  // side wall height / specimen height
 
   bool IsValid(std::string* error) const;
   // Particles expected for a given porosity (uniform radius distribution).

@@ -235,6 +235,8 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
     }
   const ContactCounts cc = sys.CountContacts();
   res.contacts_per_particle = 2.0 * cc.active / res.particles;
+  res.listed_pairs_per_particle = static_cast<double>(sys.pairs().pairs()) / res.particles;
+  res.neighbor_builds = sys.neighbor_builds();
   res.breaks = sys.bond_breaks();
   return res;
 }

@@ -77,6 +77,8 @@ struct TriaxialResult {
   double axial_strain_at_peak = 0;
   size_t particles = 0;
   double contacts_per_particle = 0;  // at the end
+  double listed_pairs_per_particle = 0;  // neighbour-list candidates, at the end
+  uint64_t neighbor_builds = 0;
   uint64_t steps = 0;                // all stages
   uint64_t loading_steps = 0;
   double timestep = 0;               // during loading [s]

@@ -35,6 +35,7 @@ struct SpecimenArgs {
   double timestep = 0;
   double safety = 0.8;
   double seating_kpa = 10;
+  double diameter_mm = 61.8, height_mm = 125, rmin_mm = 0.4, rmax_mm = 1.8;
   std::string cache = DefaultCacheDir();
   std::vector<double> snapshots = {0.15};
   bool quiet = false;
@@ -58,6 +59,12 @@ struct SpecimenArgs {
     app->add_option("--effect", effects,
                     "switch on an effect, NAME:PARAM=VALUE[,PARAM=VALUE] (repeatable; "
                     "see 'demcal effects')");
+    app->add_option("--diameter", diameter_mm, "specimen diameter [mm]")->capture_default_str();
+    app->add_option("--height", height_mm, "specimen height [mm]")->capture_default_str();
+    app->add_option("--radius-min", rmin_mm, "smallest particle radius before --scale [mm]")
+        ->capture_default_str();
+    app->add_option("--radius-max", rmax_mm, "largest particle radius before --scale [mm]")
+        ->capture_default_str();
     app->add_option("--seed", seed, "packing seed")->capture_default_str();
     app->add_option("--threads", threads, "OpenMP threads; 0 = all cores")->capture_default_str();
     app->add_option("--mass-scale", mass_scale,
@@ -87,6 +94,10 @@ struct SpecimenArgs {
   PackingOptions Packing(const MicroParameters& clay) const {
     PackingOptions o;
     o.geometry.scale = scale;
+    o.geometry.diameter = diameter_mm * 1e-3;
+    o.geometry.height = height_mm * 1e-3;
+    o.geometry.radius_min = rmin_mm * 1e-3;
+    o.geometry.radius_max = rmax_mm * 1e-3;
     o.porosity = clay.porosity;
     o.density = clay.density;
     o.effective_modulus = clay.effective_modulus;
@@ -123,12 +134,15 @@ struct SpecimenArgs {
   }
 };
 
+// record_points: curve points over the loading (the bench records few, so it
+// times the time step rather than the recording).
 TriaxialResult RunSpecimen(const SpecimenArgs& a, const ParamsFile& params, double* pack_time,
-                           bool* cached) {
+                           bool* cached, int record_points = 300) {
   const ProgressFn progress = StderrProgress(a.quiet);
   const PackingOptions po = a.Packing(params.clay);
   const PhysicsModel model = a.Model(params.clay);  // validate before packing
   TriaxialOptions to = a.Triaxial(params.clay);
+  to.record_points = record_points;
   std::string err;
   if (!po.IsValid(&err) || !to.IsValid(&err)) throw std::invalid_argument(err);
   const auto t0 = std::chrono::steady_clock::now();
@@ -179,7 +193,7 @@ int CmdBench(SpecimenArgs a, double particles, bool json, const std::string& exp
   const ParamsFile params = a.Params();
   double pack_time = 0;
   bool cached = false;
-  const TriaxialResult r = RunSpecimen(a, params, &pack_time, &cached);
+  const TriaxialResult r = RunSpecimen(a, params, &pack_time, &cached, 10);
   const StageSummary& shear = r.stages.back();
   if (!export_path.empty()) {
     // The consolidated specimen, for peer codes (runs/bench_peers.sh).
@@ -202,13 +216,16 @@ int CmdBench(SpecimenArgs a, double particles, bool json, const std::string& exp
                         {"wall_time_s", shear.wall_time_s},
                         {"particle_steps_per_s", ps},
                         {"timestep_s", r.timestep},
+                        {"listed_pairs_per_particle", r.listed_pairs_per_particle},
+                        {"neighbor_builds", r.neighbor_builds},
                         {"scale", a.scale}};
     std::printf("%s\n", j.dump().c_str());
   } else {
     std::printf(
-        "bench: %zu particles (scale %.3f), %.2f contacts/particle, %d threads: %llu shear "
-        "steps in %.2f s = %.3e particle-steps/s\n",
-        r.particles, a.scale, r.contacts_per_particle, r.threads,
+        "bench: %zu particles (scale %.3f), %.2f contacts/particle, %.2f listed pairs/particle, "
+        "%llu neighbour builds, %d threads: %llu shear steps in %.2f s = %.3e particle-steps/s\n",
+        r.particles, a.scale, r.contacts_per_particle, r.listed_pairs_per_particle,
+        static_cast<unsigned long long>(r.neighbor_builds), r.threads,
         static_cast<unsigned long long>(shear.steps), shear.wall_time_s, ps);
   }
   return 0;

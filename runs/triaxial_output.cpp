@@ -39,6 +39,8 @@ nlohmann::json SummaryJson(const TriaxialResult& r) {
   j["e50_MPa"] = m.e50 / 1e6;
   j["particles"] = r.particles;
   j["contacts_per_particle"] = r.contacts_per_particle;
+  j["listed_pairs_per_particle"] = r.listed_pairs_per_particle;
+  j["neighbor_builds"] = r.neighbor_builds;
   j["bonds_installed"] = r.bonds_installed;
   j["bonds_broken"] = r.breaks.size();
   j["steps"] = r.steps;
