@@ -61,8 +61,11 @@ Table ReadTable(const std::string& text, const std::string& source) {
     if (s.empty()) continue;
     if (s[0] == '#') {
       const size_t colon = s.find(':');
-      if (colon != std::string::npos)
-        t.meta[Trim(s.substr(1, colon - 1))] = Trim(s.substr(colon + 1));
+      if (colon != std::string::npos) {
+        // Repeated keys (a multi-line rule) are joined line by line.
+        std::string& v = t.meta[Trim(s.substr(1, colon - 1))];
+        v += (v.empty() ? "" : "\n") + Trim(s.substr(colon + 1));
+      }
       continue;
     }
     if (t.header.empty()) {

@@ -6,6 +6,9 @@ add_library(demcal_runs
   h5_file.cpp
   packing_cache.cpp
   triaxial_output.cpp
+  gnuplot_figure.cpp
+  lab_files.cpp
+  lab_analysis.cpp
 )
 target_include_directories(demcal_runs PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(demcal_runs PUBLIC demcal_kernel demcal_objectives ${HDF5_C_LIBRARIES}

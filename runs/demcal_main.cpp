@@ -10,7 +10,10 @@
 
 #include "kernel/effects/effect.h"
 #include "kernel/triaxial_test.h"
+#include "objectives/seed_study.h"
 #include "runs/effect_spec.h"
+#include "runs/lab_analysis.h"
+#include "runs/lab_files.h"
 #include "runs/packing_cache.h"
 #include "runs/params_file.h"
 #include "runs/progress.h"
@@ -231,6 +234,33 @@ int CmdBench(SpecimenArgs a, double particles, bool json, const std::string& exp
   return 0;
 }
 
+int CmdAnalyzeLab(const std::string& lab_path, const std::string& out, bool plots) {
+  const LabData lab = LoadLabData(lab_path);
+  const nlohmann::json j = AnalyzeLab(lab, out, plots);
+  std::printf("analyze-lab: %zu tests from %s\n", lab.tests.size(), lab.source.c_str());
+  std::printf("%-7s %9s %9s %7s %7s %7s %9s %9s\n", "layers", "a", "b", "R_f", "K", "n", "c_kPa",
+              "phi_deg");
+  for (size_t k = 0; k < j["duncan_chang"].size(); ++k) {
+    const auto& d = j["duncan_chang"][k];
+    const auto& m = j["mohr_coulomb"][k];
+    std::printf("%-7d %9.5f %9.5f %7.3f %7.3f %7.3f %9.2f %9.2f\n", d["layers"].get<int>(),
+                d["a"].get<double>(), d["b"].get<double>(), d["R_f"].get<double>(),
+                d["K"].get<double>(), d["n"].get<double>(), m["c_kPa"].get<double>(),
+                m["phi_deg"].get<double>());
+  }
+  std::printf("results: %s/duncan_chang.csv, mohr_coulomb.csv, reinforcement_R.csv, "
+              "equivalent_confinement.csv, summary.json%s\n",
+              out.c_str(), plots ? ", *.png, *.svg" : "");
+  return 0;
+}
+
+int CmdMakeSeedData(const std::string& out, const std::string& tensile_out) {
+  std::ofstream(out) << seed::MakeSeedLabCsv();
+  std::ofstream(tensile_out) << seed::MakeSeedTensileCsv();
+  std::printf("wrote %s and %s\n", out.c_str(), tensile_out.c_str());
+  return 0;
+}
+
 int CmdEffects(bool json) {
   if (json) {
     nlohmann::json list = nlohmann::json::array();
@@ -290,11 +320,30 @@ int main(int argc, char** argv) {
   CLI::App* e = app.add_subcommand("effects", "list the optional physics effects");
   e->add_flag("--json", effects_json, "as JSON");
 
+  std::string lab_path, lab_out = "results/lab";
+  bool no_plots = false;
+  CLI::App* al = app.add_subcommand(
+      "analyze-lab", "Duncan-Chang and Mohr-Coulomb analysis of triaxial recordings");
+  al->add_option("--lab", lab_path, "lab CSV (default: the embedded seed-study curves)");
+  al->add_option("--out", lab_out, "output folder")->capture_default_str();
+  al->add_flag("--no-plots", no_plots, "tables only, no PNG/SVG figures");
+
+  std::string seed_out = "objectives/data/seed_lab_curves.csv";
+  std::string seed_tensile_out = "objectives/data/seed_geogrid_tensile.csv";
+  CLI::App* ms = app.add_subcommand(
+      "make-seed-data", "rebuild the embedded seed-study curves from its tables (see the rule "
+                        "in the file's header)");
+  ms->add_option("--out", seed_out, "lab CSV to write")->capture_default_str();
+  ms->add_option("--tensile-out", seed_tensile_out, "geogrid target CSV to write")
+      ->capture_default_str();
+
   CLI11_PARSE(app, argc, argv);
   try {
     if (t->parsed()) return CmdTriaxial(tri, tri_out);
     if (b->parsed()) return CmdBench(bench, particles, bench_json, bench_export);
     if (e->parsed()) return CmdEffects(effects_json);
+    if (al->parsed()) return CmdAnalyzeLab(lab_path, lab_out, !no_plots);
+    if (ms->parsed()) return CmdMakeSeedData(seed_out, seed_tensile_out);
   } catch (const std::exception& ex) {
     std::fprintf(stderr, "demcal: error: %s\n", ex.what());
     return 2;

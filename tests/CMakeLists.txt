@@ -6,6 +6,8 @@ add_executable(demcal_tests
   test_servo_and_triaxial.cpp
   test_inputs.cpp
   test_triaxial_regression.cpp
+  test_lab_data.cpp
+  test_lab_analysis.cpp
 )
 target_link_libraries(demcal_tests PRIVATE demcal_runs Catch2::Catch2)
 include(Catch)

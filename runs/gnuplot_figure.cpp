@@ -1,0 +1,76 @@
+#include "gnuplot_figure.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+namespace demcal {
+
+namespace {
+std::string Quote(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+std::string Range(double lo, double hi) {
+  auto f = [](double v) { return std::isnan(v) ? std::string("*") : std::to_string(v); };
+  return "[" + f(lo) + ":" + f(hi) + "]";
+}
+}  // namespace
+
+void RenderFigure(const PlotFigure& fig, const std::string& dir, const std::string& name) {
+  namespace fs = std::filesystem;
+  fs::create_directories(dir);
+  const fs::path base = fs::path(dir) / name;
+  const std::string data = base.string() + ".plotdata";
+  const std::string script = base.string() + ".gp";
+  {
+    std::ofstream d(data);
+    d.precision(10);
+    for (const auto& s : fig.series) {
+      for (size_t i = 0; i < s.x.size(); ++i) d << s.x[i] << " " << s.y[i] << "\n";
+      d << "\n\n";  // next gnuplot index
+    }
+  }
+  std::ofstream g(script);
+  g << "set title " << Quote(fig.title) << "\n"
+    << "set xlabel " << Quote(fig.xlabel) << "\nset ylabel " << Quote(fig.ylabel) << "\n"
+    << "set grid\nset key " << fig.key << " box opaque\n"
+    << "set xrange " << Range(fig.xmin, fig.xmax) << "\nset yrange " << Range(fig.ymin, fig.ymax)
+    << "\n";
+  if (fig.equal_axes) g << "set size ratio -1\n";
+  std::string plot = "plot ";
+  for (size_t k = 0; k < fig.series.size(); ++k) {
+    const auto& s = fig.series[k];
+    if (k) plot += ", \\\n     ";
+    plot += Quote(data) + " index " + std::to_string(k) + " using 1:2 with " + s.style;
+    if (!s.color.empty()) plot += " lc rgb " + Quote(s.color);
+    plot += " lw 2 dt " + std::to_string(s.dash);
+    if (s.style.find("points") != std::string::npos) plot += " pt 7 ps 0.8";
+    plot += s.title.empty() ? " notitle" : " title " + Quote(s.title);
+  }
+  g << "set terminal pngcairo size 900,650 enhanced font 'Sans,11'\n"
+    << "set output " << Quote(base.string() + ".png") << "\n"
+    << plot << "\n"
+    << "set terminal svg size 900,650 enhanced font 'Sans,11' background rgb 'white'\n"
+    << "set output " << Quote(base.string() + ".svg") << "\n"
+    << "replot\nunset output\n";
+  g.close();
+  const std::string cmd = "gnuplot " + Quote(script) + " 2>" + Quote(base.string() + ".gplog");
+  if (std::system(cmd.c_str()) != 0) {
+    throw std::runtime_error("gnuplot failed drawing " + base.string() + " (see " +
+                             base.string() + ".gplog); install gnuplot-nox (runs/setup.sh does)");
+  }
+  fs::remove(base.string() + ".gplog");
+  fs::remove(script);
+  fs::remove(data);
+}
+
+}  // namespace demcal
