@@ -6,6 +6,8 @@ add_library(demcal_kernel
   dem_system.cpp
   specimen.cpp
   triaxial_test.cpp
+  geogrid.cpp
+  tensile_test.cpp
   effects/effect_registry.cpp
   effects/rolling_resistance.cpp
   effects/platen_friction.cpp

@@ -61,7 +61,7 @@ for name, r in [("demcal (bonds on), 1 thread", d1), ("demcal (bonds on), 2 thre
                 ("LIGGGHTS 3.8, 1 process", l1), ("LIGGGHTS 3.8, 2 processes", l2),
                 ("Yade 2023.02a, 1 thread", y1), ("Yade 2023.02a, 2 threads", y2)]:
     same = d2 if "2" in name.split(",")[-1] else d1
-    ratio = f"{same / r:.2f}" if r > 0 else "failed"
+    ratio = "-" if name.startswith("demcal") else (f"{same / r:.2f}" if r > 0 else "failed")
     print(f"{name:<28}{r:>18.3e}{ratio:>16}")
 print(f"demcal 2 threads / 1 thread: {d2 / d1:.2f}")
 PY

@@ -42,6 +42,7 @@ struct SpecimenArgs {
   std::string cache = DefaultCacheDir();
   std::vector<double> snapshots = {0.15};
   bool quiet = false;
+  bool no_plots = false;
 
   void Add(CLI::App* app, bool full) {
     app->add_option("--sigma3", sigma3_kpa, "confining pressure [kPa]")->capture_default_str();
@@ -81,6 +82,7 @@ struct SpecimenArgs {
                     "isotropic seating stress of the packing, before bonding [kPa]")
         ->capture_default_str();
     app->add_option("--cache", cache, "folder of cached packings")->capture_default_str();
+    if (full) app->add_flag("--no-plots", no_plots, "no PNG/SVG figures");
     if (full)
       app->add_option("--snapshot-strains", snapshots,
                       "axial strains at which particles and contacts are stored in run.h5")
@@ -173,14 +175,18 @@ int CmdTriaxial(const SpecimenArgs& a, const std::string& out) {
   j["effects"] = a.effects;
   std::ofstream(out + "/summary.json") << j.dump(2) << "\n";
   WriteRunH5(out + "/run.h5", r, FormatParamsToml(params));
+  if (!a.no_plots)
+    WriteTriaxialPlots(out, r,
+                       fmt::format("Triaxial test, sigma_3 = {:g} kPa, {} particles, seed {}",
+                                   a.sigma3_kpa, r.particles, a.seed));
   for (const auto& w : r.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   std::printf(
       "triaxial: sigma3 %.0f kPa, %zu particles, peak q %.1f kPa at %.2f%% strain, "
       "%.2e particle-steps/s on %d threads, %.1f s (+%.1f s packing)\n",
       a.sigma3_kpa, r.particles, r.peak_deviator / 1e3, 100 * r.axial_strain_at_peak,
       r.particle_steps_per_s, r.threads, r.wall_time_s, pack_time);
-  std::printf("results: %s/curve.csv, %s/summary.json, %s/run.h5\n", out.c_str(), out.c_str(),
-              out.c_str());
+  std::printf("results: %s/curve.csv, %s/summary.json, %s/run.h5%s\n", out.c_str(), out.c_str(),
+              out.c_str(), a.no_plots ? "" : ", curve.png/svg, volumetric.png/svg");
   return 0;
 }
 

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "gnuplot_figure.h"
 #include "h5_file.h"
 #include "objectives/curve_metrics.h"
 
@@ -60,6 +61,29 @@ nlohmann::json SummaryJson(const TriaxialResult& r) {
   j["stages"] = stages;
   j["warnings"] = r.warnings;
   return j;
+}
+
+void WriteTriaxialPlots(const std::string& dir, const TriaxialResult& r, const std::string& title) {
+  PlotSeries q{"deviator stress q", {}, {}, "lines", "#d62728"};
+  PlotSeries s3{"measured confining stress", {}, {}, "lines", "#1f77b4", 2};
+  PlotSeries ev{"volumetric strain (%), compression +", {}, {}, "lines", "#2ca02c"};
+  PlotSeries cn{"coordination number", {}, {}, "lines", "#9467bd", 2};
+  for (const CurvePoint& p : r.curve) {
+    const double e = 100 * p.axial_strain;
+    q.x.push_back(e);
+    q.y.push_back(p.deviator_stress / 1e3);
+    s3.x.push_back(e);
+    s3.y.push_back(p.confining_stress / 1e3);
+    ev.x.push_back(e);
+    ev.y.push_back(100 * p.volumetric_strain);
+    cn.x.push_back(e);
+    cn.y.push_back(p.coordination_number);
+  }
+  PlotFigure f{title, "axial strain (%)", "stress (kPa)", {q, s3}};
+  f.ymin = 0;
+  RenderFigure(f, dir, "curve");
+  PlotFigure g{title, "axial strain (%)", "volumetric strain (%), coordination number", {ev, cn}};
+  RenderFigure(g, dir, "volumetric");
 }
 
 void WriteRunH5(const std::string& path, const TriaxialResult& r, const std::string& params_toml) {

@@ -11,5 +11,8 @@ namespace demcal {
 void WriteCurveCsv(const std::string& path, const TriaxialResult& r);
 nlohmann::json SummaryJson(const TriaxialResult& r);
 void WriteRunH5(const std::string& path, const TriaxialResult& r, const std::string& params_toml);
+// DIR/curve.png|svg (q and sigma3 against axial strain) and
+// DIR/volumetric.png|svg (volumetric strain and coordination number).
+void WriteTriaxialPlots(const std::string& dir, const TriaxialResult& r, const std::string& title);
 
 }  // namespace demcal
