@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "kernel/effects/effect.h"
+#include "kernel/tensile_test.h"
 #include "kernel/triaxial_test.h"
 #include "objectives/seed_study.h"
 #include "runs/effect_spec.h"
@@ -16,6 +17,7 @@
 #include "runs/lab_files.h"
 #include "runs/packing_cache.h"
 #include "runs/params_file.h"
+#include "runs/gnuplot_figure.h"
 #include "runs/progress.h"
 #include "runs/triaxial_output.h"
 #include "runs/units.h"
@@ -267,6 +269,67 @@ int CmdMakeSeedData(const std::string& out, const std::string& tensile_out) {
   return 0;
 }
 
+struct TensileArgs {
+  std::string params, out = "results/tensile";
+  int ribs = 5, apertures = 10, threads = 0;
+  double rate = 5.0, max_strain = 0.3;
+  bool quiet = false, no_plots = false;
+};
+
+int CmdTensile(const TensileArgs& a) {
+  const ParamsFile params = a.params.empty() ? ParamsFile{} : ReadParamsFile(a.params);
+  TensileOptions o;
+  o.ribs = a.ribs;
+  o.apertures = a.apertures;
+  o.strain_rate = a.rate;
+  o.max_strain = a.max_strain;
+  o.system.threads = a.threads > 0 ? a.threads : std::max(1u, std::thread::hardware_concurrency());
+  const TensileResult r = RunTensileTest(params.geogrid, o, StderrProgress(a.quiet));
+  std::filesystem::create_directories(a.out);
+  {
+    std::FILE* f = std::fopen((a.out + "/tensile.csv").c_str(), "w");
+    if (!f) throw std::runtime_error("cannot write " + a.out + "/tensile.csv");
+    std::fprintf(f, "strain,tension_kN_per_m,intact_bonds,broken_bonds\n");
+    for (const auto& p : r.curve)
+      std::fprintf(f, "%.8g,%.8g,%zu,%zu\n", p.strain, p.tension_kn_per_m, p.intact_bonds,
+                   p.broken_bonds);
+    std::fclose(f);
+  }
+  nlohmann::json j = {{"ultimate_tension_kN_per_m", r.ultimate_tension_kn_per_m},
+                      {"strain_at_ultimate", r.strain_at_ultimate},
+                      {"ribs", r.ribs},
+                      {"particles", r.particles},
+                      {"bonds", r.bonds},
+                      {"bonds_broken", r.breaks.size()},
+                      {"length_m", r.length_m},
+                      {"width_m", r.width_m},
+                      {"steps", r.steps},
+                      {"timestep_s", r.timestep},
+                      {"wall_time_s", r.wall_time_s},
+                      {"strain_rate_per_s", a.rate}};
+  std::ofstream(a.out + "/summary.json") << j.dump(2) << "\n";
+  if (!a.no_plots) {
+    PlotSeries s{"demcal strip", {}, {}, "lines", "#1f77b4"};
+    for (const auto& p : r.curve) {
+      s.x.push_back(100 * p.strain);
+      s.y.push_back(p.tension_kn_per_m);
+    }
+    const TensileTarget target = LoadTensileTarget("");
+    PlotSeries t{"PET50-50 target", {100 * target.strain_at_ultimate},
+                 {target.ultimate_tension_kn_per_m}, "points", "#d62728"};
+    PlotFigure fig{fmt::format("Wide-width tensile test, {} ribs", r.ribs), "strain (%)",
+                   "tension (kN/m)", {s, t}};
+    fig.ymin = 0;
+    RenderFigure(fig, a.out, "tensile");
+  }
+  std::printf("tensile: %d ribs, %zu particles: ultimate %.2f kN/m at %.2f%% strain (%.1f s)\n",
+              r.ribs, r.particles, r.ultimate_tension_kn_per_m, 100 * r.strain_at_ultimate,
+              r.wall_time_s);
+  std::printf("results: %s/tensile.csv, %s/summary.json%s\n", a.out.c_str(), a.out.c_str(),
+              a.no_plots ? "" : ", tensile.png/svg");
+  return 0;
+}
+
 int CmdEffects(bool json) {
   if (json) {
     nlohmann::json list = nlohmann::json::array();
@@ -322,6 +385,21 @@ int main(int argc, char** argv) {
   b->add_option("--export-packing", bench_export,
                 "write the consolidated specimen (x y z r per line, SI) for peer codes");
 
+  TensileArgs ten;
+  CLI::App* tn = app.add_subcommand(
+      "tensile", "wide-width tensile test of a geogrid strip (ribs clamped at both ends)");
+  tn->add_option("--params", ten.params, "TOML micro-parameters ([geogrid] section)");
+  tn->add_option("--ribs", ten.ribs, "longitudinal ribs (width = ribs x 20 mm)")->capture_default_str();
+  tn->add_option("--apertures", ten.apertures, "strip length in 20 mm apertures")
+      ->capture_default_str();
+  tn->add_option("--rate", ten.rate, "strain rate of the clamps [1/s]")->capture_default_str();
+  tn->add_option("--max-strain", ten.max_strain, "stop here if the strip has not failed [-]")
+      ->capture_default_str();
+  tn->add_option("--threads", ten.threads, "OpenMP threads; 0 = all cores")->capture_default_str();
+  tn->add_option("--out", ten.out, "output folder")->capture_default_str();
+  tn->add_flag("--quiet", ten.quiet, "no progress on stderr");
+  tn->add_flag("--no-plots", ten.no_plots, "no PNG/SVG figure");
+
   bool effects_json = false;
   CLI::App* e = app.add_subcommand("effects", "list the optional physics effects");
   e->add_flag("--json", effects_json, "as JSON");
@@ -348,6 +426,7 @@ int main(int argc, char** argv) {
     if (t->parsed()) return CmdTriaxial(tri, tri_out);
     if (b->parsed()) return CmdBench(bench, particles, bench_json, bench_export);
     if (e->parsed()) return CmdEffects(effects_json);
+    if (tn->parsed()) return CmdTensile(ten);
     if (al->parsed()) return CmdAnalyzeLab(lab_path, lab_out, !no_plots);
     if (ms->parsed()) return CmdMakeSeedData(seed_out, seed_tensile_out);
   } catch (const std::exception& ex) {

@@ -56,9 +56,11 @@ ParamsFile ParseParamsToml(const std::string& text, const std::string& source) {
     const std::string k(key.str());
     if (k == "clay" && node.is_table()) {
       ReadSection(*node.as_table(), k, source, &out.clay);
+    } else if (k == "geogrid" && node.is_table()) {
+      ReadSection(*node.as_table(), k, source, &out.geogrid);
     } else {
       throw std::invalid_argument(source + ": unknown section or key '" + k +
-                                  "'; this version reads [clay]");
+                                  "'; the sections are [clay] and [geogrid]");
     }
   }
   return out;
@@ -78,6 +80,9 @@ std::string FormatParamsToml(const ParamsFile& params) {
   s << "# demcal micro-parameters, SI units\n[clay]\n";
   for (const auto& p : MicroParameterTable())
     s << p.name << " = " << params.clay.*(p.field) << "  # " << p.unit << "\n";
+  s << "\n[geogrid]\n";
+  for (const auto& p : MicroParameterTable())
+    s << p.name << " = " << params.geogrid.*(p.field) << "  # " << p.unit << "\n";
   return s.str();
 }
 

@@ -5,12 +5,14 @@
 #pragma once
 #include <string>
 
+#include "kernel/geogrid.h"
 #include "kernel/micro_parameters.h"
 
 namespace demcal {
 
 struct ParamsFile {
   MicroParameters clay;
+  MicroParameters geogrid = DefaultGeogridParameters();
 };
 
 ParamsFile ReadParamsFile(const std::string& path);
