@@ -156,9 +156,12 @@ void DemSystem::ComputeTimestep() {
     krot_[i] += walls * kw * model_.wall_inv_stiffness_ratio[p_.group[i]] * r * r;
   }
   double crit = INFINITY;
+  for (double& c : dt_crit_group_) c = INFINITY;
   for (size_t i = 0; i < n; ++i) {
-    crit = std::min(crit, std::sqrt(p_.mass[i] / ktran_[i]));
-    crit = std::min(crit, std::sqrt(p_.inertia[i] / krot_[i]));
+    const double ci =
+        std::min(std::sqrt(p_.mass[i] / ktran_[i]), std::sqrt(p_.inertia[i] / krot_[i]));
+    crit = std::min(crit, ci);
+    dt_crit_group_[p_.group[i]] = std::min(dt_crit_group_[p_.group[i]], ci);
   }
   dt_crit_ = crit;
   if (opt_.timestep > 0) {
@@ -462,6 +465,16 @@ void DemSystem::Step() {
   time_ += dt_;
   ++step_;
   if (max_disp2 > 0.25 * skin_ * skin_) need_rebuild_ = true;
+}
+
+void DemSystem::ScaleMass(Group g, double factor) {
+  if (!(factor > 0)) throw std::invalid_argument("mass scale factor must be positive");
+  for (size_t i = 0; i < p_.size(); ++i)
+    if (p_.group[i] == static_cast<uint8_t>(g)) {
+      p_.mass[i] *= factor;
+      p_.inertia[i] *= factor;
+    }
+  need_rebuild_ = true;
 }
 
 size_t DemSystem::InstallBonds(double gap_ratio, Group a, Group b) {

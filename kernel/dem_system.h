@@ -2,6 +2,7 @@
 // cylinder cell, and the time-step loop. It knows no stages or files; the
 // triaxial driver (triaxial_test.h) and the tests drive it through Step().
 #pragma once
+#include <cmath>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -64,6 +65,10 @@ class DemSystem {
   // Forces a neighbour rebuild and time-step update before the next step
   // (after the caller changed radii or positions).
   void RequestRebuild() { need_rebuild_ = true; }
+  // Performs a pending rebuild now (neighbour list, time step).
+  void Refresh() {
+    if (need_rebuild_) Rebuild();
+  }
 
   ParticleData& particles() { return p_; }
   const ParticleData& particles() const { return p_; }
@@ -75,6 +80,11 @@ class DemSystem {
 
   double timestep() const { return dt_; }
   double critical_timestep() const { return dt_crit_; }
+  // Critical time step of one group's particles alone (INFINITY if none).
+  double critical_timestep(Group g) const { return dt_crit_group_[static_cast<int>(g)]; }
+  // Multiplies the inertial mass and moment of inertia of a group (density
+  // scaling, e.g. of stiff geogrid particles in a quasi-static test).
+  void ScaleMass(Group g, double factor);
   uint64_t step_count() const { return step_; }
   double time() const { return time_; }
   uint64_t neighbor_builds() const { return nl_.builds(); }
@@ -127,6 +137,7 @@ class DemSystem {
   mutable std::vector<double> count_force_;
   double skin_ = 0, rmin_ = 0;
   double dt_ = 0, dt_crit_ = 0, time_ = 0;
+  double dt_crit_group_[kNumGroups] = {INFINITY, INFINITY};
   uint64_t step_ = 0;
   size_t bonds_installed_ = 0;
   bool need_rebuild_ = true;

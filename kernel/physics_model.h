@@ -65,4 +65,22 @@ inline PhysicsModel SingleMaterialModel(const MicroParameters& m) {
   return model;
 }
 
+// Clay, geogrid and their interface: soil-soil pairs use the clay, grid-grid
+// pairs the grid (its bonds make the ribs), soil-grid pairs the linear law
+// with the clay's modulus (the softer body sets the contact stiffness) and
+// their own friction coefficient, without bonds.
+inline PhysicsModel ReinforcedModel(const MicroParameters& clay, const MicroParameters& grid,
+                                    double grid_soil_friction) {
+  PhysicsModel model = SingleMaterialModel(clay);
+  const int s = static_cast<int>(Group::kSoil), g = static_cast<int>(Group::kGrid);
+  model.pair[g][g] = PairParamsFrom(grid);
+  PairParams mixed = PairParamsFrom(clay);
+  mixed.friction = grid_soil_friction;
+  mixed.bond_modulus = 0;
+  model.pair[s][g] = model.pair[g][s] = mixed;
+  model.wall_modulus[g] = grid.effective_modulus;
+  model.wall_inv_stiffness_ratio[g] = 1.0 / grid.stiffness_ratio;
+  return model;
+}
+
 }  // namespace demcal

@@ -12,16 +12,81 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-double MeanDiameter(const ParticleData& p) {
-  double s = 0;
-  for (double r : p.radius) s += 2 * r;
-  return s / p.size();
+// Brings the walls to `target` under servo control until the stresses are
+// within `tol` and the unbalanced-force ratio below `unbalanced`.
+uint64_t Settle(DemSystem& sys, double target, double tol, double unbalanced, uint64_t max_steps,
+                const ProgressFn& progress, const char* stage) {
+  for (Wall* w : {&sys.cell().bottom, &sys.cell().top, &sys.cell().side}) {
+    w->mode = WallMode::kServo;
+    w->target_stress = target;
+  }
+  uint64_t s = 0;
+  for (; s < max_steps; ++s) {
+    sys.Step();
+    if (s % 100 != 99) continue;
+    const CylinderCell& c = sys.cell();
+    const double ea = std::fabs(c.AxialStress() / target - 1);
+    const double er = std::fabs(c.RadialStress() / target - 1);
+    const double ub = sys.UnbalancedForceRatio();
+    if (progress && s % 2000 == 1999) {
+      std::ostringstream d;
+      d << "axial " << c.AxialStress() / 1e3 << " kPa, radial " << c.RadialStress() / 1e3
+        << " kPa, unbalanced " << ub;
+      progress({stage, std::min(1.0, s / 30000.0), d.str()});
+    }
+    if (ea < tol && er < tol && ub < unbalanced) return s + 1;
+  }
+  throw SimulationError(std::string(stage) + " did not reach " + std::to_string(target / 1e3) +
+                        " kPa within " + std::to_string(max_steps) +
+                        " steps; check the moduli or raise the step limit");
 }
 
-double SolidVolume(const ParticleData& p) {
-  double v = 0;
-  for (double r : p.radius) v += 4.0 / 3.0 * M_PI * r * r * r;
-  return v;
+struct GridTensionSample {
+  std::vector<double> max, mean;  // per layer [N/m]
+  std::vector<size_t> broken;
+};
+
+GridTensionSample MeasureGridTension(const DemSystem& sys, const std::vector<int8_t>& layer_of_tag,
+                                     int layers, double aperture) {
+  GridTensionSample g;
+  g.max.assign(layers, 0.0);
+  g.mean.assign(layers, 0.0);
+  g.broken.assign(layers, 0);
+  std::vector<size_t> count(layers, 0);
+  const NeighborList& nl = sys.pairs();
+  const ParticleData& p = sys.particles();
+  const uint8_t grid = static_cast<uint8_t>(Group::kGrid);
+  for (size_t k = 0; k < nl.pairs(); ++k) {
+    if (!(nl.flags[k] & kBonded)) continue;
+    const uint32_t i = nl.row_of[k], j = nl.col[k];
+    if (p.group[i] != grid || p.group[j] != grid) continue;
+    const int l = layer_of_tag[p.tag[i]];
+    const double t = nl.state[k].bond.fn / aperture;
+    if (count[l] == 0 || t > g.max[l]) g.max[l] = t;
+    g.mean[l] += t;
+    ++count[l];
+  }
+  for (int l = 0; l < layers; ++l)
+    if (count[l]) g.mean[l] /= count[l];
+  for (const BondBreak& b : sys.bond_breaks())
+    if (b.group_i == grid && b.group_j == grid) ++g.broken[layer_of_tag[b.tag_i]];
+  return g;
+}
+
+std::vector<double> GridHeights(const DemSystem& sys, const std::vector<int8_t>& layer_of_tag,
+                                int layers) {
+  std::vector<double> z(layers, 0.0);
+  std::vector<size_t> n(layers, 0);
+  const ParticleData& p = sys.particles();
+  for (size_t i = 0; i < p.size(); ++i) {
+    const int l = layer_of_tag[p.tag[i]];
+    if (l < 0) continue;
+    z[l] += p.z[i];
+    ++n[l];
+  }
+  const CylinderCell& c = sys.cell();
+  for (int l = 0; l < layers; ++l) z[l] = (z[l] / n[l] - c.bottom.position) / c.Height();
+  return z;
 }
 
 ParticleSnapshot TakeSnapshot(const DemSystem& sys, double strain) {
@@ -70,6 +135,12 @@ bool TriaxialOptions::IsValid(std::string* error) const {
     s << "bond gap ratio must be >= 0";
   else if (record_points < 2)
     s << "record_points must be at least 2";
+  else if (layers < 0 || layers > 10)
+    s << "layers = " << layers << " must be between 0 (plain soil) and 10";
+  else if (layers > 0 && !grid.IsValid(nullptr))
+    s << "invalid geogrid options (aperture must be a multiple of the particle diameter)";
+  else if (!(grid_density > 0))
+    s << "grid density must be positive";
   for (double e : snapshot_strains)
     if (s.str().empty() && !(e >= 0 && e <= axial_strain))
       s << "snapshot strain " << e << " is outside [0, " << axial_strain << "]";
@@ -82,6 +153,45 @@ ParticleData ParticlesFromPacking(const Packing& packing, double density) {
   ParticleData p;
   for (size_t i = 0; i < packing.size(); ++i)
     p.Add(packing.x[i], packing.y[i], packing.z[i], packing.radius[i], density);
+  return p;
+}
+
+ParticleData ReinforcedParticles(const Packing& packing, double soil_density, int layers,
+                                 const GeogridOptions& grid, double grid_density,
+                                 std::vector<int8_t>* layer_of_tag, size_t* soil_removed) {
+  const GeogridLayer layer =
+      BuildGeogridLayer(grid, packing.cell_radius - grid.edge_clearance);
+  const std::vector<double> heights =
+      GeogridLayerHeights(layers, packing.z_bottom, packing.cell_height);
+  const double rg = grid.particle_radius;
+  ParticleData p;
+  layer_of_tag->clear();
+  *soil_removed = 0;
+  for (size_t i = 0; i < packing.size(); ++i) {
+    const double r = packing.radius[i];
+    bool overlaps = false;
+    for (double zl : heights) {
+      if (std::fabs(packing.z[i] - zl) >= r + rg) continue;
+      // Only grid particles near (x, y) can touch: scan the layer.
+      for (size_t g = 0; g < layer.x.size() && !overlaps; ++g) {
+        const double dx = packing.x[i] - layer.x[g], dy = packing.y[i] - layer.y[g],
+                     dz = packing.z[i] - zl;
+        overlaps = dx * dx + dy * dy + dz * dz < (r + rg) * (r + rg);
+      }
+      if (overlaps) break;
+    }
+    if (overlaps) {
+      ++*soil_removed;
+      continue;
+    }
+    p.Add(packing.x[i], packing.y[i], packing.z[i], r, soil_density);
+    layer_of_tag->push_back(-1);
+  }
+  for (int l = 0; l < layers; ++l)
+    for (size_t g = 0; g < layer.x.size(); ++g) {
+      p.Add(layer.x[g], layer.y[g], heights[l], rg, grid_density, Group::kGrid);
+      layer_of_tag->push_back(static_cast<int8_t>(l));
+    }
   return p;
 }
 
@@ -106,51 +216,70 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   res.threads = o.system.threads;
   CylinderCell cell = CellFromPacking(packing);
   cell.servo = o.servo;
-  DemSystem sys(ParticlesFromPacking(packing, o.density), model, cell, o.system);
+  std::vector<int8_t> layer_of_tag;
+  ParticleData particles;
+  if (o.layers > 0) {
+    particles = ReinforcedParticles(packing, o.density, o.layers, o.grid, o.grid_density,
+                                    &layer_of_tag, &res.soil_removed);
+  } else {
+    particles = ParticlesFromPacking(packing, o.density);
+    layer_of_tag.assign(particles.size(), -1);
+  }
+  // Soil-only measures: the grid is not part of the soil skeleton.
+  double dsum = 0, vsolid = 0;
+  for (size_t i = 0; i < particles.size(); ++i) {
+    const double r = particles.radius[i];
+    vsolid += 4.0 / 3.0 * M_PI * r * r * r;
+    if (particles.group[i] == static_cast<uint8_t>(Group::kSoil)) {
+      dsum += 2 * r;
+      ++res.soil_particles;
+    } else {
+      ++res.grid_particles;
+    }
+  }
+  const double dmean = dsum / res.soil_particles;
+  res.layers = o.layers;
+  DemSystem sys(std::move(particles), model, cell, o.system);
   const double rho_eff = o.density * o.system.mass_scale;
-  const double dmean = MeanDiameter(sys.particles());
-  const double vsolid = SolidVolume(sys.particles());
   res.particles = sys.particles().size();
-
-  // Bonds on the seated contacts.
-  res.bonds_installed = sys.InstallBonds(o.bond_gap_ratio);
   res.strain_rate = o.strain_rate > 0
                         ? o.strain_rate
                         : StrainRateForInertialNumber(o.target_inertial_number, dmean,
                                                       rho_eff, o.sigma3);
   if (o.servo.max_speed <= 0) sys.cell().servo.max_speed = res.strain_rate * packing.cell_height;
+  const auto t_all = std::chrono::steady_clock::now();
+  auto t0 = t_all;
+
+  if (o.layers > 0) {
+    // Ribs first, so the grid holds together while the soil settles round it.
+    res.grid_bonds = sys.InstallBonds(o.grid_bond_gap_ratio, Group::kGrid, Group::kGrid);
+    sys.Refresh();
+    const double soil_dt = sys.critical_timestep(Group::kSoil);
+    const double grid_dt = sys.critical_timestep(Group::kGrid);
+    if (o.grid_mass_scaling && grid_dt < soil_dt) {
+      res.grid_mass_scale = 1.05 * (soil_dt / grid_dt) * (soil_dt / grid_dt);
+      sys.ScaleMass(Group::kGrid, res.grid_mass_scale);
+    }
+    const uint64_t steps =
+        Settle(sys, o.seating_stress, 0.02, o.consolidation_unbalanced,
+               o.max_consolidation_steps, progress, "grid-settle");
+    res.stages.push_back({"grid-settle", steps, Seconds(t0)});
+    t0 = std::chrono::steady_clock::now();
+  }
+
+  // Bonds on the seated soil contacts.
+  res.bonds_installed = sys.InstallBonds(o.bond_gap_ratio);
 
   // Isotropic consolidation.
-  auto t0 = std::chrono::steady_clock::now();
-  for (Wall* w : {&sys.cell().bottom, &sys.cell().top, &sys.cell().side}) {
-    w->mode = WallMode::kServo;
-    w->target_stress = o.sigma3;
+  const uint64_t steps_consolidation =
+      Settle(sys, o.sigma3, o.consolidation_tolerance, o.consolidation_unbalanced,
+             o.max_consolidation_steps, progress, "consolidate");
+  (void)steps_consolidation;
+  res.stages.push_back({"consolidate", steps_consolidation, Seconds(t0)});
+  if (o.layers > 0) {
+    res.grid_height_consolidated = GridHeights(sys, layer_of_tag, o.layers);
+    for (int l = 1; l <= o.layers; ++l) res.grid_height_nominal.push_back(double(l) / (o.layers + 1));
   }
-  uint64_t s = 0;
-  for (; s < o.max_consolidation_steps; ++s) {
-    sys.Step();
-    if (s % 100 == 99) {
-      const CylinderCell& c = sys.cell();
-      const double ea = std::fabs(c.AxialStress() / o.sigma3 - 1);
-      const double er = std::fabs(c.RadialStress() / o.sigma3 - 1);
-      const double ub = sys.UnbalancedForceRatio();
-      if (progress && s % 2000 == 1999) {
-        std::ostringstream d;
-        d << "axial " << c.AxialStress() / 1e3 << " kPa, radial " << c.RadialStress() / 1e3
-          << " kPa, unbalanced " << ub;
-        progress({"consolidate", std::min(1.0, s / 30000.0), d.str()});
-      }
-      if (ea < o.consolidation_tolerance && er < o.consolidation_tolerance &&
-          ub < o.consolidation_unbalanced)
-        break;
-    }
-  }
-  if (s >= o.max_consolidation_steps)
-    throw SimulationError("consolidation did not reach sigma3 = " +
-                          std::to_string(o.sigma3 / 1e3) + " kPa within " +
-                          std::to_string(o.max_consolidation_steps) +
-                          " steps; check the moduli or raise the step limit");
-  res.stages.push_back({"consolidate", sys.step_count(), Seconds(t0)});
 
   // Axial loading: platens at constant speed, side wall holds sigma3.
   const auto t1 = std::chrono::steady_clock::now();
@@ -189,7 +318,18 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
     pt.deviator_stress = pt.axial_stress - pt.confining_stress;
     pt.volumetric_strain = (v0 - c.Volume()) / v0;
     const ContactCounts cc = sys.CountContacts();
-    pt.coordination_number = 2.0 * cc.soil_active / res.particles;
+    pt.coordination_number = 2.0 * cc.soil_active / res.soil_particles;
+    if (o.layers > 0) {
+      const GridTensionSample g = MeasureGridTension(sys, layer_of_tag, o.layers, o.grid.aperture);
+      pt.layer_max_tension = g.max;
+      pt.layer_mean_tension = g.mean;
+      pt.layer_broken_bonds = g.broken;
+      for (int l = 0; l < o.layers; ++l) {
+        pt.grid_max_tension = l == 0 ? g.max[l] : std::max(pt.grid_max_tension, g.max[l]);
+        pt.grid_mean_tension += g.mean[l] / o.layers;
+      }
+      res.peak_grid_tension = std::max(res.peak_grid_tension, pt.grid_max_tension);
+    }
     pt.intact_bonds = cc.bonded;
     pt.broken_bonds = sys.bond_breaks().size();
     pt.porosity = 1 - vsolid / c.Volume();
@@ -226,7 +366,7 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   res.stages.push_back({"shear", res.loading_steps, Seconds(t1)});
   res.timestep = sys.timestep();
   res.steps = sys.step_count();
-  res.wall_time_s = Seconds(t0);
+  res.wall_time_s = Seconds(t_all);
   res.particle_steps_per_s = res.particles * static_cast<double>(res.steps) / res.wall_time_s;
   for (const CurvePoint& pt : res.curve)
     if (pt.deviator_stress > res.peak_deviator) {
@@ -234,7 +374,8 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
       res.axial_strain_at_peak = pt.axial_strain;
     }
   const ContactCounts cc = sys.CountContacts();
-  res.contacts_per_particle = 2.0 * cc.active / res.particles;
+  res.contacts_per_particle = 2.0 * cc.soil_active / res.soil_particles;
+  if (o.layers > 0) res.grid_height_final = GridHeights(sys, layer_of_tag, o.layers);
   res.listed_pairs_per_particle = static_cast<double>(sys.pairs().pairs()) / res.particles;
   res.neighbor_builds = sys.neighbor_builds();
   res.breaks = sys.bond_breaks();

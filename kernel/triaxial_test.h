@@ -8,6 +8,7 @@
 
 #include "contact_state.h"
 #include "dem_system.h"
+#include "geogrid.h"
 #include "physics_model.h"
 #include "specimen.h"
 
@@ -27,6 +28,15 @@ struct TriaxialOptions {
   uint64_t max_consolidation_steps = 400000;
   int record_points = 300;  // curve points over the loading stage
   std::vector<double> snapshot_strains = {0.15};
+  // Geogrid reinforcement: layers at equal spacing (0 = plain soil).
+  int layers = 0;
+  GeogridOptions grid;
+  double grid_density = 800;           // [kg/m^3]
+  double grid_bond_gap_ratio = 0.05;   // bonds between touching rib particles
+  // Stiff grid bonds would set a tiny time step; scale the grid's inertial
+  // mass so the grid does not limit dt (quasi-static test).
+  bool grid_mass_scaling = true;
+  double seating_stress = 10e3;  // re-equilibration after inserting the grid [Pa]
   SystemOptions system;
   // max_speed <= 0: the walls may move as fast as the loading strain rate
   // times the specimen height, so consolidation takes no more strain-time
@@ -49,6 +59,11 @@ struct CurvePoint {
   double inertial_number = 0;
   double time = 0;  // [s] since loading began
   uint64_t step = 0;
+  // Geogrid rib tension (bond normal force / aperture, tension positive).
+  double grid_max_tension = 0;   // over all layers [N/m]
+  double grid_mean_tension = 0;  // [N/m]
+  std::vector<double> layer_max_tension, layer_mean_tension;  // per layer [N/m]
+  std::vector<size_t> layer_broken_bonds;
 };
 
 struct ParticleSnapshot {
@@ -92,10 +107,27 @@ struct TriaxialResult {
   double porosity_consolidated = 0;
   int threads = 1;
   std::vector<std::string> warnings;
+  // Geogrid.
+  int layers = 0;
+  size_t soil_particles = 0, grid_particles = 0, soil_removed = 0;
+  size_t grid_bonds = 0;
+  double grid_mass_scale = 1;
+  double peak_grid_tension = 0;  // [N/m]
+  // Mean grid height per layer as a fraction of the platen distance, after
+  // consolidation and at the end of loading.
+  std::vector<double> grid_height_consolidated, grid_height_final;
+  std::vector<double> grid_height_nominal;  // k / (layers + 1)
 };
 
 // The particle data for a packing (soil group, given density).
 ParticleData ParticlesFromPacking(const Packing& packing, double density);
+// Soil of the packing with `layers` geogrid layers put in at equal spacing:
+// soil particles that a grid particle would overlap are removed, the rest of
+// the packing is kept as it is. layer_of_tag[t] is the layer of particle t
+// (-1 for soil). Grid particles follow the soil ones.
+ParticleData ReinforcedParticles(const Packing& packing, double soil_density, int layers,
+                                 const GeogridOptions& grid, double grid_density,
+                                 std::vector<int8_t>* layer_of_tag, size_t* soil_removed);
 CylinderCell CellFromPacking(const Packing& packing);
 // Strain rate that keeps the inertial number at `target` under sigma3.
 double StrainRateForInertialNumber(double target, double mean_diameter,

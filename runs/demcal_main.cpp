@@ -45,6 +45,7 @@ struct SpecimenArgs {
   std::vector<double> snapshots = {0.15};
   bool quiet = false;
   bool no_plots = false;
+  int layers = 0;
 
   void Add(CLI::App* app, bool full) {
     app->add_option("--sigma3", sigma3_kpa, "confining pressure [kPa]")->capture_default_str();
@@ -72,6 +73,8 @@ struct SpecimenArgs {
     app->add_option("--radius-max", rmax_mm, "largest particle radius before --scale [mm]")
         ->capture_default_str();
     app->add_option("--seed", seed, "packing seed")->capture_default_str();
+    app->add_option("--layers", layers, "geogrid layers at equal spacing (0 = plain soil, max 10)")
+        ->capture_default_str();
     app->add_option("--threads", threads, "OpenMP threads; 0 = all cores")->capture_default_str();
     app->add_option("--mass-scale", mass_scale,
                     "density scaling of the inertial mass [-] (raises dt by its square root)")
@@ -125,6 +128,7 @@ struct SpecimenArgs {
     o.density = clay.density;
     o.snapshot_strains = snapshots;
     for (double& s : o.snapshot_strains) s = std::min(s, strain);
+    o.layers = layers;
     o.system.threads = Threads();
     o.system.mass_scale = mass_scale;
     o.system.timestep = timestep;
@@ -132,8 +136,8 @@ struct SpecimenArgs {
     return o;
   }
 
-  PhysicsModel Model(const MicroParameters& clay) const {
-    PhysicsModel m = SingleMaterialModel(clay);
+  PhysicsModel Model(const ParamsFile& p) const {
+    PhysicsModel m = ReinforcedModel(p.clay, p.geogrid, p.grid_soil_friction);
     std::vector<EffectRequest> req;
     for (const auto& e : effects) req.push_back(ParseEffectSpec(e));
     ApplyEffects(req, m);
@@ -147,8 +151,9 @@ TriaxialResult RunSpecimen(const SpecimenArgs& a, const ParamsFile& params, doub
                            bool* cached, int record_points = 300) {
   const ProgressFn progress = StderrProgress(a.quiet);
   const PackingOptions po = a.Packing(params.clay);
-  const PhysicsModel model = a.Model(params.clay);  // validate before packing
+  const PhysicsModel model = a.Model(params);  // validate before packing
   TriaxialOptions to = a.Triaxial(params.clay);
+  to.grid_density = params.geogrid.density;
   to.record_points = record_points;
   std::string err;
   if (!po.IsValid(&err) || !to.IsValid(&err)) throw std::invalid_argument(err);
@@ -175,6 +180,7 @@ int CmdTriaxial(const SpecimenArgs& a, const std::string& out) {
   j["packing_from_cache"] = cached;
   j["packing_wall_time_s"] = pack_time;
   j["effects"] = a.effects;
+  j["layers"] = a.layers;
   std::ofstream(out + "/summary.json") << j.dump(2) << "\n";
   WriteRunH5(out + "/run.h5", r, FormatParamsToml(params));
   if (!a.no_plots)

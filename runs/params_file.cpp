@@ -58,9 +58,21 @@ ParamsFile ParseParamsToml(const std::string& text, const std::string& source) {
       ReadSection(*node.as_table(), k, source, &out.clay);
     } else if (k == "geogrid" && node.is_table()) {
       ReadSection(*node.as_table(), k, source, &out.geogrid);
+    } else if (k == "interface" && node.is_table()) {
+      for (const auto& [ik, inode] : *node.as_table()) {
+        if (ik.str() != "grid_soil_friction")
+          throw std::invalid_argument(source + ": unknown key '" + std::string(ik.str()) +
+                                      "' in [interface]; known keys: grid_soil_friction");
+        const auto v = inode.value<double>();
+        if (!v || !(*v >= 0 && *v <= 10))
+          throw std::invalid_argument(source +
+                                      ": [interface] grid_soil_friction must be a number in "
+                                      "[0, 10] (Coulomb coefficient, -)");
+        out.grid_soil_friction = *v;
+      }
     } else {
       throw std::invalid_argument(source + ": unknown section or key '" + k +
-                                  "'; the sections are [clay] and [geogrid]");
+                                  "'; the sections are [clay], [geogrid] and [interface]");
     }
   }
   return out;
@@ -83,6 +95,7 @@ std::string FormatParamsToml(const ParamsFile& params) {
   s << "\n[geogrid]\n";
   for (const auto& p : MicroParameterTable())
     s << p.name << " = " << params.geogrid.*(p.field) << "  # " << p.unit << "\n";
+  s << "\n[interface]\ngrid_soil_friction = " << params.grid_soil_friction << "  # -\n";
   return s.str();
 }
 

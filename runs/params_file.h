@@ -13,6 +13,8 @@ namespace demcal {
 struct ParamsFile {
   MicroParameters clay;
   MicroParameters geogrid = DefaultGeogridParameters();
+  // [interface] grid_soil_friction: Coulomb coefficient of soil-grid contacts.
+  double grid_soil_friction = 0.5;
 };
 
 ParamsFile ReadParamsFile(const std::string& path);

@@ -17,13 +17,15 @@ void WriteCurveCsv(const std::string& path, const TriaxialResult& r) {
   fmt::print(f,
              "axial_strain,deviator_stress_kPa,volumetric_strain,confining_stress_kPa,"
              "coordination_number,intact_bonds,broken_bonds,axial_stress_kPa,porosity,"
-             "inertial_number,time_s,step\n");
+             "inertial_number,time_s,step,grid_max_tension_kN_per_m,grid_mean_tension_kN_per_m\n");
   for (const CurvePoint& p : r.curve)
-    fmt::print(f, "{:.8g},{:.8g},{:.8g},{:.8g},{:.6g},{},{},{:.8g},{:.6g},{:.4g},{:.8g},{}\n",
+    fmt::print(f,
+               "{:.8g},{:.8g},{:.8g},{:.8g},{:.6g},{},{},{:.8g},{:.6g},{:.4g},{:.8g},{},{:.6g},"
+               "{:.6g}\n",
                p.axial_strain, p.deviator_stress / 1e3, p.volumetric_strain,
                p.confining_stress / 1e3, p.coordination_number, p.intact_bonds,
                p.broken_bonds, p.axial_stress / 1e3, p.porosity, p.inertial_number, p.time,
-               p.step);
+               p.step, p.grid_max_tension / 1e3, p.grid_mean_tension / 1e3);
   std::fclose(f);
 }
 
@@ -60,6 +62,16 @@ nlohmann::json SummaryJson(const TriaxialResult& r) {
     stages.push_back({{"name", s.name}, {"steps", s.steps}, {"wall_time_s", s.wall_time_s}});
   j["stages"] = stages;
   j["warnings"] = r.warnings;
+  j["layers"] = r.layers;
+  j["peak_grid_tension_kN_per_m"] = r.peak_grid_tension / 1e3;
+  j["soil_particles"] = r.soil_particles;
+  j["grid_particles"] = r.grid_particles;
+  j["soil_removed_for_grid"] = r.soil_removed;
+  j["grid_bonds"] = r.grid_bonds;
+  j["grid_mass_scale"] = r.grid_mass_scale;
+  j["grid_height_fraction_nominal"] = r.grid_height_nominal;
+  j["grid_height_fraction_consolidated"] = r.grid_height_consolidated;
+  j["grid_height_fraction_final"] = r.grid_height_final;
   return j;
 }
 
@@ -105,6 +117,15 @@ void WriteRunH5(const std::string& path, const TriaxialResult& r, const std::str
   f.Write("/curve/porosity", col([](const CurvePoint& p) { return p.porosity; }));
   f.Write("/curve/inertial_number", col([](const CurvePoint& p) { return p.inertial_number; }));
   f.Write("/curve/time_s", col([](const CurvePoint& p) { return p.time; }));
+  for (int l = 0; l < r.layers; ++l) {
+    const std::string g = fmt::format("/curve/grid/layer_{}", l + 1);
+    f.Write(g + "/max_tension_N_per_m",
+            col([l](const CurvePoint& p) { return p.layer_max_tension.at(l); }));
+    f.Write(g + "/mean_tension_N_per_m",
+            col([l](const CurvePoint& p) { return p.layer_mean_tension.at(l); }));
+    f.Write(g + "/broken_bonds",
+            col([l](const CurvePoint& p) { return double(p.layer_broken_bonds.at(l)); }));
+  }
   f.Attribute("/", "params_toml", params_toml);
   f.Attribute("/", "summary_json", SummaryJson(r).dump());
   std::vector<uint64_t> bstep;

@@ -1,0 +1,161 @@
+// Geogrid: geometry, tensile stiffness and strength, and the reinforced
+// specimen.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <set>
+
+#include "kernel/geogrid.h"
+#include "kernel/specimen.h"
+#include "kernel/tensile_test.h"
+#include "kernel/triaxial_test.h"
+
+using namespace demcal;
+
+TEST_CASE("grid layer geometry: aperture, ribs, disc, bonds", "[geogrid]") {
+  GeogridOptions o;
+  const double disc = 0.5 * 61.8e-3 - o.edge_clearance;  // 28.9 mm
+  const GeogridLayer g = BuildGeogridLayer(o, disc);
+  // Ribs through the centre and at +-20 mm in x and in y.
+  CHECK(g.ribs == 6);
+  std::set<long> rib_y;  // y of particles on x-ribs, in 0.1 mm units
+  double rmax = 0;
+  for (size_t i = 0; i < g.x.size(); ++i) {
+    rmax = std::max(rmax, std::hypot(g.x[i], g.y[i]));
+    // Every particle sits on a rib line: x or y a multiple of the aperture.
+    const double fx = std::fabs(g.x[i] / o.aperture - std::round(g.x[i] / o.aperture));
+    const double fy = std::fabs(g.y[i] / o.aperture - std::round(g.y[i] / o.aperture));
+    CHECK(std::min(fx, fy) < 1e-9);
+    if (fy < 1e-9) rib_y.insert(std::lround(g.y[i] * 1e4));
+  }
+  CHECK(rib_y == std::set<long>{-200, 0, 200});
+  CHECK(rmax + o.particle_radius <= disc + 1e-12);
+  CHECK(rmax + o.particle_radius > disc - 2 * o.particle_radius);  // the disc is filled
+  // Bonds join touching neighbours along ribs only.
+  for (const auto& [a, b] : g.bonds)
+    CHECK(std::hypot(g.x[a] - g.x[b], g.y[a] - g.y[b]) == Approx(2 * o.particle_radius));
+  // No particle twice (junctions are shared).
+  std::set<std::pair<long, long>> sites;
+  for (size_t i = 0; i < g.x.size(); ++i)
+    sites.insert({std::lround(g.x[i] * 1e6), std::lround(g.y[i] * 1e6)});
+  CHECK(sites.size() == g.x.size());
+  // A rib of m particles has m - 1 bonds; junction particles belong to two
+  // ribs: bonds = particles + junctions - ribs.
+  size_t junctions = 0;
+  for (size_t i = 0; i < g.x.size(); ++i) {
+    const double fx = std::fabs(g.x[i] / o.aperture - std::round(g.x[i] / o.aperture));
+    const double fy = std::fabs(g.y[i] / o.aperture - std::round(g.y[i] / o.aperture));
+    if (fx < 1e-9 && fy < 1e-9) ++junctions;
+  }
+  // The centre and (0, +-20), (+-20, 0) mm; the disc cuts off the corners.
+  CHECK(junctions == 5);
+  CHECK(g.bonds.size() == g.x.size() + junctions - g.ribs);
+}
+
+TEST_CASE("layers sit at equal spacing", "[geogrid]") {
+  CHECK(GeogridLayerHeights(1, 0, 0.12) == std::vector<double>{0.06});
+  const auto h2 = GeogridLayerHeights(2, 0.01, 0.12);
+  CHECK(h2[0] == Approx(0.05));
+  CHECK(h2[1] == Approx(0.09));
+  const auto h3 = GeogridLayerHeights(3, 0, 0.12);
+  CHECK(h3[0] == Approx(0.03));
+  CHECK(h3[1] == Approx(0.06));
+  CHECK(h3[2] == Approx(0.09));
+  GeogridOptions bad;
+  bad.aperture = 21e-3;  // not a multiple of the 2 mm particle diameter
+  CHECK_FALSE(bad.IsValid(nullptr));
+}
+
+TEST_CASE("tensile strip: elastic slope of the rib chains and failure at the bond strength",
+          "[geogrid][tensile]") {
+  const MicroParameters g = DefaultGeogridParameters();
+  TensileOptions o;
+  o.ribs = 3;
+  o.apertures = 6;
+  o.system.threads = 2;
+  const TensileResult r = RunTensileTest(g, o);
+  // Chain of bonds in series: T/w = E-bar A-bar eps / aperture.
+  const double area = M_PI * 1e-6;
+  const double slope = g.bond_effective_modulus * area / o.grid.aperture;  // N/m per strain
+  const TensilePoint* p = nullptr;
+  for (const auto& q : r.curve)
+    if (q.strain >= 0.05) {
+      p = &q;
+      break;
+    }
+  REQUIRE(p != nullptr);
+  CHECK(p->tension_kn_per_m * 1e3 / p->strain == Approx(slope).epsilon(0.01));
+  // Failure where the rib force reaches sigma_c A: 50 kN/m at 13%.
+  CHECK(r.ultimate_tension_kn_per_m ==
+        Approx(g.bond_tensile_strength * area / o.grid.aperture / 1e3).epsilon(0.02));
+  CHECK(r.ultimate_tension_kn_per_m == Approx(50).margin(2.5));
+  CHECK(r.strain_at_ultimate == Approx(0.13).margin(0.02));
+  CHECK(!r.breaks.empty());
+  CHECK(r.breaks[0].mode == BondFailure::kTensile);
+  CHECK(r.curve.back().tension_kn_per_m < 0.2 * r.ultimate_tension_kn_per_m);
+}
+
+namespace {
+const Packing& Scale3Packing() {
+  static const Packing p = [] {
+    PackingOptions o;
+    o.geometry.scale = 3;
+    o.seed = 5;
+    o.threads = 2;
+    return GeneratePacking(o);
+  }();
+  return p;
+}
+}  // namespace
+
+TEST_CASE("a reinforced specimen keeps its grid in place through consolidation", "[geogrid]") {
+  TriaxialOptions o;
+  o.layers = 2;
+  o.axial_strain = 0.01;
+  o.snapshot_strains = {};
+  o.system.threads = 2;
+  const PhysicsModel m =
+      ReinforcedModel(MicroParameters{}, DefaultGeogridParameters(), 0.5);
+  const TriaxialResult r = RunTriaxial(Scale3Packing(), m, o);
+  REQUIRE(r.grid_height_consolidated.size() == 2);
+  for (int l = 0; l < 2; ++l) {
+    CHECK(r.grid_height_consolidated[l] == Approx(r.grid_height_nominal[l]).margin(0.02));
+    CHECK(r.grid_height_final[l] == Approx(r.grid_height_nominal[l]).margin(0.02));
+  }
+  for (const CurvePoint& p : r.curve)
+    for (size_t b : p.layer_broken_bonds) CHECK(b == 0);
+  CHECK(r.grid_particles > 0);
+  CHECK(r.soil_removed > 0);
+  // Each layer: bonds = particles + junctions - ribs (see the geometry test).
+  const GeogridLayer one = BuildGeogridLayer(GeogridOptions{}, Scale3Packing().cell_radius - 2e-3);
+  CHECK(r.grid_particles == 2 * one.x.size());
+  CHECK(r.grid_bonds == 2 * one.bonds.size());
+  // Plain and reinforced specimens share the soil packing elsewhere.
+  CHECK(r.soil_particles + r.soil_removed == Scale3Packing().size());
+}
+
+TEST_CASE("grid tensions stay at zero in an unloaded specimen", "[geogrid]") {
+  // Only the grid, inside fixed walls that it does not touch: nothing loads it.
+  Packing empty;
+  empty.x = {0.0};
+  empty.y = {0.0};
+  empty.z = {0.005};
+  empty.radius = {1e-3};
+  empty.cell_height = 0.12;
+  empty.cell_radius = 0.0309;
+  std::vector<int8_t> layer_of_tag;
+  size_t removed = 0;
+  ParticleData p = ReinforcedParticles(empty, 2650, 1, GeogridOptions{}, 800, &layer_of_tag,
+                                       &removed);
+  CylinderCell c = CellFromPacking(empty);
+  DemSystem s(std::move(p), ReinforcedModel(MicroParameters{}, DefaultGeogridParameters(), 0.5),
+              c, SystemOptions{});
+  REQUIRE(s.InstallBonds(0.05, Group::kGrid, Group::kGrid) > 0);
+  s.Run(2000);
+  double worst = 0;
+  for (size_t k = 0; k < s.pairs().pairs(); ++k)
+    if (s.pairs().flags[k] & kBonded) worst = std::max(worst, std::fabs(s.pairs().state[k].bond.fn));
+  // Zero up to round-off of the lattice positions (the rib force at failure
+  // is 1 kN).
+  CHECK(worst < 1e-9);
+}
