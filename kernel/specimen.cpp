@@ -64,7 +64,9 @@ bool PackingOptions::IsValid(std::string* error) const {
 
 std::string PackingOptions::Key() const {
   std::ostringstream s;
-  s << std::setprecision(17) << "packing-v1 D=" << geometry.diameter << " H=" << geometry.height
+  // 10 significant digits: values that differ only in the last bits (61.8e-3
+  // vs 61.8 * 1e-3) name the same packing.
+  s << std::setprecision(10) << "packing-v2 D=" << geometry.diameter << " H=" << geometry.height
     << " rmin=" << geometry.radius_min << " rmax=" << geometry.radius_max
     << " scale=" << geometry.scale << " n=" << porosity << " rho=" << density
     << " E=" << effective_modulus << " kappa=" << stiffness_ratio << " mu=" << friction

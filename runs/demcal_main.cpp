@@ -46,6 +46,7 @@ struct SpecimenArgs {
   bool quiet = false;
   bool no_plots = false;
   int layers = 0;
+  bool no_grid_mass_scaling = false;
 
   void Add(CLI::App* app, bool full) {
     app->add_option("--sigma3", sigma3_kpa, "confining pressure [kPa]")->capture_default_str();
@@ -75,6 +76,8 @@ struct SpecimenArgs {
     app->add_option("--seed", seed, "packing seed")->capture_default_str();
     app->add_option("--layers", layers, "geogrid layers at equal spacing (0 = plain soil, max 10)")
         ->capture_default_str();
+    app->add_flag("--no-grid-mass-scaling", no_grid_mass_scaling,
+                  "keep the grid's real inertia (the stiff grid bonds then set a small time step)");
     app->add_option("--threads", threads, "OpenMP threads; 0 = all cores")->capture_default_str();
     app->add_option("--mass-scale", mass_scale,
                     "density scaling of the inertial mass [-] (raises dt by its square root)")
@@ -129,6 +132,7 @@ struct SpecimenArgs {
     o.snapshot_strains = snapshots;
     for (double& s : o.snapshot_strains) s = std::min(s, strain);
     o.layers = layers;
+    o.grid_mass_scaling = !no_grid_mass_scaling;
     o.system.threads = Threads();
     o.system.mass_scale = mass_scale;
     o.system.timestep = timestep;
@@ -326,6 +330,7 @@ int CmdTensile(const TensileArgs& a) {
     PlotFigure fig{fmt::format("Wide-width tensile test, {} ribs", r.ribs), "strain (%)",
                    "tension (kN/m)", {s, t}};
     fig.ymin = 0;
+    fig.ymax = 1.15 * std::max(r.ultimate_tension_kn_per_m, target.ultimate_tension_kn_per_m);
     RenderFigure(fig, a.out, "tensile");
   }
   std::printf("tensile: %d ribs, %zu particles: ultimate %.2f kN/m at %.2f%% strain (%.1f s)\n",
