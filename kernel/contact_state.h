@@ -10,9 +10,9 @@
 namespace demcal {
 
 struct ContactState {
-  Vec3 fs;           // linear shear force on the first particle [N]
-  Vec3 mr;           // rolling-resistance moment on the first particle [N m]
-  BondLoads bond;    // parallel-bond loads (meaningful when bonded)
+  Vec3 fs;         // linear shear force on the first particle [N]
+  Vec3 mr;         // rolling-resistance moment on the first particle [N m]
+  BondLoads bond;  // parallel-bond loads (meaningful when bonded)
 };
 
 // Per-pair status bits, kept in their own compact array so the contact loop

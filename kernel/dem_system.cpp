@@ -47,8 +47,8 @@ bool SystemOptions::IsValid(std::string* error) const {
   return false;
 }
 
-DemSystem::DemSystem(ParticleData particles, const PhysicsModel& model,
-                     const CylinderCell& cell, const SystemOptions& options)
+DemSystem::DemSystem(ParticleData particles, const PhysicsModel& model, const CylinderCell& cell,
+                     const SystemOptions& options)
     : p_(std::move(particles)), model_(model), cell_(cell), opt_(options) {
   std::string err;
   if (!opt_.IsValid(&err)) throw std::invalid_argument(err);
@@ -167,8 +167,8 @@ void DemSystem::ComputeTimestep() {
   if (opt_.timestep > 0) {
     if (opt_.timestep > dt_crit_) {
       std::ostringstream s;
-      s << "the time step " << opt_.timestep << " s exceeds the critical time step "
-        << dt_crit_ << " s of this specimen (min sqrt(m/k) over particles) and would "
+      s << "the time step " << opt_.timestep << " s exceeds the critical time step " << dt_crit_
+        << " s of this specimen (min sqrt(m/k) over particles) and would "
         << "be unstable; give a smaller --timestep, leave it automatic (0), or "
         << "scale the density with --mass-scale";
       throw SimulationError(s.str());
@@ -482,10 +482,9 @@ size_t DemSystem::InstallBonds(double gap_ratio, Group a, Group b) {
   size_t added = 0;
   for (size_t k = 0; k < nl_.pairs(); ++k) {
     const uint32_t i = nl_.row_of[k], j = nl_.col[k];
-    const bool match = (p_.group[i] == static_cast<uint8_t>(a) &&
-                        p_.group[j] == static_cast<uint8_t>(b)) ||
-                       (p_.group[i] == static_cast<uint8_t>(b) &&
-                        p_.group[j] == static_cast<uint8_t>(a));
+    const bool match =
+        (p_.group[i] == static_cast<uint8_t>(a) && p_.group[j] == static_cast<uint8_t>(b)) ||
+        (p_.group[i] == static_cast<uint8_t>(b) && p_.group[j] == static_cast<uint8_t>(a));
     ContactState& st = nl_.state[k];
     if (!match || (nl_.flags[k] & kBonded)) continue;
     const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
@@ -613,8 +612,8 @@ double DemSystem::StrainEnergy() const {
     const double r = p_.radius[i];
     const double kw = WallNormalStiffness(r, model_.wall_modulus[p_.group[i]]);
     const double rxy = std::sqrt(p_.x[i] * p_.x[i] + p_.y[i] * p_.y[i]);
-    for (double ov : {r - (p_.z[i] - cell_.bottom.position),
-                      r - (cell_.top.position - p_.z[i]), r - (cell_.side.position - rxy)})
+    for (double ov : {r - (p_.z[i] - cell_.bottom.position), r - (cell_.top.position - p_.z[i]),
+                      r - (cell_.side.position - rxy)})
       if (ov > 0) e += 0.5 * kw * ov * ov;
   }
   return e;

@@ -37,18 +37,18 @@ class SimulationError : public std::runtime_error {
 };
 
 struct ContactCounts {
-  size_t touching = 0;      // pairs with overlap
-  size_t bonded = 0;        // intact parallel bonds
-  size_t active = 0;        // touching or bonded
-  size_t soil_active = 0;   // active soil-soil pairs
-  size_t sliding = 0;       // touching pairs at the Coulomb limit
+  size_t touching = 0;           // pairs with overlap
+  size_t bonded = 0;             // intact parallel bonds
+  size_t active = 0;             // touching or bonded
+  size_t soil_active = 0;        // active soil-soil pairs
+  size_t sliding = 0;            // touching pairs at the Coulomb limit
   double mean_normal_force = 0;  // over touching pairs [N]
 };
 
 class DemSystem {
  public:
-  DemSystem(ParticleData particles, const PhysicsModel& model,
-            const CylinderCell& cell, const SystemOptions& options);
+  DemSystem(ParticleData particles, const PhysicsModel& model, const CylinderCell& cell,
+            const SystemOptions& options);
 
   // Advances one time step.
   void Step();
@@ -58,8 +58,7 @@ class DemSystem {
 
   // Installs parallel bonds on every candidate pair of groups (a, b) whose
   // gap is at most gap_ratio * min(R1, R2). Returns how many were added.
-  size_t InstallBonds(double gap_ratio, Group a = Group::kSoil,
-                      Group b = Group::kSoil);
+  size_t InstallBonds(double gap_ratio, Group a = Group::kSoil, Group b = Group::kSoil);
   // Replaces the physics (e.g. between stages) without touching history.
   void SetModel(const PhysicsModel& model);
   // Forces a neighbour rebuild and time-step update before the next step

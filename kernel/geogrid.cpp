@@ -24,9 +24,9 @@ bool GeogridOptions::IsValid(std::string* error) const {
 
 MicroParameters DefaultGeogridParameters() {
   MicroParameters m;
-  m.friction = 0.5;                  // Table 5
-  m.density = 800;                   // Table 5
-  m.effective_modulus = 2.45e9;      // contact stiffness of touching rib particles
+  m.friction = 0.5;              // Table 5
+  m.density = 800;               // Table 5
+  m.effective_modulus = 2.45e9;  // contact stiffness of touching rib particles
   m.stiffness_ratio = 1.5;
   // sigma_c = F_rib / (pi R^2) = 1 kN / (pi 1 mm^2); E-bar = sigma_c / 0.13.
   m.bond_tensile_strength = 1000.0 / (M_PI * 1e-6);

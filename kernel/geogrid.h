@@ -13,9 +13,9 @@
 namespace demcal {
 
 struct GeogridOptions {
-  double aperture = 20e-3;         // rib spacing, centre to centre [m]
-  double particle_radius = 1e-3;   // [m]
-  double edge_clearance = 2e-3;    // disc radius = specimen radius - this [m]
+  double aperture = 20e-3;        // rib spacing, centre to centre [m]
+  double particle_radius = 1e-3;  // [m]
+  double edge_clearance = 2e-3;   // disc radius = specimen radius - this [m]
 
   bool IsValid(std::string* error) const;
 };
@@ -27,9 +27,9 @@ MicroParameters DefaultGeogridParameters();
 
 // One grid layer in its own plane (z = 0), centred on the axis.
 struct GeogridLayer {
-  std::vector<double> x, y;                        // particle centres [m]
+  std::vector<double> x, y;                          // particle centres [m]
   std::vector<std::pair<uint32_t, uint32_t>> bonds;  // neighbours along ribs
-  int ribs = 0;                                    // ribs in x and y together
+  int ribs = 0;                                      // ribs in x and y together
   double disc_radius = 0;
 };
 

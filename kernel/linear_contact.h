@@ -16,16 +16,13 @@ inline double LinearNormalStiffness(double ri, double rj, double modulus) {
 }
 
 // Ball-wall: A = pi R^2, L = R.
-inline double WallNormalStiffness(double r, double modulus) {
-  return M_PI * r * modulus;
-}
+inline double WallNormalStiffness(double r, double modulus) { return M_PI * r * modulus; }
 
 // Normal force magnitude (compression positive, zero when separated) and the
 // incremental shear force `fs` (force on the first body, in the tangent
 // plane), capped at mu*Fn. Returns Fn; sets *sliding when the cap was hit.
-inline double EvaluateLinearContact(double overlap, Vec3 shear_increment,
-                                    double kn, double ks, double mu, Vec3& fs,
-                                    bool* sliding) {
+inline double EvaluateLinearContact(double overlap, Vec3 shear_increment, double kn, double ks,
+                                    double mu, Vec3& fs, bool* sliding) {
   const double fn = kn * overlap;
   fs += ks * shear_increment;
   const double limit = mu * fn;

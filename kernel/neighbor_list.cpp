@@ -48,10 +48,9 @@ void NeighborList::BinParticles(const ParticleData& p, double skin) {
     cells *= dims_[d];
   }
   if (cells > kMaxCells)
-    throw std::runtime_error(
-        "particles spread over " + std::to_string(cells) +
-        " neighbour cells: particles escaped the cell (blow-up); reduce the "
-        "time-step safety factor or the loading rate");
+    throw std::runtime_error("particles spread over " + std::to_string(cells) +
+                             " neighbour cells: particles escaped the cell (blow-up); reduce the "
+                             "time-step safety factor or the loading rate");
   const size_t nc = static_cast<size_t>(cells);
   cell_of_.resize(n);
   cell_start_.assign(nc + 1, 0);
@@ -79,7 +78,8 @@ void NeighborList::SortParticlesByCell(ParticleData& p, double skin) {
   for (size_t m = 0; m < n; ++m) {
     const uint32_t i = cell_items_[m];
     const uint32_t c = cell_of_[i];
-    const uint32_t cx = c % dims_[0], cy = (c / dims_[0]) % dims_[1], cz = c / (dims_[0] * dims_[1]);
+    const uint32_t cx = c % dims_[0], cy = (c / dims_[0]) % dims_[1],
+                   cz = c / (dims_[0] * dims_[1]);
     const uint64_t code = Spread3(cx) | (Spread3(cy) << 1) | (Spread3(cz) << 2);
     keys_[m] = {(code << 32) | m, i};
   }

@@ -41,9 +41,8 @@ struct BondLoads {
 // Increments from the relative motion of the second particle with respect to
 // the first over one step: normal opening dn, shear displacement ds, twist
 // angle dtwist and bending rotation dbend.
-inline void IncrementBond(BondLoads& b, const BondGeometry& g, double kn_bar,
-                          double ks_bar, double dn, Vec3 ds, double dtwist,
-                          Vec3 dbend) {
+inline void IncrementBond(BondLoads& b, const BondGeometry& g, double kn_bar, double ks_bar,
+                          double dn, Vec3 ds, double dtwist, Vec3 dbend) {
   b.fn += kn_bar * g.area * dn;
   b.fs += (ks_bar * g.area) * ds;
   b.mt += ks_bar * g.polar * dtwist;
@@ -62,14 +61,12 @@ struct BondStrength {
 // sigma_max = Fn/A + beta |Mb| R/I against sigma_c (tension only);
 // tau_max = |Fs|/A + beta |Mt| R/J against c - sigma tan(phi).
 // Compared in squares where possible: this runs for every bond every step.
-inline BondFailure CheckBond(const BondLoads& b, const BondGeometry& g,
-                             const BondStrength& s) {
+inline BondFailure CheckBond(const BondLoads& b, const BondGeometry& g, const BondStrength& s) {
   const double sigma = b.fn / g.area;
   // beta |Mb| R / I >= sigma_c - sigma ?
   const double t_room = s.tensile - sigma;
   const double kb = s.beta * g.radius / g.inertia;
-  if (t_room <= 0 || kb * kb * Dot(b.mb, b.mb) >= t_room * t_room)
-    return BondFailure::kTensile;
+  if (t_room <= 0 || kb * kb * Dot(b.mb, b.mb) >= t_room * t_room) return BondFailure::kTensile;
   // |Fs| / A >= c - sigma tan(phi) - beta |Mt| R / J ?
   const double s_room =
       s.cohesion - sigma * s.tan_friction - s.beta * std::fabs(b.mt) * g.radius / g.polar;

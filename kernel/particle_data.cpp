@@ -5,8 +5,8 @@
 namespace demcal {
 
 void ParticleData::Resize(size_t n) {
-  for (auto* v : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx,
-                  &ty, &tz, &radius, &mass, &inertia, &x0, &y0, &z0})
+  for (auto* v : {&x,  &y,  &z,  &vx, &vy,     &vz,   &wx,      &wy, &wz, &fx, &fy,
+                  &fz, &tx, &ty, &tz, &radius, &mass, &inertia, &x0, &y0, &z0})
     v->resize(n, 0.0);
   group.resize(n, 0);
   fixed.resize(n, 0);
@@ -15,8 +15,7 @@ void ParticleData::Resize(size_t n) {
   shear_top.resize(n);
 }
 
-void ParticleData::Add(double px, double py, double pz, double r,
-                       double density, Group g) {
+void ParticleData::Add(double px, double py, double pz, double r, double density, Group g) {
   const size_t i = size();
   Resize(i + 1);
   x[i] = px;
@@ -32,14 +31,12 @@ void ParticleData::Add(double px, double py, double pz, double r,
   tag[i] = static_cast<uint32_t>(i);
 }
 
-void ParticleData::Permute(const std::vector<uint32_t>& perm,
-                           std::vector<double>& scratch,
-                           std::vector<uint8_t>& scratch8,
-                           std::vector<uint32_t>& scratch32) {
+void ParticleData::Permute(const std::vector<uint32_t>& perm, std::vector<double>& scratch,
+                           std::vector<uint8_t>& scratch8, std::vector<uint32_t>& scratch32) {
   const size_t n = size();
   scratch.resize(n);
-  for (auto* v : {&x, &y, &z, &vx, &vy, &vz, &wx, &wy, &wz, &fx, &fy, &fz, &tx,
-                  &ty, &tz, &radius, &mass, &inertia, &x0, &y0, &z0}) {
+  for (auto* v : {&x,  &y,  &z,  &vx, &vy,     &vz,   &wx,      &wy, &wz, &fx, &fy,
+                  &fz, &tx, &ty, &tz, &radius, &mass, &inertia, &x0, &y0, &z0}) {
     for (size_t k = 0; k < n; ++k) scratch[k] = (*v)[perm[k]];
     v->swap(scratch);
   }

@@ -33,8 +33,7 @@ struct ParticleData {
   size_t size() const { return x.size(); }
   void Resize(size_t n);
   // Appends one particle at rest. Mass and inertia follow from the density.
-  void Add(double px, double py, double pz, double r, double density,
-           Group g = Group::kSoil);
+  void Add(double px, double py, double pz, double r, double density, Group g = Group::kSoil);
   // Reorders every array by perm (new index k holds old particle perm[k]).
   void Permute(const std::vector<uint32_t>& perm, std::vector<double>& scratch,
                std::vector<uint8_t>& scratch8, std::vector<uint32_t>& scratch32);

@@ -47,7 +47,7 @@ struct CylinderCell {
 
 // Outward servo speed for a wall whose contacts push with `force` and have
 // total stiffness `stiffness`, to reach `target_force`.
-double ServoSpeed(double force, double target_force, double stiffness,
-                  int contacts, double dt, const ServoOptions& o);
+double ServoSpeed(double force, double target_force, double stiffness, int contacts, double dt,
+                  const ServoOptions& o);
 
 }  // namespace demcal

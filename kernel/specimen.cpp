@@ -13,11 +13,11 @@ namespace demcal {
 bool SpecimenGeometry::IsValid(std::string* error) const {
   std::ostringstream s;
   if (!(diameter > 0 && height > 0))
-    s << "specimen diameter and height must be positive (got " << diameter << " m, "
-      << height << " m)";
+    s << "specimen diameter and height must be positive (got " << diameter << " m, " << height
+      << " m)";
   else if (!(radius_min > 0 && radius_max >= radius_min))
-    s << "particle radii must satisfy 0 < radius_min <= radius_max (got " << radius_min
-      << ", " << radius_max << " m)";
+    s << "particle radii must satisfy 0 < radius_min <= radius_max (got " << radius_min << ", "
+      << radius_max << " m)";
   else if (!(scale > 0))
     s << "scale = " << scale << " must be positive";
   else if (radius_max * scale * 4 > diameter)
@@ -131,8 +131,8 @@ Packing GeneratePacking(const PackingOptions& o, const ProgressFn& progress) {
       placed = true;
     }
     if (!placed)
-      throw std::runtime_error("could not place particle " + std::to_string(k) +
-                               " of " + std::to_string(n) +
+      throw std::runtime_error("could not place particle " + std::to_string(k) + " of " +
+                               std::to_string(n) +
                                "; the porosity is too low for random placement");
   }
   // Masses of the full-size particles, so the time step holds throughout.
@@ -171,8 +171,7 @@ Packing GeneratePacking(const PackingOptions& o, const ProgressFn& progress) {
       grown_since_rebuild = 0;
     }
     sys.Step();
-    if (progress && s % 500 == 0)
-      progress({"pack", 0.5 * s / o.growth_steps, "radius expansion"});
+    if (progress && s % 500 == 0) progress({"pack", 0.5 * s / o.growth_steps, "radius expansion"});
   }
   // Seating: all walls servo-controlled to a low isotropic stress.
   m.friction = o.friction;
@@ -191,8 +190,8 @@ Packing GeneratePacking(const PackingOptions& o, const ProgressFn& progress) {
       const double ub = sys.UnbalancedForceRatio();
       if (progress && steps % 2000 == 1999) {
         std::ostringstream d;
-        d << "seating: axial " << c.AxialStress() / 1e3 << " kPa, radial "
-          << c.RadialStress() / 1e3 << " kPa, unbalanced " << ub;
+        d << "seating: axial " << c.AxialStress() / 1e3 << " kPa, radial " << c.RadialStress() / 1e3
+          << " kPa, unbalanced " << ub;
         progress({"pack", 0.5 + 0.5 * std::min(1.0, steps / 40000.0), d.str()});
       }
       if (ea < o.tolerance && er < o.tolerance && ub < o.max_unbalanced) break;
@@ -225,8 +224,7 @@ Packing GeneratePacking(const PackingOptions& o, const ProgressFn& progress) {
   for (double r : out.radius) vs += 4.0 / 3.0 * M_PI * r * r * r;
   out.porosity = 1 - vs / c.Volume();
   out.steps = sys.step_count();
-  out.wall_time_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
 

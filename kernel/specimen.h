@@ -26,15 +26,15 @@ struct SpecimenGeometry {
 
 struct PackingOptions {
   SpecimenGeometry geometry;
-  double porosity = 0.45;          // sets the particle count [-]
-  double density = 2650;           // [kg/m^3]
+  double porosity = 0.45;            // sets the particle count [-]
+  double density = 2650;             // [kg/m^3]
   double effective_modulus = 4.4e6;  // contact modulus while packing [Pa]
   double stiffness_ratio = 1.5;
-  double friction = 0.3;           // friction while seating [-]
-  double seating_stress = 10e3;    // isotropic stress at the end [Pa]
-  double tolerance = 0.02;         // on the seating stress (relative)
-  double max_unbalanced = 0.01;    // equilibrium criterion
-  int growth_steps = 4000;         // radius-expansion steps
+  double friction = 0.3;         // friction while seating [-]
+  double seating_stress = 10e3;  // isotropic stress at the end [Pa]
+  double tolerance = 0.02;       // on the seating stress (relative)
+  double max_unbalanced = 0.01;  // equilibrium criterion
+  int growth_steps = 4000;       // radius-expansion steps
   uint64_t max_steps = 400000;
   uint64_t seed = 1;
   int threads = 1;
@@ -46,11 +46,11 @@ struct PackingOptions {
 
 struct Packing {
   std::vector<double> x, y, z, radius;  // [m]
-  double cell_height = 0;   // platen distance after seating [m]
-  double cell_radius = 0;   // side wall radius after seating [m]
-  double z_bottom = 0;      // bottom platen position [m]
-  double porosity = 0;      // after seating
-  uint64_t steps = 0;       // DEM steps spent
+  double cell_height = 0;               // platen distance after seating [m]
+  double cell_radius = 0;               // side wall radius after seating [m]
+  double z_bottom = 0;                  // bottom platen position [m]
+  double porosity = 0;                  // after seating
+  uint64_t steps = 0;                   // DEM steps spent
   double wall_time_s = 0;
   size_t size() const { return x.size(); }
 };
@@ -62,8 +62,7 @@ struct StageProgress {
 };
 using ProgressFn = std::function<void(const StageProgress&)>;
 
-Packing GeneratePacking(const PackingOptions& options,
-                        const ProgressFn& progress = {});
+Packing GeneratePacking(const PackingOptions& options, const ProgressFn& progress = {});
 
 // Deterministic uniform double in [0, 1) from a 64-bit state (splitmix64),
 // identical on every platform and standard library.

@@ -10,11 +10,16 @@ namespace demcal {
 bool TensileOptions::IsValid(std::string* error) const {
   if (!grid.IsValid(error) || !system.IsValid(error)) return false;
   std::ostringstream s;
-  if (ribs < 1) s << "the strip needs at least one rib";
-  else if (apertures < 2) s << "the strip needs at least two apertures";
-  else if (!(strain_rate > 0)) s << "strain rate must be positive";
-  else if (!(max_strain > 0 && max_strain < 2)) s << "max strain must be in (0, 2)";
-  else if (record_points < 2) s << "record_points must be at least 2";
+  if (ribs < 1)
+    s << "the strip needs at least one rib";
+  else if (apertures < 2)
+    s << "the strip needs at least two apertures";
+  else if (!(strain_rate > 0))
+    s << "strain rate must be positive";
+  else if (!(max_strain > 0 && max_strain < 2))
+    s << "max strain must be in (0, 2)";
+  else if (record_points < 2)
+    s << "record_points must be at least 2";
   if (s.str().empty()) return true;
   if (error) *error = s.str();
   return false;
@@ -98,14 +103,14 @@ TensileResult RunTensileTest(const MicroParameters& gp, const TensileOptions& o,
       d << "strain " << 100 * pt.strain << "%, tension " << pt.tension_kn_per_m << " kN/m";
       progress({"tensile", pt.strain / o.max_strain, d.str()});
     }
-    const bool failed = pt.broken_bonds > 0 && pt.tension_kn_per_m < 0.2 * r.ultimate_tension_kn_per_m;
+    const bool failed =
+        pt.broken_bonds > 0 && pt.tension_kn_per_m < 0.2 * r.ultimate_tension_kn_per_m;
     if (failed || pt.strain >= o.max_strain) break;
   }
   r.breaks = sys.bond_breaks();
   r.steps = sys.step_count();
   r.timestep = sys.timestep();
-  r.wall_time_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }
 

@@ -14,10 +14,10 @@ namespace demcal {
 
 struct TensileOptions {
   GeogridOptions grid;
-  int ribs = 5;                // longitudinal ribs (width = ribs * aperture)
-  int apertures = 10;          // strip length in apertures (200 mm by default)
-  double strain_rate = 5.0;    // clamp separation rate / length [1/s]
-  double max_strain = 0.30;    // stop here if the strip has not failed
+  int ribs = 5;              // longitudinal ribs (width = ribs * aperture)
+  int apertures = 10;        // strip length in apertures (200 mm by default)
+  double strain_rate = 5.0;  // clamp separation rate / length [1/s]
+  double max_strain = 0.30;  // stop here if the strip has not failed
   int record_points = 300;
   SystemOptions system;
 

@@ -159,8 +159,7 @@ ParticleData ParticlesFromPacking(const Packing& packing, double density) {
 ParticleData ReinforcedParticles(const Packing& packing, double soil_density, int layers,
                                  const GeogridOptions& grid, double grid_density,
                                  std::vector<int8_t>* layer_of_tag, size_t* soil_removed) {
-  const GeogridLayer layer =
-      BuildGeogridLayer(grid, packing.cell_radius - grid.edge_clearance);
+  const GeogridLayer layer = BuildGeogridLayer(grid, packing.cell_radius - grid.edge_clearance);
   const std::vector<double> heights =
       GeogridLayerHeights(layers, packing.z_bottom, packing.cell_height);
   const double rg = grid.particle_radius;
@@ -203,8 +202,8 @@ CylinderCell CellFromPacking(const Packing& packing) {
   return c;
 }
 
-double StrainRateForInertialNumber(double target, double mean_diameter,
-                                   double density, double sigma3) {
+double StrainRateForInertialNumber(double target, double mean_diameter, double density,
+                                   double sigma3) {
   return target * std::sqrt(sigma3 / density) / mean_diameter;
 }
 
@@ -242,10 +241,9 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   DemSystem sys(std::move(particles), model, cell, o.system);
   const double rho_eff = o.density * o.system.mass_scale;
   res.particles = sys.particles().size();
-  res.strain_rate = o.strain_rate > 0
-                        ? o.strain_rate
-                        : StrainRateForInertialNumber(o.target_inertial_number, dmean,
-                                                      rho_eff, o.sigma3);
+  res.strain_rate = o.strain_rate > 0 ? o.strain_rate
+                                      : StrainRateForInertialNumber(o.target_inertial_number, dmean,
+                                                                    rho_eff, o.sigma3);
   if (o.servo.max_speed <= 0) sys.cell().servo.max_speed = res.strain_rate * packing.cell_height;
   const auto t_all = std::chrono::steady_clock::now();
   auto t0 = t_all;
@@ -260,9 +258,8 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
       res.grid_mass_scale = 1.05 * (soil_dt / grid_dt) * (soil_dt / grid_dt);
       sys.ScaleMass(Group::kGrid, res.grid_mass_scale);
     }
-    const uint64_t steps =
-        Settle(sys, o.seating_stress, 0.02, o.consolidation_unbalanced,
-               o.max_consolidation_steps, progress, "grid-settle");
+    const uint64_t steps = Settle(sys, o.seating_stress, 0.02, o.consolidation_unbalanced,
+                                  o.max_consolidation_steps, progress, "grid-settle");
     res.stages.push_back({"grid-settle", steps, Seconds(t0)});
     t0 = std::chrono::steady_clock::now();
   }
@@ -278,7 +275,8 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   res.stages.push_back({"consolidate", steps_consolidation, Seconds(t0)});
   if (o.layers > 0) {
     res.grid_height_consolidated = GridHeights(sys, layer_of_tag, o.layers);
-    for (int l = 1; l <= o.layers; ++l) res.grid_height_nominal.push_back(double(l) / (o.layers + 1));
+    for (int l = 1; l <= o.layers; ++l)
+      res.grid_height_nominal.push_back(double(l) / (o.layers + 1));
   }
 
   // Axial loading: platens at constant speed, side wall holds sigma3.
@@ -357,8 +355,7 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
     }
     if (progress && k % 2000 == 0) {
       std::ostringstream d;
-      d << "strain " << 100 * strain << "%, q " << res.curve.back().deviator_stress / 1e3
-        << " kPa";
+      d << "strain " << 100 * strain << "%, q " << res.curve.back().deviator_stress / 1e3 << " kPa";
       progress({"shear", strain / o.axial_strain, d.str()});
     }
   }

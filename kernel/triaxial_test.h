@@ -21,8 +21,8 @@ struct TriaxialOptions {
   // Rate-independence measured at scale 3 (docs/performance.md): curves at
   // I = 2.5e-4, 5e-4 and 8e-4 agree within 1% of the peak.
   double target_inertial_number = 8e-4;
-  double density = 2650;          // particle density [kg/m^3]
-  double bond_gap_ratio = 0.05;   // bond pairs with gap <= ratio * min R
+  double density = 2650;                  // particle density [kg/m^3]
+  double bond_gap_ratio = 0.05;           // bond pairs with gap <= ratio * min R
   double consolidation_tolerance = 0.01;  // |sigma/sigma3 - 1|
   double consolidation_unbalanced = 0.01;
   uint64_t max_consolidation_steps = 400000;
@@ -31,8 +31,8 @@ struct TriaxialOptions {
   // Geogrid reinforcement: layers at equal spacing (0 = plain soil).
   int layers = 0;
   GeogridOptions grid;
-  double grid_density = 800;           // [kg/m^3]
-  double grid_bond_gap_ratio = 0.05;   // bonds between touching rib particles
+  double grid_density = 800;          // [kg/m^3]
+  double grid_bond_gap_ratio = 0.05;  // bonds between touching rib particles
   // Stiff grid bonds would set a tiny time step; scale the grid's inertial
   // mass so the grid does not limit dt (quasi-static test).
   bool grid_mass_scaling = true;
@@ -60,8 +60,8 @@ struct CurvePoint {
   double time = 0;  // [s] since loading began
   uint64_t step = 0;
   // Geogrid rib tension (bond normal force / aperture, tension positive).
-  double grid_max_tension = 0;   // over all layers [N/m]
-  double grid_mean_tension = 0;  // [N/m]
+  double grid_max_tension = 0;                                // over all layers [N/m]
+  double grid_mean_tension = 0;                               // [N/m]
   std::vector<double> layer_max_tension, layer_mean_tension;  // per layer [N/m]
   std::vector<size_t> layer_broken_bonds;
 };
@@ -91,19 +91,19 @@ struct TriaxialResult {
   double peak_deviator = 0;  // [Pa]
   double axial_strain_at_peak = 0;
   size_t particles = 0;
-  double contacts_per_particle = 0;  // at the end
+  double contacts_per_particle = 0;      // at the end
   double listed_pairs_per_particle = 0;  // neighbour-list candidates, at the end
   uint64_t neighbor_builds = 0;
-  uint64_t steps = 0;                // all stages
+  uint64_t steps = 0;  // all stages
   uint64_t loading_steps = 0;
-  double timestep = 0;               // during loading [s]
-  double wall_time_s = 0;            // consolidation + loading
-  double particle_steps_per_s = 0;   // over consolidation + loading
+  double timestep = 0;              // during loading [s]
+  double wall_time_s = 0;           // consolidation + loading
+  double particle_steps_per_s = 0;  // over consolidation + loading
   double max_inertial_number = 0;
   double strain_rate = 0;
   size_t bonds_installed = 0;
   double specimen_height = 0, specimen_diameter = 0;  // after consolidation
-  double specimen_z_bottom = 0;  // bottom platen after consolidation [m]
+  double specimen_z_bottom = 0;                       // bottom platen after consolidation [m]
   double porosity_consolidated = 0;
   int threads = 1;
   std::vector<std::string> warnings;
@@ -130,11 +130,10 @@ ParticleData ReinforcedParticles(const Packing& packing, double soil_density, in
                                  std::vector<int8_t>* layer_of_tag, size_t* soil_removed);
 CylinderCell CellFromPacking(const Packing& packing);
 // Strain rate that keeps the inertial number at `target` under sigma3.
-double StrainRateForInertialNumber(double target, double mean_diameter,
-                                   double density, double sigma3);
+double StrainRateForInertialNumber(double target, double mean_diameter, double density,
+                                   double sigma3);
 
 TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
-                           const TriaxialOptions& options,
-                           const ProgressFn& progress = {});
+                           const TriaxialOptions& options, const ProgressFn& progress = {});
 
 }  // namespace demcal

@@ -7,7 +7,8 @@ namespace demcal {
 CurveMetrics ComputeCurveMetrics(const std::vector<double>& strain,
                                  const std::vector<double>& deviator) {
   if (strain.size() != deviator.size() || strain.size() < 2)
-    throw std::invalid_argument("a curve needs at least two (strain, stress) points of equal count");
+    throw std::invalid_argument(
+        "a curve needs at least two (strain, stress) points of equal count");
   CurveMetrics m;
   size_t ipeak = 0;
   for (size_t i = 0; i < deviator.size(); ++i)

@@ -65,7 +65,8 @@ ObjectiveResult CompareCurves(const LabData& lab, const std::vector<SimulatedCur
     if (w != o.test_weights.end()) tw = w->second;
     const double scale = o.noise_kpa > 0 ? o.noise_kpa : (ml.peak > 0 ? ml.peak : 1.0);
     const double wc = tw * o.weights.curve / std::sqrt(static_cast<double>(o.grid_points));
-    for (int g = 0; g < o.grid_points; ++g) res.residuals.push_back(wc * (f.sim[g] - f.lab[g]) / scale);
+    for (int g = 0; g < o.grid_points; ++g)
+      res.residuals.push_back(wc * (f.sim[g] - f.lab[g]) / scale);
     res.residuals.push_back(tw * o.weights.peak * f.peak_error_kpa / scale);
     res.residuals.push_back(tw * o.weights.e50 * f.e50_relative_error);
     res.tests.push_back(f);

@@ -12,7 +12,7 @@ namespace demcal {
 struct SimulatedCurve {
   double sigma3_kpa = 0;
   int layers = 0;
-  std::vector<double> axial_strain;         // fraction, increasing
+  std::vector<double> axial_strain;  // fraction, increasing
   std::vector<double> deviator_stress_kpa;
 };
 
@@ -41,7 +41,7 @@ struct TestFit {
   double rmse_kpa = 0;
   double rmse_relative = 0;  // over the recorded peak
   double peak_lab_kpa = 0, peak_sim_kpa = 0;
-  double peak_error_kpa = 0;  // sim - lab
+  double peak_error_kpa = 0;                // sim - lab
   double e50_lab_kpa = 0, e50_sim_kpa = 0;  // [kPa per unit strain]
   double e50_relative_error = 0;
 };

@@ -75,9 +75,9 @@ std::vector<DuncanChangFit> FitDuncanChang(const LabData& lab, double pa) {
       std::vector<double> lx, ly;
       for (const auto& t : fit.tests) {
         if (t.ei <= 0)
-          throw std::invalid_argument("E_i <= 0 in the test at sigma3 = " +
-                                      std::to_string(t.sigma3_kpa) +
-                                      " kPa: its e/q line has a negative intercept");
+          throw std::invalid_argument(
+              "E_i <= 0 in the test at sigma3 = " + std::to_string(t.sigma3_kpa) +
+              " kPa: its e/q line has a negative intercept");
         lx.push_back(std::log10(t.sigma3_kpa / pa));
         ly.push_back(std::log10(t.ei / pa));
       }

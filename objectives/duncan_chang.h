@@ -25,10 +25,10 @@ struct DuncanChangTest {  // one test: e/q = a + b e
 struct DuncanChangFit {  // one layer count
   int layers = 0;
   std::vector<DuncanChangTest> tests;  // by sigma3
-  double a = 0, b = 0;  // at the sigma3 nearest 100 kPa (the study's Figure 7)
-  double rf = 0;        // mean over sigma3
-  double k = 0, n = 0;  // lg(E_i/P_a) = lg K + n lg(sigma3/P_a)
-  double r2 = 0;        // of that regression
+  double a = 0, b = 0;                 // at the sigma3 nearest 100 kPa (the study's Figure 7)
+  double rf = 0;                       // mean over sigma3
+  double k = 0, n = 0;                 // lg(E_i/P_a) = lg K + n lg(sigma3/P_a)
+  double r2 = 0;                       // of that regression
 };
 
 // One fit per layer count present in `lab`, ascending. Points with q <= 0 are
@@ -36,7 +36,7 @@ struct DuncanChangFit {  // one layer count
 std::vector<DuncanChangFit> FitDuncanChang(const LabData& lab, double pa_kpa = 101.4);
 
 // Eq. 6: q(e) for given parameters; q_f is the failure deviator.
-double DuncanChangDeviator(double strain_percent, double sigma3_kpa, double k, double n,
-                           double rf, double qf, double pa_kpa = 101.4);
+double DuncanChangDeviator(double strain_percent, double sigma3_kpa, double k, double n, double rf,
+                           double qf, double pa_kpa = 101.4);
 
 }  // namespace demcal

@@ -41,11 +41,16 @@ void Check(int flag, const char* what) {
 
 bool DuncanChangParameters::IsValid(std::string* error) const {
   std::ostringstream s;
-  if (!(k > 0)) s << "K = " << k << " must be positive";
-  else if (!(rf > 0 && rf <= 1)) s << "R_f = " << rf << " must be in (0, 1]";
-  else if (!(phi_deg >= 0 && phi_deg < 90)) s << "phi = " << phi_deg << " deg must be in [0, 90)";
-  else if (!(c_kpa >= 0)) s << "c = " << c_kpa << " kPa must be >= 0";
-  else if (!(pa_kpa > 0)) s << "P_a must be positive";
+  if (!(k > 0))
+    s << "K = " << k << " must be positive";
+  else if (!(rf > 0 && rf <= 1))
+    s << "R_f = " << rf << " must be in (0, 1]";
+  else if (!(phi_deg >= 0 && phi_deg < 90))
+    s << "phi = " << phi_deg << " deg must be in [0, 90)";
+  else if (!(c_kpa >= 0))
+    s << "c = " << c_kpa << " kPa must be >= 0";
+  else if (!(pa_kpa > 0))
+    s << "P_a must be positive";
   if (s.str().empty()) return true;
   if (error) *error = s.str();
   return false;
@@ -66,8 +71,7 @@ double DuncanChangParameters::TangentModulus(double q, double s3) const {
 
 std::vector<double> IntegrateDuncanChang(const DuncanChangParameters& p,
                                          const std::function<double(double)>& sigma3,
-                                         const std::vector<double>& strain,
-                                         const OdeOptions& o) {
+                                         const std::vector<double>& strain, const OdeOptions& o) {
   std::string err;
   if (!p.IsValid(&err)) throw std::invalid_argument("Duncan-Chang parameters: " + err);
   for (size_t i = 0; i < strain.size(); ++i)

@@ -14,7 +14,7 @@
 namespace demcal {
 
 struct DuncanChangParameters {
-  double k = 0, n = 0, rf = 0;  // Table 4
+  double k = 0, n = 0, rf = 0;    // Table 4
   double c_kpa = 0, phi_deg = 0;  // Mohr-Coulomb failure
   double pa_kpa = 101.4;
 

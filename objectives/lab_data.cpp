@@ -37,8 +37,9 @@ double Number(const std::string& cell, const std::string& column, const std::str
   char* e = nullptr;
   const double v = std::strtod(b, &e);
   if (cell.empty() || e == b || *e != '\0' || !std::isfinite(v))
-    Fail(source, line, "column '" + column + "' holds '" + cell +
-                           "', not a number; write plain decimal numbers (no units in cells)");
+    Fail(source, line,
+         "column '" + column + "' holds '" + cell +
+             "', not a number; write plain decimal numbers (no units in cells)");
   return v;
 }
 
@@ -98,9 +99,10 @@ LabData ParseLabCsv(const std::string& text, const std::string& source) {
     for (const auto& k : required) known = known || h == k;
     for (const auto& k : optional) known = known || h == k;
     if (!known)
-      Fail(source, 0, "unknown column '" + h +
-                          "'; the columns are sigma3_kPa, layers, axial_strain, "
-                          "deviator_stress_kPa and optionally volumetric_strain, pore_pressure_kPa");
+      Fail(source, 0,
+           "unknown column '" + h +
+               "'; the columns are sigma3_kPa, layers, axial_strain, "
+               "deviator_stress_kPa and optionally volumetric_strain, pore_pressure_kPa");
     if (col.count(h)) Fail(source, 0, "column '" + h + "' appears twice");
     col[h] = c;
   }
@@ -114,8 +116,9 @@ LabData ParseLabCsv(const std::string& text, const std::string& source) {
     const auto& row = t.rows[r];
     const int ln = t.lines[r];
     if (row.size() != t.header.size())
-      Fail(source, ln, "has " + std::to_string(row.size()) + " cells, the header has " +
-                           std::to_string(t.header.size()));
+      Fail(source, ln,
+           "has " + std::to_string(row.size()) + " cells, the header has " +
+               std::to_string(t.header.size()));
     auto get = [&](const std::string& k) { return Number(row[col.at(k)], k, source, ln); };
     const double s3 = get("sigma3_kPa");
     const double lay = get("layers");
@@ -125,19 +128,18 @@ LabData ParseLabCsv(const std::string& text, const std::string& source) {
     if (lay < 0 || lay != std::floor(lay) || lay > 20)
       Fail(source, ln, "layers must be a whole number of geogrid layers (0 for plain soil)");
     if (e < 0) Fail(source, ln, "axial_strain is negative; strains are compression-positive");
-    if (q < 0)
-      Fail(source, ln, "deviator_stress_kPa is negative; triaxial compression has q >= 0");
+    if (q < 0) Fail(source, ln, "deviator_stress_kPa is negative; triaxial compression has q >= 0");
     const int layers = static_cast<int>(lay);
-    const bool new_test = lab.tests.empty() ||
-                          std::fabs(lab.tests.back().sigma3_kpa - s3) > 1e-9 ||
+    const bool new_test = lab.tests.empty() || std::fabs(lab.tests.back().sigma3_kpa - s3) > 1e-9 ||
                           lab.tests.back().layers != layers;
     if (new_test) {
       const auto key = std::make_pair(std::llround(s3 * 1e6), layers);
       if (seen.count(key))
-        Fail(source, ln, "the test sigma3 = " + row[col.at("sigma3_kPa")] + " kPa, layers = " +
-                             std::to_string(layers) +
-                             " appears twice (duplicate test, or its rows are not contiguous); "
-                             "keep each test's rows together, once");
+        Fail(source, ln,
+             "the test sigma3 = " + row[col.at("sigma3_kPa")] +
+                 " kPa, layers = " + std::to_string(layers) +
+                 " appears twice (duplicate test, or its rows are not contiguous); "
+                 "keep each test's rows together, once");
       seen.insert(key);
       TriaxialRecord rec;
       rec.sigma3_kpa = s3;
@@ -147,9 +149,10 @@ LabData ParseLabCsv(const std::string& text, const std::string& source) {
     }
     TriaxialRecord& rec = lab.tests.back();
     if (!rec.axial_strain.empty() && e <= rec.axial_strain.back())
-      Fail(source, ln, "axial_strain " + row[col.at("axial_strain")] +
-                           " does not increase within the test (previous " +
-                           std::to_string(rec.axial_strain.back()) + "); sort the rows by strain");
+      Fail(source, ln,
+           "axial_strain " + row[col.at("axial_strain")] +
+               " does not increase within the test (previous " +
+               std::to_string(rec.axial_strain.back()) + "); sort the rows by strain");
     rec.axial_strain.push_back(e);
     rec.deviator_stress_kpa.push_back(q);
     if (col.count("volumetric_strain")) rec.volumetric_strain.push_back(get("volumetric_strain"));
@@ -158,8 +161,9 @@ LabData ParseLabCsv(const std::string& text, const std::string& source) {
   if (lab.tests.empty()) Fail(source, 1, "no data rows");
   for (const auto& rec : lab.tests) {
     if (rec.axial_strain.size() < 3)
-      Fail(source, rec.first_line, "the test at sigma3 = " + std::to_string(rec.sigma3_kpa) +
-                                       " kPa has fewer than 3 points");
+      Fail(source, rec.first_line,
+           "the test at sigma3 = " + std::to_string(rec.sigma3_kpa) +
+               " kPa has fewer than 3 points");
     if (rec.axial_strain.back() > 1.0)
       Fail(source, rec.first_line,
            "axial_strain reaches " + std::to_string(rec.axial_strain.back()) +

@@ -65,9 +65,9 @@ std::vector<ReinforcementRow> ReinforcementEffect(const LabData& lab,
   for (const auto& rec : lab.tests) {
     const TriaxialRecord* base = lab.Find(rec.sigma3_kpa, 0);
     if (!base)
-      throw std::invalid_argument(lab.source + ": no plain-soil test at sigma3 = " +
-                                  std::to_string(rec.sigma3_kpa) +
-                                  " kPa to compare the reinforced test with");
+      throw std::invalid_argument(
+          lab.source + ": no plain-soil test at sigma3 = " + std::to_string(rec.sigma3_kpa) +
+          " kPa to compare the reinforced test with");
     ReinforcementRow row;
     row.layers = rec.layers;
     row.sigma3_kpa = rec.sigma3_kpa;

@@ -38,14 +38,18 @@ std::string MakeSeedLabCsv() {
   std::ostringstream s;
   char buf[160];
   std::snprintf(buf, sizeof(buf), "%.6f", PlainCohesion());
-  s << "# source: rebuilt from the tables of the seed study (../shared/seed/000_56bab84948054162.txt)\n"
-       "# test: consolidated-undrained triaxial compression, clay with 0-3 layers of PET50-50 geogrid\n"
+  s << "# source: rebuilt from the tables of the seed study "
+       "(../shared/seed/000_56bab84948054162.txt)\n"
+       "# test: consolidated-undrained triaxial compression, clay with 0-3 layers of PET50-50 "
+       "geogrid\n"
        "# drainage: undrained\n"
        "# specimen: 61.8 mm diameter x 125 mm\n"
        "# loading_rate: 0.08 mm/min\n"
-       "# rule: the study prints its curves only as figures, so each curve is rebuilt from its tables:\n"
+       "# rule: the study prints its curves only as figures, so each curve is rebuilt from its "
+       "tables:\n"
        "# rule:   peak q_f(L, s3) = R(L, s3) * q_f(0, s3), R from Table 3 (R = 1 for plain soil);\n"
-       "# rule:   plain peaks from Mohr-Coulomb, q_f = (2 c cos(phi) + 2 s3 sin(phi)) / (1 - sin(phi)),\n"
+       "# rule:   plain peaks from Mohr-Coulomb, q_f = (2 c cos(phi) + 2 s3 sin(phi)) / (1 - "
+       "sin(phi)),\n"
        "# rule:   phi = 19.99 deg, c = "
     << buf
     << " kPa chosen so that q_f(0, 100 kPa) = R_f/b of Table 4's plain row;\n"

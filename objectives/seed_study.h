@@ -6,10 +6,10 @@
 
 namespace demcal::seed {
 
-constexpr double kPa = 101.4;                // atmospheric pressure P_a [kPa]
-constexpr double kPhiDeg = 19.99;            // friction angle (Section 2.3)
+constexpr double kPa = 101.4;                  // atmospheric pressure P_a [kPa]
+constexpr double kPhiDeg = 19.99;              // friction angle (Section 2.3)
 constexpr double kSigma3[3] = {50, 100, 200};  // [kPa]
-constexpr int kLayers = 4;                   // 0..3 geogrid layers
+constexpr int kLayers = 4;                     // 0..3 geogrid layers
 // Table 3: strength reinforcement coefficient R (rows: layers 1..3; columns
 // sigma3 = 50, 100, 200 kPa; the header misprints 200 kPa as "2200 kPa").
 constexpr double kR[3][3] = {{1.13, 1.16, 1.06}, {1.29, 1.25, 1.19}, {1.53, 1.42, 1.32}};

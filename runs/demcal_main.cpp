@@ -1,7 +1,7 @@
 // The demcal command line: one program, one subcommand per job.
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <CLI/CLI.hpp>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -13,11 +13,11 @@
 #include "kernel/triaxial_test.h"
 #include "objectives/seed_study.h"
 #include "runs/effect_spec.h"
+#include "runs/gnuplot_figure.h"
 #include "runs/lab_analysis.h"
 #include "runs/lab_files.h"
 #include "runs/packing_cache.h"
 #include "runs/params_file.h"
-#include "runs/gnuplot_figure.h"
 #include "runs/progress.h"
 #include "runs/triaxial_output.h"
 #include "runs/units.h"
@@ -51,12 +51,12 @@ struct SpecimenArgs {
   void Add(CLI::App* app, bool full) {
     app->add_option("--sigma3", sigma3_kpa, "confining pressure [kPa]")->capture_default_str();
     app->add_option("--scale", scale,
-                    "particle-size scale factor (1 = seed study, ~26,000 particles; 1.5 = ~7,800; 3 = ~1,000)")
+                    "particle-size scale factor (1 = seed study, ~26,000 particles; 1.5 = ~7,800; "
+                    "3 = ~1,000)")
         ->capture_default_str();
     app->add_option("--strain", strain, "axial strain at the end of loading [-, fraction]")
         ->capture_default_str();
-    app->add_option("--rate", rate,
-                    "axial strain rate [1/s]; 0 = from --inertial-number")
+    app->add_option("--rate", rate, "axial strain rate [1/s]; 0 = from --inertial-number")
         ->capture_default_str();
     app->add_option("--inertial-number", inertial,
                     "inertial number I = rate d / sqrt(sigma3/rho) that sets the default rate "
@@ -266,9 +266,10 @@ int CmdAnalyzeLab(const std::string& lab_path, const std::string& out, bool plot
                 d["K"].get<double>(), d["n"].get<double>(), m["c_kPa"].get<double>(),
                 m["phi_deg"].get<double>());
   }
-  std::printf("results: %s/duncan_chang.csv, mohr_coulomb.csv, reinforcement_R.csv, "
-              "equivalent_confinement.csv, summary.json%s\n",
-              out.c_str(), plots ? ", *.png, *.svg" : "");
+  std::printf(
+      "results: %s/duncan_chang.csv, mohr_coulomb.csv, reinforcement_R.csv, "
+      "equivalent_confinement.csv, summary.json%s\n",
+      out.c_str(), plots ? ", *.png, *.svg" : "");
   return 0;
 }
 
@@ -325,10 +326,15 @@ int CmdTensile(const TensileArgs& a) {
       s.y.push_back(p.tension_kn_per_m);
     }
     const TensileTarget target = LoadTensileTarget("");
-    PlotSeries t{"PET50-50 target", {100 * target.strain_at_ultimate},
-                 {target.ultimate_tension_kn_per_m}, "points", "#d62728"};
-    PlotFigure fig{fmt::format("Wide-width tensile test, {} ribs", r.ribs), "strain (%)",
-                   "tension (kN/m)", {s, t}};
+    PlotSeries t{"PET50-50 target",
+                 {100 * target.strain_at_ultimate},
+                 {target.ultimate_tension_kn_per_m},
+                 "points",
+                 "#d62728"};
+    PlotFigure fig{fmt::format("Wide-width tensile test, {} ribs", r.ribs),
+                   "strain (%)",
+                   "tension (kN/m)",
+                   {s, t}};
     fig.ymin = 0;
     fig.ymax = 1.15 * std::max(r.ultimate_tension_kn_per_m, target.ultimate_tension_kn_per_m);
     RenderFigure(fig, a.out, "tensile");
@@ -361,8 +367,8 @@ int CmdEffects(bool json) {
   for (const auto& e : EffectTable()) {
     std::printf("%s\n  %s\n", e.name.c_str(), e.description.c_str());
     for (const auto& p : e.parameters)
-      std::printf("  - %s [%s]: neutral %g, bounds [%g, %g]; %s\n", p.name.c_str(),
-                  p.unit.c_str(), p.neutral, p.lower, p.upper, p.description.c_str());
+      std::printf("  - %s [%s]: neutral %g, bounds [%g, %g]; %s\n", p.name.c_str(), p.unit.c_str(),
+                  p.neutral, p.lower, p.upper, p.description.c_str());
   }
   return 0;
 }
@@ -389,7 +395,8 @@ int main(int argc, char** argv) {
   CLI::App* b = app.add_subcommand(
       "bench", "time the shear phase of a consolidated, bonded specimen (particle-steps/s)");
   bench.Add(b, false);
-  b->add_option("--particles", particles, "approximate particle count (overrides --scale); 0 = use --scale")
+  b->add_option("--particles", particles,
+                "approximate particle count (overrides --scale); 0 = use --scale")
       ->capture_default_str();
   b->add_flag("--json", bench_json, "print one JSON object");
   std::string bench_export;
@@ -400,7 +407,8 @@ int main(int argc, char** argv) {
   CLI::App* tn = app.add_subcommand(
       "tensile", "wide-width tensile test of a geogrid strip (ribs clamped at both ends)");
   tn->add_option("--params", ten.params, "TOML micro-parameters ([geogrid] section)");
-  tn->add_option("--ribs", ten.ribs, "longitudinal ribs (width = ribs x 20 mm)")->capture_default_str();
+  tn->add_option("--ribs", ten.ribs, "longitudinal ribs (width = ribs x 20 mm)")
+      ->capture_default_str();
   tn->add_option("--apertures", ten.apertures, "strip length in 20 mm apertures")
       ->capture_default_str();
   tn->add_option("--rate", ten.rate, "strain rate of the clamps [1/s]")->capture_default_str();
@@ -425,9 +433,10 @@ int main(int argc, char** argv) {
 
   std::string seed_out = "objectives/data/seed_lab_curves.csv";
   std::string seed_tensile_out = "objectives/data/seed_geogrid_tensile.csv";
-  CLI::App* ms = app.add_subcommand(
-      "make-seed-data", "rebuild the embedded seed-study curves from its tables (see the rule "
-                        "in the file's header)");
+  CLI::App* ms =
+      app.add_subcommand("make-seed-data",
+                         "rebuild the embedded seed-study curves from its tables (see the rule "
+                         "in the file's header)");
   ms->add_option("--out", seed_out, "lab CSV to write")->capture_default_str();
   ms->add_option("--tensile-out", seed_tensile_out, "geogrid target CSV to write")
       ->capture_default_str();

@@ -20,8 +20,7 @@ EffectRequest ParseEffectSpec(const std::string& spec) {
   while (std::getline(rest, item, ',')) {
     const size_t eq = item.find('=');
     if (eq == std::string::npos)
-      throw std::invalid_argument("--effect '" + spec + "': '" + item +
-                                  "' is not PARAM=VALUE");
+      throw std::invalid_argument("--effect '" + spec + "': '" + item + "' is not PARAM=VALUE");
     const std::string key = item.substr(0, eq);
     std::string unit = "-";
     if (def)

@@ -65,8 +65,8 @@ void RenderFigure(const PlotFigure& fig, const std::string& dir, const std::stri
   g.close();
   const std::string cmd = "gnuplot " + Quote(script) + " 2>" + Quote(base.string() + ".gplog");
   if (std::system(cmd.c_str()) != 0) {
-    throw std::runtime_error("gnuplot failed drawing " + base.string() + " (see " +
-                             base.string() + ".gplog); install gnuplot-nox (runs/setup.sh does)");
+    throw std::runtime_error("gnuplot failed drawing " + base.string() + " (see " + base.string() +
+                             ".gplog); install gnuplot-nox (runs/setup.sh does)");
   }
   fs::remove(base.string() + ".gplog");
   fs::remove(script);

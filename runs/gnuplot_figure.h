@@ -18,7 +18,7 @@ struct PlotSeries {
 struct PlotFigure {
   std::string title, xlabel, ylabel;
   std::vector<PlotSeries> series;
-  bool equal_axes = false;           // 1:1 aspect (Mohr circles)
+  bool equal_axes = false;                                // 1:1 aspect (Mohr circles)
   double xmin = NAN, xmax = NAN, ymin = NAN, ymax = NAN;  // NaN = automatic
   std::string key = "top left";
 };

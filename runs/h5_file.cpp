@@ -106,8 +106,8 @@ std::vector<double> H5File::ReadDoubles(const std::string& path) const {
   hid_t space = H5Dget_space(set);
   hsize_t n = static_cast<hsize_t>(H5Sget_simple_extent_npoints(space));
   std::vector<double> v(n);
-  if (n > 0) Check(H5Dread(set, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()),
-                   "read " + path);
+  if (n > 0)
+    Check(H5Dread(set, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), "read " + path);
   H5Sclose(space);
   H5Dclose(set);
   return v;

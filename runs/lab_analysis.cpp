@@ -43,8 +43,8 @@ void CurvePlots(const LabData& lab, const std::vector<DuncanChangFit>& dc, const
     f.ylabel = "deviator stress q (kPa)";
     for (const auto& t : lab.tests)
       if (t.sigma3_kpa == s3) {
-        PlotSeries s{LayerName(t.layers), {}, t.deviator_stress_kpa, "lines",
-                     kLayerColors[t.layers % 6]};
+        PlotSeries s{
+            LayerName(t.layers), {}, t.deviator_stress_kpa, "lines", kLayerColors[t.layers % 6]};
         for (double e : t.axial_strain) s.x.push_back(100 * e);
         f.series.push_back(s);
       }
@@ -58,8 +58,11 @@ void CurvePlots(const LabData& lab, const std::vector<DuncanChangFit>& dc, const
     int k = 0;
     for (const auto& t : lab.tests)
       if (t.layers == layers) {
-        PlotSeries s{fmt::format("sigma_3 = {:g} kPa", t.sigma3_kpa), {}, t.deviator_stress_kpa,
-                     "lines", kSigmaColors[k++ % 5]};
+        PlotSeries s{fmt::format("sigma_3 = {:g} kPa", t.sigma3_kpa),
+                     {},
+                     t.deviator_stress_kpa,
+                     "lines",
+                     kSigmaColors[k++ % 5]};
         for (double e : t.axial_strain) s.x.push_back(100 * e);
         f.series.push_back(s);
       }
@@ -77,8 +80,8 @@ void CurvePlots(const LabData& lab, const std::vector<DuncanChangFit>& dc, const
         if (t.layers == fit.layers &&
             (!rec || std::fabs(t.sigma3_kpa - 100) < std::fabs(rec->sigma3_kpa - 100)))
           rec = &t;
-      PlotSeries pts{LayerName(fit.layers) + " (lab)", {}, {}, "points",
-                     kLayerColors[fit.layers % 6]};
+      PlotSeries pts{
+          LayerName(fit.layers) + " (lab)", {}, {}, "points", kLayerColors[fit.layers % 6]};
       for (size_t i = 0; i < rec->axial_strain.size(); ++i)
         if (rec->deviator_stress_kpa[i] > 0 && rec->axial_strain[i] > 0 && i % 4 == 0) {
           pts.x.push_back(100 * rec->axial_strain[i]);
@@ -86,7 +89,10 @@ void CurvePlots(const LabData& lab, const std::vector<DuncanChangFit>& dc, const
         }
       const double e1 = 100 * rec->axial_strain.back();
       PlotSeries line{fmt::format("fit a = {:.4f}, b = {:.4f}", fit.a, fit.b),
-                      {0, e1}, {fit.a, fit.a + fit.b * e1}, "lines", kLayerColors[fit.layers % 6]};
+                      {0, e1},
+                      {fit.a, fit.a + fit.b * e1},
+                      "lines",
+                      kLayerColors[fit.layers % 6]};
       f.series.push_back(pts);
       f.series.push_back(line);
     }
@@ -127,10 +133,10 @@ void CurvePlots(const LabData& lab, const std::vector<DuncanChangFit>& dc, const
       for (const auto& u : fit.tests)
         if (std::fabs(u.sigma3_kpa - 100) < std::fabs(t->sigma3_kpa - 100)) t = &u;
       const TriaxialRecord* rec = lab.Find(t->sigma3_kpa, fit.layers);
-      PlotSeries lab_s{LayerName(fit.layers) + " test", {}, {}, "points",
-                       kLayerColors[fit.layers % 6]};
-      PlotSeries model{LayerName(fit.layers) + " model", {}, {}, "lines",
-                       kLayerColors[fit.layers % 6]};
+      PlotSeries lab_s{
+          LayerName(fit.layers) + " test", {}, {}, "points", kLayerColors[fit.layers % 6]};
+      PlotSeries model{
+          LayerName(fit.layers) + " model", {}, {}, "lines", kLayerColors[fit.layers % 6]};
       for (size_t i = 0; i < rec->axial_strain.size(); i += 4) {
         lab_s.x.push_back(100 * rec->axial_strain[i]);
         lab_s.y.push_back(rec->deviator_stress_kpa[i]);
@@ -164,8 +170,8 @@ void MohrPlots(const std::vector<MohrCoulombFit>& mc, const std::string& dir) {
   for (const auto& fit : mc) {
     bool first = true;
     for (const auto& c : fit.circles) {
-      PlotSeries s{first ? LayerName(fit.layers) : "", {}, {}, "lines",
-                   kLayerColors[fit.layers % 6]};
+      PlotSeries s{
+          first ? LayerName(fit.layers) : "", {}, {}, "lines", kLayerColors[fit.layers % 6]};
       first = false;
       for (int k = 0; k <= 90; ++k) {
         const double th = M_PI * k / 90.0;

@@ -1,9 +1,8 @@
 // `demcal analyze-lab`: Duncan-Chang and Mohr-Coulomb analysis of recorded
 // triaxial tests, written as CSV tables and PNG/SVG figures.
 #pragma once
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "objectives/lab_data.h"
 

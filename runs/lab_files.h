@@ -8,7 +8,7 @@
 namespace demcal {
 
 std::string ReadTextFile(const std::string& path, const std::string& what);
-LabData LoadLabData(const std::string& path);           // "" = embedded seed curves
+LabData LoadLabData(const std::string& path);              // "" = embedded seed curves
 TensileTarget LoadTensileTarget(const std::string& path);  // "" = embedded PET50-50
 
 }  // namespace demcal

@@ -1,12 +1,13 @@
 #include "packing_cache.h"
 
+#include <unistd.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <sstream>
 #include <string>
-#include <unistd.h>
 
 #include "h5_file.h"
 

@@ -1,17 +1,18 @@
 #include "params_file.h"
 
+#include <toml++/toml.h>
+
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
-#include <toml++/toml.h>
 
 #include "units.h"
 
 namespace demcal {
 
 namespace {
-void ReadSection(const toml::table& section, const std::string& name,
-                 const std::string& source, MicroParameters* m) {
+void ReadSection(const toml::table& section, const std::string& name, const std::string& source,
+                 MicroParameters* m) {
   for (const auto& [key, node] : section) {
     const std::string k(key.str());
     const ParameterInfo* info = FindMicroParameter(k);
@@ -31,9 +32,8 @@ void ReadSection(const toml::table& section, const std::string& name,
         throw std::invalid_argument(source + ": [" + name + "] " + k + ": " + e.what());
       }
     } else {
-      throw std::invalid_argument(source + ": [" + name + "] " + k +
-                                  " must be a number in " + info->unit +
-                                  " or a string with a unit");
+      throw std::invalid_argument(source + ": [" + name + "] " + k + " must be a number in " +
+                                  info->unit + " or a string with a unit");
     }
     m->*(info->field) = v;
   }

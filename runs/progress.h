@@ -17,8 +17,8 @@ inline ProgressFn StderrProgress(bool quiet) {
     if (now - *last < std::chrono::seconds(2)) return;
     *last = now;
     const double el = std::chrono::duration<double>(now - start).count();
-    std::fprintf(stderr, "[%7.1f s] %-11s %5.1f%%  %s\n", el, p.stage.c_str(),
-                 100 * p.fraction, p.detail.c_str());
+    std::fprintf(stderr, "[%7.1f s] %-11s %5.1f%%  %s\n", el, p.stage.c_str(), 100 * p.fraction,
+                 p.detail.c_str());
   };
 }
 

@@ -23,9 +23,9 @@ void WriteCurveCsv(const std::string& path, const TriaxialResult& r) {
                "{:.8g},{:.8g},{:.8g},{:.8g},{:.6g},{},{},{:.8g},{:.6g},{:.4g},{:.8g},{},{:.6g},"
                "{:.6g}\n",
                p.axial_strain, p.deviator_stress / 1e3, p.volumetric_strain,
-               p.confining_stress / 1e3, p.coordination_number, p.intact_bonds,
-               p.broken_bonds, p.axial_stress / 1e3, p.porosity, p.inertial_number, p.time,
-               p.step, p.grid_max_tension / 1e3, p.grid_mean_tension / 1e3);
+               p.confining_stress / 1e3, p.coordination_number, p.intact_bonds, p.broken_bonds,
+               p.axial_stress / 1e3, p.porosity, p.inertial_number, p.time, p.step,
+               p.grid_max_tension / 1e3, p.grid_mean_tension / 1e3);
   std::fclose(f);
 }
 
@@ -108,7 +108,8 @@ void WriteRunH5(const std::string& path, const TriaxialResult& r, const std::str
   f.Write("/curve/axial_strain", col([](const CurvePoint& p) { return p.axial_strain; }));
   f.Write("/curve/deviator_stress_Pa", col([](const CurvePoint& p) { return p.deviator_stress; }));
   f.Write("/curve/volumetric_strain", col([](const CurvePoint& p) { return p.volumetric_strain; }));
-  f.Write("/curve/confining_stress_Pa", col([](const CurvePoint& p) { return p.confining_stress; }));
+  f.Write("/curve/confining_stress_Pa",
+          col([](const CurvePoint& p) { return p.confining_stress; }));
   f.Write("/curve/axial_stress_Pa", col([](const CurvePoint& p) { return p.axial_stress; }));
   f.Write("/curve/coordination_number",
           col([](const CurvePoint& p) { return p.coordination_number; }));

@@ -1,8 +1,7 @@
 // Writes a triaxial run's results: curve.csv, summary.json, run.h5.
 #pragma once
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "kernel/triaxial_test.h"
 

@@ -33,8 +33,8 @@ double ParseQuantity(const std::string& text, const std::string& si_unit) {
   std::string known = si_unit;
   if (group != factors.end())
     for (const auto& [u, f] : group->second) known += ", " + u;
-  throw std::invalid_argument("unit '" + unit + "' in '" + text + "' is not a unit of " +
-                              si_unit + " (accepted: " + known + ")");
+  throw std::invalid_argument("unit '" + unit + "' in '" + text + "' is not a unit of " + si_unit +
+                              " (accepted: " + known + ")");
 }
 
 }  // namespace demcal

@@ -1,7 +1,6 @@
 // Geogrid: geometry, tensile stiffness and strength, and the reinforced
 // specimen.
 #include <catch2/catch.hpp>
-
 #include <cmath>
 #include <set>
 
@@ -114,8 +113,7 @@ TEST_CASE("a reinforced specimen keeps its grid in place through consolidation",
   o.axial_strain = 0.01;
   o.snapshot_strains = {};
   o.system.threads = 2;
-  const PhysicsModel m =
-      ReinforcedModel(MicroParameters{}, DefaultGeogridParameters(), 0.5);
+  const PhysicsModel m = ReinforcedModel(MicroParameters{}, DefaultGeogridParameters(), 0.5);
   const TriaxialResult r = RunTriaxial(Scale3Packing(), m, o);
   REQUIRE(r.grid_height_consolidated.size() == 2);
   for (int l = 0; l < 2; ++l) {
@@ -145,16 +143,17 @@ TEST_CASE("grid tensions stay at zero in an unloaded specimen", "[geogrid]") {
   empty.cell_radius = 0.0309;
   std::vector<int8_t> layer_of_tag;
   size_t removed = 0;
-  ParticleData p = ReinforcedParticles(empty, 2650, 1, GeogridOptions{}, 800, &layer_of_tag,
-                                       &removed);
+  ParticleData p =
+      ReinforcedParticles(empty, 2650, 1, GeogridOptions{}, 800, &layer_of_tag, &removed);
   CylinderCell c = CellFromPacking(empty);
-  DemSystem s(std::move(p), ReinforcedModel(MicroParameters{}, DefaultGeogridParameters(), 0.5),
-              c, SystemOptions{});
+  DemSystem s(std::move(p), ReinforcedModel(MicroParameters{}, DefaultGeogridParameters(), 0.5), c,
+              SystemOptions{});
   REQUIRE(s.InstallBonds(0.05, Group::kGrid, Group::kGrid) > 0);
   s.Run(2000);
   double worst = 0;
   for (size_t k = 0; k < s.pairs().pairs(); ++k)
-    if (s.pairs().flags[k] & kBonded) worst = std::max(worst, std::fabs(s.pairs().state[k].bond.fn));
+    if (s.pairs().flags[k] & kBonded)
+      worst = std::max(worst, std::fabs(s.pairs().state[k].bond.fn));
   // Zero up to round-off of the lattice positions (the rib force at failure
   // is 1 kN).
   CHECK(worst < 1e-9);

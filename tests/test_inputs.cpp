@@ -34,8 +34,7 @@ TEST_CASE("params TOML: values, unknown keys and sections, bad values", "[inputs
                     Contains("unknown section"));
   CHECK_THROWS_WITH(ParseParamsToml("[clay]\neffective_modulus = -4.4e6\n", "t.toml"),
                     Contains("effective_modulus"));
-  CHECK_THROWS_WITH(ParseParamsToml("[clay]\nporosity = 1.2\n", "t.toml"),
-                    Contains("porosity"));
+  CHECK_THROWS_WITH(ParseParamsToml("[clay]\nporosity = 1.2\n", "t.toml"), Contains("porosity"));
   CHECK_THROWS_WITH(ParseParamsToml("[clay]\nbond_cohesion = \"15 m\"\n", "t.toml"),
                     Contains("not a unit of Pa"));
   CHECK_THROWS_WITH(ParseParamsToml("[clay\n", "t.toml"), Contains("t.toml:1"));

@@ -1,6 +1,5 @@
 // `demcal analyze-lab` writes its tables and figures.
 #include <catch2/catch.hpp>
-
 #include <filesystem>
 #include <fstream>
 #include <sstream>

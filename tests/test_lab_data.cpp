@@ -1,7 +1,6 @@
 // Lab data loader, seed data, Duncan-Chang, Mohr-Coulomb, CVODE model and
 // curve objectives.
 #include <catch2/catch.hpp>
-
 #include <cmath>
 
 #include "objectives/curve_objective.h"
@@ -41,23 +40,24 @@ TEST_CASE("lab CSV: a valid file with metadata and optional columns", "[lab]") {
 TEST_CASE("lab CSV: each kind of bad input is a clear error with file and line", "[lab][inputs]") {
   CHECK_THROWS_WITH(ParseLabCsv("sigma3_kPa,layers,axial_strain\n100,0,0\n", "a.csv"),
                     Contains("a.csv") && Contains("missing column 'deviator_stress_kPa'"));
-  CHECK_THROWS_WITH(ParseLabCsv("sigma3_kPa,layers,axial_strain,deviator_stress_kPa,temp\n", "a.csv"),
-                    Contains("unknown column 'temp'"));
+  CHECK_THROWS_WITH(
+      ParseLabCsv("sigma3_kPa,layers,axial_strain,deviator_stress_kPa,temp\n", "a.csv"),
+      Contains("unknown column 'temp'"));
   CHECK_THROWS_WITH(ParseLabCsv(std::string(kHeader) + "100,0,0,abc\n", "a.csv"),
                     Contains("a.csv:2") && Contains("not a number"));
-  CHECK_THROWS_WITH(ParseLabCsv(std::string(kHeader) + "100,0,0,0\n100,0,0.02,5\n100,0,0.01,6\n",
-                                "a.csv"),
-                    Contains("a.csv:4") && Contains("does not increase"));
-  CHECK_THROWS_WITH(ParseLabCsv(std::string(kHeader) + "100,0,0,0\n100,0,5,50\n100,0,15,80\n",
-                                "a.csv"),
-                    Contains("percent"));
+  CHECK_THROWS_WITH(
+      ParseLabCsv(std::string(kHeader) + "100,0,0,0\n100,0,0.02,5\n100,0,0.01,6\n", "a.csv"),
+      Contains("a.csv:4") && Contains("does not increase"));
+  CHECK_THROWS_WITH(
+      ParseLabCsv(std::string(kHeader) + "100,0,0,0\n100,0,5,50\n100,0,15,80\n", "a.csv"),
+      Contains("percent"));
   CHECK_THROWS_WITH(ParseLabCsv(std::string(kHeader) + "100,0,0,0\n100,0,0.01,-5\n", "a.csv"),
                     Contains("a.csv:3") && Contains("negative"));
   CHECK_THROWS_WITH(ParseLabCsv(std::string(kHeader) + "-100,0,0,0\n", "a.csv"),
                     Contains("positive"));
-  CHECK_THROWS_WITH(ParseLabCsv(std::string(kHeader) + Rows(100, 0) + Rows(50, 0) + Rows(100, 0),
-                                "a.csv"),
-                    Contains("appears twice"));
+  CHECK_THROWS_WITH(
+      ParseLabCsv(std::string(kHeader) + Rows(100, 0) + Rows(50, 0) + Rows(100, 0), "a.csv"),
+      Contains("appears twice"));
   CHECK_THROWS_WITH(ParseLabCsv(std::string(kHeader) + "100,0.5,0,0\n", "a.csv"),
                     Contains("whole number"));
 }
@@ -141,7 +141,8 @@ TEST_CASE("CVODE Duncan-Chang ODE matches the closed-form hyperbola at constant 
   std::vector<double> e;
   for (int k = 0; k <= 30; ++k) e.push_back(0.5 * k);
   for (double s3 : {50.0, 100.0, 200.0}) {
-    const auto q = IntegrateDuncanChang(p, [&](double) { return s3; }, e);
+    const auto q = IntegrateDuncanChang(
+        p, [&](double) { return s3; }, e);
     const double qf = p.FailureDeviator(s3);
     for (size_t i = 1; i < e.size(); ++i)
       CHECK(q[i] == Approx(DuncanChangDeviator(e[i], s3, p.k, p.n, p.rf, qf)).epsilon(1e-6));
@@ -173,7 +174,8 @@ TEST_CASE("CVODE follows a varying stress path (against a fine RK4)", "[lab][cvo
   }
   CHECK(next == e.size());
   // And it differs from the constant-sigma3 curve, as it should.
-  const auto qc = IntegrateDuncanChang(p, [](double) { return 100.0; }, e);
+  const auto qc = IntegrateDuncanChang(
+      p, [](double) { return 100.0; }, e);
   CHECK(q.back() < qc.back());
   CHECK_THROWS_WITH(IntegrateDuncanChang(DuncanChangParameters{}, s3, e), Contains("K"));
 }

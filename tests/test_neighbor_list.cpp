@@ -1,6 +1,5 @@
 // Neighbour search against brute force, and history kept across rebuilds.
 #include <catch2/catch.hpp>
-
 #include <set>
 
 #include "kernel/neighbor_list.h"

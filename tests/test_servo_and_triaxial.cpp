@@ -1,11 +1,9 @@
 // Servo walls, packing, determinism and a small triaxial regression.
 #include <catch2/catch.hpp>
-
 #include <cstring>
 #include <map>
 
 #include "kernel/effects/effect.h"
-
 #include "kernel/specimen.h"
 #include "kernel/triaxial_test.h"
 

@@ -12,7 +12,8 @@ namespace {
 double At(const std::vector<CurvePoint>& c, double strain, double CurvePoint::*field) {
   for (size_t k = 1; k < c.size(); ++k)
     if (c[k].axial_strain >= strain) {
-      const double t = (strain - c[k - 1].axial_strain) / (c[k].axial_strain - c[k - 1].axial_strain);
+      const double t =
+          (strain - c[k - 1].axial_strain) / (c[k].axial_strain - c[k - 1].axial_strain);
       return c[k - 1].*field + t * (c[k].*field - c[k - 1].*field);
     }
   return c.back().*field;

@@ -41,7 +41,6 @@ const EffectDefinition* FindEffect(const std::string& name);
 
 // Validates every request (known effect, known parameter, value in bounds)
 // and applies it. Throws std::invalid_argument naming the problem.
-void ApplyEffects(const std::vector<EffectRequest>& requests,
-                  PhysicsModel& model);
+void ApplyEffects(const std::vector<EffectRequest>& requests, PhysicsModel& model);
 
 }  // namespace demcal

@@ -23,8 +23,7 @@ const EffectDefinition* FindEffect(const std::string& name) {
   return nullptr;
 }
 
-void ApplyEffects(const std::vector<EffectRequest>& requests,
-                  PhysicsModel& model) {
+void ApplyEffects(const std::vector<EffectRequest>& requests, PhysicsModel& model) {
   for (const auto& r : requests) {
     const EffectDefinition* def = FindEffect(r.name);
     if (!def) {
@@ -41,17 +40,15 @@ void ApplyEffects(const std::vector<EffectRequest>& requests,
       while (k < def->parameters.size() && def->parameters[k].name != key) ++k;
       if (k == def->parameters.size()) {
         std::ostringstream s;
-        s << "effect '" << r.name << "' has no parameter '" << key
-          << "'; its parameters:";
+        s << "effect '" << r.name << "' has no parameter '" << key << "'; its parameters:";
         for (const auto& p : def->parameters) s << " " << p.name;
         throw std::invalid_argument(s.str());
       }
       const auto& p = def->parameters[k];
       if (!(value >= p.lower && value <= p.upper)) {
         std::ostringstream s;
-        s << "effect '" << r.name << "': " << key << " = " << value << " "
-          << p.unit << " is outside [" << p.lower << ", " << p.upper
-          << "]; neutral (off) is " << p.neutral;
+        s << "effect '" << r.name << "': " << key << " = " << value << " " << p.unit
+          << " is outside [" << p.lower << ", " << p.upper << "]; neutral (off) is " << p.neutral;
         throw std::invalid_argument(s.str());
       }
       values[k] = value;

@@ -7,9 +7,7 @@ EffectDefinition PlatenFrictionDefinition() {
           "friction between the specimen ends and the loading platens (end "
           "restraint that barrels the specimen)",
           {{"friction", "-", 0.0, 0.0, 2.0, "platen friction coefficient mu_p"}},
-          [](const std::vector<double>& v, PhysicsModel& model) {
-            model.platen_friction = v[0];
-          }};
+          [](const std::vector<double>& v, PhysicsModel& model) { model.platen_friction = v[0]; }};
 }
 
 }  // namespace demcal

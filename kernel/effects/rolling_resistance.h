@@ -16,8 +16,7 @@ inline double RollingRadius(double ri, double rj) { return ri * rj / (ri + rj); 
 
 // Increments the rolling moment on the first particle by kr * dtheta_b and
 // caps it at mu_r R-bar Fn. Returns true when it slipped.
-inline bool UpdateRollingMoment(Vec3& mr, Vec3 bend_increment, double kr,
-                                double limit) {
+inline bool UpdateRollingMoment(Vec3& mr, Vec3 bend_increment, double kr, double limit) {
   mr += kr * bend_increment;
   const double m2 = Dot(mr, mr);
   if (m2 > limit * limit) {
