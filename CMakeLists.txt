@@ -23,6 +23,7 @@ find_package(CLI11 REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(fmt REQUIRED)
+find_package(GSL REQUIRED)
 
 add_subdirectory(kernel)
 add_subdirectory(objectives)

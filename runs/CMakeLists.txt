@@ -9,10 +9,12 @@ add_library(demcal_runs
   gnuplot_figure.cpp
   lab_files.cpp
   lab_analysis.cpp
+  campaign/experiment_design.cpp
+  campaign/sensitivity.cpp
 )
 target_include_directories(demcal_runs PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(demcal_runs PUBLIC demcal_kernel demcal_objectives ${HDF5_C_LIBRARIES}
-                      tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json fmt::fmt)
+                      tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json fmt::fmt GSL::gsl)
 
 add_executable(demcal demcal_main.cpp)
 target_link_libraries(demcal PRIVATE demcal_runs CLI11::CLI11)

@@ -9,6 +9,7 @@ add_executable(demcal_tests
   test_lab_data.cpp
   test_lab_analysis.cpp
   test_geogrid.cpp
+  test_sensitivity.cpp
 )
 target_link_libraries(demcal_tests PRIVATE demcal_runs Catch2::Catch2)
 include(Catch)
