@@ -11,10 +11,22 @@ add_library(demcal_runs
   lab_analysis.cpp
   campaign/experiment_design.cpp
   campaign/sensitivity.cpp
+  campaign/campaign_spec.cpp
+  campaign/campaign_run.cpp
+  campaign/campaign_journal.cpp
+  campaign/campaign_runner.cpp
+  campaign/campaign_results.cpp
+  campaign/campaign_mpi.cpp
 )
 target_include_directories(demcal_runs PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(demcal_runs PUBLIC demcal_kernel demcal_objectives ${HDF5_C_LIBRARIES}
                       tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json fmt::fmt GSL::gsl)
+
+find_package(MPI COMPONENTS C)
+if(MPI_C_FOUND)
+  target_compile_definitions(demcal_runs PUBLIC DEMCAL_WITH_MPI)
+  target_link_libraries(demcal_runs PUBLIC MPI::MPI_C)
+endif()
 
 add_executable(demcal demcal_main.cpp)
 target_link_libraries(demcal PRIVATE demcal_runs CLI11::CLI11)

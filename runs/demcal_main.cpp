@@ -12,6 +12,7 @@
 #include "kernel/tensile_test.h"
 #include "kernel/triaxial_test.h"
 #include "objectives/seed_study.h"
+#include "runs/campaign/campaign_runner.h"
 #include "runs/effect_spec.h"
 #include "runs/gnuplot_figure.h"
 #include "runs/lab_analysis.h"
@@ -347,6 +348,19 @@ int CmdTensile(const TensileArgs& a) {
   return 0;
 }
 
+int CmdCampaign(const std::string& file, CampaignOptions o) {
+  const CampaignSpec spec = ParseCampaignToml(ReadTextFile(file, "campaign file"), file);
+  const CampaignSummary s = MpiAvailable() ? RunCampaignMpi(spec, o) : RunCampaignLocal(spec, o);
+  if (s.ranks > 1 && s.total == 0) return 0;  // a worker rank
+  std::printf(
+      "campaign %s: %zu runs (%zu already done, %zu run now, %zu failed) in %.1f s on %d "
+      "rank(s) x %d worker(s)\n",
+      spec.name.c_str(), s.total, s.already_done, s.ran, s.failed, s.wall_time_s, s.ranks,
+      s.workers);
+  std::printf("results: %s/results.csv, results.h5, report.md, journal.csv\n", o.out_dir.c_str());
+  return 0;
+}
+
 int CmdEffects(bool json) {
   if (json) {
     nlohmann::json list = nlohmann::json::array();
@@ -419,6 +433,23 @@ int main(int argc, char** argv) {
   tn->add_flag("--quiet", ten.quiet, "no progress on stderr");
   tn->add_flag("--no-plots", ten.no_plots, "no PNG/SVG figure");
 
+  std::string campaign_file;
+  CampaignOptions camp;
+  bool camp_no_report = false;
+  CLI::App* cp = app.add_subcommand(
+      "campaign",
+      "run a design of experiments / sensitivity campaign (all local cores, or MPI "
+      "ranks under mpirun)");
+  cp->add_option("FILE", campaign_file, "campaign TOML file")->required();
+  cp->add_option("--out", camp.out_dir, "output folder (journal, tables, report)")
+      ->capture_default_str();
+  cp->add_flag("--resume", camp.resume, "continue the journal in --out");
+  cp->add_option("--workers", camp.workers, "local runs at once; 0 = cores / threads per run")
+      ->capture_default_str();
+  cp->add_option("--cache", camp.cache_dir, "folder of cached packings");
+  cp->add_flag("--quiet", camp.quiet, "no progress on stderr");
+  cp->add_flag("--no-report", camp_no_report, "journal and tables only");
+
   bool effects_json = false;
   CLI::App* e = app.add_subcommand("effects", "list the optional physics effects");
   e->add_flag("--json", effects_json, "as JSON");
@@ -447,6 +478,10 @@ int main(int argc, char** argv) {
     if (b->parsed()) return CmdBench(bench, particles, bench_json, bench_export);
     if (e->parsed()) return CmdEffects(effects_json);
     if (tn->parsed()) return CmdTensile(ten);
+    if (cp->parsed()) {
+      camp.report = !camp_no_report;
+      return CmdCampaign(campaign_file, camp);
+    }
     if (al->parsed()) return CmdAnalyzeLab(lab_path, lab_out, !no_plots);
     if (ms->parsed()) return CmdMakeSeedData(seed_out, seed_tensile_out);
   } catch (const std::exception& ex) {

@@ -8,6 +8,7 @@
 #include <functional>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include "h5_file.h"
 
@@ -85,7 +86,10 @@ Packing LoadOrGeneratePacking(const PackingOptions& options, const std::string& 
   Packing p = GeneratePacking(options, progress);
   std::filesystem::create_directories(cache_dir);
   // Write to a temporary name, then rename: a killed run leaves no half file.
-  const std::filesystem::path tmp = path.string() + "." + std::to_string(::getpid()) + ".tmp";
+  // Unique per process and thread: campaign workers may make the same packing.
+  const std::filesystem::path tmp =
+      path.string() + "." + std::to_string(::getpid()) + "." +
+      std::to_string(std::hash<std::thread::id>{}(std::this_thread::get_id())) + ".tmp";
   WritePacking(tmp.string(), p, key);
   std::filesystem::rename(tmp, path);
   if (from_cache) *from_cache = false;

@@ -10,7 +10,11 @@ add_executable(demcal_tests
   test_lab_analysis.cpp
   test_geogrid.cpp
   test_sensitivity.cpp
+  test_campaign.cpp
 )
 target_link_libraries(demcal_tests PRIVATE demcal_runs Catch2::Catch2)
+# The runner tests start the real program (kill/resume, mpirun).
+add_dependencies(demcal_tests demcal)
+target_compile_definitions(demcal_tests PRIVATE DEMCAL_BINARY="$<TARGET_FILE:demcal>")
 include(Catch)
 catch_discover_tests(demcal_tests)
