@@ -190,7 +190,7 @@ int CmdTriaxial(const SpecimenArgs& a, const std::string& out) {
   WriteRunH5(out + "/run.h5", r, FormatParamsToml(params));
   if (!a.no_plots)
     WriteTriaxialPlots(out, r,
-                       fmt::format("Triaxial test, sigma_3 = {:g} kPa, {} particles, seed {}",
+                       fmt::format("Triaxial test, σ3 = {:g} kPa, {} particles, seed {}",
                                    a.sigma3_kpa, r.particles, a.seed));
   for (const auto& w : r.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   std::printf(

@@ -46,6 +46,12 @@ void RenderFigure(const PlotFigure& fig, const std::string& dir, const std::stri
     << "set xrange " << Range(fig.xmin, fig.xmax) << "\nset yrange " << Range(fig.ymin, fig.ymax)
     << "\n";
   if (fig.equal_axes) g << "set size ratio -1\n";
+  if (!fig.xtics.empty()) {
+    g << "set xtics rotate by -30 (";
+    for (size_t k = 0; k < fig.xtics.size(); ++k)
+      g << (k ? ", " : "") << Quote(fig.xtics[k].second) << " " << fig.xtics[k].first;
+    g << ")\nset bmargin 8\n";
+  }
   std::string plot = "plot ";
   for (size_t k = 0; k < fig.series.size(); ++k) {
     const auto& s = fig.series[k];
@@ -56,10 +62,10 @@ void RenderFigure(const PlotFigure& fig, const std::string& dir, const std::stri
     if (s.style.find("points") != std::string::npos) plot += " pt 7 ps 0.8";
     plot += s.title.empty() ? " notitle" : " title " + Quote(s.title);
   }
-  g << "set terminal pngcairo size 900,650 enhanced font 'Sans,11'\n"
+  g << "set terminal pngcairo size 900,650 noenhanced font 'Sans,11'\n"
     << "set output " << Quote(base.string() + ".png") << "\n"
     << plot << "\n"
-    << "set terminal svg size 900,650 enhanced font 'Sans,11' background rgb 'white'\n"
+    << "set terminal svg size 900,650 noenhanced font 'Sans,11' background rgb 'white'\n"
     << "set output " << Quote(base.string() + ".svg") << "\n"
     << "replot\nunset output\n";
   g.close();

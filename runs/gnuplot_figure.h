@@ -3,6 +3,7 @@
 #pragma once
 #include <cmath>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace demcal {
@@ -21,6 +22,8 @@ struct PlotFigure {
   bool equal_axes = false;                                // 1:1 aspect (Mohr circles)
   double xmin = NAN, xmax = NAN, ymin = NAN, ymax = NAN;  // NaN = automatic
   std::string key = "top left";
+  // Named tick marks on the x axis (bar charts), drawn rotated.
+  std::vector<std::pair<double, std::string>> xtics;
 };
 
 // Writes DIR/NAME.png and DIR/NAME.svg. Throws std::runtime_error when

@@ -38,7 +38,7 @@ void CurvePlots(const LabData& lab, const std::vector<DuncanChangFit>& dc, const
   }
   for (double s3 : sigmas) {  // the study's Figures 2-4
     PlotFigure f;
-    f.title = fmt::format("Stress-strain curves at sigma_3 = {:g} kPa", s3);
+    f.title = fmt::format("Stress-strain curves at σ3 = {:g} kPa", s3);
     f.xlabel = "axial strain (%)";
     f.ylabel = "deviator stress q (kPa)";
     for (const auto& t : lab.tests)
@@ -58,7 +58,7 @@ void CurvePlots(const LabData& lab, const std::vector<DuncanChangFit>& dc, const
     int k = 0;
     for (const auto& t : lab.tests)
       if (t.layers == layers) {
-        PlotSeries s{fmt::format("sigma_3 = {:g} kPa", t.sigma3_kpa),
+        PlotSeries s{fmt::format("σ3 = {:g} kPa", t.sigma3_kpa),
                      {},
                      t.deviator_stress_kpa,
                      "lines",
@@ -71,7 +71,7 @@ void CurvePlots(const LabData& lab, const std::vector<DuncanChangFit>& dc, const
   // Figure 7: e/q against e at the sigma3 nearest 100 kPa, with the fitted lines.
   {
     PlotFigure f;
-    f.title = "Duncan-Chang linearisation e/q = a + b e (sigma_3 nearest 100 kPa)";
+    f.title = "Duncan-Chang linearisation e/q = a + b e (σ3 nearest 100 kPa)";
     f.xlabel = "axial strain e (%)";
     f.ylabel = "e / q (% per kPa)";
     for (const auto& fit : dc) {
@@ -101,8 +101,8 @@ void CurvePlots(const LabData& lab, const std::vector<DuncanChangFit>& dc, const
   // Figure 8: lg(E_i/P_a) against lg(sigma3/P_a).
   {
     PlotFigure f;
-    f.title = "Initial modulus: lg(E_i/P_a) = lg K + n lg(sigma_3/P_a)";
-    f.xlabel = "lg(sigma_3 / P_a)";
+    f.title = "Initial modulus: lg(E_i/P_a) = lg K + n lg(σ3/P_a)";
+    f.xlabel = "lg(σ3 / P_a)";
     f.ylabel = "lg(E_i / P_a)";
     for (const auto& fit : dc) {
       if (!std::isfinite(fit.k)) continue;
@@ -125,7 +125,7 @@ void CurvePlots(const LabData& lab, const std::vector<DuncanChangFit>& dc, const
   // Figure 9: model (Eq. 6 with the fitted parameters) against the tests.
   {
     PlotFigure f;
-    f.title = "Duncan-Chang model against the tests (sigma_3 nearest 100 kPa)";
+    f.title = "Duncan-Chang model against the tests (σ3 nearest 100 kPa)";
     f.xlabel = "axial strain (%)";
     f.ylabel = "deviator stress q (kPa)";
     for (const auto& fit : dc) {

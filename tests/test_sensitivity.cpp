@@ -110,4 +110,13 @@ TEST_CASE("Morris ranks the inputs of a known function", "[sensitivity]") {
       CHECK(v >= -1e-12);
       CHECK(v <= 1 + 1e-12);
     }
+  // A failed run drops only the two effects it takes part in.
+  std::vector<double> holed = y;
+  holed[7] = NAN;
+  const auto h = AnalyseMorris(m, holed);
+  int used = 0;
+  for (const auto& i : h) used += i.effects;
+  CHECK(used == 20 * 4 - 2);
+  CHECK(h[0].mu_star == Approx(10));
+  CHECK(h[3].mu_star == 0.0);
 }

@@ -45,11 +45,8 @@ void BarChart(const std::string& dir, const std::string& name, const std::string
               const std::vector<std::vector<std::pair<double, double>>>& ci) {
   PlotFigure f;
   f.title = title;
-  f.xlabel = "parameter (1.." + std::to_string(labels.size()) + ": " + [&] {
-    std::string s;
-    for (size_t j = 0; j < labels.size(); ++j) s += (j ? ", " : "") + labels[j];
-    return s;
-  }() + ")";
+  f.xlabel = "";
+  for (size_t j = 0; j < labels.size(); ++j) f.xtics.push_back({j + 1.0, labels[j]});
   f.ylabel = "index";
   f.key = "top right";
   f.xmin = 0.4;
@@ -134,7 +131,7 @@ void WriteCampaignResults(const CampaignSpec& spec, const std::string& dir, bool
     const std::vector<double> y = RowMeans(spec, rows, k, design.size());
     bool finite = true;
     for (double v : y) finite = finite && std::isfinite(v);
-    if (!finite) {
+    if (!finite && spec.method != "morris") {
       md << "Sensitivity of `" << out << "` not computed: some runs failed.\n\n";
       continue;
     }
@@ -143,16 +140,16 @@ void WriteCampaignResults(const CampaignSpec& spec, const std::string& dir, bool
                                               spec.design_seed, spec.levels);
       const auto idx = AnalyseMorris(m, y);
       f = Open(dir + "/morris_" + out + ".csv");
-      std::fprintf(f, "parameter,mu,mu_star,sigma\n");
+      std::fprintf(f, "parameter,mu,mu_star,sigma,effects\n");
       md << "## Morris elementary effects of `" << out
-         << "`\n\n| parameter | mu* | sigma | mu |\n|---|---|---|---|\n";
+         << "`\n\n| parameter | mu* | sigma | mu | effects |\n|---|---|---|---|---|\n";
       std::vector<double> mus, sig;
       for (size_t j = 0; j < idx.size(); ++j) {
-        std::fprintf(f, "%s,%.6g,%.6g,%.6g\n", labels[j].c_str(), idx[j].mu, idx[j].mu_star,
-                     idx[j].sigma);
+        std::fprintf(f, "%s,%.6g,%.6g,%.6g,%d\n", labels[j].c_str(), idx[j].mu, idx[j].mu_star,
+                     idx[j].sigma, idx[j].effects);
         md << "| " << labels[j] << " | " << fmt::format("{:.4g}", idx[j].mu_star) << " | "
            << fmt::format("{:.4g}", idx[j].sigma) << " | " << fmt::format("{:.4g}", idx[j].mu)
-           << " |\n";
+           << " | " << idx[j].effects << " |\n";
         mus.push_back(idx[j].mu_star);
         sig.push_back(idx[j].sigma);
       }

@@ -50,10 +50,17 @@ std::vector<MorrisIndex> AnalyseMorris(const MorrisDesign& m, const std::vector<
     throw std::invalid_argument("Morris: one output per design point is needed");
   std::vector<std::vector<double>> ee(m.factors);
   for (size_t r = 1; r < y.size(); ++r)
-    if (m.moved[r] >= 0) ee[m.moved[r]].push_back((y[r] - y[r - 1]) / m.step[r]);
+    // A failed run (NaN) drops the two effects it takes part in, not the rest.
+    if (m.moved[r] >= 0 && std::isfinite(y[r]) && std::isfinite(y[r - 1]))
+      ee[m.moved[r]].push_back((y[r] - y[r - 1]) / m.step[r]);
   std::vector<MorrisIndex> out(m.factors);
   for (int j = 0; j < m.factors; ++j) {
     const auto& e = ee[j];
+    out[j].effects = static_cast<int>(e.size());
+    if (e.empty()) {
+      out[j].mu = out[j].mu_star = out[j].sigma = NAN;
+      continue;
+    }
     double s = 0, sa = 0;
     for (double v : e) {
       s += v;

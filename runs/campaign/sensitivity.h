@@ -23,8 +23,10 @@ MorrisDesign MakeMorrisDesign(int factors, int trajectories, uint64_t seed, int 
 
 struct MorrisIndex {
   double mu = 0, mu_star = 0, sigma = 0;  // of the elementary effects (unit scale)
+  int effects = 0;                        // elementary effects used (failed runs drop)
 };
-// outputs[r] is the model output at design.points[r].
+// outputs[r] is the model output at design.points[r]; NaN marks a failed run,
+// whose effects are left out.
 std::vector<MorrisIndex> AnalyseMorris(const MorrisDesign& design,
                                        const std::vector<double>& outputs);
 
