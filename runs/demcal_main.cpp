@@ -353,7 +353,7 @@ int CmdCampaign(const std::string& file, CampaignOptions o) {
   const CampaignSummary s = MpiAvailable() ? RunCampaignMpi(spec, o) : RunCampaignLocal(spec, o);
   if (s.ranks > 1 && s.total == 0) return 0;  // a worker rank
   std::printf(
-      "campaign %s: %zu runs (%zu already done, %zu run now, %zu failed) in %.1f s on %d "
+      "campaign %s: %zu runs (%zu already done, %zu run now, %zu failed) in %.3f s on %d "
       "rank(s) x %d worker(s)\n",
       spec.name.c_str(), s.total, s.already_done, s.ran, s.failed, s.wall_time_s, s.ranks,
       s.workers);

@@ -140,23 +140,28 @@ void WriteCampaignResults(const CampaignSpec& spec, const std::string& dir, bool
                                               spec.design_seed, spec.levels);
       const auto idx = AnalyseMorris(m, y);
       f = Open(dir + "/morris_" + out + ".csv");
-      std::fprintf(f, "parameter,mu,mu_star,sigma,effects\n");
+      std::fprintf(f, "parameter,mu,mu_star,mu_star_low,mu_star_high,sigma,effects\n");
       md << "## Morris elementary effects of `" << out
-         << "`\n\n| parameter | mu* | sigma | mu | effects |\n|---|---|---|---|---|\n";
+         << "`\n\n| parameter | mu* [95% CI] | sigma | mu | effects |\n|---|---|---|---|---|\n";
       std::vector<double> mus, sig;
+      std::vector<std::pair<double, double>> ci;
       for (size_t j = 0; j < idx.size(); ++j) {
-        std::fprintf(f, "%s,%.6g,%.6g,%.6g,%d\n", labels[j].c_str(), idx[j].mu, idx[j].mu_star,
-                     idx[j].sigma, idx[j].effects);
-        md << "| " << labels[j] << " | " << fmt::format("{:.4g}", idx[j].mu_star) << " | "
-           << fmt::format("{:.4g}", idx[j].sigma) << " | " << fmt::format("{:.4g}", idx[j].mu)
-           << " | " << idx[j].effects << " |\n";
+        std::fprintf(f, "%s,%.6g,%.6g,%.6g,%.6g,%.6g,%d\n", labels[j].c_str(), idx[j].mu,
+                     idx[j].mu_star, idx[j].mu_star_low, idx[j].mu_star_high, idx[j].sigma,
+                     idx[j].effects);
+        ci.push_back({idx[j].mu_star_low, idx[j].mu_star_high});
+        md << "| " << labels[j] << " | "
+           << fmt::format("{:.4g} [{:.4g}, {:.4g}]", idx[j].mu_star, idx[j].mu_star_low,
+                          idx[j].mu_star_high)
+           << " | " << fmt::format("{:.4g}", idx[j].sigma) << " | "
+           << fmt::format("{:.4g}", idx[j].mu) << " | " << idx[j].effects << " |\n";
         mus.push_back(idx[j].mu_star);
         sig.push_back(idx[j].sigma);
       }
       std::fclose(f);
       md << "\n(effects per unit of each parameter's range; ![](morris_" << out << ".png))\n\n";
       BarChart(dir, "morris_" + out, "Morris sensitivity of " + out, labels, {mus, sig},
-               {"mu*", "sigma"}, {});
+               {"mu* (95% bootstrap CI)", "sigma"}, {ci});
     } else if (spec.method == "saltelli") {
       const SaltelliDesign sd = MakeSaltelliDesign(static_cast<int>(labels.size()), spec.base);
       const auto idx = AnalyseSobol(sd, y, 200);

@@ -45,14 +45,42 @@ MorrisDesign MakeMorrisDesign(int d, int r, uint64_t seed, int p) {
   return m;
 }
 
-std::vector<MorrisIndex> AnalyseMorris(const MorrisDesign& m, const std::vector<double>& y) {
+namespace {
+// Elementary effects per factor, from the given trajectories.
+std::vector<std::vector<double>> Effects(const MorrisDesign& m, const std::vector<double>& y,
+                                         const std::vector<int>& trajectories) {
+  std::vector<std::vector<double>> ee(m.factors);
+  const size_t per = static_cast<size_t>(m.factors) + 1;
+  for (int t : trajectories)
+    for (size_t r = t * per + 1; r < (t + 1) * per; ++r)
+      // A failed run (NaN) drops the two effects it takes part in, not the rest.
+      if (std::isfinite(y[r]) && std::isfinite(y[r - 1]))
+        ee[m.moved[r]].push_back((y[r] - y[r - 1]) / m.step[r]);
+  return ee;
+}
+
+double MeanAbs(const std::vector<double>& e) {
+  double s = 0;
+  for (double v : e) s += std::fabs(v);
+  return e.empty() ? NAN : s / e.size();
+}
+
+double Quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const double pos = q * (v.size() - 1);
+  const size_t k = static_cast<size_t>(pos);
+  const double t = pos - k;
+  return k + 1 < v.size() ? v[k] * (1 - t) + v[k + 1] * t : v[k];
+}
+}  // namespace
+
+std::vector<MorrisIndex> AnalyseMorris(const MorrisDesign& m, const std::vector<double>& y,
+                                       int bootstrap, uint64_t seed) {
   if (y.size() != m.points.size())
     throw std::invalid_argument("Morris: one output per design point is needed");
-  std::vector<std::vector<double>> ee(m.factors);
-  for (size_t r = 1; r < y.size(); ++r)
-    // A failed run (NaN) drops the two effects it takes part in, not the rest.
-    if (m.moved[r] >= 0 && std::isfinite(y[r]) && std::isfinite(y[r - 1]))
-      ee[m.moved[r]].push_back((y[r] - y[r - 1]) / m.step[r]);
+  std::vector<int> all(m.trajectories);
+  std::iota(all.begin(), all.end(), 0);
+  const auto ee = Effects(m, y, all);
   std::vector<MorrisIndex> out(m.factors);
   for (int j = 0; j < m.factors; ++j) {
     const auto& e = ee[j];
@@ -61,16 +89,30 @@ std::vector<MorrisIndex> AnalyseMorris(const MorrisDesign& m, const std::vector<
       out[j].mu = out[j].mu_star = out[j].sigma = NAN;
       continue;
     }
-    double s = 0, sa = 0;
-    for (double v : e) {
-      s += v;
-      sa += std::fabs(v);
-    }
+    double s = 0;
+    for (double v : e) s += v;
     out[j].mu = s / e.size();
-    out[j].mu_star = sa / e.size();
+    out[j].mu_star = MeanAbs(e);
     double var = 0;
     for (double v : e) var += (v - out[j].mu) * (v - out[j].mu);
     out[j].sigma = e.size() > 1 ? std::sqrt(var / (e.size() - 1)) : 0;
+    out[j].mu_star_low = out[j].mu_star_high = out[j].mu_star;
+  }
+  if (bootstrap > 1) {
+    SplitMix64 rng(seed);
+    std::vector<std::vector<double>> samples(m.factors);
+    std::vector<int> pick(m.trajectories);
+    for (int b = 0; b < bootstrap; ++b) {
+      for (int& t : pick) t = static_cast<int>(rng.Next() % static_cast<uint64_t>(m.trajectories));
+      const auto eb = Effects(m, y, pick);
+      for (int j = 0; j < m.factors; ++j)
+        if (!eb[j].empty()) samples[j].push_back(MeanAbs(eb[j]));
+    }
+    for (int j = 0; j < m.factors; ++j)
+      if (!samples[j].empty()) {
+        out[j].mu_star_low = Quantile(samples[j], 0.025);
+        out[j].mu_star_high = Quantile(samples[j], 0.975);
+      }
   }
   return out;
 }

@@ -22,13 +22,15 @@ struct MorrisDesign {
 MorrisDesign MakeMorrisDesign(int factors, int trajectories, uint64_t seed, int levels = 4);
 
 struct MorrisIndex {
-  double mu = 0, mu_star = 0, sigma = 0;  // of the elementary effects (unit scale)
-  int effects = 0;                        // elementary effects used (failed runs drop)
+  double mu = 0, mu_star = 0, sigma = 0;     // of the elementary effects (unit scale)
+  int effects = 0;                           // elementary effects used (failed runs drop)
+  double mu_star_low = 0, mu_star_high = 0;  // 95% bootstrap CI over trajectories
 };
 // outputs[r] is the model output at design.points[r]; NaN marks a failed run,
 // whose effects are left out.
 std::vector<MorrisIndex> AnalyseMorris(const MorrisDesign& design,
-                                       const std::vector<double>& outputs);
+                                       const std::vector<double>& outputs, int bootstrap = 200,
+                                       uint64_t seed = 1);
 
 // --- Sobol' (Saltelli) ------------------------------------------------------
 struct SaltelliDesign {
