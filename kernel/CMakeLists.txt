@@ -8,6 +8,7 @@ add_library(demcal_kernel
   triaxial_test.cpp
   geogrid.cpp
   tensile_test.cpp
+  measuring_sphere.cpp
   effects/effect_registry.cpp
   effects/rolling_resistance.cpp
   effects/platen_friction.cpp

@@ -141,6 +141,9 @@ bool TriaxialOptions::IsValid(std::string* error) const {
     s << "invalid geogrid options (aperture must be a multiple of the particle diameter)";
   else if (!(grid_density > 0))
     s << "grid density must be positive";
+  for (const MeasuringSphereSpec& m : measuring_spheres)
+    if (s.str().empty() && !(m.radius > 0 && m.height_fraction > 0 && m.height_fraction < 1))
+      s << "a measuring sphere needs a positive radius and a height fraction in (0, 1)";
   for (double e : snapshot_strains)
     if (s.str().empty() && !(e >= 0 && e <= axial_strain))
       s << "snapshot strain " << e << " is outside [0, " << axial_strain << "]";
@@ -336,6 +339,12 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
     pt.time = sys.time() - t_start;
     pt.step = sys.step_count();
     res.max_inertial_number = std::max(res.max_inertial_number, pt.inertial_number);
+    if (!o.measuring_spheres.empty())
+      for (const MeasuringSample& m : MeasureSpheres(sys, o.measuring_spheres)) {
+        pt.sphere_porosity.push_back(m.porosity);
+        pt.sphere_coordination.push_back(m.coordination);
+        pt.sphere_particles.push_back(m.particles);
+      }
     res.curve.push_back(pt);
   };
   record(0.0);

@@ -9,6 +9,7 @@
 #include "contact_state.h"
 #include "dem_system.h"
 #include "geogrid.h"
+#include "measuring_sphere.h"
 #include "physics_model.h"
 #include "specimen.h"
 
@@ -37,6 +38,8 @@ struct TriaxialOptions {
   // mass so the grid does not limit dt (quasi-static test).
   bool grid_mass_scaling = true;
   double seating_stress = 10e3;  // re-equilibration after inserting the grid [Pa]
+  // Measuring spheres sampled at every curve point (porosity, coordination).
+  std::vector<MeasuringSphereSpec> measuring_spheres = DefaultMeasuringSpheres();
   SystemOptions system;
   // max_speed <= 0: the walls may move as fast as the loading strain rate
   // times the specimen height, so consolidation takes no more strain-time
@@ -64,6 +67,9 @@ struct CurvePoint {
   double grid_mean_tension = 0;                               // [N/m]
   std::vector<double> layer_max_tension, layer_mean_tension;  // per layer [N/m]
   std::vector<size_t> layer_broken_bonds;
+  // Measuring spheres, in the order of TriaxialOptions::measuring_spheres.
+  std::vector<double> sphere_porosity, sphere_coordination;
+  std::vector<size_t> sphere_particles;
 };
 
 struct ParticleSnapshot {

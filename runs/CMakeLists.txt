@@ -9,6 +9,8 @@ add_library(demcal_runs
   gnuplot_figure.cpp
   lab_files.cpp
   lab_analysis.cpp
+  vtk_writer.cpp
+  micro_study.cpp
   campaign/experiment_design.cpp
   campaign/sensitivity.cpp
   campaign/campaign_spec.cpp

@@ -17,6 +17,7 @@
 #include "runs/gnuplot_figure.h"
 #include "runs/lab_analysis.h"
 #include "runs/lab_files.h"
+#include "runs/micro_study.h"
 #include "runs/packing_cache.h"
 #include "runs/params_file.h"
 #include "runs/progress.h"
@@ -178,6 +179,7 @@ int CmdTriaxial(const SpecimenArgs& a, const std::string& out) {
   const TriaxialResult r = RunSpecimen(a, params, &pack_time, &cached);
   std::filesystem::create_directories(out);
   WriteCurveCsv(out + "/curve.csv", r);
+  WriteSpheresCsv(out + "/spheres.csv", r);
   nlohmann::json j = SummaryJson(r);
   j["seed"] = a.seed;
   j["sigma3_kPa"] = a.sigma3_kpa;
@@ -450,6 +452,24 @@ int main(int argc, char** argv) {
   cp->add_flag("--quiet", camp.quiet, "no progress on stderr");
   cp->add_flag("--no-report", camp_no_report, "journal and tables only");
 
+  MicroOptions micro;
+  std::string micro_params;
+  CLI::App* mi = app.add_subcommand(
+      "micro",
+      "particle-scale analysis of the study's cases: measuring spheres, force chains, "
+      "displacements, VTK");
+  mi->add_option("--params", micro_params, "TOML micro-parameters (e.g. calibrated.toml)");
+  mi->add_option("--scale", micro.scale, "particle-size scale (1 = the study's ~26,000)")
+      ->capture_default_str();
+  mi->add_option("--seed", micro.seed, "packing seed")->capture_default_str();
+  mi->add_option("--threads", micro.threads, "OpenMP threads; 0 = all cores")
+      ->capture_default_str();
+  mi->add_option("--strain", micro.snapshot_strain, "strain of the force-chain snapshot [-]")
+      ->capture_default_str();
+  mi->add_option("--out", micro.out_dir, "output folder")->capture_default_str();
+  mi->add_option("--cache", micro.cache_dir, "folder of cached packings");
+  mi->add_flag("--quiet", micro.quiet, "no progress on stderr");
+
   bool effects_json = false;
   CLI::App* e = app.add_subcommand("effects", "list the optional physics effects");
   e->add_flag("--json", effects_json, "as JSON");
@@ -478,6 +498,12 @@ int main(int argc, char** argv) {
     if (b->parsed()) return CmdBench(bench, particles, bench_json, bench_export);
     if (e->parsed()) return CmdEffects(effects_json);
     if (tn->parsed()) return CmdTensile(ten);
+    if (mi->parsed()) {
+      RunMicroStudy(micro_params.empty() ? ParamsFile{} : ReadParamsFile(micro_params), micro);
+      std::printf("micro: results in %s (report.md, figures, case folders with VTK)\n",
+                  micro.out_dir.c_str());
+      return 0;
+    }
     if (cp->parsed()) {
       camp.report = !camp_no_report;
       return CmdCampaign(campaign_file, camp);

@@ -29,6 +29,24 @@ void WriteCurveCsv(const std::string& path, const TriaxialResult& r) {
   std::fclose(f);
 }
 
+void WriteSpheresCsv(const std::string& path, const TriaxialResult& r) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) throw std::runtime_error("cannot write " + path);
+  const size_t n = r.curve.empty() ? 0 : r.curve[0].sphere_porosity.size();
+  fmt::print(f, "axial_strain");
+  for (size_t k = 1; k <= n; ++k)
+    fmt::print(f, ",sphere{0}_porosity,sphere{0}_coordination_number,sphere{0}_particles", k);
+  fmt::print(f, "\n");
+  for (const CurvePoint& p : r.curve) {
+    fmt::print(f, "{:.8g}", p.axial_strain);
+    for (size_t k = 0; k < n; ++k)
+      fmt::print(f, ",{:.6g},{:.6g},{}", p.sphere_porosity[k], p.sphere_coordination[k],
+                 p.sphere_particles[k]);
+    fmt::print(f, "\n");
+  }
+  std::fclose(f);
+}
+
 nlohmann::json SummaryJson(const TriaxialResult& r) {
   std::vector<double> e, q;
   for (const CurvePoint& p : r.curve) {
@@ -126,6 +144,13 @@ void WriteRunH5(const std::string& path, const TriaxialResult& r, const std::str
             col([l](const CurvePoint& p) { return p.layer_mean_tension.at(l); }));
     f.Write(g + "/broken_bonds",
             col([l](const CurvePoint& p) { return double(p.layer_broken_bonds.at(l)); }));
+  }
+  const size_t nspheres = r.curve.empty() ? 0 : r.curve[0].sphere_porosity.size();
+  for (size_t k = 0; k < nspheres; ++k) {
+    const std::string g = fmt::format("/curve/spheres/sphere_{}", k + 1);
+    f.Write(g + "/porosity", col([k](const CurvePoint& p) { return p.sphere_porosity.at(k); }));
+    f.Write(g + "/coordination_number",
+            col([k](const CurvePoint& p) { return p.sphere_coordination.at(k); }));
   }
   f.Attribute("/", "params_toml", params_toml);
   f.Attribute("/", "summary_json", SummaryJson(r).dump());

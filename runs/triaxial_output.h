@@ -8,6 +8,8 @@
 namespace demcal {
 
 void WriteCurveCsv(const std::string& path, const TriaxialResult& r);
+// Porosity and coordination number of each measuring sphere against strain.
+void WriteSpheresCsv(const std::string& path, const TriaxialResult& r);
 nlohmann::json SummaryJson(const TriaxialResult& r);
 void WriteRunH5(const std::string& path, const TriaxialResult& r, const std::string& params_toml);
 // DIR/curve.png|svg (q and sigma3 against axial strain) and

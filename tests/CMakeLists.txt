@@ -11,6 +11,7 @@ add_executable(demcal_tests
   test_geogrid.cpp
   test_sensitivity.cpp
   test_campaign.cpp
+  test_micro.cpp
 )
 target_link_libraries(demcal_tests PRIVATE demcal_runs Catch2::Catch2)
 # The runner tests start the real program (kill/resume, mpirun).
