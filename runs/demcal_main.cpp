@@ -466,6 +466,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   mi->add_option("--strain", micro.snapshot_strain, "strain of the force-chain snapshot [-]")
       ->capture_default_str();
+  double sphere_diameter_mm = 24;
+  mi->add_option("--sphere-heights", micro.sphere_heights,
+                 "measuring-sphere centres as fractions of the specimen height, top first")
+      ->capture_default_str();
+  mi->add_option("--sphere-diameter", sphere_diameter_mm, "measuring-sphere diameter [mm]")
+      ->capture_default_str();
   mi->add_option("--out", micro.out_dir, "output folder")->capture_default_str();
   mi->add_option("--cache", micro.cache_dir, "folder of cached packings");
   mi->add_flag("--quiet", micro.quiet, "no progress on stderr");
@@ -499,6 +505,7 @@ int main(int argc, char** argv) {
     if (e->parsed()) return CmdEffects(effects_json);
     if (tn->parsed()) return CmdTensile(ten);
     if (mi->parsed()) {
+      micro.sphere_diameter = sphere_diameter_mm * 1e-3;
       RunMicroStudy(micro_params.empty() ? ParamsFile{} : ReadParamsFile(micro_params), micro);
       std::printf("micro: results in %s (report.md, figures, case folders with VTK)\n",
                   micro.out_dir.c_str());

@@ -171,6 +171,13 @@ void RunMicroStudy(const ParamsFile& params, MicroOptions o) {
     to.density = params.clay.density;
     to.grid_density = params.geogrid.density;
     to.snapshot_strains = {0.0, o.snapshot_strain};
+    to.measuring_spheres.clear();
+    for (double h : o.sphere_heights) {
+      MeasuringSphereSpec m;
+      m.height_fraction = h;
+      m.radius = 0.5 * o.sphere_diameter;
+      to.measuring_spheres.push_back(m);
+    }
     to.axial_strain = o.snapshot_strain;
     to.system.threads = threads;
     if (!o.quiet) std::fprintf(stderr, "micro: case %s\n", c.label().c_str());

@@ -18,6 +18,10 @@ struct MicroOptions {
   std::string cache_dir;
   bool quiet = false;
   double snapshot_strain = 0.15;
+  // Measuring spheres: centre heights as fractions of the specimen height
+  // (numbered top to bottom) and diameter; default the study's Figure 12.
+  std::vector<double> sphere_heights = {7.0 / 8, 5.0 / 8, 3.0 / 8, 1.0 / 8};
+  double sphere_diameter = 24e-3;  // [m]
   // Cases: (sigma3 kPa, layers). Default: 0-3 layers at 100 kPa, and plain
   // and 3 layers at 50 and 200 kPa.
   std::vector<std::pair<double, int>> cases;

@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <stdexcept>
+#include <unordered_map>
 
 #include "gnuplot_figure.h"
 #include "h5_file.h"
@@ -193,6 +194,22 @@ void WriteRunH5(const std::string& path, const TriaxialResult& r, const std::str
     f.Write(g + "/contacts/normal_force_N", sn.fn);
     f.Write(g + "/contacts/shear_force_N", sn.fs);
     f.Write(g + "/contacts/bonded", sn.bonded);
+    // Contact midpoints and kind (0 soil-soil, 1 soil-grid, 2 grid-grid).
+    std::unordered_map<uint32_t, size_t> at;
+    for (size_t i = 0; i < sn.tag.size(); ++i) at[sn.tag[i]] = i;
+    std::vector<double> cx, cy, cz;
+    std::vector<uint8_t> kind;
+    for (size_t k = 0; k < sn.tag_i.size(); ++k) {
+      const size_t i = at.at(sn.tag_i[k]), j = at.at(sn.tag_j[k]);
+      cx.push_back(0.5 * (sn.x[i] + sn.x[j]));
+      cy.push_back(0.5 * (sn.y[i] + sn.y[j]));
+      cz.push_back(0.5 * (sn.z[i] + sn.z[j]));
+      kind.push_back(static_cast<uint8_t>(sn.group[i] + sn.group[j]));
+    }
+    f.Write(g + "/contacts/x", cx);
+    f.Write(g + "/contacts/y", cy);
+    f.Write(g + "/contacts/z", cz);
+    f.Write(g + "/contacts/kind", kind);
   }
 }
 
