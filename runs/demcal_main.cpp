@@ -107,20 +107,12 @@ struct SpecimenArgs {
   }
 
   PackingOptions Packing(const MicroParameters& clay) const {
-    PackingOptions o;
-    o.geometry.scale = scale;
+    PackingOptions o = PackingOptionsFor(clay, scale, seed, Threads());
     o.geometry.diameter = diameter_mm * 1e-3;
     o.geometry.height = height_mm * 1e-3;
     o.geometry.radius_min = rmin_mm * 1e-3;
     o.geometry.radius_max = rmax_mm * 1e-3;
-    o.porosity = clay.porosity;
-    o.density = clay.density;
-    o.effective_modulus = clay.effective_modulus;
-    o.stiffness_ratio = clay.stiffness_ratio;
-    o.friction = clay.friction;
     o.seating_stress = seating_kpa * 1e3;
-    o.seed = seed;
-    o.threads = Threads();
     return o;
   }
 

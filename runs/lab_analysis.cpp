@@ -12,18 +12,13 @@
 #include "objectives/duncan_chang.h"
 #include "objectives/mohr_coulomb.h"
 #include "runs/gnuplot_figure.h"
+#include "runs/output_file.h"
 
 namespace demcal {
 
 namespace {
 const char* kLayerColors[] = {"#444444", "#1f77b4", "#2ca02c", "#d62728", "#9467bd", "#8c564b"};
 const char* kSigmaColors[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd"};
-
-std::FILE* Open(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) throw std::runtime_error("cannot write " + path);
-  return f;
-}
 
 std::string LayerName(int layers) {
   return layers == 0 ? "plain soil" : fmt::format("{} layer{}", layers, layers > 1 ? "s" : "");
@@ -222,27 +217,27 @@ nlohmann::json AnalyzeLab(const LabData& lab, const std::string& dir, bool plots
   std::vector<ReinforcementRow> rr;
   if (have_plain) rr = ReinforcementEffect(lab, mc);
 
-  std::FILE* f = Open(dir + "/duncan_chang.csv");
+  std::FILE* f = OpenForWriting(dir + "/duncan_chang.csv");
   fmt::print(f, "layers,a,b,R_f,K,n\n");
   for (const auto& d : dc)
     fmt::print(f, "{},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", d.layers, d.a, d.b, d.rf, d.k, d.n);
   std::fclose(f);
-  f = Open(dir + "/duncan_chang_tests.csv");
+  f = OpenForWriting(dir + "/duncan_chang_tests.csv");
   fmt::print(f, "layers,sigma3_kPa,a,b,E_i_kPa_per_percent,q_f_kPa,R_f,r2\n");
   for (const auto& d : dc)
     for (const auto& t : d.tests)
       fmt::print(f, "{},{:g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", d.layers, t.sigma3_kpa,
                  t.a, t.b, t.ei, t.qf, t.rf, t.r2);
   std::fclose(f);
-  f = Open(dir + "/mohr_coulomb.csv");
+  f = OpenForWriting(dir + "/mohr_coulomb.csv");
   fmt::print(f, "layers,c_kPa,phi_deg\n");
   for (const auto& m : mc) fmt::print(f, "{},{:.6g},{:.6g}\n", m.layers, m.c_kpa, m.phi_deg);
   std::fclose(f);
-  f = Open(dir + "/reinforcement_R.csv");
+  f = OpenForWriting(dir + "/reinforcement_R.csv");
   fmt::print(f, "layers,sigma3_kPa,R\n");
   for (const auto& r : rr) fmt::print(f, "{},{:g},{:.6g}\n", r.layers, r.sigma3_kpa, r.r);
   std::fclose(f);
-  f = Open(dir + "/equivalent_confinement.csv");
+  f = OpenForWriting(dir + "/equivalent_confinement.csv");
   fmt::print(f, "layers,sigma3_kPa,delta_sigma3_kPa,spacing_m,T_s_kN_per_m\n");
   for (const auto& r : rr)
     fmt::print(f, "{},{:g},{:.6g},{:.6g},{:.6g}\n", r.layers, r.sigma3_kpa, r.delta_sigma3_kpa,

@@ -148,15 +148,7 @@ void RunMicroStudy(const ParamsFile& params, MicroOptions o) {
     o.cases = {{100, 0}, {100, 1}, {100, 2}, {100, 3}, {50, 0}, {50, 3}, {200, 0}, {200, 3}};
   fs::create_directories(o.out_dir);
   const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
-  PackingOptions po;
-  po.geometry.scale = o.scale;
-  po.porosity = params.clay.porosity;
-  po.density = params.clay.density;
-  po.effective_modulus = params.clay.effective_modulus;
-  po.stiffness_ratio = params.clay.stiffness_ratio;
-  po.friction = params.clay.friction;
-  po.seed = o.seed;
-  po.threads = threads;
+  const PackingOptions po = PackingOptionsFor(params.clay, o.scale, o.seed, threads);
   const ProgressFn progress = StderrProgress(o.quiet);
   const Packing packing = LoadOrGeneratePacking(
       po, o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir, progress, nullptr);

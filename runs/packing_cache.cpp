@@ -14,6 +14,20 @@
 
 namespace demcal {
 
+PackingOptions PackingOptionsFor(const MicroParameters& clay, double scale, uint64_t seed,
+                                 int threads) {
+  PackingOptions o;
+  o.geometry.scale = scale;
+  o.porosity = clay.porosity;
+  o.density = clay.density;
+  o.effective_modulus = clay.effective_modulus;
+  o.stiffness_ratio = clay.stiffness_ratio;
+  o.friction = clay.friction;
+  o.seed = seed;
+  o.threads = threads;
+  return o;
+}
+
 std::string DefaultCacheDir() {
   if (const char* d = std::getenv("DEMCAL_CACHE")) return d;
   if (const char* h = std::getenv("HOME")) return std::string(h) + "/.cache/demcal";

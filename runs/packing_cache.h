@@ -7,6 +7,11 @@
 
 namespace demcal {
 
+// Packing options for a specimen of this material (porosity, density and
+// the contact law used while packing), scale and seed.
+PackingOptions PackingOptionsFor(const MicroParameters& clay, double scale, uint64_t seed,
+                                 int threads);
+
 // Default cache folder: $DEMCAL_CACHE, else $HOME/.cache/demcal.
 std::string DefaultCacheDir();
 

@@ -6,15 +6,11 @@
 #include <stdexcept>
 #include <unordered_map>
 
+#include "runs/output_file.h"
+
 namespace demcal {
 
 namespace {
-std::FILE* Open(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) throw std::runtime_error("cannot write " + path);
-  return f;
-}
-
 void Header(std::FILE* f, size_t points, size_t verts, size_t lines) {
   fmt::print(f,
              "<?xml version=\"1.0\"?>\n"
@@ -43,7 +39,7 @@ void Points(std::FILE* f, const ParticleSnapshot& s) {
 }  // namespace
 
 void WriteParticlesVtp(const std::string& path, const ParticleSnapshot& s) {
-  std::FILE* f = Open(path);
+  std::FILE* f = OpenForWriting(path);
   const size_t n = s.x.size();
   Header(f, n, n, 0);
   Points(f, s);
@@ -64,7 +60,7 @@ void WriteParticlesVtp(const std::string& path, const ParticleSnapshot& s) {
 void WriteContactsVtp(const std::string& path, const ParticleSnapshot& s) {
   std::unordered_map<uint32_t, size_t> at;
   for (size_t i = 0; i < s.tag.size(); ++i) at[s.tag[i]] = i;
-  std::FILE* f = Open(path);
+  std::FILE* f = OpenForWriting(path);
   const size_t n = s.x.size(), m = s.tag_i.size();
   Header(f, n, 0, m);
   Points(f, s);

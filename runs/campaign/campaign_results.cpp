@@ -13,16 +13,11 @@
 #include "runs/campaign/sensitivity.h"
 #include "runs/gnuplot_figure.h"
 #include "runs/h5_file.h"
+#include "runs/output_file.h"
 
 namespace demcal {
 
 namespace {
-std::FILE* Open(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) throw std::runtime_error("cannot write " + path);
-  return f;
-}
-
 // Output `k` per design row, averaged over the seeds; NaN when a run failed.
 std::vector<double> RowMeans(const CampaignSpec& spec, const std::map<size_t, JournalRow>& rows,
                              size_t k, size_t design_rows) {
@@ -75,12 +70,12 @@ void WriteCampaignResults(const CampaignSpec& spec, const std::string& dir, bool
   const auto& rows = journal.rows();
   const std::vector<RunInput> runs = ExpandCampaign(spec);
   // Table: index order, no wall time (identical however the campaign ran).
-  std::FILE* f = Open(dir + "/results.csv");
+  std::FILE* f = OpenForWriting(dir + "/results.csv");
   std::fprintf(f, "%s\n", CampaignJournal::Header(spec, false).c_str());
   for (const auto& [i, row] : rows)
     std::fprintf(f, "%s\n", CampaignJournal::FormatRow(row.input, row.outcome, false).c_str());
   std::fclose(f);
-  f = Open(dir + "/timings.csv");
+  f = OpenForWriting(dir + "/timings.csv");
   std::fprintf(f, "index,wall_time_s\n");
   for (const auto& [i, row] : rows) std::fprintf(f, "%zu,%.6g\n", i, row.outcome.wall_time_s);
   std::fclose(f);
@@ -139,7 +134,7 @@ void WriteCampaignResults(const CampaignSpec& spec, const std::string& dir, bool
       const MorrisDesign m = MakeMorrisDesign(static_cast<int>(labels.size()), spec.trajectories,
                                               spec.design_seed, spec.levels);
       const auto idx = AnalyseMorris(m, y);
-      f = Open(dir + "/morris_" + out + ".csv");
+      f = OpenForWriting(dir + "/morris_" + out + ".csv");
       std::fprintf(f, "parameter,mu,mu_star,mu_star_low,mu_star_high,sigma,effects\n");
       md << "## Morris elementary effects of `" << out
          << "`\n\n| parameter | mu* [95% CI] | sigma | mu | effects |\n|---|---|---|---|---|\n";
@@ -165,7 +160,7 @@ void WriteCampaignResults(const CampaignSpec& spec, const std::string& dir, bool
     } else if (spec.method == "saltelli") {
       const SaltelliDesign sd = MakeSaltelliDesign(static_cast<int>(labels.size()), spec.base);
       const auto idx = AnalyseSobol(sd, y, 200);
-      f = Open(dir + "/sobol_" + out + ".csv");
+      f = OpenForWriting(dir + "/sobol_" + out + ".csv");
       std::fprintf(f, "parameter,first,first_low,first_high,total,total_low,total_high\n");
       md << "## Sobol' indices of `" << out
          << "` (95% bootstrap CI)\n\n| parameter | first | total |\n|---|---|---|\n";

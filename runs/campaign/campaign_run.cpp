@@ -89,15 +89,7 @@ RunOutcome RunCampaignRun(const CampaignSpec& spec, const ParamsFile& base, cons
         // The packing comes from the base parameters, so every run of a seed
         // shares it (common random numbers), unless porosity or density vary.
         const MicroParameters& pm = a.packing_varies ? a.params.clay : base.clay;
-        PackingOptions po;
-        po.geometry.scale = spec.scale;
-        po.porosity = pm.porosity;
-        po.density = pm.density;
-        po.effective_modulus = pm.effective_modulus;
-        po.stiffness_ratio = pm.stiffness_ratio;
-        po.friction = pm.friction;
-        po.seed = in.seed;
-        po.threads = spec.threads_per_run;
+        const PackingOptions po = PackingOptionsFor(pm, spec.scale, in.seed, spec.threads_per_run);
         const Packing packing = LoadOrGeneratePacking(po, cache_dir, {}, nullptr);
         PhysicsModel model =
             ReinforcedModel(a.params.clay, a.params.geogrid, a.params.grid_soil_friction);

@@ -160,13 +160,6 @@ void Estimate(const SaltelliDesign& s, const std::vector<double>& y, const std::
   }
 }
 
-double Percentile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  const double pos = q * (v.size() - 1);
-  const size_t k = static_cast<size_t>(pos);
-  const double t = pos - k;
-  return k + 1 < v.size() ? v[k] * (1 - t) + v[k + 1] * t : v[k];
-}
 }  // namespace
 
 std::vector<SobolIndex> AnalyseSobol(const SaltelliDesign& s, const std::vector<double>& y,
@@ -195,10 +188,10 @@ std::vector<SobolIndex> AnalyseSobol(const SaltelliDesign& s, const std::vector<
       }
     }
     for (int j = 0; j < s.factors; ++j) {
-      out[j].first_low = Percentile(bf[j], 0.025);
-      out[j].first_high = Percentile(bf[j], 0.975);
-      out[j].total_low = Percentile(bt[j], 0.025);
-      out[j].total_high = Percentile(bt[j], 0.975);
+      out[j].first_low = Quantile(bf[j], 0.025);
+      out[j].first_high = Quantile(bf[j], 0.975);
+      out[j].total_low = Quantile(bt[j], 0.025);
+      out[j].total_high = Quantile(bt[j], 0.975);
     }
   }
   return out;
