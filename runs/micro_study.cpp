@@ -313,6 +313,7 @@ void RunMicroStudy(const ParamsFile& params, MicroOptions o) {
        << " | "
        << (up && mid ? "agrees"
            : up      ? "partly: rises, but not most in 2-3"
+           : mid     ? "partly: rises most in 2-3, but not in every sphere"
                      : "disagrees")
        << " |\n";
   }
