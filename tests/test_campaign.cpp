@@ -174,3 +174,27 @@ TEST_CASE("a failing run is recorded with its error and the campaign goes on", "
   CHECK_THAT(r, Contains("failed"));
   CHECK_THAT(r, Contains("bond_radius_multiplier"));
 }
+
+TEST_CASE("a DEM campaign reports measuring-sphere outputs", "[campaign]") {
+  const fs::path dir = Fresh("campaign_dem");
+  const CampaignSpec s = ParseCampaignToml(
+      "[test]\nkind = \"triaxial\"\nscale = 4\nstrain = 0.02\n[design]\nmethod = \"lhs\"\n"
+      "runs = 2\n[[parameter]]\nname = \"clay.friction\"\nlower = 0.2\nupper = 0.4\n"
+      "[outputs]\nlist = [\"peak_deviator_kPa\", \"sphere2_porosity\", "
+      "\"sphere2_coordination_number\", \"sphere2_porosity_sd\"]\n",
+      "dem.toml");
+  CampaignOptions o;
+  o.out_dir = dir.string();
+  o.quiet = true;
+  o.report = false;
+  o.cache_dir = (dir / "cache").string();
+  REQUIRE(RunCampaignLocal(s, o).failed == 0);
+  CampaignJournal j((dir / "journal.csv").string(), s, true);
+  for (const auto& [i, row] : j.rows()) {
+    CHECK(row.outcome.outputs[0] > 0);
+    CHECK(row.outcome.outputs[1] > 0.1);
+    CHECK(row.outcome.outputs[1] < 0.6);
+    CHECK(row.outcome.outputs[2] > 2);
+    CHECK(row.outcome.outputs[3] >= 0);
+  }
+}

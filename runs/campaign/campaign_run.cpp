@@ -1,5 +1,8 @@
 #include "campaign_run.h"
 
+#include <fmt/format.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
@@ -119,6 +122,18 @@ RunOutcome RunCampaignRun(const CampaignSpec& spec, const ParamsFile& base, cons
                  {"coordination_number", r.curve.back().coordination_number},
                  {"porosity", r.curve.back().porosity},
                  {"max_inertial_number", r.max_inertial_number}};
+        const CurvePoint& last = r.curve.back();
+        for (size_t k = 0; k < last.sphere_porosity.size(); ++k) {
+          named.push_back({fmt::format("sphere{}_porosity", k + 1), last.sphere_porosity[k]});
+          named.push_back(
+              {fmt::format("sphere{}_coordination_number", k + 1), last.sphere_coordination[k]});
+          double mean = 0, var = 0;
+          for (const CurvePoint& p : r.curve) mean += p.sphere_porosity[k] / r.curve.size();
+          for (const CurvePoint& p : r.curve)
+            var += (p.sphere_porosity[k] - mean) * (p.sphere_porosity[k] - mean);
+          named.push_back({fmt::format("sphere{}_porosity_sd", k + 1),
+                           std::sqrt(var / std::max<size_t>(1, r.curve.size() - 1))});
+        }
       }
     }
     for (size_t k = 0; k < spec.outputs.size(); ++k)

@@ -15,8 +15,14 @@ namespace demcal {
 
 const std::vector<std::string>& KnownOutputs(CampaignTest test) {
   static const std::vector<std::string> tri = {
-      "peak_deviator_kPa",          "axial_strain_at_peak", "e50_MPa",  "volumetric_strain_at_peak",
-      "peak_grid_tension_kN_per_m", "coordination_number",  "porosity", "max_inertial_number"};
+      "peak_deviator_kPa", "axial_strain_at_peak", "e50_MPa", "volumetric_strain_at_peak",
+      "peak_grid_tension_kN_per_m", "coordination_number", "porosity", "max_inertial_number",
+      // Measuring spheres 1-4 (top to bottom) at the end of loading, and the
+      // standard deviation of their porosity over the loading.
+      "sphere1_porosity", "sphere2_porosity", "sphere3_porosity", "sphere4_porosity",
+      "sphere1_coordination_number", "sphere2_coordination_number", "sphere3_coordination_number",
+      "sphere4_coordination_number", "sphere1_porosity_sd", "sphere2_porosity_sd",
+      "sphere3_porosity_sd", "sphere4_porosity_sd"};
   static const std::vector<std::string> ten = {"ultimate_tension_kN_per_m", "strain_at_ultimate"};
   static const std::vector<std::string> ish = {"y"};
   return test == CampaignTest::kTriaxial ? tri : test == CampaignTest::kTensile ? ten : ish;
