@@ -110,13 +110,15 @@ TEST_CASE("local pool, one rank and three MPI ranks give identical result tables
 TEST_CASE("a campaign killed with SIGKILL at random moments resumes to the same table",
           "[campaign][resume]") {
   const fs::path dir = Fresh("campaign_kill");
-  std::ofstream(dir / "c.toml") << Spec(0.01);  // 160 runs of 10 ms on 2 workers: ~0.8 s
+  // 160 runs of 20 ms on 2 workers: ~1.6 s of work, more than five kills
+  // at <= 0.2 s each can use up, so every one of the first five is a kill.
+  std::ofstream(dir / "c.toml") << Spec(0.02);
   const std::string bin = DEMCAL_BINARY;
   const std::string spec = (dir / "c.toml").string();
   REQUIRE(Shell(bin + " campaign " + spec + " --quiet --no-report --out " +
                 (dir / "ref").string()) == 0);
   std::mt19937 rng(12345);
-  std::uniform_real_distribution<double> when(0.05, 0.25);
+  std::uniform_real_distribution<double> when(0.05, 0.2);
   int kills = 0;
   size_t lines_before = 0;
   for (int attempt = 0; attempt < 12 && kills < 5; ++attempt) {
