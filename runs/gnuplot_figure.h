@@ -23,7 +23,7 @@ struct PlotFigure {
   double xmin = NAN, xmax = NAN, ymin = NAN, ymax = NAN;  // NaN = automatic
   std::string key = "top left";
   // Named tick marks on the x axis (bar charts), drawn rotated.
-  std::vector<std::pair<double, std::string>> xtics;
+  std::vector<std::pair<double, std::string>> xtics = {};
 };
 
 // Writes DIR/NAME.png and DIR/NAME.svg. Throws std::runtime_error when
