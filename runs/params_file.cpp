@@ -6,7 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "units.h"
+#include "runs/toml_input.h"
 
 namespace demcal {
 
@@ -22,19 +22,7 @@ void ReadSection(const toml::table& section, const std::string& name, const std:
       throw std::invalid_argument(source + ": unknown key '" + k + "' in [" + name +
                                   "]; known keys:" + known);
     }
-    double v;
-    if (auto d = node.value<double>()) {
-      v = *d;
-    } else if (auto s = node.value<std::string>()) {
-      try {
-        v = ParseQuantity(*s, info->unit);
-      } catch (const std::invalid_argument& e) {
-        throw std::invalid_argument(source + ": [" + name + "] " + k + ": " + e.what());
-      }
-    } else {
-      throw std::invalid_argument(source + ": [" + name + "] " + k + " must be a number in " +
-                                  info->unit + " or a string with a unit");
-    }
+    const double v = TomlQuantity(node, info->unit, source + ": [" + name + "] " + k);
     m->*(info->field) = v;
   }
   std::string err;
@@ -43,14 +31,7 @@ void ReadSection(const toml::table& section, const std::string& name, const std:
 }  // namespace
 
 ParamsFile ParseParamsToml(const std::string& text, const std::string& source) {
-  toml::table tbl;
-  try {
-    tbl = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream s;
-    s << source << ":" << e.source().begin.line << ": " << e.description();
-    throw std::invalid_argument(s.str());
-  }
+  const toml::table tbl = ParseTomlOrThrow(text, source);
   ParamsFile out;
   for (const auto& [key, node] : tbl) {
     const std::string k(key.str());

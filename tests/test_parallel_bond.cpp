@@ -31,6 +31,14 @@ BondedPair MakeBondedPair(double bond_modulus, double tensile, double cohesion) 
   b.j = IndexOf(b.sys, 1);
   return b;
 }
+// Steps until the first bond break (1-based), or -1 within `limit` steps.
+int StepsToBreak(DemSystem& sys, int limit) {
+  for (int k = 1; k <= limit; ++k) {
+    sys.Step();
+    if (!sys.bond_breaks().empty()) return k;
+  }
+  return -1;
+}
 }  // namespace
 
 TEST_CASE("bond geometry: R = lambda min R, A = pi R^2, I = pi R^4/4, J = 2I", "[bond]") {
@@ -90,11 +98,7 @@ TEST_CASE("bond breaks in tension at sigma_c and the pair reverts to linear", "[
   // Opening at failure: sigma_c / kn_bar.
   const double delta_f = sc / b.knb;
   const int expected = static_cast<int>(std::ceil(delta_f / (v * kDt)));
-  int broke_at = -1;
-  for (int k = 1; k <= 2 * expected && broke_at < 0; ++k) {
-    b.sys.Step();
-    if (!b.sys.bond_breaks().empty()) broke_at = k;
-  }
+  const int broke_at = StepsToBreak(b.sys, 2 * expected);
   REQUIRE(broke_at > 0);
   CHECK(std::abs(broke_at - expected) <= 1);
   CHECK(b.sys.bond_breaks()[0].mode == BondFailure::kTensile);
@@ -110,11 +114,7 @@ TEST_CASE("bond breaks in shear at c_bar - sigma tan(phi)", "[bond]") {
   b.sys.particles().vy[b.j] = v;
   const double ds_f = c / b.ksb;  // |Fs|/A = ks_bar ds
   const int expected = static_cast<int>(std::ceil(ds_f / (v * kDt)));
-  int broke_at = -1;
-  for (int k = 1; k <= 2 * expected && broke_at < 0; ++k) {
-    b.sys.Step();
-    if (!b.sys.bond_breaks().empty()) broke_at = k;
-  }
+  const int broke_at = StepsToBreak(b.sys, 2 * expected);
   REQUIRE(broke_at > 0);
   CHECK(std::abs(broke_at - expected) <= 1);
   CHECK(b.sys.bond_breaks()[0].mode == BondFailure::kShear);

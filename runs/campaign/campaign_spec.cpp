@@ -9,7 +9,7 @@
 #include "kernel/effects/effect.h"
 #include "kernel/micro_parameters.h"
 #include "runs/campaign/sensitivity.h"
-#include "runs/units.h"
+#include "runs/toml_input.h"
 
 namespace demcal {
 
@@ -61,15 +61,7 @@ std::string UnitOf(const std::string& name, const std::string& source) {
 double Quantity(const toml::node* n, const std::string& unit, const std::string& what,
                 const std::string& source) {
   if (!n) Fail(source, what + " is missing");
-  if (auto d = n->value<double>()) return *d;
-  if (auto s = n->value<std::string>()) {
-    try {
-      return ParseQuantity(*s, unit);
-    } catch (const std::invalid_argument& e) {
-      Fail(source, what + ": " + e.what());
-    }
-  }
-  Fail(source, what + " must be a number (SI) or a string with a unit");
+  return TomlQuantity(*n, unit, source + ": " + what);
 }
 
 void CheckKeys(const toml::table& t, const std::set<std::string>& known, const std::string& where,
@@ -94,14 +86,7 @@ UnitDesign CampaignSpec::Design() const {
 }
 
 CampaignSpec ParseCampaignToml(const std::string& text, const std::string& source) {
-  toml::table t;
-  try {
-    t = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream s;
-    s << source << ":" << e.source().begin.line << ": " << e.description();
-    throw std::invalid_argument(s.str());
-  }
+  const toml::table t = ParseTomlOrThrow(text, source);
   CampaignSpec c;
   c.source = source;
   c.text = text;
