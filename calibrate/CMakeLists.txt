@@ -1,7 +1,10 @@
-# Calibration loops: NLopt (global and derivative-free) and Ceres (least
-# squares). Their sources arrive with the calibration issue; the target
-# already carries both libraries so every consumer links them one way.
-add_library(demcal_calibrate INTERFACE)
-target_include_directories(demcal_calibrate INTERFACE ${CMAKE_SOURCE_DIR})
-target_link_libraries(demcal_calibrate INTERFACE demcal_kernel demcal_objectives
+# Calibration loops: the parameter space and the optimisers (NLopt global and
+# derivative-free, Ceres least squares). No file I/O: runs/ supplies the
+# evaluator that runs the DEM tests.
+add_library(demcal_calibrate
+  parameter_space.cpp
+  optimizer.cpp
+)
+target_include_directories(demcal_calibrate PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(demcal_calibrate PUBLIC demcal_kernel demcal_objectives
                       NLopt::nlopt Ceres::ceres Eigen3::Eigen)

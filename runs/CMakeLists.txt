@@ -15,13 +15,15 @@ add_library(demcal_runs
   campaign/sensitivity.cpp
   campaign/campaign_spec.cpp
   campaign/campaign_run.cpp
+  campaign/append_journal.cpp
   campaign/campaign_journal.cpp
+  campaign/run_pool.cpp
   campaign/campaign_runner.cpp
   campaign/campaign_results.cpp
   campaign/campaign_mpi.cpp
 )
 target_include_directories(demcal_runs PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
-target_link_libraries(demcal_runs PUBLIC demcal_kernel demcal_objectives ${HDF5_C_LIBRARIES}
+target_link_libraries(demcal_runs PUBLIC demcal_kernel demcal_objectives demcal_calibrate ${HDF5_C_LIBRARIES}
                       tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json fmt::fmt GSL::gsl)
 
 find_package(MPI COMPONENTS C)

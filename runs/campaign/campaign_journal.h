@@ -1,16 +1,18 @@
-// The campaign journal: an append-only CSV, one line per finished run,
-// flushed and fsync'ed at once, so a campaign killed at any moment resumes
-// without losing or repeating a finished run. Its second line carries a hash
-// of the campaign file: a journal of another configuration is refused.
+// The campaign journal: an AppendJournal (append-only, fsync'ed per line)
+// with one line per finished run keyed by its design index, so a campaign
+// killed at any moment resumes without losing or repeating a finished run.
+// Its hash line is that of the campaign file.
 #pragma once
-#include <cstdio>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "runs/campaign/campaign_run.h"
 
 namespace demcal {
+
+class AppendJournal;
 
 struct JournalRow {
   RunInput input;
@@ -34,8 +36,7 @@ class CampaignJournal {
   static std::string Header(const CampaignSpec& spec, bool with_wall_time);
 
  private:
-  std::string path_;
-  std::FILE* file_ = nullptr;
+  std::unique_ptr<AppendJournal> file_;
   std::map<size_t, JournalRow> rows_;
 };
 

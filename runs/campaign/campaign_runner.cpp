@@ -1,14 +1,13 @@
 #include "campaign_runner.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <mutex>
-#include <thread>
+#include <vector>
 
 #include "runs/campaign/campaign_journal.h"
+#include "runs/campaign/run_pool.h"
 #include "runs/lab_files.h"
 #include "runs/packing_cache.h"
 #include "runs/params_file.h"
@@ -47,31 +46,21 @@ CampaignSummary RunCampaignLocal(const CampaignSpec& spec, const CampaignOptions
   CampaignSummary s;
   s.total = runs.size();
   s.already_done = runs.size() - pending.size();
-  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  s.workers = o.workers > 0 ? o.workers : std::max(1, cores / spec.threads_per_run);
-  s.workers = std::min<int>(s.workers, std::max<size_t>(1, pending.size()));
+  s.workers = PoolWorkers(o.workers, spec.threads_per_run, pending.size());
   const std::string cache = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
-  std::atomic<size_t> next{0};
-  std::mutex mu;
   size_t failed = 0;
   for (const auto& [i, row] : journal.rows()) failed += !row.outcome.ok;
-  auto worker = [&]() {
-    while (true) {
-      const size_t k = next.fetch_add(1);
-      if (k >= pending.size()) return;
-      const RunInput& in = runs[pending[k]];
-      const RunOutcome out = RunCampaignRun(spec, base, in, cache);
-      std::lock_guard<std::mutex> lock(mu);
-      journal.Append(in, out);
-      ++s.ran;
-      failed += !out.ok;
-      if (!o.quiet)
-        PrintCampaignProgress(s.already_done + s.ran, s.total, failed, s.ran, Since(t0), false);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int w = 0; w < s.workers; ++w) pool.emplace_back(worker);
-  for (auto& t : pool) t.join();
+  std::vector<RunOutcome> outcomes(pending.size());
+  RunPool(
+      pending.size(), s.workers,
+      [&](size_t k) { outcomes[k] = RunCampaignRun(spec, base, runs[pending[k]], cache); },
+      [&](size_t k) {
+        journal.Append(runs[pending[k]], outcomes[k]);
+        ++s.ran;
+        failed += !outcomes[k].ok;
+        if (!o.quiet)
+          PrintCampaignProgress(s.already_done + s.ran, s.total, failed, s.ran, Since(t0), false);
+      });
   s.failed = failed;
   s.wall_time_s = Since(t0);
   if (!o.quiet) PrintCampaignProgress(s.total, s.total, failed, s.ran, s.wall_time_s, true);

@@ -1,0 +1,68 @@
+// Minimises a least-squares objective of a noisy simulator over the unit
+// box: an NLopt global or local derivative-free search, then a Ceres
+// Levenberg-Marquardt polish on the residual vector with forward-difference
+// Jacobians whose columns are evaluated as one batch (so they run in
+// parallel). Points are always handed over in batches: the evaluator decides
+// how to run them (the runs/ executor runs them on all cores).
+#pragma once
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace demcal {
+
+struct PointEvaluation {
+  bool ok = false;
+  std::vector<double> residuals;  // weighted, dimensionless
+  double objective = 0;           // sum of squared residuals
+  std::string error;              // when !ok
+};
+
+// Evaluates every point (unit coordinates); result i belongs to point i.
+using BatchEvaluator =
+    std::function<std::vector<PointEvaluation>(const std::vector<std::vector<double>>&)>;
+
+struct OptimizerOptions {
+  // Global phase: none | crs2 (NLopt GN_CRS2_LM) | isres (GN_ISRES) |
+  // mlsl (GN_MLSL_LDS with LN_BOBYQA) | direct (GN_DIRECT_L).
+  std::string global = "crs2";
+  int global_evaluations = 24;
+  int population = 0;  // CRS2/ISRES population; 0 = 2 (n + 1)
+  // Local phase: none | ceres (LM) | bobyqa (LN_BOBYQA) | sbplx (LN_SBPLX).
+  std::string local = "ceres";
+  int local_evaluations = 30;  // NLopt local budget (points)
+  int ceres_iterations = 4;    // LM iterations
+  // Forward-difference step in unit coordinates. The DEM response under
+  // common random numbers is smooth only above a noise scale, so the step
+  // is a few percent of the range, not sqrt(machine epsilon).
+  double derivative_step = 0.03;
+  double function_tolerance = 1e-3;  // relative objective change that stops LM
+  uint64_t seed = 1;                 // NLopt's random generator (CRS2, ISRES, MLSL)
+
+  bool IsValid(std::string* error) const;
+};
+
+struct OptimizerTrace {
+  int evaluation = 0;  // 1-based, over the whole minimisation
+  std::string phase;   // start | global | local | jacobian
+  std::vector<double> unit;
+  double objective = 0;
+  bool ok = false;
+};
+
+struct OptimizerSummary {
+  std::vector<double> best_unit;
+  double start_objective = 0, best_objective = 0;
+  int evaluations = 0;
+  std::vector<OptimizerTrace> history;
+  std::string global_message, local_message;
+  std::vector<double> best_residuals;
+};
+
+// `on_point` sees every evaluated point with the best objective so far.
+OptimizerSummary Minimize(const BatchEvaluator& evaluate, const std::vector<double>& start_unit,
+                          const OptimizerOptions& options,
+                          const std::function<void(const OptimizerTrace&, double)>& on_point = {});
+
+}  // namespace demcal
