@@ -31,6 +31,7 @@ bool OptimizerOptions::IsValid(std::string* error) const {
     return fail("derivative_step must be in (0, 0.25] (unit coordinates of the search range)");
   if (!(function_tolerance > 0)) return fail("function_tolerance must be positive");
   if (population < 0) return fail("population must be 0 (automatic) or positive");
+  if (!(target_objective >= 0)) return fail("target_objective must be 0 (off) or positive");
   return true;
 }
 
@@ -95,7 +96,8 @@ double NloptObjective(unsigned n, const double* x, double*, void* data) {
 }
 
 std::string NloptPhase(Recorder* rec, nlopt_algorithm alg, const std::vector<double>& start,
-                       int maxeval, int population, uint64_t seed, const std::string& phase) {
+                       int maxeval, int population, uint64_t seed, double target,
+                       const std::string& phase) {
   const unsigned n = static_cast<unsigned>(start.size());
   nlopt_opt opt = nlopt_create(alg, n);
   nlopt_opt local = nullptr;
@@ -104,6 +106,7 @@ std::string NloptPhase(Recorder* rec, nlopt_algorithm alg, const std::vector<dou
   nlopt_set_upper_bounds1(opt, 1.0);
   nlopt_set_min_objective(opt, NloptObjective, &ctx);
   nlopt_set_maxeval(opt, maxeval);
+  if (target > 0) nlopt_set_stopval(opt, target);
   nlopt_srand(seed);  // CRS2, ISRES and MLSL draw from NLopt's generator
   if (alg == NLOPT_GN_CRS2_LM || alg == NLOPT_GN_ISRES)
     nlopt_set_population(opt, population > 0 ? population : 2 * (n + 1));
@@ -134,29 +137,40 @@ class BatchCost : public ceres::CostFunction {
     set_num_residuals(m);
     mutable_parameter_block_sizes()->push_back(n);
   }
+  // Ceres asks for the Jacobian together with the residuals at each
+  // candidate point. A candidate whose cost is not below the accepted cost
+  // is always rejected (monotonic steps), so its Jacobian is never used:
+  // the previous one is returned instead of running n more DEM batches.
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
     const std::vector<double> x(parameters[0], parameters[0] + n_);
-    std::vector<std::vector<double>> pts = {x};
-    std::vector<double> step(n_, h_);
     const bool jac = jacobians && jacobians[0];
-    if (jac)
-      for (int j = 0; j < n_; ++j) {
-        std::vector<double> p = x;
-        if (p[j] + h_ > 1.0) step[j] = -h_;  // backward at the upper bound
-        p[j] += step[j];
-        pts.push_back(p);
-      }
-    const auto r = rec_->Evaluate(pts, jac ? "jacobian" : "local");
+    const auto r0 = rec_->Evaluate({x}, jac ? "jacobian" : "local");
     const int m = num_residuals();
-    if (!r[0].ok || static_cast<int>(r[0].residuals.size()) != m) return false;
-    std::copy(r[0].residuals.begin(), r[0].residuals.end(), residuals);
-    if (jac)
-      for (int j = 0; j < n_; ++j) {
-        if (!r[j + 1].ok || static_cast<int>(r[j + 1].residuals.size()) != m) return false;
-        for (int i = 0; i < m; ++i)
-          jacobians[0][i * n_ + j] = (r[j + 1].residuals[i] - r[0].residuals[i]) / step[j];
-      }
+    if (!r0[0].ok || static_cast<int>(r0[0].residuals.size()) != m) return false;
+    std::copy(r0[0].residuals.begin(), r0[0].residuals.end(), residuals);
+    if (!jac) return true;
+    if (!last_jacobian_.empty() && !(r0[0].objective < accepted_objective_)) {
+      std::copy(last_jacobian_.begin(), last_jacobian_.end(), jacobians[0]);
+      return true;
+    }
+    std::vector<std::vector<double>> pts;
+    std::vector<double> step(n_, h_);
+    for (int j = 0; j < n_; ++j) {
+      std::vector<double> p = x;
+      if (p[j] + h_ > 1.0) step[j] = -h_;  // backward at the upper bound
+      p[j] += step[j];
+      pts.push_back(p);
+    }
+    const auto r = rec_->Evaluate(pts, "jacobian");
+    last_jacobian_.assign(static_cast<size_t>(m) * n_, 0.0);
+    for (int j = 0; j < n_; ++j) {
+      if (!r[j].ok || static_cast<int>(r[j].residuals.size()) != m) return false;
+      for (int i = 0; i < m; ++i)
+        last_jacobian_[i * n_ + j] = (r[j].residuals[i] - r0[0].residuals[i]) / step[j];
+    }
+    accepted_objective_ = r0[0].objective;
+    std::copy(last_jacobian_.begin(), last_jacobian_.end(), jacobians[0]);
     return true;
   }
 
@@ -164,6 +178,8 @@ class BatchCost : public ceres::CostFunction {
   Recorder* rec_;
   int n_;
   double h_;
+  mutable std::vector<double> last_jacobian_;
+  mutable double accepted_objective_ = INFINITY;
 };
 
 std::string CeresPhase(Recorder* rec, const OptimizerOptions& o) {
@@ -187,7 +203,8 @@ std::string CeresPhase(Recorder* rec, const OptimizerOptions& o) {
   // A modest first radius: noisy Jacobians make a full Gauss-Newton jump
   // across the box more often wrong than right.
   so.initial_trust_region_radius = 1.0;
-  so.num_threads = 1;  // the parallelism is in the batch evaluator
+  so.use_nonmonotonic_steps = false;  // BatchCost relies on monotonic acceptance
+  so.num_threads = 1;                 // the parallelism is in the batch evaluator
   so.logging_type = ceres::SILENT;
   so.minimizer_progress_to_stdout = false;
   ceres::Solver::Summary summary;
@@ -207,22 +224,25 @@ OptimizerSummary Minimize(const BatchEvaluator& evaluate, const std::vector<doub
   const auto r0 = rec.Evaluate({start}, "start");
   rec.summary.start_objective = r0[0].ok ? r0[0].objective : NAN;
   if (start.empty()) return rec.summary;  // nothing free: the start is the answer
-  if (o.global != "none") {
+  const bool reached = o.target_objective > 0 && r0[0].ok && r0[0].objective <= o.target_objective;
+  if (o.global != "none" && !reached) {
     const nlopt_algorithm alg = o.global == "crs2"    ? NLOPT_GN_CRS2_LM
                                 : o.global == "isres" ? NLOPT_GN_ISRES
                                 : o.global == "mlsl"  ? NLOPT_GN_MLSL_LDS
                                                       : NLOPT_GN_DIRECT_L;
-    rec.summary.global_message =
-        NloptPhase(&rec, alg, start, o.global_evaluations, o.population, o.seed, "global");
+    rec.summary.global_message = NloptPhase(&rec, alg, start, o.global_evaluations, o.population,
+                                            o.seed, o.target_objective, "global");
   }
   if (rec.summary.best_unit.empty())
     throw std::runtime_error("no evaluated point succeeded (first error: " + r0[0].error + ")");
-  if (o.local == "ceres") {
+  if (o.target_objective > 0 && rec.summary.best_objective <= o.target_objective) {
+    rec.summary.local_message = "target objective reached; no polish";
+  } else if (o.local == "ceres") {
     rec.summary.local_message = CeresPhase(&rec, o);
   } else if (o.local != "none") {
-    rec.summary.local_message =
-        NloptPhase(&rec, o.local == "bobyqa" ? NLOPT_LN_BOBYQA : NLOPT_LN_SBPLX,
-                   rec.summary.best_unit, o.local_evaluations, 0, o.seed, "local");
+    rec.summary.local_message = NloptPhase(
+        &rec, o.local == "bobyqa" ? NLOPT_LN_BOBYQA : NLOPT_LN_SBPLX, rec.summary.best_unit,
+        o.local_evaluations, 0, o.seed, o.target_objective, "local");
   }
   return rec.summary;
 }

@@ -38,7 +38,10 @@ struct OptimizerOptions {
   // is a few percent of the range, not sqrt(machine epsilon).
   double derivative_step = 0.03;
   double function_tolerance = 1e-3;  // relative objective change that stops LM
-  uint64_t seed = 1;                 // NLopt's random generator (CRS2, ISRES, MLSL)
+  // Stop as soon as the objective is below this (0 = never): a fit already
+  // inside the data's tolerance is not worth more DEM runs.
+  double target_objective = 0;
+  uint64_t seed = 1;  // NLopt's random generator (CRS2, ISRES, MLSL)
 
   bool IsValid(std::string* error) const;
 };

@@ -80,8 +80,7 @@ void ParameterSpace::SetFree(const std::vector<std::string>& names) {
       throw std::invalid_argument("unknown calibration parameter '" + n +
                                   "'; known parameters: " + known);
     }
-  for (auto& p : parameters_)
-    p.free = std::find(names.begin(), names.end(), p.name) != names.end();
+  for (auto& p : parameters_) p.free = std::find(names.begin(), names.end(), p.name) != names.end();
 }
 
 bool ParameterSpace::IsValid(std::string* error) const {

@@ -75,6 +75,8 @@ void DemSystem::Rebuild() {
   if (nl_.builds() % static_cast<uint64_t>(opt_.sort_every) == 0)
     nl_.SortParticlesByCell(p_, skin_);
   nl_.Build(p_, skin_, opt_.threads);
+  // The blow-up limit follows the current radii (they grow while packing).
+  blowup_radius_ = *std::min_element(p_.radius.begin(), p_.radius.end());
   const size_t np = nl_.pairs();
   if (pf_.size() < np) {
     // Grows only when the list outgrows every earlier one.
@@ -451,7 +453,7 @@ void DemSystem::Step() {
     max_step2 = std::max(max_step2, cs.max_step_disp2);
     finite = finite && cs.finite;
   }
-  const double limit = opt_.blowup_step_ratio * rmin_;
+  const double limit = opt_.blowup_step_ratio * blowup_radius_;
   if (!finite || max_step2 > limit * limit) {
     std::ostringstream s;
     s << "blow-up at step " << step_ << " (t = " << time_ << " s): a particle moved "

@@ -135,6 +135,7 @@ class DemSystem {
   mutable std::vector<ContactCounts> count_parts_;
   mutable std::vector<double> count_force_;
   double skin_ = 0, rmin_ = 0;
+  double blowup_radius_ = 0;  // smallest radius at the last rebuild
   double dt_ = 0, dt_crit_ = 0, time_ = 0;
   double dt_crit_group_[kNumGroups] = {INFINITY, INFINITY};
   uint64_t step_ = 0;

@@ -21,6 +21,10 @@ add_library(demcal_runs
   campaign/campaign_runner.cpp
   campaign/campaign_results.cpp
   campaign/campaign_mpi.cpp
+  calibration/calibration_config.cpp
+  calibration/calibration_runs.cpp
+  calibration/calibration_driver.cpp
+  calibration/calibration_report.cpp
 )
 target_include_directories(demcal_runs PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(demcal_runs PUBLIC demcal_kernel demcal_objectives demcal_calibrate ${HDF5_C_LIBRARIES}

@@ -6,12 +6,14 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <thread>
 
 #include "kernel/effects/effect.h"
 #include "kernel/tensile_test.h"
 #include "kernel/triaxial_test.h"
 #include "objectives/seed_study.h"
+#include "runs/calibration/calibration_driver.h"
 #include "runs/campaign/campaign_runner.h"
 #include "runs/effect_spec.h"
 #include "runs/gnuplot_figure.h"
@@ -342,6 +344,54 @@ int CmdTensile(const TensileArgs& a) {
   return 0;
 }
 
+struct CalibrateArgs {
+  std::string lab, tensile, config, params, stages;
+  double scale = 0;  // 0 = the configuration's
+  CalibrationRunOptions run;
+  bool no_plots = false;
+};
+
+int CmdCalibrate(CalibrateArgs a) {
+  CalibrationConfig config =
+      a.config.empty()
+          ? DefaultCalibrationConfig()
+          : ParseCalibrationToml(ReadTextFile(a.config, "calibration config"), a.config);
+  if (a.scale > 0) config.scale = a.scale;
+  if (!a.params.empty()) SpaceFromParams(ReadParamsFile(a.params), &config.space);
+  if (!a.stages.empty()) {
+    std::stringstream ss(a.stages);
+    std::string item;
+    while (std::getline(ss, item, ',')) {
+      StageKindFromName(item);
+      a.run.stages.push_back(item);
+    }
+  }
+  std::string err;
+  if (!config.IsValid(&err))
+    throw std::invalid_argument((a.params.empty() ? config.source : a.params) + ": " + err);
+  const LabData lab = LoadLabData(a.lab);
+  const TensileTarget target = LoadTensileTarget(a.tensile);
+  a.run.data_identity =
+      (a.lab.empty() ? SeedLabCsv() : ReadTextFile(a.lab, "lab file")) + "\n" +
+      (a.tensile.empty() ? SeedTensileCsv() : ReadTextFile(a.tensile, "tensile target file"));
+  a.run.report = !a.no_plots;
+  const CalibrationSummary s = RunCalibration(config, lab, target, a.run);
+  std::printf("calibrate: %d evaluations, %zu DEM runs, %.0f s\n", s.evaluations, s.dem_runs,
+              s.wall_time_s);
+  for (const auto& st : s.stages)
+    std::printf("  stage %-10s objective %.4g -> %.4g, %d evaluations, %zu DEM runs, %.0f s\n",
+                st.name.c_str(), st.objective_start, st.objective, st.evaluations, st.dem_runs,
+                st.wall_time_s);
+  for (const auto& f : s.validation)
+    std::printf(
+        "  sigma3 %3g kPa, %d layers: RMSE %.1f kPa (%.1f%% of the peak), peak %.1f vs "
+        "lab %.1f kPa\n",
+        f.sigma3_kpa, f.layers, f.rmse_kpa, 100 * f.rmse_relative, f.peak_sim_kpa, f.peak_lab_kpa);
+  std::printf("results: %s/calibrated.toml, summary.json, history.csv, report.md\n",
+              a.run.out_dir.c_str());
+  return 0;
+}
+
 int CmdCampaign(const std::string& file, CampaignOptions o) {
   const CampaignSpec spec = ParseCampaignToml(ReadTextFile(file, "campaign file"), file);
   const CampaignSummary s = MpiAvailable() ? RunCampaignMpi(spec, o) : RunCampaignLocal(spec, o);
@@ -427,6 +477,27 @@ int main(int argc, char** argv) {
   tn->add_flag("--quiet", ten.quiet, "no progress on stderr");
   tn->add_flag("--no-plots", ten.no_plots, "no PNG/SVG figure");
 
+  CalibrateArgs cal;
+  CLI::App* ca = app.add_subcommand(
+      "calibrate",
+      "calibrate the micro-parameters to the lab curves and the geogrid target (the main job; "
+      "no options = the embedded seed data)");
+  ca->add_option("--lab", cal.lab, "lab CSV (default: the embedded seed-study curves)");
+  ca->add_option("--tensile", cal.tensile, "geogrid target CSV (default: PET50-50, 50 kN/m)");
+  ca->add_option("--config", cal.config, "calibration TOML (stages, bounds, optimisers)");
+  ca->add_option("--params", cal.params, "start values: a TOML micro-parameter file");
+  ca->add_option("--stages", cal.stages,
+                 "comma-separated stages to run (geogrid,clay,interface,validation,fullscale); "
+                 "default: the configuration's");
+  ca->add_option("--scale", cal.scale, "particle-size scale of the calibration runs (default 3)");
+  ca->add_flag("--resume", cal.run.resume, "continue the journal in --out");
+  ca->add_option("--workers", cal.run.workers, "runs at once; 0 = all cores")
+      ->capture_default_str();
+  ca->add_option("--cache", cal.run.cache_dir, "folder of cached packings");
+  ca->add_option("--out", cal.run.out_dir, "output folder")->capture_default_str();
+  ca->add_flag("--quiet", cal.run.quiet, "no progress on stderr");
+  ca->add_flag("--no-plots", cal.no_plots, "tables only, no figures or report");
+
   std::string campaign_file;
   CampaignOptions camp;
   bool camp_no_report = false;
@@ -503,6 +574,7 @@ int main(int argc, char** argv) {
                   micro.out_dir.c_str());
       return 0;
     }
+    if (ca->parsed()) return CmdCalibrate(cal);
     if (cp->parsed()) {
       camp.report = !camp_no_report;
       return CmdCampaign(campaign_file, camp);

@@ -68,13 +68,14 @@ AppendJournal::AppendJournal(const std::string& path, const std::string& magic,
       if (n == 1 && line != magic)
         throw std::invalid_argument(path + " is not a demcal " + what + " journal");
       if (n == 2 && line != hash_line)
-        throw std::invalid_argument(
-            path + " was written by a different " + what + " configuration (" +
-            line.substr(line.find(':') + 2) + " vs " + hash + "); resume with the same " +
-            "configuration and data, or choose another --out");
+        throw std::invalid_argument(path + " was written by a different " + what +
+                                    " configuration (" + line.substr(line.find(':') + 2) + " vs " +
+                                    hash + "); resume with the same " +
+                                    "configuration and data, or choose another --out");
       if (n == 3 && line != header)
-        throw std::invalid_argument(path + ": unexpected journal columns (written by another "
-                                           "demcal version?); choose another --out");
+        throw std::invalid_argument(path +
+                                    ": unexpected journal columns (written by another "
+                                    "demcal version?); choose another --out");
       if (n > 3) lines_.push_back(line);
     }
     if (complete < text.size()) std::filesystem::resize_file(path, complete);

@@ -1,0 +1,256 @@
+#include "calibration_config.h"
+
+#include <algorithm>
+#include <sstream>
+#include <stdexcept>
+
+#include "runs/toml_input.h"
+
+namespace demcal {
+
+StageKind StageKindFromName(const std::string& n) {
+  if (n == "geogrid") return StageKind::kGeogrid;
+  if (n == "clay") return StageKind::kClay;
+  if (n == "interface") return StageKind::kInterface;
+  if (n == "validation") return StageKind::kValidation;
+  if (n == "fullscale") return StageKind::kFullScale;
+  throw std::invalid_argument("unknown calibration stage '" + n +
+                              "'; stages are geogrid, clay, interface, validation, fullscale");
+}
+
+CalibrationConfig DefaultCalibrationConfig() {
+  CalibrationConfig c;
+  StageConfig g{"geogrid",
+                StageKind::kGeogrid,
+                {"geogrid.bond_effective_modulus", "geogrid.bond_tensile_strength"},
+                {}};
+  // The strip's response is nearly linear in both (tension ~ sigma-bar_c,
+  // elongation ~ sigma-bar_c / E-bar*) and the start comes from the beam
+  // formula, so LM alone is enough; the lattice has no packing noise.
+  g.optimizer.global = "none";
+  g.optimizer.ceres_iterations = 4;
+  g.optimizer.derivative_step = 0.02;
+  // Inside 1% of both targets (the tolerance is 2% and 8%).
+  g.optimizer.target_objective = 2e-4;
+  StageConfig k{"clay",
+                StageKind::kClay,
+                {"clay.friction", "clay.effective_modulus", "clay.bond_effective_modulus",
+                 "clay.bond_tensile_strength", "clay.bond_cohesion"},
+                {}};
+  k.optimizer.global = "crs2";
+  k.optimizer.global_evaluations = 12;
+  k.optimizer.ceres_iterations = 3;
+  StageConfig i{"interface", StageKind::kInterface, {"interface.grid_soil_friction"}, {}};
+  i.optimizer.global = "direct";
+  i.optimizer.global_evaluations = 3;
+  i.optimizer.ceres_iterations = 2;
+  i.optimizer.derivative_step = 0.05;
+  StageConfig v{"validation", StageKind::kValidation, {}, {}};
+  v.optimizer.global = "none";
+  v.optimizer.local = "none";
+  StageConfig f{"fullscale", StageKind::kFullScale, {}, {}};
+  f.optimizer = v.optimizer;
+  for (const StageConfig& s : {g, k, i, v, f}) c.stage[s.name] = s;
+  return c;
+}
+
+bool CalibrationConfig::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (!(scale >= 1 && scale <= 6))
+    return fail("scale must be in [1, 6] (1 = the study's 26,000 particles, 3 = ~1,000)");
+  if (!(full_scale >= 1 && full_scale <= 6)) return fail("full_scale must be in [1, 6]");
+  if (!(strain > 0 && strain <= 0.3)) return fail("strain must be in (0, 0.3] (a fraction)");
+  if (!(inertial_number > 0 && inertial_number <= 1e-2))
+    return fail("inertial_number must be in (0, 0.01]; quasi-static tests need < 1e-3");
+  if (threads_per_run < 1) return fail("threads_per_run must be at least 1");
+  std::string e;
+  if (!space.IsValid(&e)) return fail(e);
+  for (const auto& name : stages) {
+    if (!stage.count(name)) return fail("stage '" + name + "' has no settings");
+    const StageConfig& s = stage.at(name);
+    for (const auto& p : s.free)
+      if (!space.Find(p)) return fail("stage " + name + " frees the unknown parameter '" + p + "'");
+    if (!s.optimizer.IsValid(&e)) return fail("stage " + name + ": " + e);
+  }
+  return true;
+}
+
+std::string CalibrationConfig::Describe() const {
+  std::ostringstream s;
+  s.precision(17);
+  s << "scale=" << scale << "\nstrain=" << strain << "\ninertial_number=" << inertial_number
+    << "\npacking_seed=" << packing_seed << "\nthreads_per_run=" << threads_per_run
+    << "\ngrid_points=" << objective.grid_points << "\nweights=" << objective.weights.curve << ","
+    << objective.weights.peak << "," << objective.weights.e50 << "," << objective.weights.tension
+    << "," << objective.weights.elongation << "\n";
+  s << "robustness:";
+  for (auto v : robustness_seeds) s << v << ";";
+  for (auto v : robustness_sigma3_kpa) s << v << ";";
+  s << "\nfull_scale=" << full_scale << "," << full_scale_sigma3_kpa << ":";
+  for (auto v : full_scale_layers) s << v << ";";
+  s << "\n";
+  for (const auto& p : space.parameters())
+    s << p.name << "=" << p.value << "[" << p.lower << "," << p.upper << "]"
+      << (p.log_scale ? "log" : "lin") << "\n";
+  for (const auto& [name, st] : stage) {
+    const OptimizerOptions& o = st.optimizer;
+    s << "stage " << name << ":";
+    for (const auto& f : st.free) s << f << ";";
+    s << o.global << "," << o.global_evaluations << "," << o.population << "," << o.local << ","
+      << o.local_evaluations << "," << o.ceres_iterations << "," << o.derivative_step << ","
+      << o.function_tolerance << "," << o.seed << "," << o.target_objective << "\n";
+  }
+  return s.str();
+}
+
+namespace {
+void CheckKeys(const toml::table& t, const std::vector<std::string>& known,
+               const std::string& where) {
+  for (const auto& [k, v] : t) {
+    if (std::find(known.begin(), known.end(), std::string(k.str())) != known.end()) continue;
+    std::string list;
+    for (const auto& n : known) list += (list.empty() ? "" : ", ") + n;
+    throw std::invalid_argument(where + ": unknown key '" + std::string(k.str()) +
+                                "'; known keys: " + list);
+  }
+}
+
+double Number(const toml::node& n, const std::string& what) {
+  if (auto d = n.value<double>()) return *d;
+  throw std::invalid_argument(what + " must be a number");
+}
+
+std::vector<std::string> Strings(const toml::node& n, const std::string& what) {
+  std::vector<std::string> out;
+  const toml::array* a = n.as_array();
+  if (!a) throw std::invalid_argument(what + " must be a list of strings");
+  for (const auto& e : *a) {
+    auto s = e.value<std::string>();
+    if (!s) throw std::invalid_argument(what + " must be a list of strings");
+    out.push_back(*s);
+  }
+  return out;
+}
+
+std::vector<double> Numbers(const toml::node& n, const std::string& what) {
+  std::vector<double> out;
+  const toml::array* a = n.as_array();
+  if (!a) throw std::invalid_argument(what + " must be a list of numbers");
+  for (const auto& e : *a) out.push_back(Number(e, what));
+  return out;
+}
+}  // namespace
+
+CalibrationConfig ParseCalibrationToml(const std::string& text, const std::string& source) {
+  CalibrationConfig c = DefaultCalibrationConfig();
+  c.source = source;
+  const toml::table t = ParseTomlOrThrow(text, source);
+  CheckKeys(t, {"calibration", "parameters", "stages"}, source);
+  if (const toml::table* cal = t["calibration"].as_table()) {
+    const std::string w = source + ": [calibration]";
+    CheckKeys(*cal,
+              {"scale", "strain", "inertial_number", "packing_seed", "threads_per_run",
+               "robustness_seeds", "robustness_sigma3", "full_scale", "full_scale_layers",
+               "full_scale_sigma3", "stages", "grid_points"},
+              w);
+    for (const auto& [k, v] : *cal) {
+      const std::string key(k.str()), what = w + " " + key;
+      if (key == "scale") c.scale = Number(v, what);
+      if (key == "strain") c.strain = Number(v, what);
+      if (key == "inertial_number") c.inertial_number = Number(v, what);
+      if (key == "packing_seed") c.packing_seed = static_cast<uint64_t>(Number(v, what));
+      if (key == "threads_per_run") c.threads_per_run = static_cast<int>(Number(v, what));
+      if (key == "full_scale") c.full_scale = Number(v, what);
+      if (key == "full_scale_sigma3") c.full_scale_sigma3_kpa = TomlQuantity(v, "kPa", what);
+      if (key == "grid_points") c.objective.grid_points = static_cast<int>(Number(v, what));
+      if (key == "stages") {
+        c.stages = Strings(v, what);
+        for (const auto& s : c.stages) StageKindFromName(s);
+      }
+      if (key == "robustness_seeds") {
+        c.robustness_seeds.clear();
+        for (double d : Numbers(v, what)) c.robustness_seeds.push_back(static_cast<uint64_t>(d));
+      }
+      if (key == "robustness_sigma3") c.robustness_sigma3_kpa = Numbers(v, what);
+      if (key == "full_scale_layers") {
+        c.full_scale_layers.clear();
+        for (double d : Numbers(v, what)) c.full_scale_layers.push_back(static_cast<int>(d));
+      }
+    }
+  }
+  if (const toml::table* ps = t["parameters"].as_table()) {
+    for (const auto& [k, v] : *ps) {
+      const std::string name(k.str()), w = source + ": [parameters.\"" + name + "\"]";
+      CalibrationParameter* p = c.space.Find(name);
+      if (!p)
+        throw std::invalid_argument(w +
+                                    ": unknown parameter; names are clay.NAME, geogrid.NAME "
+                                    "(see 'demcal triaxial --help' for NAME) or "
+                                    "interface.grid_soil_friction");
+      const toml::table* pt = v.as_table();
+      if (!pt) throw std::invalid_argument(w + " must be a table (value, lower, upper, scale)");
+      CheckKeys(*pt, {"value", "lower", "upper", "scale"}, w);
+      for (const auto& [pk, pv] : *pt) {
+        const std::string key(pk.str()), what = w + " " + key;
+        if (key == "value") p->value = TomlQuantity(pv, p->unit, what);
+        if (key == "lower") p->lower = TomlQuantity(pv, p->unit, what);
+        if (key == "upper") p->upper = TomlQuantity(pv, p->unit, what);
+        if (key == "scale") {
+          const auto s = pv.value<std::string>();
+          if (!s || (*s != "log" && *s != "linear"))
+            throw std::invalid_argument(what + " must be \"log\" or \"linear\"");
+          p->log_scale = *s == "log";
+        }
+      }
+    }
+  }
+  if (const toml::table* ss = t["stages"].as_table()) {
+    for (const auto& [k, v] : *ss) {
+      const std::string name(k.str()), w = source + ": [stages." + name + "]";
+      StageKindFromName(name);
+      StageConfig& st = c.stage[name];
+      const toml::table* stt = v.as_table();
+      if (!stt) throw std::invalid_argument(w + " must be a table");
+      CheckKeys(
+          *stt,
+          {"free", "global", "global_evaluations", "population", "local", "local_evaluations",
+           "ceres_iterations", "derivative_step", "function_tolerance", "seed", "target_objective"},
+          w);
+      OptimizerOptions& o = st.optimizer;
+      for (const auto& [sk, sv] : *stt) {
+        const std::string key(sk.str()), what = w + " " + key;
+        auto str = [&]() {
+          auto s = sv.value<std::string>();
+          if (!s) throw std::invalid_argument(what + " must be a string");
+          return *s;
+        };
+        if (key == "free") {
+          st.free = Strings(sv, what);
+          for (const auto& p : st.free)
+            if (!c.space.Find(p))
+              throw std::invalid_argument(what + ": unknown parameter '" + p +
+                                          "'; names are clay.NAME, geogrid.NAME or "
+                                          "interface.grid_soil_friction");
+        }
+        if (key == "global") o.global = str();
+        if (key == "local") o.local = str();
+        if (key == "global_evaluations") o.global_evaluations = static_cast<int>(Number(sv, what));
+        if (key == "population") o.population = static_cast<int>(Number(sv, what));
+        if (key == "local_evaluations") o.local_evaluations = static_cast<int>(Number(sv, what));
+        if (key == "ceres_iterations") o.ceres_iterations = static_cast<int>(Number(sv, what));
+        if (key == "derivative_step") o.derivative_step = Number(sv, what);
+        if (key == "function_tolerance") o.function_tolerance = Number(sv, what);
+        if (key == "seed") o.seed = static_cast<uint64_t>(Number(sv, what));
+        if (key == "target_objective") o.target_objective = Number(sv, what);
+      }
+    }
+  }
+  std::string e;
+  if (!c.IsValid(&e)) throw std::invalid_argument(source + ": " + e);
+  return c;
+}
+
+}  // namespace demcal

@@ -1,0 +1,64 @@
+// What a calibration does: the parameter space (start values, bounds,
+// scales), the stages in order with the parameters each frees and its
+// optimiser, and the DEM test settings. Defaults follow the seed study's
+// method; a TOML file (docs/calibration.md) overrides any of it.
+#pragma once
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "calibrate/optimizer.h"
+#include "calibrate/parameter_space.h"
+#include "objectives/curve_objective.h"
+
+namespace demcal {
+
+// geogrid: tensile target; clay: plain-soil curves; interface: reinforced
+// curves; validation: all curves, nothing free, plus the robustness reruns;
+// fullscale: the calibrated parameters at full scale (not in the default).
+enum class StageKind { kGeogrid, kClay, kInterface, kValidation, kFullScale };
+
+struct StageConfig {
+  std::string name;
+  StageKind kind = StageKind::kClay;
+  std::vector<std::string> free;  // parameter names freed in this stage
+  OptimizerOptions optimizer;
+};
+
+struct CalibrationConfig {
+  // DEM tests.
+  double scale = 3.0;  // particle-size scale of every calibration run
+  double strain = 0.15;
+  double inertial_number = 8e-4;
+  uint64_t packing_seed = 1;  // one packing per test for the whole calibration
+  int threads_per_run = 1;
+  // Validation: reruns on other packing seeds (peak spread).
+  std::vector<uint64_t> robustness_seeds = {2, 3, 4};
+  // Confining pressures rerun there (all layer counts); empty = every test.
+  std::vector<double> robustness_sigma3_kpa = {100};
+  // Full-scale check.
+  double full_scale = 1.0;
+  std::vector<int> full_scale_layers = {0, 3};
+  double full_scale_sigma3_kpa = 100;
+  // Stages run by default, in order, and the settings of every stage.
+  std::vector<std::string> stages = {"geogrid", "clay", "interface", "validation"};
+  std::map<std::string, StageConfig> stage;
+  ParameterSpace space = DefaultParameterSpace();
+  ObjectiveOptions objective;
+  std::string source = "(defaults)";
+
+  bool IsValid(std::string* error) const;
+  // Canonical text of everything that changes a result (not the stage list):
+  // it keys the journal, so a journal of another configuration is refused.
+  std::string Describe() const;
+};
+
+CalibrationConfig DefaultCalibrationConfig();
+// Defaults overridden by the TOML text. Unknown keys, stages or parameter
+// names are errors naming the key and what is allowed.
+CalibrationConfig ParseCalibrationToml(const std::string& text, const std::string& source);
+
+StageKind StageKindFromName(const std::string& name);  // throws for unknown names
+
+}  // namespace demcal

@@ -1,0 +1,222 @@
+#include "calibration_runs.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "kernel/tensile_test.h"
+#include "kernel/triaxial_test.h"
+#include "runs/campaign/append_journal.h"
+#include "runs/campaign/run_pool.h"
+#include "runs/packing_cache.h"
+
+namespace demcal {
+
+namespace {
+const char* kMagic = "# demcal calibration journal v1";
+const char* kHeader =
+    "key,kind,sigma3_kPa,layers,seed,status,wall_time_s,peak,strain_at_peak,"
+    "peak_grid_tension_kN_per_m,max_inertial_number,particles,points,strain...,value...,error";
+
+void Describe(std::ostringstream& s, const char* section, const MicroParameters& m) {
+  for (const auto& p : MicroParameterTable())
+    s << section << "." << p.name << "=" << m.*p.field << "\n";
+}
+
+// Resamples (x, y) at n points evenly over [x0, xn].
+void Resample(const std::vector<double>& x, const std::vector<double>& y, int n,
+              std::vector<double>* xs, std::vector<double>* ys) {
+  xs->clear();
+  ys->clear();
+  if (x.size() < 2) {
+    *xs = x;
+    *ys = y;
+    return;
+  }
+  size_t k = 1;
+  for (int i = 0; i < n; ++i) {
+    const double xq = x.front() + (x.back() - x.front()) * i / (n - 1);
+    while (k + 1 < x.size() && x[k] < xq) ++k;
+    const double t =
+        x[k] > x[k - 1] ? std::clamp((xq - x[k - 1]) / (x[k] - x[k - 1]), 0.0, 1.0) : 1.0;
+    xs->push_back(xq);
+    ys->push_back(y[k - 1] + t * (y[k] - y[k - 1]));
+  }
+}
+}  // namespace
+
+std::string DemRequest::Key() const {
+  std::ostringstream s;
+  s.precision(17);
+  s << (kind == DemRunKind::kTensile ? "tensile" : "triaxial") << "\n";
+  if (kind == DemRunKind::kTensile) {
+    Describe(s, "geogrid", params.geogrid);
+  } else {
+    s << sigma3_kpa << "," << layers << "," << seed << "," << scale << "," << strain << ","
+      << inertial_number << "\n";
+    Describe(s, "clay", params.clay);
+    Describe(s, "packing", packing_clay);
+    if (layers > 0) {
+      Describe(s, "geogrid", params.geogrid);
+      s << "grid_soil_friction=" << params.grid_soil_friction << "\n";
+    }
+    for (const auto& e : effects) {
+      s << "effect " << e.name;
+      for (const auto& [k, v] : e.values) s << " " << k << "=" << v;
+      s << "\n";
+    }
+  }
+  return TextHash(s.str());
+}
+
+DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int threads) {
+  const auto t0 = std::chrono::steady_clock::now();
+  DemResult out;
+  try {
+    std::string err;
+    if (!rq.params.clay.IsValid(&err)) throw std::invalid_argument("[clay] " + err);
+    if (!rq.params.geogrid.IsValid(&err)) throw std::invalid_argument("[geogrid] " + err);
+    if (rq.kind == DemRunKind::kTensile) {
+      TensileOptions o;
+      o.system.threads = threads;
+      const TensileResult r = RunTensileTest(rq.params.geogrid, o);
+      std::vector<double> e, t;
+      for (const auto& p : r.curve) {
+        e.push_back(p.strain);
+        t.push_back(p.tension_kn_per_m);
+      }
+      Resample(e, t, 61, &out.strain, &out.value);
+      out.peak = r.ultimate_tension_kn_per_m;
+      out.strain_at_peak = r.strain_at_ultimate;
+      out.particles = r.particles;
+    } else {
+      const PackingOptions po = PackingOptionsFor(rq.packing_clay, rq.scale, rq.seed, threads);
+      const Packing packing = LoadOrGeneratePacking(po, cache_dir, {}, nullptr);
+      PhysicsModel model =
+          ReinforcedModel(rq.params.clay, rq.params.geogrid, rq.params.grid_soil_friction);
+      ApplyEffects(rq.effects, model);
+      TriaxialOptions o;
+      o.sigma3 = rq.sigma3_kpa * 1e3;
+      o.axial_strain = rq.strain;
+      o.target_inertial_number = rq.inertial_number;
+      o.layers = rq.layers;
+      o.density = rq.params.clay.density;
+      o.grid_density = rq.params.geogrid.density;
+      o.snapshot_strains = {};
+      o.system.threads = threads;
+      const TriaxialResult r = RunTriaxial(packing, model, o);
+      std::vector<double> e, q;
+      for (const auto& p : r.curve) {
+        e.push_back(p.axial_strain);
+        q.push_back(p.deviator_stress / 1e3);
+      }
+      // Start the curve at the origin: the lab curves do, and the first
+      // recorded DEM point sits one record interval in.
+      if (!e.empty() && e.front() > 0) {
+        e.insert(e.begin(), 0.0);
+        q.insert(q.begin(), 0.0);
+      }
+      Resample(e, q, 76, &out.strain, &out.value);
+      out.peak = r.peak_deviator / 1e3;
+      out.strain_at_peak = r.axial_strain_at_peak;
+      out.peak_grid_tension_kn_per_m = r.peak_grid_tension / 1e3;
+      out.max_inertial_number = r.max_inertial_number;
+      out.particles = r.particles;
+    }
+    out.ok = true;
+  } catch (const std::exception& e) {
+    out.ok = false;
+    out.error = e.what();
+  }
+  out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+CalibrationRunner::CalibrationRunner(const std::string& path, const std::string& hash, bool resume,
+                                     std::string cache_dir, int workers, int threads_per_run)
+    : journal_(std::make_unique<AppendJournal>(path, kMagic, hash, kHeader, resume, "calibration")),
+      cache_dir_(cache_dir.empty() ? DefaultCacheDir() : std::move(cache_dir)),
+      workers_(workers),
+      threads_per_run_(threads_per_run) {
+  for (const std::string& line : journal_->existing_lines()) {
+    const auto c = SplitCells(line);
+    if (c.size() < 14) continue;  // unreadable line: that run is redone
+    DemResult r;
+    r.ok = c[5] == "ok";
+    r.wall_time_s = std::strtod(c[6].c_str(), nullptr);
+    r.peak = std::strtod(c[7].c_str(), nullptr);
+    r.strain_at_peak = std::strtod(c[8].c_str(), nullptr);
+    r.peak_grid_tension_kn_per_m = std::strtod(c[9].c_str(), nullptr);
+    r.max_inertial_number = std::strtod(c[10].c_str(), nullptr);
+    r.particles = std::strtoul(c[11].c_str(), nullptr, 10);
+    const size_t n = std::strtoul(c[12].c_str(), nullptr, 10);
+    if (c.size() != 14 + 2 * n) continue;
+    for (size_t i = 0; i < n; ++i) {
+      r.strain.push_back(std::strtod(c[13 + i].c_str(), nullptr));
+      r.value.push_back(std::strtod(c[13 + n + i].c_str(), nullptr));
+    }
+    r.error = c.back();
+    r.from_journal = true;
+    done_[c[0]] = r;
+  }
+}
+
+CalibrationRunner::~CalibrationRunner() = default;
+
+std::vector<DemResult> CalibrationRunner::Run(const std::vector<DemRequest>& requests) {
+  std::vector<std::string> keys;
+  std::vector<size_t> pending;  // first request of each key not yet run
+  std::set<std::string> queued;
+  for (size_t i = 0; i < requests.size(); ++i) {
+    keys.push_back(requests[i].Key());
+    if (done_.count(keys[i])) {
+      ++stats_.journal_hits;
+    } else if (queued.insert(keys[i]).second) {
+      pending.push_back(i);
+    }
+  }
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  // Few runs: give each more threads (results do not depend on the count).
+  const int threads = std::max(threads_per_run_, cores / std::max<int>(1, pending.size()));
+  // Packings first, one at a time with all cores, so workers never race to
+  // generate the same one.
+  std::set<std::string> packed;
+  for (size_t i : pending) {
+    const DemRequest& rq = requests[i];
+    if (rq.kind != DemRunKind::kTriaxial) continue;
+    const PackingOptions po = PackingOptionsFor(rq.packing_clay, rq.scale, rq.seed, cores);
+    if (packed.insert(po.Key()).second) LoadOrGeneratePacking(po, cache_dir_, {}, nullptr);
+  }
+  std::vector<DemResult> fresh(pending.size());
+  RunPool(
+      pending.size(), PoolWorkers(workers_, threads, pending.size()),
+      [&](size_t k) { fresh[k] = RunDemRequest(requests[pending[k]], cache_dir_, threads); },
+      [&](size_t k) {
+        const DemRequest& rq = requests[pending[k]];
+        const DemResult& r = fresh[k];
+        std::string line =
+            keys[pending[k]] + "," + (rq.kind == DemRunKind::kTensile ? "tensile" : "triaxial") +
+            "," + ExactNumber(rq.sigma3_kpa) + "," + std::to_string(rq.layers) + "," +
+            std::to_string(rq.seed) + "," + (r.ok ? "ok" : "failed") + "," +
+            ExactNumber(r.wall_time_s) + "," + ExactNumber(r.peak) + "," +
+            ExactNumber(r.strain_at_peak) + "," + ExactNumber(r.peak_grid_tension_kn_per_m) + "," +
+            ExactNumber(r.max_inertial_number) + "," + std::to_string(r.particles) + "," +
+            std::to_string(r.strain.size());
+        for (double v : r.strain) line += "," + ExactNumber(v);
+        for (double v : r.value) line += "," + ExactNumber(v);
+        journal_->Append(line + "," + CellText(r.error));
+        done_[keys[pending[k]]] = r;
+        ++stats_.dem_runs;
+        stats_.failed += !r.ok;
+        stats_.run_time_s += r.wall_time_s;
+      });
+  std::vector<DemResult> out;
+  for (const auto& k : keys) out.push_back(done_.at(k));
+  return out;
+}
+
+}  // namespace demcal

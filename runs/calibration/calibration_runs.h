@@ -1,0 +1,78 @@
+// The DEM runs of a calibration, executed through the shared run pool and
+// journaled (one AppendJournal line per finished run, keyed by a hash of
+// everything that defines the run), so repeated parameter vectors, the
+// centre points of Jacobians and whole replays after --resume are served
+// from the journal instead of being rerun.
+#pragma once
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "kernel/effects/effect.h"
+#include "runs/params_file.h"
+
+namespace demcal {
+
+class AppendJournal;
+
+enum class DemRunKind { kTriaxial, kTensile };
+
+struct DemRequest {
+  DemRunKind kind = DemRunKind::kTriaxial;
+  double sigma3_kpa = 100;
+  int layers = 0;
+  uint64_t seed = 1;
+  double scale = 3, strain = 0.15, inertial_number = 8e-4;
+  ParamsFile params;
+  // Packings come from these clay parameters (common random numbers: the
+  // calibration's start values, not the values being tried).
+  MicroParameters packing_clay;
+  std::vector<EffectRequest> effects;
+  std::string Key() const;  // hash of everything above
+};
+
+struct DemResult {
+  bool ok = false;
+  std::string error;
+  double wall_time_s = 0;
+  bool from_journal = false;
+  // Triaxial: deviator q [kPa] vs axial strain; tensile: tension [kN/m] vs
+  // strain. Resampled at record points.
+  std::vector<double> strain, value;
+  double peak = 0, strain_at_peak = 0;  // q [kPa] or ultimate tension [kN/m]
+  double peak_grid_tension_kn_per_m = 0;
+  double max_inertial_number = 0;
+  size_t particles = 0;
+};
+
+// Runs one request (never throws: failures come back with ok = false).
+DemResult RunDemRequest(const DemRequest& request, const std::string& cache_dir, int threads);
+
+struct RunnerStats {
+  size_t dem_runs = 0, journal_hits = 0, failed = 0;
+  double run_time_s = 0;  // summed wall time of the runs made now
+};
+
+class CalibrationRunner {
+ public:
+  // Opens DIR/journal.csv (resume as for campaigns); `config_hash` must match.
+  CalibrationRunner(const std::string& journal_path, const std::string& config_hash, bool resume,
+                    std::string cache_dir, int workers, int threads_per_run);
+  ~CalibrationRunner();
+
+  // Results in request order; duplicates run once; finished runs journaled
+  // as they finish; the rest run on all cores.
+  std::vector<DemResult> Run(const std::vector<DemRequest>& requests);
+  const RunnerStats& stats() const { return stats_; }
+
+ private:
+  std::unique_ptr<AppendJournal> journal_;
+  std::map<std::string, DemResult> done_;
+  std::string cache_dir_;
+  int workers_, threads_per_run_;
+  RunnerStats stats_;
+};
+
+}  // namespace demcal
