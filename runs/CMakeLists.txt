@@ -25,6 +25,7 @@ add_library(demcal_runs
   calibration/calibration_runs.cpp
   calibration/calibration_driver.cpp
   calibration/calibration_report.cpp
+  calibration/synthetic_lab.cpp
 )
 target_include_directories(demcal_runs PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(demcal_runs PUBLIC demcal_kernel demcal_objectives demcal_calibrate ${HDF5_C_LIBRARIES}

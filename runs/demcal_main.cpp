@@ -14,6 +14,7 @@
 #include "kernel/triaxial_test.h"
 #include "objectives/seed_study.h"
 #include "runs/calibration/calibration_driver.h"
+#include "runs/calibration/synthetic_lab.h"
 #include "runs/campaign/campaign_runner.h"
 #include "runs/effect_spec.h"
 #include "runs/gnuplot_figure.h"
@@ -392,6 +393,54 @@ int CmdCalibrate(CalibrateArgs a) {
   return 0;
 }
 
+struct SyntheticArgs {
+  std::string params, out = "results/synthetic/lab.csv", tensile_out, sigma3 = "50,100,200",
+                      layers = "0,1,2,3", seeds = "101";
+  std::vector<std::string> effects;
+  SyntheticLabOptions o;
+};
+
+std::vector<double> NumberList(const std::string& text, const std::string& what) {
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || *end != '\0')
+      throw std::invalid_argument(what + ": '" + item + "' is not a number (give e.g. 50,100,200)");
+    out.push_back(v);
+  }
+  return out;
+}
+
+int CmdSyntheticLab(SyntheticArgs a) {
+  const ParamsFile truth = a.params.empty() ? ParamsFile{} : ReadParamsFile(a.params);
+  a.o.sigma3_kpa = NumberList(a.sigma3, "--sigma3");
+  a.o.layers.clear();
+  for (double v : NumberList(a.layers, "--layers")) a.o.layers.push_back(static_cast<int>(v));
+  a.o.seeds.clear();
+  for (double v : NumberList(a.seeds, "--seeds")) a.o.seeds.push_back(static_cast<uint64_t>(v));
+  for (const auto& e : a.effects) a.o.effects.push_back(ParseEffectSpec(e));
+  a.o.tensile = !a.tensile_out.empty();
+  const SyntheticLab lab = MakeSyntheticLab(truth, a.o);
+  const std::filesystem::path out(a.out);
+  if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
+  {
+    std::ofstream f(a.out);
+    f << lab.csv;
+    if (!f) throw std::runtime_error("cannot write " + a.out);
+  }
+  if (!a.tensile_out.empty()) {
+    std::ofstream f(a.tensile_out);
+    f << lab.tensile_csv;
+    if (!f) throw std::runtime_error("cannot write " + a.tensile_out);
+  }
+  std::printf("synthetic lab: %s%s%s\n", a.out.c_str(), a.tensile_out.empty() ? "" : ", ",
+              a.tensile_out.c_str());
+  return 0;
+}
+
 int CmdCampaign(const std::string& file, CampaignOptions o) {
   const CampaignSpec spec = ParseCampaignToml(ReadTextFile(file, "campaign file"), file);
   const CampaignSummary s = MpiAvailable() ? RunCampaignMpi(spec, o) : RunCampaignLocal(spec, o);
@@ -498,6 +547,28 @@ int main(int argc, char** argv) {
   ca->add_flag("--quiet", cal.run.quiet, "no progress on stderr");
   ca->add_flag("--no-plots", cal.no_plots, "tables only, no figures or report");
 
+  SyntheticArgs syn;
+  CLI::App* sy = app.add_subcommand(
+      "synthetic-lab",
+      "make recordings with demcal itself (known answers for calibration and diagnosis checks)");
+  sy->add_option("--params", syn.params, "the true micro-parameters (TOML)");
+  sy->add_option("--sigma3", syn.sigma3, "confining pressures [kPa], comma-separated")
+      ->capture_default_str();
+  sy->add_option("--layers", syn.layers, "layer counts, comma-separated")->capture_default_str();
+  sy->add_option("--seeds", syn.seeds, "packing seeds averaged per test (not the calibration's)")
+      ->capture_default_str();
+  sy->add_option("--scale", syn.o.scale, "particle-size scale")->capture_default_str();
+  sy->add_option("--strain", syn.o.strain, "axial strain at the end [-]")->capture_default_str();
+  sy->add_option("--points", syn.o.points, "recorded points per test")->capture_default_str();
+  sy->add_option("--noise", syn.o.noise_kpa, "s.d. of Gaussian noise added to q [kPa]")
+      ->capture_default_str();
+  sy->add_option("--noise-seed", syn.o.noise_seed, "seed of the noise")->capture_default_str();
+  sy->add_option("--effect", syn.effects, "switch on an effect, NAME:PARAM=VALUE (repeatable)");
+  sy->add_option("--cache", syn.o.cache_dir, "folder of cached packings");
+  sy->add_option("--out", syn.out, "lab CSV to write")->capture_default_str();
+  sy->add_option("--tensile-out", syn.tensile_out, "also write the geogrid tensile target CSV");
+  sy->add_flag("--quiet", syn.o.quiet, "no progress on stderr");
+
   std::string campaign_file;
   CampaignOptions camp;
   bool camp_no_report = false;
@@ -575,6 +646,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (ca->parsed()) return CmdCalibrate(cal);
+    if (sy->parsed()) return CmdSyntheticLab(syn);
     if (cp->parsed()) {
       camp.report = !camp_no_report;
       return CmdCampaign(campaign_file, camp);

@@ -16,13 +16,20 @@ namespace demcal {
 
 PackingOptions PackingOptionsFor(const MicroParameters& clay, double scale, uint64_t seed,
                                  int threads) {
+  // A packing is a geometric sample of the specimen: only porosity and
+  // density come from the material. The contact law used while packing is
+  // always Table 5's, so runs of any stiffness or friction on one seed share
+  // one packing (the calibration's common random numbers; `demcal triaxial
+  // --params calibrated.toml` reproduces a calibration run), and stiff
+  // materials do not make the radius expansion violent.
+  const MicroParameters table5;
   PackingOptions o;
   o.geometry.scale = scale;
   o.porosity = clay.porosity;
   o.density = clay.density;
-  o.effective_modulus = clay.effective_modulus;
-  o.stiffness_ratio = clay.stiffness_ratio;
-  o.friction = clay.friction;
+  o.effective_modulus = table5.effective_modulus;
+  o.stiffness_ratio = table5.stiffness_ratio;
+  o.friction = table5.friction;
   o.seed = seed;
   o.threads = threads;
   return o;

@@ -7,8 +7,8 @@
 
 namespace demcal {
 
-// Packing options for a specimen of this material (porosity, density and
-// the contact law used while packing), scale and seed.
+// Packing options for a specimen of this material's porosity and density
+// at this scale and seed (the packing contact law is always Table 5's).
 PackingOptions PackingOptionsFor(const MicroParameters& clay, double scale, uint64_t seed,
                                  int threads);
 

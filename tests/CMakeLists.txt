@@ -12,6 +12,8 @@ add_executable(demcal_tests
   test_sensitivity.cpp
   test_campaign.cpp
   test_micro.cpp
+  test_optimizer.cpp
+  test_calibration.cpp
 )
 target_link_libraries(demcal_tests PRIVATE demcal_runs Catch2::Catch2)
 # The runner tests start the real program (kill/resume, mpirun).

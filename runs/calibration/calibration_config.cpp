@@ -66,6 +66,7 @@ bool CalibrationConfig::IsValid(std::string* error) const {
   if (!(inertial_number > 0 && inertial_number <= 1e-2))
     return fail("inertial_number must be in (0, 0.01]; quasi-static tests need < 1e-3");
   if (threads_per_run < 1) return fail("threads_per_run must be at least 1");
+  if (packing_seeds.empty()) return fail("packing_seeds must list at least one seed");
   std::string e;
   if (!space.IsValid(&e)) return fail(e);
   for (const auto& name : stages) {
@@ -82,8 +83,9 @@ std::string CalibrationConfig::Describe() const {
   std::ostringstream s;
   s.precision(17);
   s << "scale=" << scale << "\nstrain=" << strain << "\ninertial_number=" << inertial_number
-    << "\npacking_seed=" << packing_seed << "\nthreads_per_run=" << threads_per_run
-    << "\ngrid_points=" << objective.grid_points << "\nweights=" << objective.weights.curve << ","
+    << "\nthreads_per_run=" << threads_per_run << "\npacking_seeds=";
+  for (auto v : packing_seeds) s << v << ";";
+  s << "\ngrid_points=" << objective.grid_points << "\nweights=" << objective.weights.curve << ","
     << objective.weights.peak << "," << objective.weights.e50 << "," << objective.weights.tension
     << "," << objective.weights.elongation << "\n";
   s << "robustness:";
@@ -152,7 +154,7 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
   if (const toml::table* cal = t["calibration"].as_table()) {
     const std::string w = source + ": [calibration]";
     CheckKeys(*cal,
-              {"scale", "strain", "inertial_number", "packing_seed", "threads_per_run",
+              {"scale", "strain", "inertial_number", "packing_seeds", "threads_per_run",
                "robustness_seeds", "robustness_sigma3", "full_scale", "full_scale_layers",
                "full_scale_sigma3", "stages", "grid_points"},
               w);
@@ -161,7 +163,10 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
       if (key == "scale") c.scale = Number(v, what);
       if (key == "strain") c.strain = Number(v, what);
       if (key == "inertial_number") c.inertial_number = Number(v, what);
-      if (key == "packing_seed") c.packing_seed = static_cast<uint64_t>(Number(v, what));
+      if (key == "packing_seeds") {
+        c.packing_seeds.clear();
+        for (double d : Numbers(v, what)) c.packing_seeds.push_back(static_cast<uint64_t>(d));
+      }
       if (key == "threads_per_run") c.threads_per_run = static_cast<int>(Number(v, what));
       if (key == "full_scale") c.full_scale = Number(v, what);
       if (key == "full_scale_sigma3") c.full_scale_sigma3_kpa = TomlQuantity(v, "kPa", what);

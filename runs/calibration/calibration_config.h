@@ -31,7 +31,9 @@ struct CalibrationConfig {
   double scale = 3.0;  // particle-size scale of every calibration run
   double strain = 0.15;
   double inertial_number = 8e-4;
-  uint64_t packing_seed = 1;  // one packing per test for the whole calibration
+  // Packings of every evaluation (common random numbers): a test's curve is
+  // the mean over these seeds, the same seeds for the whole calibration.
+  std::vector<uint64_t> packing_seeds = {1};
   int threads_per_run = 1;
   // Validation: reruns on other packing seeds (peak spread).
   std::vector<uint64_t> robustness_seeds = {2, 3, 4};

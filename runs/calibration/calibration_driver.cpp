@@ -115,31 +115,43 @@ class Calibration {
   }
 
  private:
-  std::vector<DemRequest> Requests(const ParamsFile& p, const LabData& tests, uint64_t seed,
-                                   double scale) const {
+  // Runs of every test on every seed, test-major.
+  std::vector<DemRequest> Requests(const ParamsFile& p, const LabData& tests,
+                                   const std::vector<uint64_t>& seeds, double scale) const {
     std::vector<DemRequest> rq;
-    for (const auto& t : tests.tests) {
-      DemRequest r;
-      r.kind = DemRunKind::kTriaxial;
-      r.sigma3_kpa = t.sigma3_kpa;
-      r.layers = t.layers;
-      r.seed = seed;
-      r.scale = scale;
-      r.strain = config_.strain;
-      r.inertial_number = config_.inertial_number;
-      r.params = p;
-      r.packing_clay = ParamsFromSpace(summary_.start).clay;
-      rq.push_back(r);
-    }
+    for (const auto& t : tests.tests)
+      for (uint64_t seed : seeds) {
+        DemRequest r;
+        r.kind = DemRunKind::kTriaxial;
+        r.sigma3_kpa = t.sigma3_kpa;
+        r.layers = t.layers;
+        r.seed = seed;
+        r.scale = scale;
+        r.strain = config_.strain;
+        r.inertial_number = config_.inertial_number;
+        r.params = p;
+        r.packing_clay = ParamsFromSpace(summary_.start).clay;
+        rq.push_back(r);
+      }
     return rq;
   }
 
+  // One curve per test: the mean over its seeds (all resampled on the same
+  // strain points).
   static std::vector<SimulatedCurve> Curves(const LabData& tests,
-                                            const std::vector<DemResult>& runs) {
+                                            const std::vector<DemResult>& runs, size_t seeds) {
     std::vector<SimulatedCurve> sims;
-    for (size_t i = 0; i < runs.size(); ++i)
-      sims.push_back(
-          {tests.tests[i].sigma3_kpa, tests.tests[i].layers, runs[i].strain, runs[i].value});
+    for (size_t i = 0; i < tests.tests.size(); ++i) {
+      SimulatedCurve c{tests.tests[i].sigma3_kpa, tests.tests[i].layers, runs[i * seeds].strain,
+                       std::vector<double>(runs[i * seeds].value.size(), 0.0)};
+      for (size_t s = 0; s < seeds; ++s) {
+        const DemResult& r = runs[i * seeds + s];
+        if (r.value.size() != c.deviator_stress_kpa.size())
+          throw std::logic_error("curves of one test have different strain points");
+        for (size_t k = 0; k < r.value.size(); ++k) c.deviator_stress_kpa[k] += r.value[k] / seeds;
+      }
+      sims.push_back(c);
+    }
     return sims;
   }
 
@@ -173,7 +185,7 @@ class Calibration {
           r.params = p;
           rq.push_back(r);
         } else {
-          for (auto& r : Requests(p, tests, config_.packing_seed, config_.scale)) rq.push_back(r);
+          for (auto& r : Requests(p, tests, config_.packing_seeds, config_.scale)) rq.push_back(r);
         }
       }
       const size_t ran_before = runner_->stats().dem_runs;
@@ -186,7 +198,7 @@ class Calibration {
       std::vector<PointEvaluation> out(pts.size());
       for (size_t i = 0; i < pts.size(); ++i) {
         PointEvaluation& pe = out[i];
-        const size_t n = tensile ? 1 : tests.tests.size();
+        const size_t n = tensile ? 1 : tests.tests.size() * config_.packing_seeds.size();
         std::vector<DemResult> mine(runs.begin() + first[i], runs.begin() + first[i] + n);
         pe.ok = true;
         for (const auto& r : mine)
@@ -201,7 +213,8 @@ class Calibration {
             AddTensileTerms(tensile_, {mine[0].peak, mine[0].strain_at_peak},
                             config_.objective.weights, &obj);
           } else {
-            obj = CompareCurves(tests, Curves(tests, mine), config_.objective);
+            obj = CompareCurves(tests, Curves(tests, mine, config_.packing_seeds.size()),
+                                config_.objective);
           }
           pe.residuals = obj.residuals;
           pe.objective = obj.value;
@@ -255,10 +268,12 @@ class Calibration {
       ss.tensile = true;
       ss.tensile_run = runner_->Run({r})[0];
     } else {
-      const auto runs = runner_->Run(Requests(best, tests, config_.packing_seed, config_.scale));
+      const auto runs = runner_->Run(Requests(best, tests, config_.packing_seeds, config_.scale));
       for (const auto& r : runs)
         if (!r.ok) throw std::runtime_error("stage " + st.name + ": " + r.error);
-      ss.fits = CompareCurves(tests, Curves(tests, runs), config_.objective).tests;
+      ss.fits =
+          CompareCurves(tests, Curves(tests, runs, config_.packing_seeds.size()), config_.objective)
+              .tests;
       if (st.kind == StageKind::kValidation) {
         summary_.validation = ss.fits;
         summary_.peak_order_kept = PeakOrderKept(ss.fits);
@@ -305,9 +320,9 @@ class Calibration {
         tests.tests.push_back(t);
     if (tests.tests.empty()) return;
     const ParamsFile p = ParamsFromSpace(space_);
-    std::vector<DemRequest> rq = Requests(p, tests, config_.packing_seed, config_.scale);
-    for (uint64_t s : config_.robustness_seeds)
-      for (auto& r : Requests(p, tests, s, config_.scale)) rq.push_back(r);
+    std::vector<uint64_t> seeds = {config_.packing_seeds[0]};
+    for (uint64_t s : config_.robustness_seeds) seeds.push_back(s);
+    const std::vector<DemRequest> rq = Requests(p, tests, seeds, config_.scale);
     if (!options_.quiet)
       std::fprintf(stderr, "[%7.1f s] robustness: %zu tests on %zu other packing seeds\n",
                    Since(t0_), tests.tests.size(), config_.robustness_seeds.size());
@@ -318,8 +333,8 @@ class Calibration {
       RobustnessRow row;
       row.sigma3_kpa = tests.tests[i].sigma3_kpa;
       row.layers = tests.tests[i].layers;
-      for (size_t s = 0; s <= config_.robustness_seeds.size(); ++s)
-        if (runs[s * n + i].ok) row.peaks_kpa.push_back(runs[s * n + i].peak);
+      for (size_t s = 0; s < seeds.size(); ++s)
+        if (runs[i * seeds.size() + s].ok) row.peaks_kpa.push_back(runs[i * seeds.size() + s].peak);
       if (row.peaks_kpa.empty()) continue;
       double sum = 0, sum2 = 0;
       for (double v : row.peaks_kpa) sum += v;
@@ -350,10 +365,10 @@ class Calibration {
     const auto ts = std::chrono::steady_clock::now();
     const RunnerStats before = runner_->stats();
     const auto runs = runner_->Run(
-        Requests(ParamsFromSpace(space_), tests, config_.packing_seed, config_.full_scale));
+        Requests(ParamsFromSpace(space_), tests, {config_.packing_seeds[0]}, config_.full_scale));
     for (const auto& r : runs)
       if (!r.ok) throw std::runtime_error("stage fullscale: " + r.error);
-    summary_.full_scale = CompareCurves(tests, Curves(tests, runs), config_.objective).tests;
+    summary_.full_scale = CompareCurves(tests, Curves(tests, runs, 1), config_.objective).tests;
     summary_.full_scale_particles = runs[0].particles;
     CalibrationStageSummary ss;
     ss.name = "fullscale";
@@ -363,7 +378,7 @@ class Calibration {
     ss.journal_hits = runner_->stats().journal_hits - before.journal_hits;
     ss.wall_time_s = Since(ts);
     ss.objective_start = ss.objective =
-        CompareCurves(tests, Curves(tests, runs), config_.objective).value;
+        CompareCurves(tests, Curves(tests, runs, 1), config_.objective).value;
     summary_.stages.push_back(ss);
   }
 

@@ -34,6 +34,12 @@ std::vector<TestFit> LatestFits(const CalibrationSummary& s) {
   return out;
 }
 
+std::string Seeds(const std::vector<uint64_t>& seeds) {
+  std::string s;
+  for (auto v : seeds) s += (s.empty() ? "" : ", ") + std::to_string(v);
+  return s;
+}
+
 const CalibrationStageSummary* FindStage(const CalibrationSummary& s, const std::string& name) {
   for (const auto& st : s.stages)
     if (st.name == name) return &st;
@@ -170,10 +176,10 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
   std::fprintf(f, "# Calibration report\n\n");
   std::fprintf(f,
                "Lab data: %s (%zu tests). DEM at scale %g (%s), strain to %.0f%%, inertial "
-               "number %g, packing seed %llu for every evaluation (common random numbers).\n\n",
+               "number %g, packing seed(s) %s for every evaluation (common random numbers).\n\n",
                lab.source.c_str(), lab.tests.size(), config.scale,
                config.scale == 3 ? "about 1,000 particles" : "reduced", 100 * config.strain,
-               config.inertial_number, static_cast<unsigned long long>(config.packing_seed));
+               config.inertial_number, Seeds(config.packing_seeds).c_str());
   std::fprintf(f, "%d evaluations, %zu DEM runs, %.0f s wall time.\n\n", s.evaluations, s.dem_runs,
                s.wall_time_s);
   std::fprintf(f,

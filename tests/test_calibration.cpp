@@ -1,0 +1,153 @@
+// The calibration loop on DEM runs: configuration and data errors, a
+// known-answer calibration on a small specimen (recordings made by demcal
+// with other packing seeds, fitted back), SIGKILL/resume to the same result,
+// and a journal of another configuration refused.
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include "objectives/lab_data.h"
+#include "runs/calibration/calibration_config.h"
+#include "runs/calibration/calibration_driver.h"
+#include "runs/calibration/synthetic_lab.h"
+#include "runs/params_file.h"
+
+using namespace demcal;
+using Catch::Matchers::Contains;
+
+namespace {
+namespace fs = std::filesystem;
+
+fs::path Fresh(const std::string& name) {
+  const fs::path p = fs::temp_directory_path() / ("demcal_test_" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+int Shell(const std::string& cmd) { return std::system(cmd.c_str()); }
+
+// Small and quick: ~400 particles, 5% strain, four packings averaged. At
+// this size one packing's peak differs from another's by ~10% (s.d.), which
+// is what limits recovery here (docs/calibration.md).
+const char* kKnownAnswerConfig = R"([calibration]
+scale = 4
+strain = 0.05
+packing_seeds = [1, 2, 3, 4]
+robustness_seeds = []
+stages = ["clay", "validation"]
+[stages.clay]
+free = ["clay.friction", "clay.effective_modulus"]
+global = "none"
+local = "ceres"
+ceres_iterations = 6
+derivative_step = 0.03
+)";
+}  // namespace
+
+TEST_CASE("calibration config: errors name the key and what to do", "[calibration][inputs]") {
+  CHECK_NOTHROW(ParseCalibrationToml(kKnownAnswerConfig, "k.toml"));
+  CHECK_THROWS_WITH(ParseCalibrationToml("[calibration]\nscael = 3\n", "c.toml"),
+                    Contains("unknown key 'scael'") && Contains("known keys"));
+  CHECK_THROWS_WITH(ParseCalibrationToml("[stages.clay]\nfree = [\"clay.fricton\"]\n", "c.toml"),
+                    Contains("unknown parameter 'clay.fricton'"));
+  CHECK_THROWS_WITH(ParseCalibrationToml("[parameters.\"clay.frction\"]\nvalue = 1\n", "c.toml"),
+                    Contains("clay.frction") && Contains("unknown parameter"));
+  // Bounds that exclude the start point.
+  CHECK_THROWS_WITH(
+      ParseCalibrationToml("[parameters.\"clay.effective_modulus\"]\nlower = \"10 MPa\"\n"
+                           "upper = \"100 MPa\"\n",
+                           "c.toml"),
+      Contains("clay.effective_modulus") && Contains("outside its bounds"));
+  CHECK_THROWS_WITH(
+      ParseCalibrationToml("[parameters.\"clay.effective_modulus\"]\nvalue = \"4 m\"\n", "c.toml"),
+      Contains("effective_modulus"));
+  CHECK_THROWS_WITH(
+      ParseCalibrationToml("[calibration]\nstages = [\"clay\", \"glue\"]\n", "c.toml"),
+      Contains("unknown calibration stage 'glue'"));
+  CHECK_THROWS_WITH(ParseCalibrationToml("[stages.clay]\nglobal = \"pso\"\n", "c.toml"),
+                    Contains("pso"));
+  const CalibrationConfig c = ParseCalibrationToml(
+      "[parameters.\"clay.effective_modulus\"]\nvalue = \"40 MPa\"\n", "c.toml");
+  CHECK(c.space.Find("clay.effective_modulus")->value == 40e6);
+}
+
+TEST_CASE("a stage without its tests in the lab file is an error before any run",
+          "[calibration][inputs]") {
+  const fs::path dir = Fresh("calibration_noplain");
+  LabData lab = ParseLabCsv(SeedLabCsv(), "seed.csv");
+  std::vector<TriaxialRecord> reinforced;
+  for (const auto& t : lab.tests)
+    if (t.layers > 0) reinforced.push_back(t);
+  lab.tests = reinforced;
+  CalibrationRunOptions o;
+  o.out_dir = (dir / "out").string();
+  o.quiet = true;
+  const TensileTarget target = ParseTensileCsv(SeedTensileCsv(), "t.csv");
+  CHECK_THROWS_WITH(RunCalibration(DefaultCalibrationConfig(), lab, target, o),
+                    Contains("no plain-soil tests") && Contains("stage 'clay'"));
+  // Nothing ran: the journal holds its three header lines only.
+  const std::string j = Slurp(dir / "out" / "journal.csv");
+  CHECK(std::count(j.begin(), j.end(), '\n') == 3);
+}
+
+TEST_CASE("known answers are fitted back; a killed calibration resumes to the same result",
+          "[calibration][known-answer][resume]") {
+  const fs::path dir = Fresh("calibration_known");
+  // The truth: stiffer and more frictional than the start (Table 5).
+  ParamsFile truth;
+  truth.clay.friction = 0.45;
+  truth.clay.effective_modulus = 20e6;
+  SyntheticLabOptions so;
+  so.sigma3_kpa = {50, 100, 200};
+  so.layers = {0};
+  so.seeds = {101, 102, 103, 104};  // not the calibration's packings
+  so.scale = 4;
+  so.strain = 0.05;
+  so.tensile = false;
+  so.quiet = true;
+  std::ofstream(dir / "lab.csv") << MakeSyntheticLab(truth, so).csv;
+  std::ofstream(dir / "cal.toml") << kKnownAnswerConfig;
+  const std::string bin = DEMCAL_BINARY;
+  const std::string args = " calibrate --quiet --no-plots --lab " + (dir / "lab.csv").string() +
+                           " --config " + (dir / "cal.toml").string() + " --out ";
+  REQUIRE(Shell(bin + args + (dir / "ref").string() + " > /dev/null") == 0);
+  const auto j = nlohmann::json::parse(Slurp(dir / "ref" / "summary.json"));
+  const double mu = j["parameters"]["clay.friction"], e = j["parameters"]["clay.effective_modulus"];
+  INFO("friction " << mu << ", E* " << e);
+  CHECK(mu == Approx(0.45).epsilon(0.15));
+  CHECK(e == Approx(20e6).epsilon(0.15));
+  for (const auto& t : j["tests"]) CHECK(t["rmse_relative"].get<double>() < 0.03);
+  // Killed twice at random moments, then resumed: the same parameters and
+  // history, and no run in the journal twice.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> when(2.0, 15.0);
+  for (int k = 0; k < 2; ++k)
+    Shell("timeout -s KILL " + std::to_string(when(rng)) + " " + bin + args +
+          (dir / "killed").string() + " --resume > /dev/null 2>&1");
+  REQUIRE(Shell(bin + args + (dir / "killed").string() + " --resume > /dev/null") == 0);
+  CHECK(Slurp(dir / "killed" / "calibrated.toml") == Slurp(dir / "ref" / "calibrated.toml"));
+  CHECK(Slurp(dir / "killed" / "history.csv") == Slurp(dir / "ref" / "history.csv"));
+  const std::string jr = Slurp(dir / "ref" / "journal.csv"),
+                    jk = Slurp(dir / "killed" / "journal.csv");
+  CHECK(std::count(jk.begin(), jk.end(), '\n') == std::count(jr.begin(), jr.end(), '\n'));
+  // Resuming with another configuration is refused.
+  std::ofstream(dir / "other.toml")
+      << std::string(kKnownAnswerConfig) + "function_tolerance = 1e-4\n";
+  const int rc = Shell(bin + " calibrate --quiet --no-plots --lab " + (dir / "lab.csv").string() +
+                       " --config " + (dir / "other.toml").string() + " --resume --out " +
+                       (dir / "ref").string() + " > " + (dir / "err.txt").string() + " 2>&1");
+  CHECK(WEXITSTATUS(rc) == 2);
+  CHECK_THAT(Slurp(dir / "err.txt"), Contains("different calibration configuration"));
+}
