@@ -23,6 +23,7 @@ CalibrationConfig DefaultCalibrationConfig() {
   StageConfig g{"geogrid",
                 StageKind::kGeogrid,
                 {"geogrid.bond_effective_modulus", "geogrid.bond_tensile_strength"},
+                {},
                 {}};
   // The strip's response is nearly linear in both (tension ~ sigma-bar_c,
   // elongation ~ sigma-bar_c / E-bar*) and the start comes from the beam
@@ -36,19 +37,27 @@ CalibrationConfig DefaultCalibrationConfig() {
                 StageKind::kClay,
                 {"clay.friction", "clay.effective_modulus", "clay.bond_effective_modulus",
                  "clay.bond_tensile_strength", "clay.bond_cohesion"},
+                {},
                 {}};
   k.optimizer.global = "crs2";
   k.optimizer.global_evaluations = 12;
-  k.optimizer.ceres_iterations = 3;
-  StageConfig i{"interface", StageKind::kInterface, {"interface.grid_soil_friction"}, {}};
+  // Rejected LM steps cost one evaluation (BatchCost reuses the Jacobian).
+  k.optimizer.ceres_iterations = 6;
+  // Under common random numbers the objective still jumps by ~30% between
+  // points 1e-9 apart (measured by the noise probe): only steps of ~10% of
+  // a range move it by more than that.
+  k.optimizer.derivative_step = 0.1;
+  // One weak parameter, and a reinforced run costs ~17 core-s at scale 3:
+  // fitted on the 100 kPa tests, checked on all in the validation stage.
+  StageConfig i{"interface", StageKind::kInterface, {"interface.grid_soil_friction"}, {100}, {}};
   i.optimizer.global = "direct";
   i.optimizer.global_evaluations = 3;
   i.optimizer.ceres_iterations = 2;
-  i.optimizer.derivative_step = 0.05;
-  StageConfig v{"validation", StageKind::kValidation, {}, {}};
+  i.optimizer.derivative_step = 0.1;
+  StageConfig v{"validation", StageKind::kValidation, {}, {}, {}};
   v.optimizer.global = "none";
   v.optimizer.local = "none";
-  StageConfig f{"fullscale", StageKind::kFullScale, {}, {}};
+  StageConfig f{"fullscale", StageKind::kFullScale, {}, {}, {}};
   f.optimizer = v.optimizer;
   for (const StageConfig& s : {g, k, i, v, f}) c.stage[s.name] = s;
   return c;
@@ -88,7 +97,7 @@ std::string CalibrationConfig::Describe() const {
   s << "\ngrid_points=" << objective.grid_points << "\nweights=" << objective.weights.curve << ","
     << objective.weights.peak << "," << objective.weights.e50 << "," << objective.weights.tension
     << "," << objective.weights.elongation << "\n";
-  s << "robustness:";
+  s << "noise_probes=" << noise_probes << "\nrobustness:";
   for (auto v : robustness_seeds) s << v << ";";
   for (auto v : robustness_sigma3_kpa) s << v << ";";
   s << "\nfull_scale=" << full_scale << "," << full_scale_sigma3_kpa << ":";
@@ -101,6 +110,7 @@ std::string CalibrationConfig::Describe() const {
     const OptimizerOptions& o = st.optimizer;
     s << "stage " << name << ":";
     for (const auto& f : st.free) s << f << ";";
+    for (double v : st.sigma3_kpa) s << v << "kPa;";
     s << o.global << "," << o.global_evaluations << "," << o.population << "," << o.local << ","
       << o.local_evaluations << "," << o.ceres_iterations << "," << o.derivative_step << ","
       << o.function_tolerance << "," << o.seed << "," << o.target_objective << "\n";
@@ -154,7 +164,7 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
   if (const toml::table* cal = t["calibration"].as_table()) {
     const std::string w = source + ": [calibration]";
     CheckKeys(*cal,
-              {"scale", "strain", "inertial_number", "packing_seeds", "threads_per_run",
+              {"scale", "strain", "inertial_number", "packing_seeds", "threads_per_run", "noise_probes",
                "robustness_seeds", "robustness_sigma3", "full_scale", "full_scale_layers",
                "full_scale_sigma3", "stages", "grid_points"},
               w);
@@ -168,6 +178,7 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
         for (double d : Numbers(v, what)) c.packing_seeds.push_back(static_cast<uint64_t>(d));
       }
       if (key == "threads_per_run") c.threads_per_run = static_cast<int>(Number(v, what));
+      if (key == "noise_probes") c.noise_probes = static_cast<int>(Number(v, what));
       if (key == "full_scale") c.full_scale = Number(v, what);
       if (key == "full_scale_sigma3") c.full_scale_sigma3_kpa = TomlQuantity(v, "kPa", what);
       if (key == "grid_points") c.objective.grid_points = static_cast<int>(Number(v, what));
@@ -240,6 +251,7 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
                                           "'; names are clay.NAME, geogrid.NAME or "
                                           "interface.grid_soil_friction");
         }
+        if (key == "sigma3") st.sigma3_kpa = Numbers(sv, what);
         if (key == "global") o.global = str();
         if (key == "local") o.local = str();
         if (key == "global_evaluations") o.global_evaluations = static_cast<int>(Number(sv, what));

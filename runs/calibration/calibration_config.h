@@ -23,6 +23,8 @@ struct StageConfig {
   std::string name;
   StageKind kind = StageKind::kClay;
   std::vector<std::string> free;  // parameter names freed in this stage
+  // Confining pressures of the stage's tests; empty = all recorded ones.
+  std::vector<double> sigma3_kpa;
   OptimizerOptions optimizer;
 };
 
@@ -35,6 +37,9 @@ struct CalibrationConfig {
   // the mean over these seeds, the same seeds for the whole calibration.
   std::vector<uint64_t> packing_seeds = {1};
   int threads_per_run = 1;
+  // Evaluations 1e-9 away from each stage's best point that measure the
+  // objective's noise floor (reported; 0 = none).
+  int noise_probes = 2;
   // Validation: reruns on other packing seeds (peak spread).
   std::vector<uint64_t> robustness_seeds = {2, 3, 4};
   // Confining pressures rerun there (all layer counts); empty = every test.

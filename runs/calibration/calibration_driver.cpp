@@ -46,13 +46,20 @@ double Since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-LabData Subset(const LabData& lab, StageKind kind, const std::string& stage) {
+LabData Subset(const LabData& lab, const StageConfig& st) {
+  const StageKind kind = st.kind;
+  const std::string& stage = st.name;
   LabData s = lab;
   s.tests.clear();
-  for (const auto& t : lab.tests)
-    if (kind == StageKind::kValidation || (kind == StageKind::kClay && t.layers == 0) ||
-        (kind == StageKind::kInterface && t.layers > 0))
+  for (const auto& t : lab.tests) {
+    const bool pressure = st.sigma3_kpa.empty() ||
+                          std::any_of(st.sigma3_kpa.begin(), st.sigma3_kpa.end(),
+                                      [&](double v) { return std::fabs(v - t.sigma3_kpa) < 1e-9; });
+    if (pressure &&
+        (kind == StageKind::kValidation || (kind == StageKind::kClay && t.layers == 0) ||
+         (kind == StageKind::kInterface && t.layers > 0)))
       s.tests.push_back(t);
+  }
   if (s.tests.empty())
     throw std::invalid_argument("the lab data " + lab.source + " has no " +
                                 (kind == StageKind::kClay
@@ -95,8 +102,7 @@ class Calibration {
     for (const auto& name : stages) {
       if (!config_.stage.count(name)) StageKindFromName(name);
       const StageConfig& st = config_.stage.at(name);
-      if (st.kind == StageKind::kClay || st.kind == StageKind::kInterface)
-        Subset(lab_, st.kind, name);
+      if (st.kind == StageKind::kClay || st.kind == StageKind::kInterface) Subset(lab_, st);
     }
     for (const auto& name : stages) {
       const StageConfig& st = config_.stage.at(name);
@@ -165,7 +171,7 @@ class Calibration {
     std::string err;
     if (!space_.IsValid(&err)) throw std::invalid_argument("stage " + st.name + ": " + err);
     const bool tensile = st.kind == StageKind::kGeogrid;
-    const LabData tests = tensile ? LabData{} : Subset(lab_, st.kind, st.name);
+    const LabData tests = tensile ? LabData{} : Subset(lab_, st);
     const int expected = ExpectedEvaluations(st.optimizer, space_.FreeCount());
     int stage_evals = 0;
     double dem_time = 0;
@@ -259,6 +265,30 @@ class Calibration {
     if (space_.FreeCount() > 0) space_.SetFreeValues(space_.FromUnit(os.best_unit));
     if (std::isnan(os.start_objective) && os.best_unit.empty())
       throw std::runtime_error("stage " + st.name + ": the DEM runs failed");
+    // Noise probe: the objective at the best point moved by 1e-9 of every
+    // range. Under common random numbers such a change only perturbs the
+    // trajectory (DEM is chaotic), so the spread is the objective's noise
+    // floor, the scale below which the optimiser cannot tell points apart.
+    if (space_.FreeCount() > 0 && config_.noise_probes > 0 && !tensile) {
+      std::vector<std::vector<double>> probes;
+      for (int k = 0; k < config_.noise_probes; ++k) {
+        std::vector<double> u = os.best_unit;
+        for (double& v : u) v = std::clamp(v + ((k % 2) ? -1 : 1) * 1e-9 * (1 + k / 2), 0.0, 1.0);
+        probes.push_back(u);
+      }
+      const auto pe = evaluate(probes);
+      std::vector<double> f = {os.best_objective};
+      for (const auto& e : pe)
+        if (e.ok) f.push_back(e.objective);
+      double mean = 0, var = 0;
+      for (double v : f) mean += v / f.size();
+      for (double v : f) var += (v - mean) * (v - mean) / std::max<size_t>(1, f.size() - 1);
+      ss.noise_objectives = f;
+      ss.objective_noise_sd = std::sqrt(var);
+      if (!options_.quiet)
+        std::fprintf(stderr, "[%7.1f s] stage %s: objective noise s.d. %.3g (%zu probes)\n",
+                     Since(t0_), st.name.c_str(), ss.objective_noise_sd, f.size() - 1);
+    }
     // The stage's fits at its best point (served from the journal).
     const ParamsFile best = ParamsFromSpace(space_);
     if (tensile) {

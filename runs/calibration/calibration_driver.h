@@ -33,6 +33,9 @@ struct CalibrationStageSummary {
   size_t dem_runs = 0, journal_hits = 0;
   double wall_time_s = 0;
   double objective_start = 0, objective = 0;
+  // Objective at the best point and at probes 1e-9 away (the noise floor).
+  std::vector<double> noise_objectives;
+  double objective_noise_sd = 0;
   std::string global_message, local_message;
   std::vector<TestFit> fits;  // the stage's tests at its best point
   bool tensile = false;

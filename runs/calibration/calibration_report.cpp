@@ -184,15 +184,17 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
                s.wall_time_s);
   std::fprintf(f,
                "## Stages\n\n| stage | free | evaluations | DEM runs | journal hits | wall "
-               "time (s) | objective start | objective end | optimisers |\n|---|---|---|---|---|"
-               "---|---|---|---|\n");
+               "time (s) | objective start | objective end | objective noise (s.d.) | "
+               "optimisers |\n|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& st : s.stages) {
     std::string free;
     for (const auto& p : st.free) free += (free.empty() ? "" : ", ") + p;
-    std::fprintf(f, "| %s | %s | %d | %zu | %zu | %.0f | %.4g | %.4g | %s %s |\n", st.name.c_str(),
-                 free.empty() ? "-" : free.c_str(), st.evaluations, st.dem_runs, st.journal_hits,
-                 st.wall_time_s, st.objective_start, st.objective, st.global_message.c_str(),
-                 st.local_message.c_str());
+    const std::string noise =
+        st.noise_objectives.empty() ? "-" : fmt::format("{:.3g}", st.objective_noise_sd);
+    std::fprintf(f, "| %s | %s | %d | %zu | %zu | %.0f | %.4g | %.4g | %s | %s %s |\n",
+                 st.name.c_str(), free.empty() ? "-" : free.c_str(), st.evaluations, st.dem_runs,
+                 st.journal_hits, st.wall_time_s, st.objective_start, st.objective, noise.c_str(),
+                 st.global_message.c_str(), st.local_message.c_str());
   }
   std::fprintf(f,
                "\n![convergence](convergence.png)\n\n## Parameters\n\n| parameter | unit | "
@@ -308,6 +310,8 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
                         {"wall_time_s", st.wall_time_s},
                         {"objective_start", st.objective_start},
                         {"objective", st.objective},
+                        {"objective_noise_sd", st.objective_noise_sd},
+                        {"noise_probe_objectives", st.noise_objectives},
                         {"global", st.global_message},
                         {"local", st.local_message}};
     if (st.tensile && st.tensile_run.ok)
