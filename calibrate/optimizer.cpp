@@ -54,14 +54,15 @@ class Recorder {
       t.unit = pts[i];
       t.ok = r[i].ok && std::isfinite(r[i].objective);
       t.objective = t.ok ? r[i].objective : NAN;
-      if (t.ok && (summary.best_unit.empty() || t.objective < summary.best_objective)) {
+      if (t.ok && (!has_best_ || t.objective < summary.best_objective)) {
+        has_best_ = true;
         summary.best_unit = pts[i];
         summary.best_objective = t.objective;
         summary.best_residuals = r[i].residuals;
       }
       if (t.ok) worst_ = std::max(worst_, t.objective);
       summary.history.push_back(t);
-      if (callback_) callback_(t, summary.best_unit.empty() ? NAN : summary.best_objective);
+      if (callback_) callback_(t, has_best_ ? summary.best_objective : NAN);
     }
     return r;
   }
@@ -74,6 +75,7 @@ class Recorder {
   const BatchEvaluator& evaluate_;
   const std::function<void(const OptimizerTrace&, double)>& callback_;
   double worst_ = 0;
+  bool has_best_ = false;
 };
 
 struct NloptContext {

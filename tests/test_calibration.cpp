@@ -102,7 +102,7 @@ TEST_CASE("a stage without its tests in the lab file is an error before any run"
   CHECK(std::count(j.begin(), j.end(), '\n') == 3);
 }
 
-TEST_CASE("known answers are fitted back; a killed calibration resumes to the same result",
+TEST_CASE("known answers are fitted back, and a killed calibration resumes to the same result",
           "[calibration][known-answer][resume]") {
   const fs::path dir = Fresh("calibration_known");
   // The truth: stiffer and more frictional than the start (Table 5).

@@ -56,7 +56,7 @@ TEST_CASE("cell-list Verlet pairs equal brute force", "[neighbors]") {
   CHECK(Listed(nl, p) == BruteForce(p, skin));
 }
 
-TEST_CASE("pair history survives rebuilds and reordering; bonded pairs stay listed",
+TEST_CASE("pair history survives rebuilds and reordering, and bonded pairs stay listed",
           "[neighbors]") {
   ParticleData p = RandomParticles(800, 11);
   NeighborList nl;

@@ -69,7 +69,7 @@ TEST_CASE("bond in shear: F = ks_bar A delta_s", "[bond]") {
   CHECK(b.sys.particles().fy[b.j] == Approx(-b.ksb * b.g.area * ds).epsilon(1e-6));
 }
 
-TEST_CASE("bond in bending: M = kn_bar I theta; in twist: M = ks_bar J theta", "[bond]") {
+TEST_CASE("bond in bending: M = kn_bar I theta, in twist: M = ks_bar J theta", "[bond]") {
   const double w = 0.5;
   {
     BondedPair b = MakeBondedPair(1e6, 1e12, 1e12);

@@ -75,7 +75,7 @@ TEST_CASE("ServoSpeed follows v = alpha (F - F_target) / (K dt), capped", "[serv
   CHECK(ServoSpeed(0.0, 10.0, 0.0, 0, 1e-5, o) == -100.0);  // no contact: close in
 }
 
-TEST_CASE("same seed and thread count give bit-identical curves; threads do not matter",
+TEST_CASE("same seed and thread count give bit-identical curves, and threads do not matter",
           "[determinism]") {
   const Packing& pk = SmallPacking(4);
   const PhysicsModel model = SingleMaterialModel(MicroParameters{});

@@ -164,9 +164,9 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
   if (const toml::table* cal = t["calibration"].as_table()) {
     const std::string w = source + ": [calibration]";
     CheckKeys(*cal,
-              {"scale", "strain", "inertial_number", "packing_seeds", "threads_per_run", "noise_probes",
-               "robustness_seeds", "robustness_sigma3", "full_scale", "full_scale_layers",
-               "full_scale_sigma3", "stages", "grid_points"},
+              {"scale", "strain", "inertial_number", "packing_seeds", "threads_per_run",
+               "noise_probes", "robustness_seeds", "robustness_sigma3", "full_scale",
+               "full_scale_layers", "full_scale_sigma3", "stages", "grid_points"},
               w);
     for (const auto& [k, v] : *cal) {
       const std::string key(k.str()), what = w + " " + key;

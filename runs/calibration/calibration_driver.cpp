@@ -90,6 +90,7 @@ class Calibration {
     runner_ = std::make_unique<CalibrationRunner>(
         o.out_dir + "/journal.csv", TextHash(c.Describe() + "\n" + o.data_identity), o.resume,
         o.cache_dir, o.workers, c.threads_per_run);
+    runner_->set_verbose(!o.quiet);
     summary_.start = c.space;
     space_ = c.space;
   }

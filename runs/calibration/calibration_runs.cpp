@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <memory>
+#include <mutex>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -73,7 +75,8 @@ std::string DemRequest::Key() const {
   return TextHash(s.str());
 }
 
-DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int threads) {
+DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int threads,
+                        const ProgressFn& progress) {
   const auto t0 = std::chrono::steady_clock::now();
   DemResult out;
   try {
@@ -108,7 +111,7 @@ DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int 
       o.grid_density = rq.params.geogrid.density;
       o.snapshot_strains = {};
       o.system.threads = threads;
-      const TriaxialResult r = RunTriaxial(packing, model, o);
+      const TriaxialResult r = RunTriaxial(packing, model, o, progress);
       std::vector<double> e, q;
       for (const auto& p : r.curve) {
         e.push_back(p.axial_strain);
@@ -192,10 +195,41 @@ std::vector<DemResult> CalibrationRunner::Run(const std::vector<DemRequest>& req
     if (packed.insert(po.Key()).second) LoadOrGeneratePacking(po, cache_dir_, {}, nullptr);
   }
   std::vector<DemResult> fresh(pending.size());
+  const auto t0 = std::chrono::steady_clock::now();
+  auto since = [&]() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  std::mutex print_mu;
+  double last_print = 0;
+  size_t finished = 0;
   RunPool(
       pending.size(), PoolWorkers(workers_, threads, pending.size()),
-      [&](size_t k) { fresh[k] = RunDemRequest(requests[pending[k]], cache_dir_, threads); },
       [&](size_t k) {
+        const DemRequest& rq = requests[pending[k]];
+        ProgressFn heartbeat;
+        if (verbose_ && rq.kind == DemRunKind::kTriaxial) {
+          auto last = std::make_shared<double>(0.0);
+          heartbeat = [&, last, rq](const StageProgress& p) {
+            std::lock_guard<std::mutex> lock(print_mu);
+            if (since() - *last < 30) return;
+            *last = since();
+            std::fprintf(stderr, "           run sigma3 %g kPa, %d layers, seed %llu: %s %.0f%%\n",
+                         rq.sigma3_kpa, rq.layers, static_cast<unsigned long long>(rq.seed),
+                         p.stage.c_str(), 100 * p.fraction);
+          };
+        }
+        fresh[k] = RunDemRequest(rq, cache_dir_, threads, heartbeat);
+      },
+      [&](size_t k) {
+        ++finished;
+        if (verbose_ && pending.size() > 1 &&
+            (since() - last_print > 5 || finished == pending.size())) {
+          std::lock_guard<std::mutex> lock(print_mu);
+          last_print = since();
+          std::fprintf(stderr,
+                       "           DEM runs of this evaluation batch: %zu/%zu done (%.0f s)\n",
+                       finished, pending.size(), since());
+        }
         const DemRequest& rq = requests[pending[k]];
         const DemResult& r = fresh[k];
         std::string line =

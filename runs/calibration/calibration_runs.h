@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "kernel/effects/effect.h"
+#include "kernel/specimen.h"
 #include "runs/params_file.h"
 
 namespace demcal {
@@ -48,7 +49,9 @@ struct DemResult {
 };
 
 // Runs one request (never throws: failures come back with ok = false).
-DemResult RunDemRequest(const DemRequest& request, const std::string& cache_dir, int threads);
+// `progress`, when set, sees the test's stages (long full-scale runs).
+DemResult RunDemRequest(const DemRequest& request, const std::string& cache_dir, int threads,
+                        const ProgressFn& progress = {});
 
 struct RunnerStats {
   size_t dem_runs = 0, journal_hits = 0, failed = 0;
@@ -66,6 +69,9 @@ class CalibrationRunner {
   // as they finish; the rest run on all cores.
   std::vector<DemResult> Run(const std::vector<DemRequest>& requests);
   const RunnerStats& stats() const { return stats_; }
+  // Progress lines on stderr: each finished run of a batch, and a heartbeat
+  // of running tests every 30 s.
+  void set_verbose(bool v) { verbose_ = v; }
 
  private:
   std::unique_ptr<AppendJournal> journal_;
@@ -73,6 +79,7 @@ class CalibrationRunner {
   std::string cache_dir_;
   int workers_, threads_per_run_;
   RunnerStats stats_;
+  bool verbose_ = false;
 };
 
 }  // namespace demcal
