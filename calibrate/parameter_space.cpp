@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "kernel/effects/effect.h"
 #include "kernel/geogrid.h"
 #include "kernel/micro_parameters.h"
 
@@ -142,6 +143,22 @@ bool LookupParameter(const std::string& name, CalibrationParameter* out) {
     p.upper = info->upper;
     p.log_scale = info->log_scale;
     p.description = std::string(section == "clay" ? "clay: " : "geogrid: ") + info->description;
+  } else if (section == "effect") {
+    // effect.NAME.PARAM: an optional physics term, at its neutral value
+    // unless a stage frees it.
+    const size_t dot2 = key.find('.');
+    if (dot2 == std::string::npos) return false;
+    const EffectDefinition* e = FindEffect(key.substr(0, dot2));
+    if (!e) return false;
+    const EffectParameter* ep = nullptr;
+    for (const auto& q : e->parameters)
+      if (q.name == key.substr(dot2 + 1)) ep = &q;
+    if (!ep) return false;
+    p.unit = ep->unit;
+    p.value = ep->neutral;
+    p.lower = ep->lower;
+    p.upper = ep->upper;
+    p.description = e->name + ": " + ep->description;
   } else if (name == "interface.grid_soil_friction") {
     p.unit = "-";
     p.value = 0.5;  // the geogrid's own friction (Table 5)
@@ -173,6 +190,11 @@ ParameterSpace DefaultParameterSpace() {
   CalibrationParameter p;
   LookupParameter("interface.grid_soil_friction", &p);
   ps.push_back(p);
+  for (const auto& e : EffectTable())
+    for (const auto& q : e.parameters) {
+      LookupParameter("effect." + e.name + "." + q.name, &p);
+      ps.push_back(p);
+    }
   return ParameterSpace(ps);
 }
 

@@ -52,7 +52,8 @@ class ParameterSpace {
 
 // Known calibration parameter names with their admissible SI ranges, taken
 // from the kernel's descriptor table (clay.*, geogrid.*) plus
-// interface.grid_soil_friction. Returns false for an unknown name.
+// interface.grid_soil_friction and effect.NAME.PARAM (the effects table, at
+// their neutral values). Returns false for an unknown name.
 bool LookupParameter(const std::string& name, CalibrationParameter* out);
 
 // The seed study's calibration space (Table 5 defaults as start values):

@@ -12,6 +12,7 @@ add_library(demcal_kernel
   effects/effect_registry.cpp
   effects/rolling_resistance.cpp
   effects/platen_friction.cpp
+  effects/grid_interface_adhesion.cpp
 )
 target_include_directories(demcal_kernel PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(demcal_kernel PUBLIC OpenMP::OpenMP_CXX)

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "effects/grid_interface_adhesion.h"
+
 namespace demcal {
 
 namespace {
@@ -269,6 +271,9 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
 
   // Bonds on the seated soil contacts.
   res.bonds_installed = sys.InstallBonds(o.bond_gap_ratio);
+  // Effect grid_interface_adhesion: soil-grid bonds on the same rule.
+  if (o.layers > 0 && GridInterfaceBonded(model))
+    res.bonds_installed += sys.InstallBonds(o.bond_gap_ratio, Group::kSoil, Group::kGrid);
 
   // Isotropic consolidation.
   const uint64_t steps_consolidation =

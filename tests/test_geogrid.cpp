@@ -2,8 +2,11 @@
 // specimen.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstring>
 #include <set>
 
+#include "kernel/effects/effect.h"
+#include "kernel/effects/grid_interface_adhesion.h"
 #include "kernel/geogrid.h"
 #include "kernel/specimen.h"
 #include "kernel/tensile_test.h"
@@ -157,4 +160,52 @@ TEST_CASE("grid tensions stay at zero in an unloaded specimen", "[geogrid]") {
   // Zero up to round-off of the lattice positions (the rib force at failure
   // is 1 kN).
   CHECK(worst < 1e-9);
+}
+
+TEST_CASE("grid_interface_adhesion: a soil-grid bond breaks at ratio x sigma_c; neutral adds none",
+          "[geogrid][effects]") {
+  MicroParameters clay;
+  clay.bond_effective_modulus = 1e6;
+  clay.bond_tensile_strength = 2e4;
+  clay.bond_cohesion = 1e12;  // tension decides
+  clay.damping = 0;
+  MicroParameters grid = DefaultGeogridParameters();
+  grid.effective_modulus = 1e6;  // so the 1 us step is stable for the pair
+  const PhysicsModel base = ReinforcedModel(clay, grid, 0.5);
+  PhysicsModel neutral = base;
+  ApplyEffects({{"grid_interface_adhesion", {}}}, neutral);
+  CHECK(!GridInterfaceBonded(neutral));
+  CHECK(std::memcmp(&neutral.pair, &base.pair, sizeof(base.pair)) == 0);
+  PhysicsModel glued = base;
+  ApplyEffects({{"grid_interface_adhesion", {{"strength_ratio", 2.0}}}}, glued);
+  REQUIRE(GridInterfaceBonded(glued));
+  // A soil sphere and a grid sphere 1 nm apart; the grid one pulled away.
+  const double r = 1e-3, dt = 1e-6, v = 1e-3;
+  ParticleData p;
+  p.Add(0, 0, 0, r, 2650);
+  p.Add(2 * r + 1e-9, 0, 0, r, 800);
+  p.group[1] = static_cast<uint8_t>(Group::kGrid);
+  p.fixed[0] = p.fixed[1] = 1;
+  CylinderCell far;
+  far.bottom.position = -1;
+  far.top.position = 1;
+  far.side.position = 1;
+  SystemOptions so;
+  so.timestep = dt;
+  DemSystem sys(std::move(p), glued, far, so);
+  CHECK(sys.InstallBonds(0.01, Group::kSoil, Group::kSoil) == 0);
+  REQUIRE(sys.InstallBonds(0.01, Group::kSoil, Group::kGrid) == 1);
+  for (size_t i = 0; i < 2; ++i)
+    if (sys.particles().tag[i] == 1) sys.particles().vx[i] = v;
+  // kn-bar = E-bar* / (R1 + R2); failure at sigma = 2 sigma_c.
+  const double knb = clay.bond_effective_modulus / (2 * r);
+  const int expected = static_cast<int>(std::ceil(2 * clay.bond_tensile_strength / knb / (v * dt)));
+  int broke = -1;
+  for (int k = 1; k <= 2 * expected && broke < 0; ++k) {
+    sys.Step();
+    if (!sys.bond_breaks().empty()) broke = k;
+  }
+  REQUIRE(broke > 0);
+  CHECK(std::abs(broke - expected) <= 1);
+  CHECK(sys.bond_breaks()[0].mode == BondFailure::kTensile);
 }

@@ -96,7 +96,10 @@ TEST_CASE("neutral effect values are bit-identical to the model without them", "
   const Packing& pk = SmallPacking(4);
   const PhysicsModel plain = SingleMaterialModel(MicroParameters{});
   PhysicsModel neutral = plain;
-  ApplyEffects({{"rolling_resistance", {{"friction", 0.0}}}, {"platen_friction", {}}}, neutral);
+  ApplyEffects({{"rolling_resistance", {{"friction", 0.0}}},
+                {"platen_friction", {}},
+                {"grid_interface_adhesion", {}}},
+               neutral);
   PhysicsModel on = plain;
   ApplyEffects({{"platen_friction", {{"friction", 0.5}}}}, on);
   const TriaxialResult a = RunTriaxial(pk, plain, ShortTest(2, 0.01));

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "effect.h"
+#include "grid_interface_adhesion.h"
 #include "platen_friction.h"
 #include "rolling_resistance.h"
 
@@ -13,6 +14,7 @@ const std::vector<EffectDefinition>& EffectTable() {
   static const std::vector<EffectDefinition> table = {
       RollingResistanceDefinition(),
       PlatenFrictionDefinition(),
+      GridInterfaceAdhesionDefinition(),
   };
   return table;
 }

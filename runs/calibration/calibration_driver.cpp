@@ -27,6 +27,21 @@ ParamsFile ParamsFromSpace(const ParameterSpace& space) {
   return p;
 }
 
+std::vector<EffectRequest> EffectsFromSpace(const ParameterSpace& space) {
+  std::vector<EffectRequest> out;
+  for (const auto& e : EffectTable()) {
+    EffectRequest r{e.name, {}};
+    bool on = false;
+    for (const auto& q : e.parameters) {
+      const CalibrationParameter* c = space.Find("effect." + e.name + "." + q.name);
+      if (c && c->value != q.neutral) on = true;
+      if (c) r.values[q.name] = c->value;
+    }
+    if (on) out.push_back(r);
+  }
+  return out;
+}
+
 void SpaceFromParams(const ParamsFile& params, ParameterSpace* space) {
   for (auto& c : space->mutable_parameters()) {
     const size_t dot = c.name.find('.');
@@ -123,8 +138,10 @@ class Calibration {
 
  private:
   // Runs of every test on every seed, test-major.
-  std::vector<DemRequest> Requests(const ParamsFile& p, const LabData& tests,
+  std::vector<DemRequest> Requests(const ParameterSpace& space, const LabData& tests,
                                    const std::vector<uint64_t>& seeds, double scale) const {
+    const ParamsFile p = ParamsFromSpace(space);
+    const std::vector<EffectRequest> effects = EffectsFromSpace(space);
     std::vector<DemRequest> rq;
     for (const auto& t : tests.tests)
       for (uint64_t seed : seeds) {
@@ -137,6 +154,7 @@ class Calibration {
         r.strain = config_.strain;
         r.inertial_number = config_.inertial_number;
         r.params = p;
+        r.effects = effects;
         r.packing_clay = ParamsFromSpace(summary_.start).clay;
         rq.push_back(r);
       }
@@ -192,7 +210,8 @@ class Calibration {
           r.params = p;
           rq.push_back(r);
         } else {
-          for (auto& r : Requests(p, tests, config_.packing_seeds, config_.scale)) rq.push_back(r);
+          for (auto& r : Requests(probe, tests, config_.packing_seeds, config_.scale))
+            rq.push_back(r);
         }
       }
       const size_t ran_before = runner_->stats().dem_runs;
@@ -299,7 +318,7 @@ class Calibration {
       ss.tensile = true;
       ss.tensile_run = runner_->Run({r})[0];
     } else {
-      const auto runs = runner_->Run(Requests(best, tests, config_.packing_seeds, config_.scale));
+      const auto runs = runner_->Run(Requests(space_, tests, config_.packing_seeds, config_.scale));
       for (const auto& r : runs)
         if (!r.ok) throw std::runtime_error("stage " + st.name + ": " + r.error);
       ss.fits =
@@ -350,10 +369,9 @@ class Calibration {
                       [&](double s) { return std::fabs(s - t.sigma3_kpa) < 1e-9; }))
         tests.tests.push_back(t);
     if (tests.tests.empty()) return;
-    const ParamsFile p = ParamsFromSpace(space_);
     std::vector<uint64_t> seeds = {config_.packing_seeds[0]};
     for (uint64_t s : config_.robustness_seeds) seeds.push_back(s);
-    const std::vector<DemRequest> rq = Requests(p, tests, seeds, config_.scale);
+    const std::vector<DemRequest> rq = Requests(space_, tests, seeds, config_.scale);
     if (!options_.quiet)
       std::fprintf(stderr, "[%7.1f s] robustness: %zu tests on %zu other packing seeds\n",
                    Since(t0_), tests.tests.size(), config_.robustness_seeds.size());
@@ -395,8 +413,8 @@ class Calibration {
                    tests.tests.size(), config_.full_scale);
     const auto ts = std::chrono::steady_clock::now();
     const RunnerStats before = runner_->stats();
-    const auto runs = runner_->Run(
-        Requests(ParamsFromSpace(space_), tests, {config_.packing_seeds[0]}, config_.full_scale));
+    const auto runs =
+        runner_->Run(Requests(space_, tests, {config_.packing_seeds[0]}, config_.full_scale));
     for (const auto& r : runs)
       if (!r.ok) throw std::runtime_error("stage fullscale: " + r.error);
     summary_.full_scale = CompareCurves(tests, Curves(tests, runs, 1), config_.objective).tests;

@@ -78,6 +78,9 @@ CalibrationSummary RunCalibration(const CalibrationConfig& config, const LabData
 
 // The ParamsFile of the space's current values.
 ParamsFile ParamsFromSpace(const ParameterSpace& space);
+// The effects of the space: every effect.NAME.PARAM away from its neutral
+// value, grouped per effect.
+std::vector<EffectRequest> EffectsFromSpace(const ParameterSpace& space);
 // Sets every parameter of `space` from a ParamsFile (start values).
 void SpaceFromParams(const ParamsFile& params, ParameterSpace* space);
 

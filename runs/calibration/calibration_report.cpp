@@ -284,6 +284,19 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
   nlohmann::json params = nlohmann::json::object();
   for (const auto& p : s.calibrated.parameters()) params[p.name] = p.value;
   j["parameters"] = params;
+  // Effects switched on by the calibration (calibrated.toml cannot hold them;
+  // pass them as --effect NAME:PARAM=VALUE).
+  nlohmann::json effects = nlohmann::json::array();
+  for (const auto& e : EffectsFromSpace(s.calibrated)) {
+    std::string spec = e.name + ":";
+    bool first = true;
+    for (const auto& [k, v] : e.values) {
+      spec += fmt::format("{}{}={:.10g}", first ? "" : ",", k, v);
+      first = false;
+    }
+    effects.push_back(spec);
+  }
+  j["effects"] = effects;
   j["evaluations"] = s.evaluations;
   j["dem_runs"] = s.dem_runs;
   j["wall_time_s"] = s.wall_time_s;
