@@ -79,8 +79,13 @@ TEST_CASE("calibration config: errors name the key and what to do", "[calibratio
   CHECK_THROWS_WITH(ParseCalibrationToml("[stages.clay]\nglobal = \"pso\"\n", "c.toml"),
                     Contains("pso"));
   const CalibrationConfig c = ParseCalibrationToml(
-      "[parameters.\"clay.effective_modulus\"]\nvalue = \"40 MPa\"\n", "c.toml");
+      "[parameters.\"clay.effective_modulus\"]\nvalue = \"40 MPa\"\n"
+      "[stages.interface]\nsigma3 = [50, 200]\n"
+      "free = [\"effect.grid_interface_adhesion.strength_ratio\"]\n",
+      "c.toml");
   CHECK(c.space.Find("clay.effective_modulus")->value == 40e6);
+  CHECK(c.stage.at("interface").sigma3_kpa == std::vector<double>{50, 200});
+  CHECK(c.space.Find("effect.grid_interface_adhesion.strength_ratio")->value == 0.0);
 }
 
 TEST_CASE("a stage without its tests in the lab file is an error before any run",

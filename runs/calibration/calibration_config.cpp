@@ -230,11 +230,11 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
       StageConfig& st = c.stage[name];
       const toml::table* stt = v.as_table();
       if (!stt) throw std::invalid_argument(w + " must be a table");
-      CheckKeys(
-          *stt,
-          {"free", "global", "global_evaluations", "population", "local", "local_evaluations",
-           "ceres_iterations", "derivative_step", "function_tolerance", "seed", "target_objective"},
-          w);
+      CheckKeys(*stt,
+                {"free", "sigma3", "global", "global_evaluations", "population", "local",
+                 "local_evaluations", "ceres_iterations", "derivative_step", "function_tolerance",
+                 "seed", "target_objective"},
+                w);
       OptimizerOptions& o = st.optimizer;
       for (const auto& [sk, sv] : *stt) {
         const std::string key(sk.str()), what = w + " " + key;
