@@ -15,28 +15,16 @@
 #include "runs/calibration/calibration_driver.h"
 #include "runs/calibration/synthetic_lab.h"
 #include "runs/params_file.h"
+#include "test_files.h"
 
 using namespace demcal;
 using Catch::Matchers::Contains;
+using demcal::testing::Fresh;
+using demcal::testing::Shell;
+using demcal::testing::Slurp;
 
 namespace {
 namespace fs = std::filesystem;
-
-fs::path Fresh(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("demcal_test_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-int Shell(const std::string& cmd) { return std::system(cmd.c_str()); }
 
 // Small and quick: ~400 particles, 5% strain, four packings averaged. At
 // this size one packing's peak differs from another's by ~10% (s.d.), which

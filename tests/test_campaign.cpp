@@ -10,9 +10,13 @@
 #include "runs/campaign/campaign_journal.h"
 #include "runs/campaign/campaign_runner.h"
 #include "runs/campaign/campaign_spec.h"
+#include "test_files.h"
 
 using namespace demcal;
 using Catch::Matchers::Contains;
+using demcal::testing::Fresh;
+using demcal::testing::Shell;
+using demcal::testing::Slurp;
 
 namespace {
 namespace fs = std::filesystem;
@@ -47,21 +51,6 @@ std::string Spec(double sleep) {
   return s;
 }
 
-fs::path Fresh(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("demcal_test_" + name);
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-int Shell(const std::string& cmd) { return std::system(cmd.c_str()); }
 }  // namespace
 
 TEST_CASE("campaign spec: errors name the problem", "[campaign][inputs]") {

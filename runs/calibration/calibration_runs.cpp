@@ -15,6 +15,7 @@
 #include "runs/campaign/append_journal.h"
 #include "runs/campaign/run_pool.h"
 #include "runs/packing_cache.h"
+#include "runs/triaxial_setup.h"
 
 namespace demcal {
 
@@ -99,19 +100,9 @@ DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int 
     } else {
       const PackingOptions po = PackingOptionsFor(rq.packing_clay, rq.scale, rq.seed, threads);
       const Packing packing = LoadOrGeneratePacking(po, cache_dir, {}, nullptr);
-      PhysicsModel model =
-          ReinforcedModel(rq.params.clay, rq.params.geogrid, rq.params.grid_soil_friction);
-      ApplyEffects(rq.effects, model);
-      TriaxialOptions o;
-      o.sigma3 = rq.sigma3_kpa * 1e3;
-      o.axial_strain = rq.strain;
+      TriaxialOptions o = CurveTestOptions(rq.params, rq.sigma3_kpa, rq.strain, rq.layers, threads);
       o.target_inertial_number = rq.inertial_number;
-      o.layers = rq.layers;
-      o.density = rq.params.clay.density;
-      o.grid_density = rq.params.geogrid.density;
-      o.snapshot_strains = {};
-      o.system.threads = threads;
-      const TriaxialResult r = RunTriaxial(packing, model, o, progress);
+      const TriaxialResult r = RunTriaxial(packing, ModelFor(rq.params, rq.effects), o, progress);
       std::vector<double> e, q;
       for (const auto& p : r.curve) {
         e.push_back(p.axial_strain);

@@ -13,6 +13,7 @@
 #include "kernel/triaxial_test.h"
 #include "objectives/curve_metrics.h"
 #include "runs/packing_cache.h"
+#include "runs/triaxial_setup.h"
 
 namespace demcal {
 
@@ -94,18 +95,9 @@ RunOutcome RunCampaignRun(const CampaignSpec& spec, const ParamsFile& base, cons
         const MicroParameters& pm = a.packing_varies ? a.params.clay : base.clay;
         const PackingOptions po = PackingOptionsFor(pm, spec.scale, in.seed, spec.threads_per_run);
         const Packing packing = LoadOrGeneratePacking(po, cache_dir, {}, nullptr);
-        PhysicsModel model =
-            ReinforcedModel(a.params.clay, a.params.geogrid, a.params.grid_soil_friction);
-        ApplyEffects(a.effects, model);
-        TriaxialOptions o;
-        o.sigma3 = spec.sigma3_kpa * 1e3;
-        o.axial_strain = spec.strain;
-        o.layers = spec.layers;
-        o.density = a.params.clay.density;
-        o.grid_density = a.params.geogrid.density;
-        o.snapshot_strains = {};
-        o.system.threads = spec.threads_per_run;
-        const TriaxialResult r = RunTriaxial(packing, model, o);
+        const TriaxialOptions o = CurveTestOptions(a.params, spec.sigma3_kpa, spec.strain,
+                                                   spec.layers, spec.threads_per_run);
+        const TriaxialResult r = RunTriaxial(packing, ModelFor(a.params, a.effects), o);
         std::vector<double> e, q;
         size_t ipeak = 0;
         for (size_t k = 0; k < r.curve.size(); ++k) {

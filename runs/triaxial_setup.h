@@ -1,0 +1,33 @@
+// How every runner (campaigns, calibrations, synthetic recordings) turns a
+// params file and effects into the kernel's physics model and test options,
+// so they cannot drift apart.
+#pragma once
+#include <vector>
+
+#include "kernel/effects/effect.h"
+#include "kernel/triaxial_test.h"
+#include "runs/params_file.h"
+
+namespace demcal {
+
+inline PhysicsModel ModelFor(const ParamsFile& p, const std::vector<EffectRequest>& effects) {
+  PhysicsModel model = ReinforcedModel(p.clay, p.geogrid, p.grid_soil_friction);
+  ApplyEffects(effects, model);
+  return model;
+}
+
+// A curve-only test (no snapshots) of this material.
+inline TriaxialOptions CurveTestOptions(const ParamsFile& p, double sigma3_kpa, double strain,
+                                        int layers, int threads) {
+  TriaxialOptions o;
+  o.sigma3 = sigma3_kpa * 1e3;
+  o.axial_strain = strain;
+  o.layers = layers;
+  o.density = p.clay.density;
+  o.grid_density = p.geogrid.density;
+  o.snapshot_strains = {};
+  o.system.threads = threads;
+  return o;
+}
+
+}  // namespace demcal
