@@ -13,6 +13,8 @@ add_library(demcal_kernel
   effects/rolling_resistance.cpp
   effects/platen_friction.cpp
   effects/grid_interface_adhesion.cpp
+  effects/membrane_restraint.cpp
+  effects/undrained_pore_pressure.cpp
 )
 target_include_directories(demcal_kernel PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(demcal_kernel PUBLIC OpenMP::OpenMP_CXX)

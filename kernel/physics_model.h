@@ -26,7 +26,10 @@ struct PhysicsModel {
   double wall_modulus[kNumGroups] = {0, 0};  // E* of ball-wall contacts [Pa]
   double wall_inv_stiffness_ratio[kNumGroups] = {1, 1};
   double platen_friction = 0;  // effect platen_friction; 0 = frictionless
-  double damping = 0.7;        // local non-viscous damping
+  // Boundary effects of the loading stage (side-wall target and recorded q).
+  double membrane_modulus_thickness = 0;  // effect membrane_restraint [N/m]; 0 = off
+  double pore_fluid_modulus = 0;          // effect undrained_pore_pressure [Pa]; 0 = drained
+  double damping = 0.7;                   // local non-viscous damping
 
   bool RollingEnabled() const {
     for (const auto& row : pair)

@@ -6,6 +6,8 @@
 #include <sstream>
 
 #include "effects/grid_interface_adhesion.h"
+#include "effects/membrane_restraint.h"
+#include "effects/undrained_pore_pressure.h"
 
 namespace demcal {
 
@@ -291,7 +293,17 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   const auto t1 = std::chrono::steady_clock::now();
   const uint64_t steps_before = sys.step_count();
   CylinderCell& c = sys.cell();
-  const double h0 = c.Height(), v0 = c.Volume();
+  const double h0 = c.Height(), v0 = c.Volume(), r0 = c.Radius();
+  // Boundary effects: the side wall holds sigma3 + membrane - u, and the
+  // recorded q is sigma_a - sigma_cell (the membrane's share added back).
+  const bool boundary_effects =
+      model.membrane_modulus_thickness > 0 || model.pore_fluid_modulus > 0;
+  auto membrane = [&]() {
+    return MembraneRadialStress(model.membrane_modulus_thickness, r0, c.Radius());
+  };
+  auto pore_pressure = [&]() {
+    return UndrainedPorePressure(model.pore_fluid_modulus, (v0 - c.Volume()) / v0);
+  };
   res.specimen_height = h0;
   res.specimen_z_bottom = c.bottom.position;
   res.specimen_diameter = 2 * c.Radius();
@@ -322,6 +334,11 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
     pt.axial_stress = c.AxialStress();
     pt.confining_stress = c.RadialStress();
     pt.deviator_stress = pt.axial_stress - pt.confining_stress;
+    if (boundary_effects) {
+      pt.membrane_stress = membrane();
+      pt.pore_pressure = pore_pressure();
+      pt.deviator_stress += pt.membrane_stress;
+    }
     pt.volumetric_strain = (v0 - c.Volume()) / v0;
     const ContactCounts cc = sys.CountContacts();
     pt.coordination_number = 2.0 * cc.soil_active / res.soil_particles;
@@ -358,6 +375,8 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   uint64_t k = 0;
   double strain = 0;
   while (strain < o.axial_strain) {
+    if (boundary_effects)
+      c.side.target_stress = std::max(0.0, o.sigma3 + membrane() - pore_pressure());
     sys.Step();
     ++k;
     strain = (h0 - c.Height()) / h0;

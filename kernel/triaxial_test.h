@@ -55,6 +55,8 @@ struct CurvePoint {
   double volumetric_strain = 0;  // compression positive
   double confining_stress = 0;   // measured sigma_r [Pa]
   double axial_stress = 0;       // [Pa]
+  double membrane_stress = 0;    // effect membrane_restraint: radial stress it adds [Pa]
+  double pore_pressure = 0;      // effect undrained_pore_pressure: u [Pa]
   double coordination_number = 0;
   size_t intact_bonds = 0;
   size_t broken_bonds = 0;

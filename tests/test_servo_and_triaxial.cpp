@@ -4,6 +4,8 @@
 #include <map>
 
 #include "kernel/effects/effect.h"
+#include "kernel/effects/membrane_restraint.h"
+#include "kernel/effects/undrained_pore_pressure.h"
 #include "kernel/specimen.h"
 #include "kernel/triaxial_test.h"
 
@@ -98,7 +100,9 @@ TEST_CASE("neutral effect values are bit-identical to the model without them", "
   PhysicsModel neutral = plain;
   ApplyEffects({{"rolling_resistance", {{"friction", 0.0}}},
                 {"platen_friction", {}},
-                {"grid_interface_adhesion", {}}},
+                {"grid_interface_adhesion", {}},
+                {"membrane_restraint", {}},
+                {"undrained_pore_pressure", {}}},
                neutral);
   PhysicsModel on = plain;
   ApplyEffects({{"platen_friction", {{"friction", 0.5}}}}, on);
@@ -109,4 +113,39 @@ TEST_CASE("neutral effect values are bit-identical to the model without them", "
   for (size_t k = 0; k < a.curve.size(); ++k)
     CHECK(std::memcmp(&a.curve[k].deviator_stress, &b.curve[k].deviator_stress, 8) == 0);
   CHECK(c.curve.back().deviator_stress != a.curve.back().deviator_stress);
+}
+
+TEST_CASE("membrane_restraint: E_m t_m (R - R0) / (R0 R), held by the side wall and added to q",
+          "[effects]") {
+  CHECK(MembraneRadialStress(420, 0.03, 0.03) == 0.0);
+  CHECK(MembraneRadialStress(420, 0.03, 0.029) == 0.0);  // slack membrane
+  CHECK(MembraneRadialStress(420, 0.03, 0.0303) == Approx(420 * 0.0003 / (0.03 * 0.0303)));
+  PhysicsModel m = SingleMaterialModel(MicroParameters{});
+  ApplyEffects({{"membrane_restraint", {{"modulus_thickness", 3000.0}}}}, m);
+  const TriaxialResult r = RunTriaxial(SmallPacking(4), m, ShortTest(2, 0.04));
+  const CurvePoint& last = r.curve.back();
+  // The specimen bulged (dilatant shear, volume constant-ish, height down 4%).
+  REQUIRE(last.membrane_stress > 0);
+  // The side wall tracks sigma3 plus the membrane within the servo's band.
+  CHECK(last.confining_stress == Approx(100e3 + last.membrane_stress).epsilon(0.03));
+  // The recorded q is sigma_a - sigma_cell.
+  CHECK(last.deviator_stress ==
+        Approx(last.axial_stress - last.confining_stress + last.membrane_stress).epsilon(1e-12));
+}
+
+TEST_CASE("undrained_pore_pressure: u = (K_w/n) eps_v lowers the side wall to sigma3 - u",
+          "[effects]") {
+  CHECK(UndrainedPorePressure(2e7, 0.001) == Approx(2e4));
+  PhysicsModel m = SingleMaterialModel(MicroParameters{});
+  ApplyEffects({{"undrained_pore_pressure", {{"fluid_modulus_over_porosity", 2e6}}}}, m);
+  const TriaxialResult r = RunTriaxial(SmallPacking(4), m, ShortTest(2, 0.04));
+  bool contracted = false;
+  for (const CurvePoint& p : r.curve) {
+    CHECK(p.pore_pressure == Approx(2e6 * p.volumetric_strain).margin(1e-9));
+    contracted = contracted || p.volumetric_strain > 1e-3;
+  }
+  REQUIRE(contracted);  // the loose bonded clay contracts at first
+  const CurvePoint& last = r.curve.back();
+  CHECK(last.confining_stress ==
+        Approx(std::max(0.0, 100e3 - last.pore_pressure)).epsilon(0.03).margin(1e3));
 }

@@ -5,16 +5,18 @@
 
 #include "effect.h"
 #include "grid_interface_adhesion.h"
+#include "membrane_restraint.h"
 #include "platen_friction.h"
 #include "rolling_resistance.h"
+#include "undrained_pore_pressure.h"
 
 namespace demcal {
 
 const std::vector<EffectDefinition>& EffectTable() {
   static const std::vector<EffectDefinition> table = {
-      RollingResistanceDefinition(),
-      PlatenFrictionDefinition(),
-      GridInterfaceAdhesionDefinition(),
+      RollingResistanceDefinition(),     PlatenFrictionDefinition(),
+      GridInterfaceAdhesionDefinition(), MembraneRestraintDefinition(),
+      UndrainedPorePressureDefinition(),
   };
   return table;
 }

@@ -1,0 +1,17 @@
+#include "membrane_restraint.h"
+
+namespace demcal {
+
+EffectDefinition MembraneRestraintDefinition() {
+  return {"membrane_restraint",
+          "the rubber membrane adds radial stress as the specimen bulges: E_m t_m (R - R0) / "
+          "(R0 R), included in the recorded deviator",
+          {{"modulus_thickness", "N/m", 0.0, 0.0, 5000.0,
+            "membrane Young's modulus times thickness E_m t_m (latex 1.4 MPa x 0.3 mm = 420 "
+            "N/m); 0 = no membrane"}},
+          [](const std::vector<double>& v, PhysicsModel& model) {
+            model.membrane_modulus_thickness = v[0];
+          }};
+}
+
+}  // namespace demcal
