@@ -15,6 +15,7 @@ add_library(demcal_kernel
   effects/grid_interface_adhesion.cpp
   effects/membrane_restraint.cpp
   effects/undrained_pore_pressure.cpp
+  effects/bond_strength_scatter.cpp
 )
 target_include_directories(demcal_kernel PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(demcal_kernel PUBLIC OpenMP::OpenMP_CXX)

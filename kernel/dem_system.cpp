@@ -7,6 +7,7 @@
 #include <cmath>
 #include <sstream>
 
+#include "effects/bond_strength_scatter.h"
 #include "effects/rolling_resistance.h"
 #include "linear_contact.h"
 #include "parallel_bond.h"
@@ -194,6 +195,7 @@ void DemSystem::ComputePairForces() {
   const double *WX = p_.wx.data(), *WY = p_.wy.data(), *WZ = p_.wz.data();
   const double* R = p_.radius.data();
   const uint8_t* G = p_.group.data();
+  const uint32_t* tag = p_.tag.data();
   double *FX = p_.fx.data(), *FY = p_.fy.data(), *FZ = p_.fz.data();
   double *TX = p_.tx.data(), *TY = p_.ty.data(), *TZ = p_.tz.data();
   PairForceOut* out = pf_.data();
@@ -276,7 +278,16 @@ void DemSystem::ComputePairForces() {
         b.mb = RotateIntoPlane(b.mb, nrm);
         IncrementBond(b, g, knb, knb * pp.bond_inv_stiffness_ratio, dt * vn, dt * vt, dt * wn,
                       dt * (wrel - wn * nrm));
-        const BondFailure fail = CheckBond(b, g, pp.strength);
+        BondFailure fail;
+        if (pp.bond_weibull_modulus > 0) {  // effect bond_strength_scatter
+          BondStrength s = pp.strength;
+          const double f = BondStrengthFactor(tag[i], tag[j], pp.bond_weibull_modulus);
+          s.tensile *= f;
+          s.cohesion *= f;
+          fail = CheckBond(b, g, s);
+        } else {
+          fail = CheckBond(b, g, pp.strength);
+        }
         if (fail != BondFailure::kNone) {
           const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
           bpair[slot] = k;

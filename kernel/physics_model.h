@@ -18,7 +18,8 @@ struct PairParams {
   double bond_inv_stiffness_ratio = 1;
   double bond_radius_multiplier = 1;
   BondStrength strength;
-  double rolling_friction = 0;  // effect rolling_resistance; 0 = off
+  double rolling_friction = 0;      // effect rolling_resistance; 0 = off
+  double bond_weibull_modulus = 0;  // effect bond_strength_scatter; 0 = equal bonds
 };
 
 struct PhysicsModel {

@@ -1,6 +1,9 @@
 // Parallel-bond beam stiffness and failure against the linearpbond formulas.
 #include <catch2/catch.hpp>
+#include <cmath>
 
+#include "kernel/effects/bond_strength_scatter.h"
+#include "kernel/effects/effect.h"
 #include "kernel/parallel_bond.h"
 #include "test_helpers.h"
 
@@ -135,4 +138,39 @@ TEST_CASE("CheckBond uses the moment terms and the friction angle", "[bond]") {
   CHECK(CheckBond(t, g, s) == BondFailure::kNone);
   t.fs = Vec3{0, 160.0 * g.area, 0};
   CHECK(CheckBond(t, g, s) == BondFailure::kShear);
+}
+
+TEST_CASE("bond_strength_scatter: Weibull factors with mean 1 and the predicted spread",
+          "[bond][effects]") {
+  for (double m : {2.0, 5.0}) {
+    double sum = 0, sum2 = 0;
+    const int n = 40000;
+    for (int k = 0; k < n; ++k) {
+      const double f = BondStrengthFactor(k, k + 1 + k % 7, m);
+      CHECK(f > 0);
+      sum += f;
+      sum2 += f * f;
+    }
+    const double mean = sum / n, var = sum2 / n - mean * mean;
+    const double g1 = std::tgamma(1 + 1 / m), g2 = std::tgamma(1 + 2 / m);
+    CHECK(mean == Approx(1.0).epsilon(0.01));
+    CHECK(std::sqrt(var) / mean == Approx(std::sqrt(g2 / (g1 * g1) - 1)).epsilon(0.03));
+  }
+  CHECK(BondStrengthFactor(3, 9, 4.0) == BondStrengthFactor(9, 3, 4.0));  // symmetric
+}
+
+TEST_CASE("bond_strength_scatter: a bond breaks in tension at its factor x sigma_c", "[bond]") {
+  const double e = 1e6, sc = 2e4, m = 3.0;
+  BondedPair b = MakeBondedPair(e, sc, 1e12);
+  PhysicsModel model = b.sys.model();
+  ApplyEffects({{"bond_strength_scatter", {{"weibull_modulus", m}}}}, model);
+  b.sys.SetModel(model);
+  const double f = BondStrengthFactor(0, 1, m);
+  const double v = 1e-3;
+  b.sys.particles().vx[b.j] = v;
+  const int expected = static_cast<int>(std::ceil(f * sc / b.knb / (v * kDt)));
+  const int broke_at = StepsToBreak(b.sys, 2 * expected + 10);
+  REQUIRE(broke_at > 0);
+  CHECK(std::abs(broke_at - expected) <= 1);
+  CHECK(b.sys.bond_breaks()[0].mode == BondFailure::kTensile);
 }

@@ -102,7 +102,8 @@ TEST_CASE("neutral effect values are bit-identical to the model without them", "
                 {"platen_friction", {}},
                 {"grid_interface_adhesion", {}},
                 {"membrane_restraint", {}},
-                {"undrained_pore_pressure", {}}},
+                {"undrained_pore_pressure", {}},
+                {"bond_strength_scatter", {}}},
                neutral);
   PhysicsModel on = plain;
   ApplyEffects({{"platen_friction", {{"friction", 0.5}}}}, on);

@@ -3,6 +3,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "bond_strength_scatter.h"
 #include "effect.h"
 #include "grid_interface_adhesion.h"
 #include "membrane_restraint.h"
@@ -16,7 +17,7 @@ const std::vector<EffectDefinition>& EffectTable() {
   static const std::vector<EffectDefinition> table = {
       RollingResistanceDefinition(),     PlatenFrictionDefinition(),
       GridInterfaceAdhesionDefinition(), MembraneRestraintDefinition(),
-      UndrainedPorePressureDefinition(),
+      UndrainedPorePressureDefinition(), BondStrengthScatterDefinition(),
   };
   return table;
 }
