@@ -16,6 +16,7 @@ add_library(demcal_kernel
   effects/membrane_restraint.cpp
   effects/undrained_pore_pressure.cpp
   effects/bond_strength_scatter.cpp
+  effects/viscous_damping.cpp
 )
 target_include_directories(demcal_kernel PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(demcal_kernel PUBLIC OpenMP::OpenMP_CXX)

@@ -9,6 +9,7 @@
 
 #include "effects/bond_strength_scatter.h"
 #include "effects/rolling_resistance.h"
+#include "effects/viscous_damping.h"
 #include "linear_contact.h"
 #include "parallel_bond.h"
 
@@ -196,6 +197,7 @@ void DemSystem::ComputePairForces() {
   const double* R = p_.radius.data();
   const uint8_t* G = p_.group.data();
   const uint32_t* tag = p_.tag.data();
+  const double* M = p_.mass.data();
   double *FX = p_.fx.data(), *FY = p_.fy.data(), *FZ = p_.fz.data();
   double *TX = p_.tx.data(), *TY = p_.ty.data(), *TZ = p_.tz.data();
   PairForceOut* out = pf_.data();
@@ -253,6 +255,8 @@ void DemSystem::ComputePairForces() {
             EvaluateLinearContact(overlap, dt * vt, kn, ks, pp.friction, st.fs, &sliding);
         fl = sliding ? (fl | kSliding) : (fl & ~kSliding);
         f = st.fs - fn * nrm;
+        if (pp.viscous_ratio > 0)  // effect viscous_damping (vn < 0 approaching)
+          f += ViscousDashpot(pp.viscous_ratio, M[i], M[j], kn) * vn * nrm;
         if constexpr (kRolling) {
           if (pp.rolling_friction > 0) {
             const Vec3 wrel = wj - wi;

@@ -20,6 +20,7 @@ struct PairParams {
   BondStrength strength;
   double rolling_friction = 0;      // effect rolling_resistance; 0 = off
   double bond_weibull_modulus = 0;  // effect bond_strength_scatter; 0 = equal bonds
+  double viscous_ratio = 0;         // effect viscous_damping: beta; 0 = none
 };
 
 struct PhysicsModel {

@@ -1,6 +1,7 @@
 // The linear contact law against its analytic forms.
 #include <catch2/catch.hpp>
 
+#include "kernel/effects/effect.h"
 #include "kernel/effects/rolling_resistance.h"
 #include "kernel/linear_contact.h"
 #include "test_helpers.h"
@@ -143,4 +144,24 @@ TEST_CASE("platen friction caps the shear on a platen at mu_p Fn", "[walls][effe
   }();
   plain.Run(100);
   CHECK(plain.particles().fx[0] == 0.0);
+}
+
+TEST_CASE("viscous_damping: a collision rebounds with e = exp(-pi beta / sqrt(1 - beta^2))",
+          "[contact][effects]") {
+  for (double beta : {0.1, 0.3}) {
+    const double r = 1e-3, e = 1e6, v = 0.01;
+    PhysicsModel model = SingleMaterialModel(Material(e, 0.0));
+    ApplyEffects({{"viscous_damping", {{"critical_ratio", beta}}}}, model);
+    const double mass = 2650 * 4.0 / 3.0 * M_PI * r * r * r;
+    const double dt = 0.002 * std::sqrt(mass / LinearNormalStiffness(r, r, e));
+    DemSystem s = TwoSpheres(r, r, 2 * r + 2 * v * dt, model, true, dt);
+    auto& p = s.particles();
+    p.vx[0] = v;
+    p.vx[1] = -v;
+    for (int k = 0; k < 20000; ++k) s.Step();
+    const double rebound = p.vx[IndexOf(s, 1)] - p.vx[IndexOf(s, 0)];
+    INFO("beta " << beta);
+    CHECK(rebound / (2 * v) ==
+          Approx(std::exp(-M_PI * beta / std::sqrt(1 - beta * beta))).epsilon(0.01));
+  }
 }

@@ -103,7 +103,8 @@ TEST_CASE("neutral effect values are bit-identical to the model without them", "
                 {"grid_interface_adhesion", {}},
                 {"membrane_restraint", {}},
                 {"undrained_pore_pressure", {}},
-                {"bond_strength_scatter", {}}},
+                {"bond_strength_scatter", {}},
+                {"viscous_damping", {}}},
                neutral);
   PhysicsModel on = plain;
   ApplyEffects({{"platen_friction", {{"friction", 0.5}}}}, on);

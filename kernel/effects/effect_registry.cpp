@@ -10,6 +10,7 @@
 #include "platen_friction.h"
 #include "rolling_resistance.h"
 #include "undrained_pore_pressure.h"
+#include "viscous_damping.h"
 
 namespace demcal {
 
@@ -18,6 +19,7 @@ const std::vector<EffectDefinition>& EffectTable() {
       RollingResistanceDefinition(),     PlatenFrictionDefinition(),
       GridInterfaceAdhesionDefinition(), MembraneRestraintDefinition(),
       UndrainedPorePressureDefinition(), BondStrengthScatterDefinition(),
+      ViscousDampingDefinition(),
   };
   return table;
 }
