@@ -17,6 +17,7 @@ add_library(demcal_kernel
   effects/undrained_pore_pressure.cpp
   effects/bond_strength_scatter.cpp
   effects/viscous_damping.cpp
+  effects/suction_cohesion.cpp
 )
 target_include_directories(demcal_kernel PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(demcal_kernel PUBLIC OpenMP::OpenMP_CXX)

@@ -9,6 +9,7 @@
 
 #include "effects/bond_strength_scatter.h"
 #include "effects/rolling_resistance.h"
+#include "effects/suction_cohesion.h"
 #include "effects/viscous_damping.h"
 #include "linear_contact.h"
 #include "parallel_bond.h"
@@ -198,6 +199,7 @@ void DemSystem::ComputePairForces() {
   const uint8_t* G = p_.group.data();
   const uint32_t* tag = p_.tag.data();
   const double* M = p_.mass.data();
+  const bool suction = model_.SuctionEnabled();
   double *FX = p_.fx.data(), *FY = p_.fy.data(), *FZ = p_.fz.data();
   double *TX = p_.tx.data(), *TY = p_.ty.data(), *TZ = p_.tz.data();
   PairForceOut* out = pf_.data();
@@ -220,7 +222,12 @@ void DemSystem::ComputePairForces() {
       const double d2 = Dot(d, d);
       const double rsum = ri + rj;
       uint8_t fl = flags[k];
-      if (!(fl & kBonded) && d2 >= rsum * rsum) {
+      // Effect suction_cohesion keeps near, untouching soil pairs in play
+      // (evaluated only when it is on: the default path pays one test).
+      if (!(fl & kBonded) && d2 >= rsum * rsum &&
+          !(suction && model_.pair[G[i]][G[j]].suction > 0 &&
+            d2 < (rsum + kSuctionGapRatio * std::min(ri, rj)) *
+                     (rsum + kSuctionGapRatio * std::min(ri, rj)))) {
         if (fl & kTouching) {
           state[k] = ContactState{};
           flags[k] = 0;
@@ -303,6 +310,8 @@ void DemSystem::ComputePairForces() {
           m += b.mt * nrm + b.mb;
         }
       }
+      if (suction && pp.suction > 0)  // attraction along the normal, towards j
+        f += SuctionForce(pp.suction, ri, rj, -overlap) * nrm;
       if (fl != flags[k]) flags[k] = fl;
       act[k] = 1;
       fsum += f;

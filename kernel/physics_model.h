@@ -21,6 +21,7 @@ struct PairParams {
   double rolling_friction = 0;      // effect rolling_resistance; 0 = off
   double bond_weibull_modulus = 0;  // effect bond_strength_scatter; 0 = equal bonds
   double viscous_ratio = 0;         // effect viscous_damping: beta; 0 = none
+  double suction = 0;               // effect suction_cohesion: s [Pa]; 0 = dry
 };
 
 struct PhysicsModel {
@@ -33,6 +34,12 @@ struct PhysicsModel {
   double pore_fluid_modulus = 0;          // effect undrained_pore_pressure [Pa]; 0 = drained
   double damping = 0.7;                   // local non-viscous damping
 
+  bool SuctionEnabled() const {
+    for (const auto& row : pair)
+      for (const auto& p : row)
+        if (p.suction > 0) return true;
+    return false;
+  }
   bool RollingEnabled() const {
     for (const auto& row : pair)
       for (const auto& p : row)

@@ -165,3 +165,21 @@ TEST_CASE("viscous_damping: a collision rebounds with e = exp(-pi beta / sqrt(1 
           Approx(std::exp(-M_PI * beta / std::sqrt(1 - beta * beta))).epsilon(0.01));
   }
 }
+
+TEST_CASE("suction_cohesion: F = s pi min(R)^2 up to a gap of 0.05 min(R), none beyond",
+          "[contact][effects]") {
+  const double r = 1e-3, s = 5e3, e = 1e6;
+  PhysicsModel model = SingleMaterialModel(Material(e, 0.0));
+  ApplyEffects({{"suction_cohesion", {{"suction", s}}}}, model);
+  const double fcap = s * M_PI * r * r;
+  auto force_on_first = [&](double gap) {
+    DemSystem sys = TwoSpheres(r, r, 2 * r + gap, model, false, 1e-7);
+    sys.Step();
+    return sys.particles().fx[IndexOf(sys, 0)];
+  };
+  CHECK(force_on_first(0.02 * r) == Approx(fcap));  // pulled towards the other
+  CHECK(force_on_first(0.049 * r) == Approx(fcap));
+  CHECK(force_on_first(0.08 * r) == 0.0);  // meniscus broken
+  const double overlap = 1e-6;             // touching: spring minus suction
+  CHECK(force_on_first(-overlap) == Approx(-LinearNormalStiffness(r, r, e) * overlap + fcap));
+}

@@ -104,7 +104,8 @@ TEST_CASE("neutral effect values are bit-identical to the model without them", "
                 {"membrane_restraint", {}},
                 {"undrained_pore_pressure", {}},
                 {"bond_strength_scatter", {}},
-                {"viscous_damping", {}}},
+                {"viscous_damping", {}},
+                {"suction_cohesion", {}}},
                neutral);
   PhysicsModel on = plain;
   ApplyEffects({{"platen_friction", {{"friction", 0.5}}}}, on);

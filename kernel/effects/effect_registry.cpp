@@ -9,6 +9,7 @@
 #include "membrane_restraint.h"
 #include "platen_friction.h"
 #include "rolling_resistance.h"
+#include "suction_cohesion.h"
 #include "undrained_pore_pressure.h"
 #include "viscous_damping.h"
 
@@ -19,7 +20,7 @@ const std::vector<EffectDefinition>& EffectTable() {
       RollingResistanceDefinition(),     PlatenFrictionDefinition(),
       GridInterfaceAdhesionDefinition(), MembraneRestraintDefinition(),
       UndrainedPorePressureDefinition(), BondStrengthScatterDefinition(),
-      ViscousDampingDefinition(),
+      ViscousDampingDefinition(),        SuctionCohesionDefinition(),
   };
   return table;
 }
