@@ -103,9 +103,20 @@ std::string CalibrationConfig::Describe() const {
   s << "\nfull_scale=" << full_scale << "," << full_scale_sigma3_kpa << ":";
   for (auto v : full_scale_layers) s << v << ";";
   s << "\n";
-  for (const auto& p : space.parameters())
+  std::vector<std::string> freed;
+  for (const auto& [name, st] : stage) freed.insert(freed.end(), st.free.begin(), st.free.end());
+  for (const auto& p : space.parameters()) {
+    // An effect at its neutral value and freed by no stage changes no run
+    // (bit-identity), so it stays out: adding effects to the table must not
+    // invalidate existing journals.
+    CalibrationParameter neutral;
+    if (p.name.rfind("effect.", 0) == 0 && LookupParameter(p.name, &neutral) &&
+        p.value == neutral.value && p.lower == neutral.lower && p.upper == neutral.upper &&
+        std::find(freed.begin(), freed.end(), p.name) == freed.end())
+      continue;
     s << p.name << "=" << p.value << "[" << p.lower << "," << p.upper << "]"
       << (p.log_scale ? "log" : "lin") << "\n";
+  }
   for (const auto& [name, st] : stage) {
     const OptimizerOptions& o = st.optimizer;
     s << "stage " << name << ":";
