@@ -17,6 +17,10 @@
 namespace demcal {
 
 namespace {
+inline double Square(double x) { return x * x; }
+}  // namespace
+
+namespace {
 // Fixed chunking of particle loops: reductions are summed chunk by chunk in
 // index order, so results do not depend on the number of threads.
 constexpr size_t kChunk = 256;
@@ -226,8 +230,7 @@ void DemSystem::ComputePairForces() {
       // (evaluated only when it is on: the default path pays one test).
       if (!(fl & kBonded) && d2 >= rsum * rsum &&
           !(suction && model_.pair[G[i]][G[j]].suction > 0 &&
-            d2 < (rsum + kSuctionGapRatio * std::min(ri, rj)) *
-                     (rsum + kSuctionGapRatio * std::min(ri, rj)))) {
+            d2 < Square(rsum + kSuctionGapRatio * std::min(ri, rj)))) {
         if (fl & kTouching) {
           state[k] = ContactState{};
           flags[k] = 0;

@@ -142,6 +142,7 @@ class Calibration {
                                    const std::vector<uint64_t>& seeds, double scale) const {
     const ParamsFile p = ParamsFromSpace(space);
     const std::vector<EffectRequest> effects = EffectsFromSpace(space);
+    const MicroParameters packing_clay = ParamsFromSpace(summary_.start).clay;
     std::vector<DemRequest> rq;
     for (const auto& t : tests.tests)
       for (uint64_t seed : seeds) {
@@ -155,7 +156,7 @@ class Calibration {
         r.inertial_number = config_.inertial_number;
         r.params = p;
         r.effects = effects;
-        r.packing_clay = ParamsFromSpace(summary_.start).clay;
+        r.packing_clay = packing_clay;
         rq.push_back(r);
       }
     return rq;
