@@ -4,7 +4,8 @@
 add_library(demcal_calibrate
   parameter_space.cpp
   optimizer.cpp
+  omitted_effect_test.cpp
 )
 target_include_directories(demcal_calibrate PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(demcal_calibrate PUBLIC demcal_kernel demcal_objectives
-                      NLopt::nlopt Ceres::ceres Eigen3::Eigen)
+                      NLopt::nlopt Ceres::ceres Eigen3::Eigen GSL::gsl)

@@ -26,6 +26,9 @@ add_library(demcal_runs
   calibration/calibration_driver.cpp
   calibration/calibration_report.cpp
   calibration/synthetic_lab.cpp
+  diagnosis/diagnosis_driver.cpp
+  diagnosis/diagnosis_report.cpp
+  diagnosis/diagnosis_selftest.cpp
 )
 target_include_directories(demcal_runs PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(demcal_runs PUBLIC demcal_kernel demcal_objectives demcal_calibrate ${HDF5_C_LIBRARIES}

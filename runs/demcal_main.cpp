@@ -16,7 +16,10 @@
 #include "runs/calibration/calibration_driver.h"
 #include "runs/calibration/synthetic_lab.h"
 #include "runs/campaign/campaign_runner.h"
+#include "runs/diagnosis/diagnosis_driver.h"
+#include "runs/diagnosis/diagnosis_selftest.h"
 #include "runs/effect_spec.h"
+#include "runs/toml_input.h"
 #include "runs/gnuplot_figure.h"
 #include "runs/lab_analysis.h"
 #include "runs/lab_files.h"
@@ -441,6 +444,111 @@ int CmdSyntheticLab(SyntheticArgs a) {
   return 0;
 }
 
+std::vector<std::string> NameList(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+std::vector<uint64_t> SeedList(const std::string& text, const std::string& what) {
+  std::vector<uint64_t> out;
+  for (double v : NumberList(text, what)) {
+    if (!(v >= 0) || v != std::floor(v))
+      throw std::invalid_argument(what + ": seeds are non-negative integers");
+    out.push_back(static_cast<uint64_t>(v));
+  }
+  return out;
+}
+
+struct DiagnoseArgs {
+  std::string lab, params, effects, free, packing_seeds = "1", noise_seeds = "2,3,4";
+  bool no_plots = false;
+  DiagnosisOptions o;
+};
+
+void ApplyDiagnoseLists(const DiagnoseArgs& a, DiagnosisOptions* o) {
+  o->effects = NameList(a.effects);
+  o->free = NameList(a.free);
+  o->packing_seeds = SeedList(a.packing_seeds, "--packing-seeds");
+  o->noise_seeds = SeedList(a.noise_seeds, "--noise-seeds");
+  o->report = !a.no_plots;
+}
+
+int CmdDiagnose(DiagnoseArgs a) {
+  if (a.params.empty())
+    throw std::invalid_argument(
+        "diagnose needs --params: the calibrated micro-parameters (calibrated.toml from "
+        "demcal calibrate)");
+  ApplyDiagnoseLists(a, &a.o);
+  const LabData lab = LoadLabData(a.lab);
+  const std::string params_text = ReadTextFile(a.params, "params file");
+  const ParamsFile params = ParseParamsToml(params_text, a.params);
+  // A params file must describe what the recordings contain: reinforced
+  // tests need the calibrated grid and grid-soil friction, not defaults.
+  const toml::table t = ParseTomlOrThrow(params_text, a.params);
+  const bool reinforced =
+      std::any_of(lab.tests.begin(), lab.tests.end(), [](const auto& r) { return r.layers > 0; });
+  if (!t.contains("clay"))
+    throw std::invalid_argument(a.params + ": no [clay] section; the params file does not match "
+                                "a calibration (use calibrated.toml from demcal calibrate)");
+  if (reinforced && (!t.contains("interface") || !t.contains("geogrid")))
+    throw std::invalid_argument(
+        a.params + ": the lab data has reinforced tests but the params file has no [geogrid] "
+                   "and [interface] sections; it does not match these recordings (calibrate "
+                   "with the reinforced tests, or drop them from the lab file)");
+  a.o.data_identity =
+      (a.lab.empty() ? SeedLabCsv() : ReadTextFile(a.lab, "lab file")) + "\n" + params_text;
+  const DiagnosisSummary s = RunDiagnosis(lab, params, a.o);
+  std::printf("diagnose: %d evaluations, %zu DEM runs (%zu from the journal), %.0f s\n",
+              s.evaluations, s.dem_runs, s.journal_hits, s.wall_time_s);
+  for (size_t k = 0; k < s.ranking.size() && k < 8; ++k)
+    std::printf("  %zu. %-24s LM %9.3g  p %.2g  explained %3.0f%%%s\n", k + 1,
+                s.ranking[k].effect.c_str(), s.ranking[k].statistic, s.ranking[k].p_value,
+                100 * s.ranking[k].explained_fraction,
+                s.ranking[k].admissible ? "" : "  (not admissible)");
+  std::printf("verdict: %s\n", s.plain_words.c_str());
+  std::printf("results: %s/diagnosis.json, report.md, params_after.toml\n", a.o.out_dir.c_str());
+  return 0;
+}
+
+struct SelftestArgs {
+  std::string params, effects, sigma3 = "50,200", layers = "0,2", candidates, free,
+                      packing_seeds = "1", noise_seeds = "2,3,4", truth_seeds = "101";
+  bool no_null = false, no_calibrate = false, no_plots = false;
+  SelftestOptions o;
+};
+
+int CmdSelftest(SelftestArgs a) {
+  if (!a.params.empty()) a.o.truth = ReadParamsFile(a.params);
+  DiagnoseArgs d;
+  d.effects = a.candidates;
+  d.free = a.free;
+  d.packing_seeds = a.packing_seeds;
+  d.noise_seeds = a.noise_seeds;
+  d.no_plots = a.no_plots;
+  ApplyDiagnoseLists(d, &a.o.diagnosis);
+  a.o.effects = NameList(a.effects);
+  a.o.sigma3_kpa = NumberList(a.sigma3, "--sigma3");
+  a.o.layers.clear();
+  for (double v : NumberList(a.layers, "--layers")) a.o.layers.push_back(static_cast<int>(v));
+  a.o.truth_seeds = SeedList(a.truth_seeds, "--truth-seeds");
+  a.o.null_case = !a.no_null;
+  a.o.calibrate = !a.no_calibrate;
+  const SelftestSummary s = RunDiagnosisSelftest(a.o);
+  std::printf("diagnose-selftest: %d of %zu cases pass, %.0f s\n", s.passed, s.cases.size(),
+              s.wall_time_s);
+  for (const auto& c : s.cases)
+    std::printf("  %-24s named %-24s RMSE %6.2f -> %6.2f kPa  %s\n",
+                c.concealed.empty() ? "(none)" : c.concealed.c_str(),
+                c.named.empty() ? "(nothing)" : c.named.c_str(), c.rmse_before_kpa,
+                c.rmse_after_kpa, c.passed ? "pass" : "FAIL");
+  std::printf("results: %s/selftest.md, selftest.json\n", a.o.out_dir.c_str());
+  return s.passed == static_cast<int>(s.cases.size()) ? 0 : 3;
+}
+
 int CmdCampaign(const std::string& file, CampaignOptions o) {
   const CampaignSpec spec = ParseCampaignToml(ReadTextFile(file, "campaign file"), file);
   const CampaignSummary s = MpiAvailable() ? RunCampaignMpi(spec, o) : RunCampaignLocal(spec, o);
@@ -465,6 +573,7 @@ int CmdEffects(bool json) {
                           {"neutral", p.neutral},
                           {"lower", p.lower},
                           {"upper", p.upper},
+                          {"typical", p.typical},
                           {"description", p.description}});
       list.push_back({{"name", e.name}, {"description", e.description}, {"parameters", params}});
     }
@@ -474,8 +583,8 @@ int CmdEffects(bool json) {
   for (const auto& e : EffectTable()) {
     std::printf("%s\n  %s\n", e.name.c_str(), e.description.c_str());
     for (const auto& p : e.parameters)
-      std::printf("  - %s [%s]: neutral %g, bounds [%g, %g]; %s\n", p.name.c_str(), p.unit.c_str(),
-                  p.neutral, p.lower, p.upper, p.description.c_str());
+      std::printf("  - %s [%s]: neutral %g, bounds [%g, %g], typical %g; %s\n", p.name.c_str(),
+                  p.unit.c_str(), p.neutral, p.lower, p.upper, p.typical, p.description.c_str());
   }
   return 0;
 }
@@ -610,6 +719,67 @@ int main(int argc, char** argv) {
   mi->add_option("--cache", micro.cache_dir, "folder of cached packings");
   mi->add_flag("--quiet", micro.quiet, "no progress on stderr");
 
+
+  DiagnoseArgs dg;
+  CLI::App* dgc = app.add_subcommand(
+      "diagnose",
+      "locate where simulation and recordings differ, name the physics left out, add it, "
+      "refit and show the fit improve");
+  auto diag_common = [](CLI::App* c, DiagnosisOptions& o, std::string& effects, std::string& free,
+                        std::string& pseeds, std::string& nseeds, bool& no_plots) {
+    c->add_option("--effects", effects,
+                  "candidate effects, comma-separated (default: all; see demcal effects)");
+    c->add_option("--free", free,
+                  "parameters the calibration fitted, comma-separated (default: the clay "
+                  "stage's five + interface.grid_soil_friction with reinforced tests)");
+    c->add_option("--scale", o.scale, "particle-size scale (as the calibration ran)")
+        ->capture_default_str();
+    c->add_option("--strain", o.strain, "axial strain at the end [-]")->capture_default_str();
+    c->add_option("--packing-seeds", pseeds, "packing seeds of the model's curves")
+        ->capture_default_str();
+    c->add_option("--noise-seeds", nseeds, "other packing seeds: the noise floor")
+        ->capture_default_str();
+    c->add_option("--alpha", o.alpha, "significance of the score test")->capture_default_str();
+    c->add_option("--max-effects", o.max_effects, "effects added at most")->capture_default_str();
+    c->add_option("--ceres-iterations", o.ceres_iterations, "LM iterations of each refit")
+        ->capture_default_str();
+    c->add_flag("--resume", o.resume, "continue the journal in --out");
+    c->add_option("--workers", o.workers, "runs at once; 0 = all cores")->capture_default_str();
+    c->add_option("--cache", o.cache_dir, "folder of cached packings");
+    c->add_flag("--quiet", o.quiet, "no progress on stderr");
+    c->add_flag("--no-plots", no_plots, "JSON and Markdown only, no figures");
+  };
+  dgc->add_option("--lab", dg.lab, "lab CSV (default: the embedded seed-study curves)");
+  dgc->add_option("--params", dg.params, "calibrated micro-parameters (calibrated.toml)");
+  diag_common(dgc, dg.o, dg.effects, dg.free, dg.packing_seeds, dg.noise_seeds, dg.no_plots);
+  dgc->add_option("--out", dg.o.out_dir, "output folder")->capture_default_str();
+
+  SelftestArgs st;
+  st.o.diagnosis.scale = 4;
+  CLI::App* stc = app.add_subcommand(
+      "diagnose-selftest",
+      "conceal each effect in recordings made by demcal, calibrate without it, diagnose: "
+      "confusion matrix and recovery table");
+  stc->add_option("--params", st.params, "true micro-parameters (default: Table 5)");
+  stc->add_option("--concealed", st.effects, "effects to conceal, comma-separated (default: all)");
+  stc->add_option("--sigma3", st.sigma3, "confining pressures of the recordings [kPa]")
+      ->capture_default_str();
+  stc->add_option("--layers", st.layers, "layer counts of the recordings")->capture_default_str();
+  stc->add_option("--strength", st.o.strength, "concealed value = strength x the typical value")
+      ->capture_default_str();
+  stc->add_option("--noise", st.o.noise_kpa, "s.d. of the recordings' noise [kPa]")
+      ->capture_default_str();
+  stc->add_option("--truth-seeds", st.truth_seeds, "packing seeds of the recordings")
+      ->capture_default_str();
+  stc->add_option("--calibration-iterations", st.o.calibration_iterations,
+                  "Ceres iterations of the calibration without the effect")
+      ->capture_default_str();
+  stc->add_flag("--no-null", st.no_null, "skip the case without an effect");
+  stc->add_flag("--no-calibrate", st.no_calibrate, "diagnose at the true parameters");
+  diag_common(stc, st.o.diagnosis, st.candidates, st.free, st.packing_seeds, st.noise_seeds,
+              st.no_plots);
+  stc->add_option("--out", st.o.out_dir, "output folder")->capture_default_str();
+
   bool effects_json = false;
   CLI::App* e = app.add_subcommand("effects", "list the optional physics effects");
   e->add_flag("--json", effects_json, "as JSON");
@@ -647,6 +817,8 @@ int main(int argc, char** argv) {
     }
     if (ca->parsed()) return CmdCalibrate(cal);
     if (sy->parsed()) return CmdSyntheticLab(syn);
+    if (dgc->parsed()) return CmdDiagnose(dg);
+    if (stc->parsed()) return CmdSelftest(st);
     if (cp->parsed()) {
       camp.report = !camp_no_report;
       return CmdCampaign(campaign_file, camp);

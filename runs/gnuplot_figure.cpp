@@ -25,6 +25,61 @@ std::string Range(double lo, double hi) {
 }
 }  // namespace
 
+namespace {
+void RunGnuplot(const std::string& base, const std::string& script_text) {
+  const std::string script = base + ".gp";
+  {
+    std::ofstream g(script);
+    g << script_text;
+  }
+  const std::string cmd = "gnuplot " + Quote(script) + " 2>" + Quote(base + ".gplog");
+  if (std::system(cmd.c_str()) != 0)
+    throw std::runtime_error("gnuplot failed drawing " + base + " (see " + base +
+                             ".gplog); install gnuplot-nox (runs/setup.sh does)");
+  std::filesystem::remove(base + ".gplog");
+  std::filesystem::remove(script);
+}
+}  // namespace
+
+void RenderHeatMap(const HeatMap& map, const std::string& dir, const std::string& name) {
+  namespace fs = std::filesystem;
+  fs::create_directories(dir);
+  const std::string base = (fs::path(dir) / name).string();
+  const std::string data = base + ".plotdata";
+  double zmax = 0;
+  {
+    std::ofstream d(data);
+    d.precision(10);
+    for (size_t r = 0; r < map.rows.size(); ++r) {
+      for (size_t k = 0; k < map.x[r].size(); ++k) {
+        d << map.x[r][k] << " " << r << " " << map.z[r][k] << "\n";
+        if (std::isfinite(map.z[r][k])) zmax = std::max(zmax, std::fabs(map.z[r][k]));
+      }
+    }
+  }
+  if (!(zmax > 0)) zmax = 1;
+  std::string g = "set title " + Quote(map.title) + "\nset xlabel " + Quote(map.xlabel) +
+                  "\nset cblabel " + Quote(map.colorbar_label) + "\n";
+  g += "set palette defined (-1 '#2166ac', 0 '#f7f7f7', 1 '#b2182b')\n";
+  g += "set cbrange [" + std::to_string(-zmax) + ":" + std::to_string(zmax) + "]\n";
+  g += "set yrange [-0.5:" + std::to_string(map.rows.size() - 0.5) + "]\nset ytics (";
+  for (size_t r = 0; r < map.rows.size(); ++r)
+    g += (r ? ", " : "") + Quote(map.rows[r]) + " " + std::to_string(r);
+  g += ")\nset lmargin 22\nunset key\n";
+  // Cells as boxes (x half-width from the spacing), coloured by value.
+  g += "plot " + Quote(data) + " using 1:2:(0.5*" +
+       std::to_string(map.x.empty() || map.x[0].size() < 2 ? 0.01 : map.x[0][1] - map.x[0][0]) +
+       "):(0.45):3 with boxxyerror fs solid 1.0 noborder lc palette\n";
+  const std::string script =
+      "set terminal pngcairo size 1000,650 noenhanced font 'Sans,11'\nset output " +
+      Quote(base + ".png") + "\n" + g +
+      "set terminal svg size 1000,650 noenhanced font 'Sans,11' background rgb 'white'\n"
+      "set output " +
+      Quote(base + ".svg") + "\nreplot\nunset output\n";
+  RunGnuplot(base, script);
+  fs::remove(data);
+}
+
 void RenderFigure(const PlotFigure& fig, const std::string& dir, const std::string& name) {
   namespace fs = std::filesystem;
   fs::create_directories(dir);

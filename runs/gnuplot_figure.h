@@ -26,6 +26,16 @@ struct PlotFigure {
   std::vector<std::pair<double, std::string>> xtics = {};
 };
 
+// A map of values over (x, row): one row per labelled item (e.g. a test),
+// drawn as coloured cells on a diverging palette centred on zero.
+struct HeatMap {
+  std::string title, xlabel, colorbar_label;
+  std::vector<std::string> rows;       // labels, bottom to top
+  std::vector<std::vector<double>> x;  // per row: cell centres
+  std::vector<std::vector<double>> z;  // per row: values
+};
+void RenderHeatMap(const HeatMap& map, const std::string& dir, const std::string& name);
+
 // Writes DIR/NAME.png and DIR/NAME.svg. Throws std::runtime_error when
 // gnuplot is missing or fails.
 void RenderFigure(const PlotFigure& figure, const std::string& dir, const std::string& name);

@@ -14,6 +14,7 @@ add_executable(demcal_tests
   test_micro.cpp
   test_optimizer.cpp
   test_calibration.cpp
+  test_diagnosis.cpp
 )
 target_link_libraries(demcal_tests PRIVATE demcal_runs Catch2::Catch2)
 # The runner tests start the real program (kill/resume, mpirun).

@@ -157,13 +157,20 @@ TEST_CASE("bond_strength_scatter: Weibull factors with mean 1 and the predicted 
     CHECK(std::sqrt(var) / mean == Approx(std::sqrt(g2 / (g1 * g1) - 1)).epsilon(0.03));
   }
   CHECK(BondStrengthFactor(3, 9, 4.0) == BondStrengthFactor(9, 3, 4.0));  // symmetric
+  // The user's parameter (cv) maps to the modulus: cv = 1 is the exponential.
+  CHECK(WeibullModulusForCv(1.0) == Approx(1.0).epsilon(1e-9));
+  CHECK(WeibullModulusForCv(0.0) == 0.0);
+  CHECK(WeibullModulusForCv(0.5227) == Approx(2.0).epsilon(1e-3));
 }
 
 TEST_CASE("bond_strength_scatter: a bond breaks in tension at its factor x sigma_c", "[bond]") {
   const double e = 1e6, sc = 2e4, m = 3.0;
   BondedPair b = MakeBondedPair(e, sc, 1e12);
   PhysicsModel model = b.sys.model();
-  ApplyEffects({{"bond_strength_scatter", {{"weibull_modulus", m}}}}, model);
+  const double g1 = std::tgamma(1 + 1 / m), g2 = std::tgamma(1 + 2 / m);
+  ApplyEffects({{"bond_strength_scatter", {{"coefficient_of_variation", std::sqrt(g2 / (g1 * g1) - 1)}}}},
+               model);
+  CHECK(model.pair[static_cast<int>(Group::kSoil)][static_cast<int>(Group::kSoil)].bond_weibull_modulus == Approx(m).epsilon(1e-9));
   b.sys.SetModel(model);
   const double f = BondStrengthFactor(0, 1, m);
   const double v = 1e-3;

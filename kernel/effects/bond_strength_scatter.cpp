@@ -6,13 +6,29 @@ EffectDefinition BondStrengthScatterDefinition() {
   return {"bond_strength_scatter",
           "Weibull-distributed strengths of the clay's bonds (mean kept): weak bonds break "
           "first, so damage starts earlier and spreads",
-          {{"weibull_modulus", "-", 0.0, 0.0, 50.0,
-            "Weibull modulus m of the strength factor (m = 2: coefficient of variation 52%, "
-            "m = 5: 23%); 0 = all bonds equal"}},
+          {{"coefficient_of_variation", "-", 0.0, 0.0, 1.0,
+            "coefficient of variation of the strength factor (0.52: Weibull modulus m = 2, "
+            "0.23: m = 5, 1: m = 1); 0 = all bonds equal",
+            0.3}},
           [](const std::vector<double>& v, PhysicsModel& model) {
             const int s = static_cast<int>(Group::kSoil);
-            model.pair[s][s].bond_weibull_modulus = v[0];
+            model.pair[s][s].bond_weibull_modulus = WeibullModulusForCv(v[0]);
           }};
+}
+
+double WeibullModulusForCv(double cv) {
+  if (!(cv > 0)) return 0;
+  auto cv_of = [](double m) {
+    const double g1 = std::tgamma(1 + 1 / m);
+    return std::sqrt(std::tgamma(1 + 2 / m) / (g1 * g1) - 1);
+  };
+  // cv falls monotonically with m; bisection in log m over [1, 1e5].
+  double lo = 0, hi = std::log(1e5);
+  for (int k = 0; k < 200 && hi - lo > 1e-14; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (cv_of(std::exp(mid)) > cv ? lo : hi) = mid;
+  }
+  return std::exp(0.5 * (lo + hi));
 }
 
 }  // namespace demcal

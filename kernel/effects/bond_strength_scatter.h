@@ -2,7 +2,9 @@
 // soil-soil bond's strengths (sigma-bar_c and c-bar) are scaled by a factor
 // drawn from a Weibull distribution of modulus m with mean 1, fixed per pair
 // of particles (a hash of their tags), so no per-bond storage is needed and
-// results stay deterministic. Neutral m = 0 (all bonds equal).
+// results stay deterministic. The user's parameter is the coefficient of
+// variation (neutral 0 = all bonds equal): unlike m, it goes continuously to
+// the neutral value, so the diagnosis can take derivatives there.
 #pragma once
 #include <algorithm>
 #include <cmath>
@@ -13,6 +15,11 @@
 namespace demcal {
 
 EffectDefinition BondStrengthScatterDefinition();
+
+// The Weibull modulus m whose strength factor has coefficient of variation
+// cv in (0, 1]: sqrt(Gamma(1 + 2/m) / Gamma(1 + 1/m)^2 - 1) = cv (cv = 1 is
+// m = 1, the exponential). Returns 0 (no scatter) for cv = 0.
+double WeibullModulusForCv(double cv);
 
 // The strength factor of the bond between particles with tags a and b
 // (symmetric in a, b) for Weibull modulus m > 0: F^-1(u) / Gamma(1 + 1/m).

@@ -18,6 +18,10 @@ struct EffectParameter {
   double lower;    // admissible bounds (inclusive)
   double upper;
   std::string description;
+  // A moderate, physically plausible strength: the diagnosis's fingerprint
+  // step (kept small enough that the response is near linear) and the
+  // strength of the diagnosis self-test's concealed effect.
+  double typical = 0;
 };
 
 struct EffectDefinition {

@@ -7,7 +7,8 @@ EffectDefinition GridInterfaceAdhesionDefinition() {
           "parallel bonds between grid and touching soil particles (clay adhering to the ribs "
           "and filling the apertures)",
           {{"strength_ratio", "-", 0.0, 0.0, 10.0,
-            "soil-grid bond strengths over the clay's (sigma-bar_c, c-bar); 0 = no bonds"}},
+            "soil-grid bond strengths over the clay's (sigma-bar_c, c-bar); 0 = no bonds",
+            3.0}},
           [](const std::vector<double>& v, PhysicsModel& model) {
             if (!(v[0] > 0)) return;  // neutral: the model stays as it was
             const int s = static_cast<int>(Group::kSoil), g = static_cast<int>(Group::kGrid);

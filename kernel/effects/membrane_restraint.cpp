@@ -8,7 +8,8 @@ EffectDefinition MembraneRestraintDefinition() {
           "(R0 R), included in the recorded deviator",
           {{"modulus_thickness", "N/m", 0.0, 0.0, 5000.0,
             "membrane Young's modulus times thickness E_m t_m (latex 1.4 MPa x 0.3 mm = 420 "
-            "N/m); 0 = no membrane"}},
+            "N/m); 0 = no membrane",
+            2000.0}},
           [](const std::vector<double>& v, PhysicsModel& model) {
             model.membrane_modulus_thickness = v[0];
           }};

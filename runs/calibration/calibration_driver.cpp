@@ -140,45 +140,14 @@ class Calibration {
   // Runs of every test on every seed, test-major.
   std::vector<DemRequest> Requests(const ParameterSpace& space, const LabData& tests,
                                    const std::vector<uint64_t>& seeds, double scale) const {
-    const ParamsFile p = ParamsFromSpace(space);
-    const std::vector<EffectRequest> effects = EffectsFromSpace(space);
-    const MicroParameters packing_clay = ParamsFromSpace(summary_.start).clay;
-    std::vector<DemRequest> rq;
-    for (const auto& t : tests.tests)
-      for (uint64_t seed : seeds) {
-        DemRequest r;
-        r.kind = DemRunKind::kTriaxial;
-        r.sigma3_kpa = t.sigma3_kpa;
-        r.layers = t.layers;
-        r.seed = seed;
-        r.scale = scale;
-        r.strain = config_.strain;
-        r.inertial_number = config_.inertial_number;
-        r.params = p;
-        r.effects = effects;
-        r.packing_clay = packing_clay;
-        rq.push_back(r);
-      }
-    return rq;
+    const TestRunSettings settings{scale, config_.strain, config_.inertial_number,
+                                   ParamsFromSpace(summary_.start).clay};
+    return TestRequests(tests, seeds, ParamsFromSpace(space), EffectsFromSpace(space), settings);
   }
 
-  // One curve per test: the mean over its seeds (all resampled on the same
-  // strain points).
   static std::vector<SimulatedCurve> Curves(const LabData& tests,
                                             const std::vector<DemResult>& runs, size_t seeds) {
-    std::vector<SimulatedCurve> sims;
-    for (size_t i = 0; i < tests.tests.size(); ++i) {
-      SimulatedCurve c{tests.tests[i].sigma3_kpa, tests.tests[i].layers, runs[i * seeds].strain,
-                       std::vector<double>(runs[i * seeds].value.size(), 0.0)};
-      for (size_t s = 0; s < seeds; ++s) {
-        const DemResult& r = runs[i * seeds + s];
-        if (r.value.size() != c.deviator_stress_kpa.size())
-          throw std::logic_error("curves of one test have different strain points");
-        for (size_t k = 0; k < r.value.size(); ++k) c.deviator_stress_kpa[k] += r.value[k] / seeds;
-      }
-      sims.push_back(c);
-    }
-    return sims;
+    return MeanCurves(tests, runs, seeds);
   }
 
   void RunStage(const StageConfig& st) {

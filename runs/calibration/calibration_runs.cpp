@@ -8,6 +8,7 @@
 #include <mutex>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <thread>
 
 #include "kernel/tensile_test.h"
@@ -51,6 +52,48 @@ void Resample(const std::vector<double>& x, const std::vector<double>& y, int n,
   }
 }
 }  // namespace
+
+std::vector<DemRequest> TestRequests(const LabData& tests, const std::vector<uint64_t>& seeds,
+                                     const ParamsFile& params,
+                                     const std::vector<EffectRequest>& effects,
+                                     const TestRunSettings& settings) {
+  std::vector<DemRequest> rq;
+  for (const auto& t : tests.tests)
+    for (uint64_t seed : seeds) {
+      DemRequest r;
+      r.kind = DemRunKind::kTriaxial;
+      r.sigma3_kpa = t.sigma3_kpa;
+      r.layers = t.layers;
+      r.seed = seed;
+      r.scale = settings.scale;
+      r.strain = settings.strain;
+      r.inertial_number = settings.inertial_number;
+      r.params = params;
+      r.effects = effects;
+      r.packing_clay = settings.packing_clay;
+      rq.push_back(r);
+    }
+  return rq;
+}
+
+std::vector<SimulatedCurve> MeanCurves(const LabData& tests, const std::vector<DemResult>& runs,
+                                       size_t seeds) {
+  if (runs.size() != tests.tests.size() * seeds)
+    throw std::logic_error("MeanCurves: runs do not match tests x seeds");
+  std::vector<SimulatedCurve> sims;
+  for (size_t i = 0; i < tests.tests.size(); ++i) {
+    SimulatedCurve c{tests.tests[i].sigma3_kpa, tests.tests[i].layers, runs[i * seeds].strain,
+                     std::vector<double>(runs[i * seeds].value.size(), 0.0)};
+    for (size_t s = 0; s < seeds; ++s) {
+      const DemResult& r = runs[i * seeds + s];
+      if (r.value.size() != c.deviator_stress_kpa.size())
+        throw std::logic_error("curves of one test have different strain points");
+      for (size_t k = 0; k < r.value.size(); ++k) c.deviator_stress_kpa[k] += r.value[k] / seeds;
+    }
+    sims.push_back(c);
+  }
+  return sims;
+}
 
 std::string DemRequest::Key() const {
   std::ostringstream s;

@@ -12,6 +12,8 @@
 
 #include "kernel/effects/effect.h"
 #include "kernel/specimen.h"
+#include "objectives/curve_objective.h"
+#include "objectives/lab_data.h"
 #include "runs/params_file.h"
 
 namespace demcal {
@@ -52,6 +54,21 @@ struct DemResult {
 // `progress`, when set, sees the test's stages (long full-scale runs).
 DemResult RunDemRequest(const DemRequest& request, const std::string& cache_dir, int threads,
                         const ProgressFn& progress = {});
+
+// The triaxial runs of every recorded test on every seed, test-major (all
+// at `params` with `effects`; packings from `packing_clay`).
+struct TestRunSettings {
+  double scale = 3, strain = 0.15, inertial_number = 8e-4;
+  MicroParameters packing_clay;
+};
+std::vector<DemRequest> TestRequests(const LabData& tests, const std::vector<uint64_t>& seeds,
+                                     const ParamsFile& params,
+                                     const std::vector<EffectRequest>& effects,
+                                     const TestRunSettings& settings);
+// One curve per test: the mean over its seeds' runs (laid out as
+// TestRequests orders them; all resampled on the same strain points).
+std::vector<SimulatedCurve> MeanCurves(const LabData& tests, const std::vector<DemResult>& runs,
+                                       size_t seeds);
 
 struct RunnerStats {
   size_t dem_runs = 0, journal_hits = 0, failed = 0;

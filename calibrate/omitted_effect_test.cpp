@@ -1,0 +1,83 @@
+#include "omitted_effect_test.h"
+
+#include <gsl/gsl_cdf.h>
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace demcal {
+
+Eigen::VectorXd ProjectOut(const Eigen::MatrixXd& Jp, const Eigen::VectorXd& r) {
+  if (Jp.cols() == 0) return r;
+  if (Jp.rows() != r.size()) throw std::invalid_argument("ProjectOut: Jp and r differ in rows");
+  // Rank-revealing: collinear free parameters (common with noisy DEM
+  // Jacobians) must not make the projection blow up.
+  const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(Jp);
+  return r - Jp * cod.solve(r);
+}
+
+double FUpperTail(double x, double d1, double d2) {
+  if (!(x > 0)) return 1.0;
+  return gsl_cdf_fdist_Q(x, d1, d2);
+}
+
+double GaussianBic(double rss, int n, int k) {
+  if (n <= 0) throw std::invalid_argument("GaussianBic: no data");
+  const double floor = 1e-300;
+  return n * std::log(std::max(rss, floor) / n) + k * std::log(static_cast<double>(n));
+}
+
+OmittedEffectTest TestOmittedEffect(const Eigen::VectorXd& r, const Eigen::MatrixXd& Jp,
+                                    const Eigen::VectorXd& je,
+                                    const std::vector<Eigen::VectorXd>& noise,
+                                    const Eigen::VectorXd& white_variance) {
+  const Eigen::Index n = r.size();
+  if (je.size() != n || (Jp.cols() > 0 && Jp.rows() != n))
+    throw std::invalid_argument("TestOmittedEffect: residuals (" + std::to_string(n) +
+                                "), Jacobian and fingerprint differ in length");
+  if (noise.empty())
+    throw std::invalid_argument("TestOmittedEffect: no noise realisations (rerun seeds)");
+  if (white_variance.size() != 0 && white_variance.size() != n)
+    throw std::invalid_argument("TestOmittedEffect: white_variance has the wrong length");
+  OmittedEffectTest t;
+  t.noise_dof = static_cast<int>(noise.size());
+  t.projected_residual = ProjectOut(Jp, r);
+  t.removed = Eigen::VectorXd::Zero(n);
+  const Eigen::VectorXd a = ProjectOut(Jp, je);
+  const double aa = a.squaredNorm(), jj = je.squaredNorm();
+  // A fingerprint that the free parameters reproduce (all but 5% of its
+  // length) cannot be told apart from a change of those parameters.
+  if (!(jj > 0) || aa < 0.05 * jj) {
+    t.identifiable = false;
+    return t;
+  }
+  const double z = a.dot(r);
+  double estimated = 0;
+  for (const auto& d : noise) {
+    if (d.size() != n) throw std::invalid_argument("TestOmittedEffect: noise of wrong length");
+    const double p = a.dot(d);
+    estimated += p * p / noise.size();
+  }
+  const double known = white_variance.size() == n ? a.cwiseProduct(a).dot(white_variance) : 0.0;
+  double var = estimated + known;
+  if (!(var > 0)) var = 1e-300;
+  // Welch-Satterthwaite: K degrees of freedom for the estimated part, the
+  // known white part exact; F(1, K) alone would be far too conservative
+  // when the white part dominates.
+  const double k = static_cast<double>(noise.size());
+  t.effective_dof = estimated > 0 ? std::min(1e6, var * var / (estimated * estimated / k)) : 1e6;
+  t.statistic = z * z / var;
+  t.p_value = FUpperTail(t.statistic, 1, t.effective_dof);
+  // r + a s = min  =>  s = -a'r / a'a (the residual is simulation - data, so
+  // the effect must move the simulation by -r).
+  t.strength = -z / aa;
+  t.strength_se = std::sqrt(var) / aa;
+  t.removed = -a * t.strength;  // = a (a'r) / a'a
+  // Of what refitting the free parameters cannot remove (M r).
+  const double rr = t.projected_residual.squaredNorm();
+  t.explained_fraction = rr > 0 ? (z * z / aa) / rr : 0;
+  return t;
+}
+
+}  // namespace demcal

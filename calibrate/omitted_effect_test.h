@@ -1,0 +1,60 @@
+// Statistics of the mismatch diagnosis (no I/O): the score (Lagrange
+// multiplier) test for a physics term left out of a calibrated model, and
+// the information criterion that decides whether adding it is worth a
+// parameter.
+//
+// Data are whitened residuals r (simulation - recording, divided by each
+// point's noise s.d.), the whitened Jacobian Jp of the calibrated (free)
+// parameters and the candidate's fingerprint je (the change of every
+// residual when the effect is switched on at a moderate strength). With
+// M = I - Jp (Jp'Jp)^-1 Jp' and a = M je, the statistic is
+//   LM = (a'r)^2 / var(a'r),
+// the r'M je (je'M je)^-1 je'M r / sigma^2 for one column, where the
+// noise variance along a is measured from noise realisations (reruns on
+// other packing seeds, which are smooth curve-wide offsets rather than white
+// noise) plus the recordings' white scatter. With var estimated from K
+// realisations (and a known white part), LM ~ F(1, nu) under the null
+// hypothesis that the effect is absent, nu the Welch-Satterthwaite degrees
+// of freedom (K when the estimated part dominates).
+#pragma once
+#include <Eigen/Dense>
+#include <vector>
+
+namespace demcal {
+
+struct OmittedEffectTest {
+  double statistic = 0;           // LM
+  double p_value = 1;             // upper tail of F(1, effective_dof)
+  int noise_dof = 0;              // realisations behind the estimated variance
+  double effective_dof = 0;       // Welch-Satterthwaite, with the known white part
+  double explained_fraction = 0;  // of M r's sum of squares the effect removes
+  // Linearised effect strength that best removes the residual, in units of
+  // the fingerprint's step, and its standard error. Negative = the data ask
+  // for the opposite of the effect (not admissible for a one-sided effect).
+  double strength = 0, strength_se = 0;
+  bool identifiable = true;  // false: the fingerprint lies in the span of Jp
+  // Per residual: the part of the projected residual M r the effect removes
+  // (a * strength, whitened); for "which tests and strains it explains".
+  Eigen::VectorXd removed;
+  Eigen::VectorXd projected_residual;  // M r
+};
+
+// `noise`: whitened noise realisations (same length as r); `white_variance`:
+// per-point variance of the white part (whitened units), may be empty.
+// Jp may have zero columns (nothing free). Throws std::invalid_argument on
+// mismatched sizes or no noise realisations.
+OmittedEffectTest TestOmittedEffect(const Eigen::VectorXd& r, const Eigen::MatrixXd& Jp,
+                                    const Eigen::VectorXd& je,
+                                    const std::vector<Eigen::VectorXd>& noise,
+                                    const Eigen::VectorXd& white_variance);
+
+// The residual with Jp's span removed: M r.
+Eigen::VectorXd ProjectOut(const Eigen::MatrixXd& Jp, const Eigen::VectorXd& r);
+
+// Gaussian BIC with unknown variance: n ln(rss / n) + k ln n.
+double GaussianBic(double rss, int n, int k);
+
+// Upper tail P(F > x) of the F(d1, d2) distribution.
+double FUpperTail(double x, double d1, double d2);
+
+}  // namespace demcal

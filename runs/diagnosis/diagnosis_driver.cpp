@@ -1,0 +1,667 @@
+#include "diagnosis_driver.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <set>
+#include <stdexcept>
+
+#include "calibrate/omitted_effect_test.h"
+#include "calibrate/optimizer.h"
+#include "objectives/curve_metrics.h"
+#include "runs/calibration/calibration_driver.h"
+#include "runs/calibration/calibration_runs.h"
+#include "runs/campaign/append_journal.h"
+#include "runs/diagnosis/diagnosis_report.h"
+
+namespace demcal {
+
+bool DiagnosisOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (!(scale >= 1)) return fail("scale must be at least 1 (1 = the seed study's particle sizes)");
+  if (!(strain > 0 && strain <= 0.3)) return fail("strain must be in (0, 0.3]");
+  if (packing_seeds.empty()) return fail("give at least one packing seed");
+  if (noise_seeds.size() < 2)
+    return fail("give at least two noise seeds (reruns that measure the noise floor)");
+  for (uint64_t s : noise_seeds)
+    if (std::find(packing_seeds.begin(), packing_seeds.end(), s) != packing_seeds.end())
+      return fail("noise seed " + std::to_string(s) +
+                  " is also a packing seed; the noise floor needs other packings");
+  for (const auto& e : effects)
+    if (!FindEffect(e)) {
+      std::string known;
+      for (const auto& d : EffectTable()) known += (known.empty() ? "" : ", ") + d.name;
+      return fail("unknown effect '" + e + "'; known effects: " + known + " (demcal effects)");
+    }
+  for (const auto& f : free) {
+    CalibrationParameter c;
+    if (!LookupParameter(f, &c) || f.rfind("effect.", 0) == 0)
+      return fail("unknown free parameter '" + f +
+                  "'; use clay.*, geogrid.* or interface.grid_soil_friction names");
+  }
+  if (grid_points < 4) return fail("grid_points must be at least 4");
+  if (!(free_step > 0 && free_step <= 0.25)) return fail("free_step must be in (0, 0.25]");
+  if (!(alpha > 0 && alpha < 0.5)) return fail("alpha must be in (0, 0.5)");
+  if (max_effects < 0 || max_effects > 4) return fail("max_effects must be 0 to 4");
+  if (ceres_iterations < 1) return fail("ceres_iterations must be at least 1");
+  return true;
+}
+
+std::vector<std::string> DefaultDiagnosisFree(const LabData& lab) {
+  std::vector<std::string> f = {"clay.friction", "clay.effective_modulus",
+                                "clay.bond_effective_modulus", "clay.bond_tensile_strength",
+                                "clay.bond_cohesion"};
+  if (std::any_of(lab.tests.begin(), lab.tests.end(), [](const auto& t) { return t.layers > 0; }))
+    f.push_back("interface.grid_soil_friction");
+  return f;
+}
+
+namespace {
+
+double Since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The recording's white scatter: the variance of its second differences,
+// var(y[j+1] - 2 y[j] + y[j-1]) = 6 s^2 for white noise of s.d. s on a
+// smooth curve.
+double LabWhiteVariance(const TriaxialRecord& t) {
+  const auto& y = t.deviator_stress_kpa;
+  if (y.size() < 5) return 0;
+  double sum = 0;
+  for (size_t j = 1; j + 1 < y.size(); ++j) {
+    const double d = y[j + 1] - 2 * y[j] + y[j - 1];
+    sum += d * d;
+  }
+  return sum / (y.size() - 2) / 6.0;
+}
+
+const char* kWindows[] = {"initial", "pre-peak", "peak", "post-peak"};
+
+// Window of every grid point of a test, from the recorded peak strain ep:
+// initial <= 0.25 ep < pre-peak <= 0.8 ep < peak <= 1.2 ep < post-peak.
+std::vector<int> WindowOfPoints(const TestFit& f) {
+  const size_t kmax = std::max_element(f.lab.begin(), f.lab.end()) - f.lab.begin();
+  const double ep = std::max(f.grid[kmax], 1e-6);
+  std::vector<int> w;
+  for (double e : f.grid)
+    w.push_back(e <= 0.25 * ep ? 0 : e <= 0.8 * ep ? 1 : e <= 1.2 * ep ? 2 : 3);
+  return w;
+}
+
+struct Evaluated {
+  bool ok = false;
+  std::string error;
+  std::vector<TestFit> fits;
+  Eigen::VectorXd r;  // kPa, simulation - recording, test-major
+};
+
+class Diagnosis {
+ public:
+  Diagnosis(const LabData& lab, const ParamsFile& params, const DiagnosisOptions& o)
+      : lab_(lab), o_(o), t0_(std::chrono::steady_clock::now()) {
+    std::string err;
+    if (!o.IsValid(&err)) throw std::invalid_argument("diagnose: " + err);
+    CheckRunnable();
+    space_ = DefaultParameterSpace();
+    SpaceFromParams(params, &space_);
+    if (!space_.IsValid(&err))
+      throw std::invalid_argument("the params file does not fit the calibration's space: " + err);
+    {
+      // Work in the optimiser's unit coordinates from the start: the model
+      // is evaluated at FromUnit(u0), so the model step's Ceres start point
+      // and its first Jacobian are the very runs made here (journal hits).
+      ParameterSpace fs = space_;
+      fs.SetFree(o.free.empty() ? DefaultDiagnosisFree(lab) : o.free);
+      free_ = fs.FreeNames();
+      const std::vector<double> u0 = fs.ToUnit(fs.FreeValues());
+      fs.SetFreeValues(fs.FromUnit(u0));
+      fs.SetFree({});
+      space_ = fs;
+      for (size_t j = 0; j < free_.size(); ++j) unit_[free_[j]] = u0[j];
+    }
+    for (const auto& e : EffectTable())
+      if (o.effects.empty() ||
+          std::find(o.effects.begin(), o.effects.end(), e.name) != o.effects.end())
+        candidates_.push_back(&e);
+    settings_ = {o.scale, o.strain, o.inertial_number, params.clay};
+    std::filesystem::create_directories(o.out_dir);
+    std::string describe = "diagnosis v1\n";
+    describe += "scale=" + ExactNumber(o.scale) + "\nstrain=" + ExactNumber(o.strain) +
+                "\nI=" + ExactNumber(o.inertial_number) + "\n";
+    runner_ = std::make_unique<CalibrationRunner>(o.out_dir + "/journal.csv",
+                                                  TextHash(describe + o.data_identity), o.resume,
+                                                  o.cache_dir, o.workers, 1);
+    runner_->set_verbose(!o.quiet);
+    s_.free = free_;
+    for (const auto* c : candidates_) s_.candidates.push_back(c->name);
+    s_.params_before = params;
+  }
+
+  DiagnosisSummary Run() {
+    Locate();
+    Name();
+    Model();
+    s_.dem_runs = runner_->stats().dem_runs;
+    s_.journal_hits = runner_->stats().journal_hits;
+    s_.wall_time_s = Since(t0_);
+    WriteDiagnosisReport(lab_, o_, s_, o_.out_dir, o_.report);
+    return s_;
+  }
+
+ private:
+  void Log(const std::string& m) const {
+    if (!o_.quiet) std::fprintf(stderr, "[%7.1f s] diagnose: %s\n", Since(t0_), m.c_str());
+  }
+
+  void CheckRunnable() const {
+    if (lab_.tests.empty())
+      throw std::invalid_argument("the lab data " + lab_.source + " has no tests");
+    for (const auto& t : lab_.tests) {
+      const std::string where = lab_.source + ":" + std::to_string(t.first_line) +
+                                " (sigma3 = " + ExactNumber(t.sigma3_kpa) +
+                                " kPa, layers = " + std::to_string(t.layers) + ")";
+      if (!(t.sigma3_kpa > 0))
+        throw std::invalid_argument("the model cannot run the test at " + where +
+                                    ": the confining pressure must be positive");
+      if (t.layers < 0 || t.layers > 10)
+        throw std::invalid_argument("the model cannot run the test at " + where +
+                                    ": the specimen holds 0 to 10 geogrid layers");
+      if (t.axial_strain.size() < 4 || t.axial_strain.back() < 0.01)
+        throw std::invalid_argument("the test at " + where +
+                                    " records too little of the curve (4 points and 1% axial "
+                                    "strain at least) to locate a mismatch");
+    }
+  }
+
+  // Evaluates points (full parameter spaces) on `seeds`, in one batch.
+  std::vector<Evaluated> Evaluate(const std::vector<ParameterSpace>& pts,
+                                  const std::vector<uint64_t>& seeds) {
+    std::vector<DemRequest> rq;
+    for (const auto& p : pts)
+      for (auto& r : TestRequests(lab_, seeds, ParamsFromSpace(p), EffectsFromSpace(p), settings_))
+        rq.push_back(r);
+    const auto runs = runner_->Run(rq);
+    const size_t per = lab_.tests.size() * seeds.size();
+    std::vector<Evaluated> out(pts.size());
+    ObjectiveOptions oo;
+    oo.grid_points = o_.grid_points;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      std::vector<DemResult> mine(runs.begin() + i * per, runs.begin() + (i + 1) * per);
+      Evaluated& e = out[i];
+      e.ok = true;
+      for (const auto& r : mine)
+        if (!r.ok) {
+          e.ok = false;
+          e.error = r.error;
+        }
+      if (!e.ok) continue;
+      try {
+        e.fits = CompareCurves(lab_, MeanCurves(lab_, mine, seeds.size()), oo).tests;
+      } catch (const std::exception& ex) {
+        e.ok = false;
+        e.error = ex.what();
+        continue;
+      }
+      std::vector<double> r;
+      for (const auto& f : e.fits)
+        for (size_t k = 0; k < f.grid.size(); ++k) r.push_back(f.sim[k] - f.lab[k]);
+      e.r = Eigen::Map<Eigen::VectorXd>(r.data(), r.size());
+    }
+    s_.evaluations += static_cast<int>(pts.size());
+    return out;
+  }
+
+  // Per-cell mean of a residual-like vector (kPa).
+  std::vector<double> CellMeans(const Eigen::VectorXd& v) const {
+    std::vector<double> m(cells_.size(), 0);
+    for (size_t c = 0; c < cells_.size(); ++c) {
+      for (int k : cells_[c].points) m[c] += v[k];
+      m[c] /= cells_[c].points.size();
+    }
+    return m;
+  }
+
+  double Bic(const Eigen::VectorXd& r, int k) const {
+    double rss = 0;
+    for (double m : CellMeans(r)) rss += m * m;
+    return GaussianBic(rss, static_cast<int>(cells_.size()), k);
+  }
+
+  // 1. The model's residuals, the noise floor, the located windows.
+  void Locate() {
+    Log("locate: " + std::to_string(lab_.tests.size()) + " recorded tests, " +
+        std::to_string(o_.packing_seeds.size()) + " packing seed(s) + " +
+        std::to_string(o_.noise_seeds.size()) + " noise seeds");
+    std::vector<ParameterSpace> pts = {space_};
+    const auto base = Evaluate(pts, o_.packing_seeds);
+    if (!base[0].ok)
+      throw std::runtime_error("the model at --params failed on a recorded test: " + base[0].error);
+    base_ = base[0];
+    s_.before = base_.fits;
+    // Noise realisations: each rerun seed's curves minus the model's mean.
+    std::vector<ParameterSpace> one = {space_};
+    for (uint64_t seed : o_.noise_seeds) {
+      const auto e = Evaluate(one, {seed});
+      if (!e[0].ok) throw std::runtime_error("a noise rerun failed: " + e[0].error);
+      noise_kpa_.push_back(e[0].r - base_.r);
+    }
+    const Eigen::Index n = base_.r.size();
+    white_kpa2_ = Eigen::VectorXd::Zero(n);
+    weight_ = Eigen::VectorXd::Zero(n);
+    Eigen::Index k0 = 0;
+    for (size_t t = 0; t < base_.fits.size(); ++t) {
+      const TestFit& f = base_.fits[t];
+      const double white = LabWhiteVariance(lab_.tests[t]);
+      const double floor = o_.noise_floor_relative * f.peak_lab_kpa;
+      const std::vector<int> win = WindowOfPoints(f);
+      double mean_sd = 0;
+      for (size_t k = 0; k < f.grid.size(); ++k) {
+        double var = white + floor * floor;
+        for (const auto& d : noise_kpa_) var += d[k0 + k] * d[k0 + k] / noise_kpa_.size();
+        weight_[k0 + k] = 1 / std::sqrt(var);
+        white_kpa2_[k0 + k] = white + floor * floor;
+        mean_sd += std::sqrt(var) / f.grid.size();
+      }
+      s_.noise_sd_kpa.push_back(mean_sd);
+      std::vector<double> rt;
+      for (size_t k = 0; k < f.grid.size(); ++k) rt.push_back(base_.r[k0 + k]);
+      s_.residual_kpa.push_back(rt);
+      for (int w = 0; w < 4; ++w) {
+        Cell c;
+        c.test = t;
+        c.window = w;
+        for (size_t k = 0; k < f.grid.size(); ++k)
+          if (win[k] == w) c.points.push_back(static_cast<int>(k0 + k));
+        if (!c.points.empty()) cells_.push_back(c);
+      }
+      k0 += f.grid.size();
+    }
+    const std::vector<double> m = CellMeans(base_.r);
+    std::vector<std::vector<double>> mn;
+    for (const auto& d : noise_kpa_) mn.push_back(CellMeans(d));
+    for (size_t c = 0; c < cells_.size(); ++c) {
+      const Cell& cell = cells_[c];
+      const TestFit& f = base_.fits[cell.test];
+      LocatedWindow lw;
+      lw.sigma3_kpa = f.sigma3_kpa;
+      lw.layers = f.layers;
+      lw.window = kWindows[cell.window];
+      const Eigen::Index first = cell.points.front(), last = cell.points.back();
+      lw.strain_from = f.grid[first - PointOffset(cell.test)];
+      lw.strain_to = f.grid[last - PointOffset(cell.test)];
+      lw.mean_residual_kpa = m[c];
+      double var = white_kpa2_[first] / cell.points.size();
+      for (const auto& v : mn) var += v[c] * v[c] / mn.size();
+      lw.noise_kpa = std::sqrt(var);
+      lw.exceeds = std::fabs(lw.mean_residual_kpa) > o_.locate_z * lw.noise_kpa;
+      s_.windows.push_back(lw);
+    }
+    s_.bic_before = Bic(base_.r, static_cast<int>(free_.size()));
+    int located = 0;
+    for (const auto& w : s_.windows) located += w.exceeds;
+    Log("locate: " + std::to_string(located) + " of " + std::to_string(s_.windows.size()) +
+        " windows exceed the noise");
+  }
+
+  Eigen::Index PointOffset(size_t test) const {
+    Eigen::Index k = 0;
+    for (size_t t = 0; t < test; ++t) k += base_.fits[t].grid.size();
+    return k;
+  }
+
+  // The space of a model step: the free parameters plus `effects`, each
+  // effect's range [neutral, typical / free_step] so that one finite-
+  // difference step from neutral is exactly the fingerprint's point.
+  ParameterSpace ModelSpace(const ParameterSpace& at,
+                            const std::vector<const EffectDefinition*>& effects) const {
+    ParameterSpace s = at;
+    std::vector<std::string> names = free_;
+    for (const auto* e : effects) {
+      const EffectParameter& q = e->parameters.front();
+      CalibrationParameter* c = s.Find("effect." + e->name + "." + q.name);
+      c->lower = q.neutral;
+      c->upper = std::min(q.upper, q.neutral + q.typical / o_.free_step);
+      c->log_scale = false;
+      c->value = std::clamp(c->value, c->lower, c->upper);
+      names.push_back(c->name);
+    }
+    s.SetFree(names);
+    return s;
+  }
+
+  // 2. Fingerprints (free parameters and candidates, one batch) and the
+  // score test of every candidate.
+  void Name() {
+    ParameterSpace fs = space_;
+    fs.SetFree(free_);
+    const std::vector<double> u0 = UnitStart(fs);
+    std::vector<ParameterSpace> pts;
+    std::vector<double> steps;
+    for (size_t j = 0; j < free_.size(); ++j) {
+      std::vector<double> u = u0;
+      const double h = u[j] + o_.free_step > 1.0 ? -o_.free_step : o_.free_step;
+      u[j] += h;
+      ParameterSpace p = fs;
+      p.SetFreeValues(p.FromUnit(u));
+      pts.push_back(p);
+      steps.push_back(h);
+    }
+    for (const auto* e : candidates_) {
+      ParameterSpace m = ModelSpace(space_, {e});
+      std::vector<double> u = UnitStart(m);
+      const auto names = m.FreeNames();
+      const size_t ke = std::find(names.begin(), names.end(),
+                                  "effect." + e->name + "." + e->parameters.front().name) -
+                        names.begin();
+      u.at(ke) += o_.free_step;  // the effect coordinate, from neutral (0)
+      m.SetFreeValues(m.FromUnit(u));
+      pts.push_back(m);
+    }
+    Log("name: fingerprints of " + std::to_string(free_.size()) + " free parameter(s) and " +
+        std::to_string(candidates_.size()) + " candidate effect(s)");
+    auto ev = Evaluate(pts, o_.packing_seeds);
+    // A free parameter's step that fails (a blow-up at a stiffer or
+    // rougher point) is retried on the other side.
+    for (size_t j = 0; j < free_.size(); ++j) {
+      if (ev[j].ok) continue;
+      Log("name: the step of " + free_[j] + " failed (" + ev[j].error +
+          "); retrying the other side");
+      std::vector<double> u = u0;
+      steps[j] = -steps[j];
+      u[j] = std::clamp(u[j] + steps[j], 0.0, 1.0);
+      ParameterSpace p = fs;
+      p.SetFreeValues(p.FromUnit(u));
+      ev[j] = Evaluate({p}, o_.packing_seeds)[0];
+      if (!ev[j].ok)
+        throw std::runtime_error("the finite difference of " + free_[j] +
+                                 " failed on both sides: " + ev[j].error +
+                                 "; leave it out with --free or lower --free-step");
+    }
+    const Eigen::Index n = base_.r.size();
+    jp_ = Eigen::MatrixXd(n, static_cast<Eigen::Index>(free_.size()));
+    for (size_t j = 0; j < free_.size(); ++j) jp_.col(j) = (ev[j].r - base_.r) / steps[j];
+    for (size_t c = 0; c < candidates_.size(); ++c) {
+      const Evaluated& e = ev[free_.size() + c];
+      Eigen::VectorXd je = e.ok ? Eigen::VectorXd(e.r - base_.r) : Eigen::VectorXd::Zero(n);
+      fingerprints_.push_back(je);
+      fingerprint_ok_.push_back(e.ok);
+      fingerprint_error_.push_back(e.error);
+      const ParameterSpace& p = pts[free_.size() + c];
+      const EffectParameter& q = candidates_[c]->parameters.front();
+      step_value_.push_back(p.Find("effect." + candidates_[c]->name + "." + q.name)->value -
+                            q.neutral);
+    }
+    s_.ranking = Score(base_.r, {});
+    if (!s_.ranking.empty()) {
+      const auto& b = s_.ranking.front();
+      Log("name: best candidate " + b.effect + " (LM " + std::to_string(b.statistic) + ", p " +
+          std::to_string(b.p_value) + ")");
+    }
+  }
+
+  // Score tests of the candidates not in `on` at residual r (kPa); the
+  // effects already on join the free parameters' Jacobian.
+  std::vector<CandidateScore> Score(const Eigen::VectorXd& r, const std::vector<size_t>& on) const {
+    const Eigen::VectorXd w = weight_;
+    Eigen::MatrixXd J(jp_.rows(), jp_.cols() + static_cast<Eigen::Index>(on.size()));
+    J.leftCols(jp_.cols()) = jp_;
+    for (size_t k = 0; k < on.size(); ++k) J.col(jp_.cols() + k) = fingerprints_[on[k]];
+    const Eigen::MatrixXd Jw = w.asDiagonal() * J;
+    const Eigen::VectorXd rw = r.cwiseProduct(w);
+    std::vector<Eigen::VectorXd> nw;
+    for (const auto& d : noise_kpa_) nw.push_back(d.cwiseProduct(w));
+    const Eigen::VectorXd white = white_kpa2_.cwiseProduct(w).cwiseProduct(w);
+    std::vector<CandidateScore> out;
+    for (size_t c = 0; c < candidates_.size(); ++c) {
+      if (std::find(on.begin(), on.end(), c) != on.end()) continue;
+      const EffectDefinition& d = *candidates_[c];
+      const EffectParameter& q = d.parameters.front();
+      CandidateScore cs;
+      cs.effect = d.name;
+      cs.parameter = q.name;
+      cs.unit = q.unit;
+      cs.description = d.description;
+      cs.step = q.neutral + step_value_[c];
+      cs.ok = fingerprint_ok_[c];
+      cs.error = fingerprint_error_[c];
+      if (!cs.ok) {
+        cs.admissible = false;
+        out.push_back(cs);
+        continue;
+      }
+      cs.fingerprint_rms_kpa = std::sqrt(fingerprints_[c].squaredNorm() / fingerprints_[c].size());
+      const OmittedEffectTest t =
+          TestOmittedEffect(rw, Jw, fingerprints_[c].cwiseProduct(w), nw, white);
+      cs.statistic = t.statistic;
+      cs.p_value = t.p_value;
+      cs.explained_fraction = t.explained_fraction;
+      cs.identifiable = t.identifiable;
+      cs.estimate = q.neutral + t.strength * step_value_[c];
+      cs.estimate_se = t.strength_se * std::fabs(step_value_[c]);
+      cs.admissible = t.identifiable && t.strength > 0;
+      if (t.identifiable)
+        for (size_t k = 0; k < cells_.size(); ++k) {
+          double before = 0, after = 0;
+          for (int i : cells_[k].points) {
+            before += t.projected_residual[i] * t.projected_residual[i];
+            const double a = t.projected_residual[i] - t.removed[i];
+            after += a * a;
+          }
+          if (s_.windows[k].exceeds && before > 0 && after < 0.5 * before) {
+            const LocatedWindow& lw = s_.windows[k];
+            cs.explains.push_back("sigma3 " + ExactNumber(lw.sigma3_kpa) + " kPa, " +
+                                  std::to_string(lw.layers) + " layer(s), " + lw.window);
+          }
+        }
+      out.push_back(cs);
+    }
+    std::stable_sort(out.begin(), out.end(), [](const CandidateScore& a, const CandidateScore& b) {
+      if (a.admissible != b.admissible) return a.admissible;
+      return a.statistic > b.statistic;
+    });
+    return out;
+  }
+
+  // Unit coordinates of `s`'s free parameters: those already known exactly
+  // (unit_), effects not yet on at 0 (neutral).
+  std::vector<double> UnitStart(const ParameterSpace& s) const {
+    std::vector<double> u;
+    for (const auto& n : s.FreeNames()) {
+      const auto it = unit_.find(n);
+      u.push_back(it != unit_.end() ? it->second : 0.0);
+    }
+    return u;
+  }
+
+  size_t CandidateIndex(const std::string& name) const {
+    for (size_t c = 0; c < candidates_.size(); ++c)
+      if (candidates_[c]->name == name) return c;
+    throw std::logic_error("unknown candidate " + name);
+  }
+
+  // 3. Switch on the best significant candidate, refit, keep if BIC falls;
+  // then the next.
+  void Model() {
+    ParameterSpace at = space_;
+    Eigen::VectorXd r = base_.r;
+    std::vector<size_t> on;
+    std::vector<CandidateScore> ranking = s_.ranking;
+    double bic = s_.bic_before;
+    s_.after = s_.before;
+    s_.bic_after = bic;
+    s_.params_after = s_.params_before;
+    for (int step = 0; step < o_.max_effects; ++step) {
+      const CandidateScore* best = nullptr;
+      for (const auto& c : ranking)
+        if (c.admissible && c.p_value < o_.alpha) {
+          best = &c;
+          break;
+        }
+      if (!best) break;
+      const size_t ci = CandidateIndex(best->effect);
+      std::vector<const EffectDefinition*> effects;
+      for (size_t k : on) effects.push_back(candidates_[k]);
+      effects.push_back(candidates_[ci]);
+      ParameterSpace ms = ModelSpace(at, effects);
+      Log("model: " + best->effect + " switched on, refitting " + std::to_string(ms.FreeCount()) +
+          " parameters (Ceres)");
+      ModelStep st;
+      st.effect = best->effect;
+      st.parameter = best->parameter;
+      st.unit = best->unit;
+      st.bic_before = bic;
+      OptimizerOptions oo;
+      oo.global = "none";
+      oo.local = "ceres";
+      oo.ceres_iterations = o_.ceres_iterations;
+      oo.derivative_step = o_.free_step;
+      const Eigen::VectorXd w = weight_;
+      std::map<std::string, Evaluated> seen;
+      auto evaluate = [&](const std::vector<std::vector<double>>& us) {
+        std::vector<ParameterSpace> pts;
+        for (const auto& u : us) {
+          ParameterSpace p = ms;
+          p.SetFreeValues(p.FromUnit(u));
+          pts.push_back(p);
+        }
+        const auto ev = Evaluate(pts, o_.packing_seeds);
+        std::vector<PointEvaluation> out(us.size());
+        for (size_t i = 0; i < us.size(); ++i) {
+          out[i].ok = ev[i].ok;
+          out[i].error = ev[i].error;
+          if (!ev[i].ok) continue;
+          const Eigen::VectorXd rw = ev[i].r.cwiseProduct(w);
+          out[i].residuals.assign(rw.data(), rw.data() + rw.size());
+          out[i].objective = rw.squaredNorm();
+          std::string key;
+          for (double v : us[i]) key += ExactNumber(v) + ",";
+          seen[key] = ev[i];
+        }
+        return out;
+      };
+      const OptimizerSummary os = Minimize(evaluate, UnitStart(ms), oo);
+      st.evaluations = os.evaluations;
+      st.optimizer_message = os.local_message;
+      ParameterSpace fit = ms;
+      fit.SetFreeValues(fit.FromUnit(os.best_unit));
+      std::string key;
+      for (double v : os.best_unit) key += ExactNumber(v) + ",";
+      const Evaluated& best_eval = seen.at(key);
+      const EffectParameter& q = candidates_[ci]->parameters.front();
+      st.value = fit.Find("effect." + best->effect + "." + q.name)->value;
+      st.se = best->estimate_se;
+      st.fits = best_eval.fits;
+      st.bic_after = Bic(best_eval.r, static_cast<int>(free_.size() + on.size() + 1));
+      st.kept = st.bic_after < st.bic_before && st.value > q.neutral;
+      Log("model: " + best->effect + " " + q.name + " = " + std::to_string(st.value) + " " +
+          q.unit + ", BIC " + std::to_string(st.bic_before) + " -> " +
+          std::to_string(st.bic_after) + (st.kept ? " (kept)" : " (not kept)"));
+      s_.steps.push_back(st);
+      if (!st.kept) break;
+      const auto fit_names = fit.FreeNames();
+      for (size_t j = 0; j < fit_names.size(); ++j) unit_[fit_names[j]] = os.best_unit[j];
+      fit.SetFree({});
+      at = fit;
+      r = best_eval.r;
+      on.push_back(ci);
+      bic = st.bic_after;
+      s_.after = st.fits;
+      s_.bic_after = bic;
+      s_.params_after = ParamsFromSpace(at);
+      s_.verdict = EffectsFromSpace(at);
+      ranking = Score(r, on);
+    }
+    s_.plain_words = PlainWords();
+  }
+
+  std::string PlainWords() const {
+    std::string t;
+    const CandidateScore* top = s_.ranking.empty() ? nullptr : &s_.ranking.front();
+    int located = 0;
+    for (const auto& w : s_.windows) located += w.exceeds;
+    t += std::to_string(located) + " of " + std::to_string(s_.windows.size()) +
+         " test windows differ from the recordings by more than the noise. ";
+    if (s_.verdict.empty()) {
+      if (!top || !(top->admissible && top->p_value < o_.alpha)) {
+        t += "Nothing is missing beyond the noise: no candidate's score test is significant at "
+             "alpha = " +
+             ExactNumber(o_.alpha);
+        if (top)
+          t += " (the strongest, " + top->effect + ", has p = " + ExactNumber(top->p_value) + ")";
+        t += ".";
+      } else {
+        t += top->effect + " is significant by the score test (p = " + ExactNumber(top->p_value) +
+             "), but refitting it does not lower BIC, so no effect is kept: the mismatch is not "
+             "one of the candidates' shapes.";
+      }
+      return t;
+    }
+    for (size_t k = 0; k < s_.steps.size(); ++k) {
+      const ModelStep& st = s_.steps[k];
+      if (!st.kept) continue;
+      const CandidateScore* c = nullptr;
+      for (const auto& r : s_.ranking)
+        if (r.effect == st.effect) c = &r;
+      const EffectDefinition* d = FindEffect(st.effect);
+      t += (k == 0 ? "The physics most likely missing is " : "A second effect is also missing: ") +
+           st.effect + " (" + d->description + "): " + st.parameter + " = " +
+           ExactNumber(st.value) + " " + st.unit + " (s.e. " + ExactNumber(st.se) +
+           ") lowers BIC from " + ExactNumber(st.bic_before) + " to " + ExactNumber(st.bic_after) +
+           ". ";
+      if (c && !c->explains.empty()) {
+        t += "It explains ";
+        for (size_t i = 0; i < c->explains.size() && i < 6; ++i)
+          t += (i ? "; " : "") + c->explains[i];
+        if (c->explains.size() > 6)
+          t += "; and " + std::to_string(c->explains.size() - 6) + " more";
+        t += ". ";
+      }
+    }
+    return t;
+  }
+
+  struct Cell {
+    size_t test = 0;
+    int window = 0;
+    std::vector<int> points;
+  };
+
+  const LabData& lab_;
+  const DiagnosisOptions& o_;
+  std::chrono::steady_clock::time_point t0_;
+  ParameterSpace space_;
+  std::vector<std::string> free_;
+  std::map<std::string, double> unit_;  // exact unit coordinates of the current point
+  std::vector<const EffectDefinition*> candidates_;
+  TestRunSettings settings_;
+  std::unique_ptr<CalibrationRunner> runner_;
+  DiagnosisSummary s_;
+  Evaluated base_;
+  std::vector<Eigen::VectorXd> noise_kpa_;
+  Eigen::VectorXd white_kpa2_, weight_;
+  std::vector<Cell> cells_;
+  Eigen::MatrixXd jp_;
+  std::vector<Eigen::VectorXd> fingerprints_;
+  std::vector<bool> fingerprint_ok_;
+  std::vector<std::string> fingerprint_error_;
+  std::vector<double> step_value_;
+};
+
+}  // namespace
+
+DiagnosisSummary RunDiagnosis(const LabData& lab, const ParamsFile& params,
+                              const DiagnosisOptions& options) {
+  Diagnosis d(lab, params, options);
+  return d.Run();
+}
+
+}  // namespace demcal

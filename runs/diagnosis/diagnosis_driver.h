@@ -1,0 +1,111 @@
+// `demcal diagnose`: where do simulation and recordings differ, which
+// physics left out of the model explains it, and does adding it help?
+//   1. locate: residuals per test and strain window against a noise floor
+//      (reruns on other packing seeds + the recordings' own scatter);
+//   2. name:   each candidate effect's fingerprint (finite difference from
+//      its neutral value, common random numbers) and the score test for the
+//      omitted term (calibrate/omitted_effect_test.h), ranked;
+//   3. model:  the best significant candidate switched on and refitted with
+//      the free parameters (Ceres), kept only if BIC improves; then a second;
+//   4. show:   before/after fits, BIC, the fitted parameter with its standard
+//      error (diagnosis_report.h writes them).
+// Every DEM run goes through the calibration's runner and journal, so a
+// killed diagnosis resumes with --resume and repeated points cost nothing.
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "calibrate/parameter_space.h"
+#include "kernel/effects/effect.h"
+#include "objectives/curve_objective.h"
+#include "objectives/lab_data.h"
+#include "runs/params_file.h"
+
+namespace demcal {
+
+struct DiagnosisOptions {
+  // DEM tests (as the calibration that made --params ran them).
+  double scale = 3.0, strain = 0.15, inertial_number = 8e-4;
+  std::vector<uint64_t> packing_seeds = {1};      // the model's curves (CRN)
+  std::vector<uint64_t> noise_seeds = {2, 3, 4};  // reruns: the noise floor
+  // Candidate effects; empty = every effect in the table.
+  std::vector<std::string> effects;
+  // Parameters the calibration fitted (projected out of the score test and
+  // refitted in the model step); empty = the clay stage's five plus the
+  // grid-soil friction when reinforced tests are recorded.
+  std::vector<std::string> free;
+  int grid_points = 31;      // residual points per test
+  double free_step = 0.1;    // finite-difference step of the free parameters (unit coordinates)
+  double alpha = 0.01;       // significance of the score test
+  int max_effects = 2;       // effects added at most
+  int ceres_iterations = 2;  // model step
+  double noise_floor_relative = 0.005;  // smallest point noise, x recorded peak
+  double locate_z = 2.0;                // a window "exceeds the noise" beyond this many s.d.
+  // Running.
+  std::string out_dir = "results/diagnose";
+  std::string cache_dir;
+  int workers = 0;
+  bool resume = false, quiet = false, report = true;
+  std::string data_identity;  // lab + params text: part of the journal hash
+  bool IsValid(std::string* error) const;
+};
+
+// One test's strain window.
+struct LocatedWindow {
+  double sigma3_kpa = 0;
+  int layers = 0;
+  std::string window;  // initial | pre-peak | peak | post-peak
+  double strain_from = 0, strain_to = 0;
+  double mean_residual_kpa = 0;  // simulation - recording
+  double noise_kpa = 0;          // s.d. of that mean under the noise
+  bool exceeds = false;          // |mean| > locate_z x noise
+};
+
+struct CandidateScore {
+  std::string effect, parameter, unit, description;
+  double step = 0;  // fingerprint step (the parameter's value there)
+  bool ok = true;   // fingerprint runs succeeded
+  std::string error;
+  double statistic = 0, p_value = 1, explained_fraction = 0;
+  double estimate = 0, estimate_se = 0;         // linearised parameter value and s.e.
+  bool identifiable = true, admissible = true;  // admissible: estimate > neutral
+  double fingerprint_rms_kpa = 0;               // size of the response at the step
+  std::vector<std::string> explains;            // "sigma3 50 kPa, 0 layers, peak", ...
+};
+
+struct ModelStep {
+  std::string effect, parameter, unit;
+  double value = 0, se = 0;
+  double bic_before = 0, bic_after = 0;
+  bool kept = false;
+  int evaluations = 0;
+  std::vector<TestFit> fits;  // at the refitted point
+  std::string optimizer_message;
+};
+
+struct DiagnosisSummary {
+  std::vector<std::string> free, candidates;
+  std::vector<TestFit> before, after;
+  std::vector<LocatedWindow> windows;   // every window; `exceeds` marks the located ones
+  std::vector<CandidateScore> ranking;  // best first
+  std::vector<ModelStep> steps;
+  std::vector<EffectRequest> verdict;  // effects kept (empty: nothing missing)
+  ParamsFile params_before, params_after;
+  double bic_before = 0, bic_after = 0;
+  std::string plain_words;  // the verdict in a sentence or three
+  // The residual map: per test, grid strain and residual [kPa] before.
+  std::vector<std::vector<double>> residual_kpa;
+  std::vector<double> noise_sd_kpa;  // mean point noise per test
+  size_t dem_runs = 0, journal_hits = 0;
+  int evaluations = 0;
+  double wall_time_s = 0;
+};
+
+DiagnosisSummary RunDiagnosis(const LabData& lab, const ParamsFile& params,
+                              const DiagnosisOptions& options);
+
+// The default free list for `lab` (see DiagnosisOptions::free).
+std::vector<std::string> DefaultDiagnosisFree(const LabData& lab);
+
+}  // namespace demcal

@@ -1,0 +1,58 @@
+// `demcal diagnose-selftest`: proof on concealed effects. For each effect,
+// recordings made by demcal with it switched on (another packing seed,
+// Gaussian noise), a calibration without it (Ceres on the free parameters,
+// from the true values), then the diagnosis. A case passes when the
+// diagnosis names the concealed effect, halves the RMSE and recovers the
+// effect's parameter within 25%; the case without an effect passes when
+// nothing is reported missing. Writes selftest.json and selftest.md
+// (confusion matrix and recovery table).
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "runs/diagnosis/diagnosis_driver.h"
+#include "runs/params_file.h"
+
+namespace demcal {
+
+struct SelftestOptions {
+  ParamsFile truth;  // the true micro-parameters (default: Table 5)
+  std::vector<double> sigma3_kpa = {50, 200};
+  std::vector<int> layers = {0, 2};
+  std::vector<std::string> effects;  // concealed, one per case; empty = every effect
+  bool null_case = true;             // also a case with no effect
+  double strength = 1.0;             // concealed value = strength x the effect's typical value
+  std::vector<uint64_t> truth_seeds = {101};
+  double noise_kpa = 1.0;  // s.d. of the recordings' noise
+  int points = 61;
+  bool calibrate = true;  // calibrate without the effect first (else diagnose at the truth)
+  int calibration_iterations = 2;
+  DiagnosisOptions diagnosis;  // scale, strain, seeds, candidates; out_dir per case
+  std::string out_dir = "results/diagnose-selftest";
+  bool IsValid(std::string* error) const;
+};
+
+struct SelftestCase {
+  std::string concealed;  // "" = none
+  std::string parameter;
+  double truth_value = 0;
+  std::string named;  // the verdict's first effect, "" = nothing missing
+  double recovered = 0;
+  double rmse_before_kpa = 0, rmse_after_kpa = 0;  // over all points of all tests
+  bool named_right = false, rmse_halved = false, recovered_ok = false, passed = false;
+  std::string top_ranked;
+  double top_statistic = 0, top_p = 1;
+  double wall_time_s = 0;
+  size_t dem_runs = 0;
+};
+
+struct SelftestSummary {
+  std::vector<SelftestCase> cases;
+  int passed = 0;
+  double wall_time_s = 0;
+};
+
+SelftestSummary RunDiagnosisSelftest(const SelftestOptions& options);
+
+}  // namespace demcal
