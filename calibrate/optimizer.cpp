@@ -8,6 +8,8 @@
 #include <exception>
 #include <limits>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 namespace demcal {
 
@@ -135,7 +137,8 @@ std::string NloptPhase(Recorder* rec, nlopt_algorithm alg, const std::vector<dou
 // batch of forward-difference points.
 class BatchCost : public ceres::CostFunction {
  public:
-  BatchCost(Recorder* rec, int n, int m, double h) : rec_(rec), n_(n), h_(h) {
+  BatchCost(Recorder* rec, int n, int m, double h, std::vector<double> frozen)
+      : rec_(rec), n_(n), h_(h), frozen_(std::move(frozen)) {
     set_num_residuals(m);
     mutable_parameter_block_sizes()->push_back(n);
   }
@@ -152,6 +155,10 @@ class BatchCost : public ceres::CostFunction {
     if (!r0[0].ok || static_cast<int>(r0[0].residuals.size()) != m) return false;
     std::copy(r0[0].residuals.begin(), r0[0].residuals.end(), residuals);
     if (!jac) return true;
+    if (!frozen_.empty()) {
+      std::copy(frozen_.begin(), frozen_.end(), jacobians[0]);
+      return true;
+    }
     if (!last_jacobian_.empty() && !(r0[0].objective < accepted_objective_)) {
       std::copy(last_jacobian_.begin(), last_jacobian_.end(), jacobians[0]);
       return true;
@@ -180,6 +187,7 @@ class BatchCost : public ceres::CostFunction {
   Recorder* rec_;
   int n_;
   double h_;
+  std::vector<double> frozen_;
   mutable std::vector<double> last_jacobian_;
   mutable double accepted_objective_ = INFINITY;
 };
@@ -189,7 +197,11 @@ std::string CeresPhase(Recorder* rec, const OptimizerOptions& o) {
   const int n = static_cast<int>(x.size());
   const int m = static_cast<int>(rec->summary.best_residuals.size());
   ceres::Problem problem;
-  problem.AddResidualBlock(new BatchCost(rec, n, m, o.derivative_step), nullptr, x.data());
+  if (!o.frozen_jacobian.empty() && o.frozen_jacobian.size() != static_cast<size_t>(n) * m)
+    throw std::invalid_argument("frozen_jacobian has " + std::to_string(o.frozen_jacobian.size()) +
+                                " entries; the problem needs " + std::to_string(n * m));
+  problem.AddResidualBlock(new BatchCost(rec, n, m, o.derivative_step, o.frozen_jacobian), nullptr,
+                           x.data());
   for (int j = 0; j < n; ++j) {
     problem.SetParameterLowerBound(x.data(), j, 0.0);
     problem.SetParameterUpperBound(x.data(), j, 1.0);

@@ -42,6 +42,11 @@ struct OptimizerOptions {
   // inside the data's tolerance is not worth more DEM runs.
   double target_objective = 0;
   uint64_t seed = 1;  // NLopt's random generator (CRS2, ISRES, MLSL)
+  // Ceres: a Jacobian (row-major, residuals x free parameters, per unit
+  // coordinate) used at every point instead of finite differences, when the
+  // caller already has one (the diagnosis's fingerprints): each LM
+  // iteration then costs one batch instead of n + 1. Empty = differences.
+  std::vector<double> frozen_jacobian;
 
   bool IsValid(std::string* error) const;
 };

@@ -19,7 +19,6 @@
 #include "runs/diagnosis/diagnosis_driver.h"
 #include "runs/diagnosis/diagnosis_selftest.h"
 #include "runs/effect_spec.h"
-#include "runs/toml_input.h"
 #include "runs/gnuplot_figure.h"
 #include "runs/lab_analysis.h"
 #include "runs/lab_files.h"
@@ -27,6 +26,7 @@
 #include "runs/packing_cache.h"
 #include "runs/params_file.h"
 #include "runs/progress.h"
+#include "runs/toml_input.h"
 #include "runs/triaxial_output.h"
 #include "runs/units.h"
 
@@ -464,7 +464,7 @@ std::vector<uint64_t> SeedList(const std::string& text, const std::string& what)
 }
 
 struct DiagnoseArgs {
-  std::string lab, params, effects, free, packing_seeds = "1", noise_seeds = "2,3,4";
+  std::string lab, params, effects, free, packing_seeds = "1", noise_seeds = "2,3,4,5";
   bool no_plots = false;
   DiagnosisOptions o;
 };
@@ -492,13 +492,15 @@ int CmdDiagnose(DiagnoseArgs a) {
   const bool reinforced =
       std::any_of(lab.tests.begin(), lab.tests.end(), [](const auto& r) { return r.layers > 0; });
   if (!t.contains("clay"))
-    throw std::invalid_argument(a.params + ": no [clay] section; the params file does not match "
+    throw std::invalid_argument(a.params +
+                                ": no [clay] section; the params file does not match "
                                 "a calibration (use calibrated.toml from demcal calibrate)");
   if (reinforced && (!t.contains("interface") || !t.contains("geogrid")))
     throw std::invalid_argument(
-        a.params + ": the lab data has reinforced tests but the params file has no [geogrid] "
-                   "and [interface] sections; it does not match these recordings (calibrate "
-                   "with the reinforced tests, or drop them from the lab file)");
+        a.params +
+        ": the lab data has reinforced tests but the params file has no [geogrid] "
+        "and [interface] sections; it does not match these recordings (calibrate "
+        "with the reinforced tests, or drop them from the lab file)");
   a.o.data_identity =
       (a.lab.empty() ? SeedLabCsv() : ReadTextFile(a.lab, "lab file")) + "\n" + params_text;
   const DiagnosisSummary s = RunDiagnosis(lab, params, a.o);
@@ -516,7 +518,7 @@ int CmdDiagnose(DiagnoseArgs a) {
 
 struct SelftestArgs {
   std::string params, effects, sigma3 = "50,200", layers = "0,2", candidates, free,
-                      packing_seeds = "1", noise_seeds = "2,3,4", truth_seeds = "101";
+                               packing_seeds = "1", noise_seeds = "2,3,4,5", truth_seeds = "101";
   bool no_null = false, no_calibrate = false, no_plots = false;
   SelftestOptions o;
 };
@@ -718,7 +720,6 @@ int main(int argc, char** argv) {
   mi->add_option("--out", micro.out_dir, "output folder")->capture_default_str();
   mi->add_option("--cache", micro.cache_dir, "folder of cached packings");
   mi->add_flag("--quiet", micro.quiet, "no progress on stderr");
-
 
   DiagnoseArgs dg;
   CLI::App* dgc = app.add_subcommand(

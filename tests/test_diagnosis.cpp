@@ -2,11 +2,24 @@
 // known noise), and the diagnosis pipeline on a small concealed effect.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <random>
 
 #include "calibrate/omitted_effect_test.h"
+#include "objectives/lab_data.h"
+#include "runs/calibration/synthetic_lab.h"
+#include "runs/diagnosis/diagnosis_driver.h"
+#include "runs/diagnosis/diagnosis_selftest.h"
+#include "test_files.h"
 
 using namespace demcal;
+using Catch::Matchers::Contains;
+using demcal::testing::Fresh;
+using demcal::testing::Shell;
+using demcal::testing::Slurp;
+namespace fs = std::filesystem;
 
 namespace {
 // n residual points, two free columns, smooth noise as packing noise looks
@@ -105,4 +118,112 @@ TEST_CASE("BIC and the F tail against closed forms", "[diagnosis]") {
   // F(1, d2) tail at t^2 is the two-sided Student-t tail: d2 = 1 -> Cauchy.
   CHECK(FUpperTail(1.0, 1, 1) == Approx(0.5).epsilon(1e-9));
   CHECK(FUpperTail(0.0, 1, 3) == 1.0);
+}
+
+namespace {
+const char* kLab =
+    "sigma3_kPa,layers,axial_strain,deviator_stress_kPa\n"
+    "50,0,0,0\n50,0,0.05,40\n50,0,0.10,60\n50,0,0.15,70\n";
+}  // namespace
+
+TEST_CASE("diagnose: bad input is refused before any run, naming the problem",
+          "[diagnosis][inputs]") {
+  const fs::path dir = Fresh("diagnose_inputs");
+  const LabData lab = ParseLabCsv(kLab, "lab.csv");
+  DiagnosisOptions o;
+  o.out_dir = (dir / "out").string();
+  o.quiet = true;
+  o.effects = {"membrane_restrain"};
+  CHECK_THROWS_WITH(
+      RunDiagnosis(lab, ParamsFile{}, o),
+      Contains("unknown effect 'membrane_restrain'") && Contains("membrane_restraint"));
+  o.effects = {};
+  o.free = {"clay.frction"};
+  CHECK_THROWS_WITH(RunDiagnosis(lab, ParamsFile{}, o),
+                    Contains("unknown free parameter 'clay.frction'"));
+  o.free = {};
+  o.noise_seeds = {1, 2, 3};
+  CHECK_THROWS_WITH(RunDiagnosis(lab, ParamsFile{}, o), Contains("also a packing seed"));
+  o.noise_seeds = {2, 3};
+  CHECK_THROWS_WITH(RunDiagnosis(lab, ParamsFile{}, o), Contains("at least three noise seeds"));
+  o.noise_seeds = {2, 3, 4, 5};
+  // A test the model cannot run.
+  const LabData eleven = ParseLabCsv(
+      "sigma3_kPa,layers,axial_strain,deviator_stress_kPa\n50,11,0,0\n50,11,0.05,40\n"
+      "50,11,0.10,60\n50,11,0.15,70\n",
+      "eleven.csv");
+  CHECK_THROWS_WITH(RunDiagnosis(eleven, ParamsFile{}, o), Contains("cannot run") &&
+                                                               Contains("0 to 10 geogrid layers") &&
+                                                               Contains("eleven.csv"));
+  // Parameters outside the calibration's bounds: the params do not match.
+  ParamsFile p;
+  p.clay.friction = 50;
+  CHECK_THROWS_WITH(RunDiagnosis(lab, p, o), Contains("params file") && Contains("clay.friction"));
+  CHECK(!fs::exists(dir / "out" / "journal.csv"));
+  // The command line: reinforced recordings need a params file with the grid.
+  std::ofstream(dir / "lab2.csv") << "sigma3_kPa,layers,axial_strain,deviator_stress_kPa\n"
+                                     "50,2,0,0\n50,2,0.05,40\n50,2,0.10,60\n50,2,0.15,70\n";
+  std::ofstream(dir / "clay.toml") << "[clay]\nfriction = 0.5\n";
+  const std::string cmd = std::string(DEMCAL_BINARY) + " diagnose --lab " +
+                          (dir / "lab2.csv").string() + " --params " +
+                          (dir / "clay.toml").string() + " --out " + (dir / "o").string() + " > " +
+                          (dir / "log").string() + " 2>&1";
+  CHECK(Shell(cmd) != 0);
+  CHECK_THAT(Slurp(dir / "log"), Contains("[geogrid]") && Contains("does not match"));
+}
+
+TEST_CASE("diagnose on recordings without a concealed effect reports nothing missing, and resumes",
+          "[diagnosis]") {
+  // Small and quick: ~400 particles, 10% strain, two plain tests, recordings
+  // by demcal on another packing with 1 kPa noise, diagnosed at the true
+  // parameters with three candidates.
+  const fs::path dir = Fresh("diagnose_null");
+  SelftestOptions o;
+  o.sigma3_kpa = {50, 200};
+  o.layers = {0};
+  o.effects = {"membrane_restraint"};  // not run: the null case only
+  o.calibrate = false;
+  o.out_dir = dir.string();
+  o.diagnosis.scale = 4;
+  o.diagnosis.strain = 0.10;
+  o.diagnosis.noise_seeds = {2, 3, 4};
+  o.diagnosis.free = {"clay.friction", "clay.effective_modulus"};
+  o.diagnosis.effects = {"platen_friction", "membrane_restraint", "undrained_pore_pressure"};
+  o.diagnosis.quiet = true;
+  o.diagnosis.report = false;
+  o.diagnosis.cache_dir = (dir / "cache").string();
+  SyntheticLabOptions so;
+  so.sigma3_kpa = o.sigma3_kpa;
+  so.layers = o.layers;
+  so.scale = 4;
+  so.strain = 0.10;
+  so.noise_kpa = 1.0;
+  so.tensile = false;
+  so.quiet = true;
+  so.cache_dir = o.diagnosis.cache_dir;
+  const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
+  DiagnosisOptions d = o.diagnosis;
+  d.out_dir = (dir / "diagnose").string();
+  const DiagnosisSummary s = RunDiagnosis(lab, ParamsFile{}, d);
+  CHECK(s.verdict.empty());
+  CHECK(s.steps.empty());
+  REQUIRE(s.ranking.size() == 3);
+  for (const auto& c : s.ranking) CHECK(!(c.admissible && c.p_value < d.alpha));
+  REQUIRE(s.before.size() == 2);
+  CHECK(s.after[0].rmse_kpa == s.before[0].rmse_kpa);
+  CHECK(s.windows.size() >= 4);
+  const nlohmann::json j = nlohmann::json::parse(Slurp(dir / "diagnose" / "diagnosis.json"));
+  for (const char* key : {"located", "ranking", "verdict", "rmse_before_kPa", "rmse_after_kPa",
+                          "bic_before", "bic_after"})
+    CHECK(j.contains(key));
+  CHECK(j["verdict"]["effect"].is_null());
+  // Resumed: every run from the journal, the same statistics.
+  d.resume = true;
+  const DiagnosisSummary r = RunDiagnosis(lab, ParamsFile{}, d);
+  CHECK(r.dem_runs == 0);
+  REQUIRE(r.ranking.size() == s.ranking.size());
+  for (size_t k = 0; k < r.ranking.size(); ++k) {
+    CHECK(r.ranking[k].effect == s.ranking[k].effect);
+    CHECK(r.ranking[k].statistic == s.ranking[k].statistic);
+  }
 }

@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <random>
+#include <set>
 
 #include "calibrate/optimizer.h"
 #include "calibrate/parameter_space.h"
@@ -174,4 +175,38 @@ TEST_CASE("failed points are avoided, and all-failed is an error", "[calibrate]"
   std::string err;
   CHECK(!wrong.IsValid(&err));
   CHECK_THAT(err, Contains("pso"));
+}
+
+TEST_CASE("Ceres with a frozen Jacobian: one evaluation per iteration, exact on a linear model",
+          "[calibrate]") {
+  // r = A u - b with the minimum at u* = (0.3, 0.7) inside the box.
+  const std::vector<std::vector<double>> A = {{1, 0}, {0, 2}, {1, 1}, {2, -1}};
+  const std::vector<double> us = {0.3, 0.7};
+  auto residuals = [&](const std::vector<double>& u) {
+    std::vector<double> r;
+    for (const auto& row : A) r.push_back(row[0] * (u[0] - us[0]) + row[1] * (u[1] - us[1]));
+    return r;
+  };
+  std::set<std::vector<double>> distinct;  // repeats are journal hits in the DEM loop
+  BatchEvaluator ev = [&](const std::vector<std::vector<double>>& pts) {
+    std::vector<PointEvaluation> out;
+    for (const auto& p : pts) {
+      distinct.insert(p);
+      out.push_back(Eval(residuals(p)));
+    }
+    return out;
+  };
+  OptimizerOptions o;
+  o.global = "none";
+  o.ceres_iterations = 8;
+  o.function_tolerance = 1e-12;
+  for (const auto& row : A)
+    o.frozen_jacobian.insert(o.frozen_jacobian.end(), row.begin(), row.end());
+  const OptimizerSummary s = Minimize(ev, {0.5, 0.5}, o);
+  CHECK(s.best_unit[0] == Approx(0.3).margin(1e-4));
+  CHECK(s.best_unit[1] == Approx(0.7).margin(1e-4));
+  // The start and one point per iteration: no finite differences.
+  CHECK(distinct.size() <= 1 + 8);
+  o.frozen_jacobian.pop_back();
+  CHECK_THROWS_AS(Minimize(ev, {0.5, 0.5}, o), std::invalid_argument);
 }

@@ -1,5 +1,7 @@
 #include "diagnosis_driver.h"
 
+#include <fmt/format.h>
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
@@ -29,8 +31,10 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (!(scale >= 1)) return fail("scale must be at least 1 (1 = the seed study's particle sizes)");
   if (!(strain > 0 && strain <= 0.3)) return fail("strain must be in (0, 0.3]");
   if (packing_seeds.empty()) return fail("give at least one packing seed");
-  if (noise_seeds.size() < 2)
-    return fail("give at least two noise seeds (reruns that measure the noise floor)");
+  if (noise_seeds.size() < 3)
+    return fail(
+        "give at least three noise seeds (other packings: the first carries the fingerprints, "
+        "the others measure the noise floor)");
   for (uint64_t s : noise_seeds)
     if (std::find(packing_seeds.begin(), packing_seeds.end(), s) != packing_seeds.end())
       return fail("noise seed " + std::to_string(s) +
@@ -52,6 +56,7 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (!(alpha > 0 && alpha < 0.5)) return fail("alpha must be in (0, 0.5)");
   if (max_effects < 0 || max_effects > 4) return fail("max_effects must be 0 to 4");
   if (ceres_iterations < 1) return fail("ceres_iterations must be at least 1");
+  if (recording_replicates < 1) return fail("recording_replicates must be at least 1");
   return true;
 }
 
@@ -65,6 +70,8 @@ std::vector<std::string> DefaultDiagnosisFree(const LabData& lab) {
 }
 
 namespace {
+
+std::string G(double v) { return fmt::format("{:.3g}", v); }
 
 double Since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -230,9 +237,12 @@ class Diagnosis {
     return m;
   }
 
+  // On the whitened window means: the same weighting as the refit's
+  // objective, with windows (not strongly correlated points) as the
+  // observations.
   double Bic(const Eigen::VectorXd& r, int k) const {
     double rss = 0;
-    for (double m : CellMeans(r)) rss += m * m;
+    for (double m : CellMeans(r.cwiseProduct(weight_))) rss += m * m;
     return GaussianBic(rss, static_cast<int>(cells_.size()), k);
   }
 
@@ -252,7 +262,13 @@ class Diagnosis {
     for (uint64_t seed : o_.noise_seeds) {
       const auto e = Evaluate(one, {seed});
       if (!e[0].ok) throw std::runtime_error("a noise rerun failed: " + e[0].error);
-      noise_kpa_.push_back(e[0].r - base_.r);
+      // One rerun minus the model's mean has variance s^2 (1 + 1/ns); the
+      // residual has s^2 (1/nrec + 1/ns) when each recorded curve is the
+      // mean of nrec specimens (1 for a lab test): rescale to the latter.
+      const double ns = static_cast<double>(o_.packing_seeds.size());
+      const double f = std::sqrt((1.0 / o_.recording_replicates + 1.0 / ns) / (1.0 + 1.0 / ns));
+      noise_kpa_.push_back(f * (e[0].r - base_.r));
+      if (seed == o_.noise_seeds.front()) fingerprint_base_r_ = e[0].r;
     }
     const Eigen::Index n = base_.r.size();
     white_kpa2_ = Eigen::VectorXd::Zero(n);
@@ -368,7 +384,13 @@ class Diagnosis {
     }
     Log("name: fingerprints of " + std::to_string(free_.size()) + " free parameter(s) and " +
         std::to_string(candidates_.size()) + " candidate effect(s)");
-    auto ev = Evaluate(pts, o_.packing_seeds);
+    // Fingerprints on the first noise seed, not on the model's packings: a
+    // finite difference carries the chaotic divergence of its trajectory
+    // minus its base run's noise, and on the model's own packings that base
+    // noise is also in the residual, which makes any noisy fingerprint look
+    // like an explanation. On another packing the two are independent.
+    const std::vector<uint64_t> fp_seeds = {o_.noise_seeds.front()};
+    auto ev = Evaluate(pts, fp_seeds);
     // A free parameter's step that fails (a blow-up at a stiffer or
     // rougher point) is retried on the other side.
     for (size_t j = 0; j < free_.size(); ++j) {
@@ -380,7 +402,7 @@ class Diagnosis {
       u[j] = std::clamp(u[j] + steps[j], 0.0, 1.0);
       ParameterSpace p = fs;
       p.SetFreeValues(p.FromUnit(u));
-      ev[j] = Evaluate({p}, o_.packing_seeds)[0];
+      ev[j] = Evaluate({p}, fp_seeds)[0];
       if (!ev[j].ok)
         throw std::runtime_error("the finite difference of " + free_[j] +
                                  " failed on both sides: " + ev[j].error +
@@ -388,10 +410,12 @@ class Diagnosis {
     }
     const Eigen::Index n = base_.r.size();
     jp_ = Eigen::MatrixXd(n, static_cast<Eigen::Index>(free_.size()));
-    for (size_t j = 0; j < free_.size(); ++j) jp_.col(j) = (ev[j].r - base_.r) / steps[j];
+    for (size_t j = 0; j < free_.size(); ++j)
+      jp_.col(j) = (ev[j].r - fingerprint_base_r_) / steps[j];
     for (size_t c = 0; c < candidates_.size(); ++c) {
       const Evaluated& e = ev[free_.size() + c];
-      Eigen::VectorXd je = e.ok ? Eigen::VectorXd(e.r - base_.r) : Eigen::VectorXd::Zero(n);
+      Eigen::VectorXd je =
+          e.ok ? Eigen::VectorXd(e.r - fingerprint_base_r_) : Eigen::VectorXd::Zero(n);
       fingerprints_.push_back(je);
       fingerprint_ok_.push_back(e.ok);
       fingerprint_error_.push_back(e.error);
@@ -417,8 +441,10 @@ class Diagnosis {
     for (size_t k = 0; k < on.size(); ++k) J.col(jp_.cols() + k) = fingerprints_[on[k]];
     const Eigen::MatrixXd Jw = w.asDiagonal() * J;
     const Eigen::VectorXd rw = r.cwiseProduct(w);
+    // The fingerprint seed's own realisation is not independent of the
+    // fingerprints: the variance comes from the other noise seeds.
     std::vector<Eigen::VectorXd> nw;
-    for (const auto& d : noise_kpa_) nw.push_back(d.cwiseProduct(w));
+    for (size_t k = 1; k < noise_kpa_.size(); ++k) nw.push_back(noise_kpa_[k].cwiseProduct(w));
     const Eigen::VectorXd white = white_kpa2_.cwiseProduct(w).cwiseProduct(w);
     std::vector<CandidateScore> out;
     for (size_t c = 0; c < candidates_.size(); ++c) {
@@ -524,6 +550,30 @@ class Diagnosis {
       oo.local = "ceres";
       oo.ceres_iterations = o_.ceres_iterations;
       oo.derivative_step = o_.free_step;
+      // The Jacobian is the one of step 2 (free parameters and fingerprints,
+      // per unit coordinate, whitened), frozen: one batch per iteration.
+      {
+        const auto names = ms.FreeNames();
+        Eigen::MatrixXd J(jp_.rows(), static_cast<Eigen::Index>(names.size()));
+        for (size_t j = 0; j < names.size(); ++j) {
+          const auto fit = std::find(free_.begin(), free_.end(), names[j]);
+          if (fit != free_.end()) {
+            J.col(j) = jp_.col(fit - free_.begin());
+          } else {
+            size_t c = 0;
+            while (c < candidates_.size() &&
+                   names[j] != "effect." + candidates_[c]->name + "." +
+                                   candidates_[c]->parameters.front().name)
+              ++c;
+            J.col(j) = fingerprints_.at(c) / o_.free_step;  // per unit coordinate
+          }
+        }
+        const Eigen::MatrixXd Jw = weight_.asDiagonal() * J;
+        oo.frozen_jacobian.resize(Jw.size());
+        for (Eigen::Index i = 0; i < Jw.rows(); ++i)
+          for (Eigen::Index j = 0; j < Jw.cols(); ++j)
+            oo.frozen_jacobian[i * Jw.cols() + j] = Jw(i, j);
+      }
       const Eigen::VectorXd w = weight_;
       std::map<std::string, Evaluated> seen;
       auto evaluate = [&](const std::vector<std::vector<double>>& us) {
@@ -561,10 +611,12 @@ class Diagnosis {
       st.se = best->estimate_se;
       st.fits = best_eval.fits;
       st.bic_after = Bic(best_eval.r, static_cast<int>(free_.size() + on.size() + 1));
-      st.kept = st.bic_after < st.bic_before && st.value > q.neutral;
-      Log("model: " + best->effect + " " + q.name + " = " + std::to_string(st.value) + " " +
-          q.unit + ", BIC " + std::to_string(st.bic_before) + " -> " +
-          std::to_string(st.bic_after) + (st.kept ? " (kept)" : " (not kept)"));
+      // Kept on positive evidence (Kass & Raftery: a BIC drop of 2 or more),
+      // not on any drop: a refit that only trades one test's misfit for
+      // another's moves BIC by a fraction of a unit.
+      st.kept = st.bic_after <= st.bic_before - o_.min_bic_drop && st.value > q.neutral;
+      Log("model: " + best->effect + " " + q.name + " = " + G(st.value) + " " + q.unit + ", BIC " +
+          G(st.bic_before) + " -> " + G(st.bic_after) + (st.kept ? " (kept)" : " (not kept)"));
       s_.steps.push_back(st);
       if (!st.kept) break;
       const auto fit_names = fit.FreeNames();
@@ -577,7 +629,15 @@ class Diagnosis {
       s_.after = st.fits;
       s_.bic_after = bic;
       s_.params_after = ParamsFromSpace(at);
-      s_.verdict = EffectsFromSpace(at);
+      // The verdict in the order the effects were added (most significant
+      // first), at the latest refit's values.
+      s_.verdict.clear();
+      for (size_t k : on) {
+        const EffectParameter& qk = candidates_[k]->parameters.front();
+        s_.verdict.push_back(
+            {candidates_[k]->name,
+             {{qk.name, at.Find("effect." + candidates_[k]->name + "." + qk.name)->value}}});
+      }
       ranking = Score(r, on);
     }
     s_.plain_words = PlainWords();
@@ -594,14 +654,13 @@ class Diagnosis {
       if (!top || !(top->admissible && top->p_value < o_.alpha)) {
         t += "Nothing is missing beyond the noise: no candidate's score test is significant at "
              "alpha = " +
-             ExactNumber(o_.alpha);
-        if (top)
-          t += " (the strongest, " + top->effect + ", has p = " + ExactNumber(top->p_value) + ")";
+             G(o_.alpha);
+        if (top) t += " (the strongest, " + top->effect + ", has p = " + G(top->p_value) + ")";
         t += ".";
       } else {
-        t += top->effect + " is significant by the score test (p = " + ExactNumber(top->p_value) +
-             "), but refitting it does not lower BIC, so no effect is kept: the mismatch is not "
-             "one of the candidates' shapes.";
+        t += top->effect + " is significant by the score test (p = " + G(top->p_value) +
+             "), but refitting it does not lower BIC by " + G(o_.min_bic_drop) +
+             " or more, so no effect is kept: the mismatch is not one of the candidates' shapes.";
       }
       return t;
     }
@@ -613,10 +672,9 @@ class Diagnosis {
         if (r.effect == st.effect) c = &r;
       const EffectDefinition* d = FindEffect(st.effect);
       t += (k == 0 ? "The physics most likely missing is " : "A second effect is also missing: ") +
-           st.effect + " (" + d->description + "): " + st.parameter + " = " +
-           ExactNumber(st.value) + " " + st.unit + " (s.e. " + ExactNumber(st.se) +
-           ") lowers BIC from " + ExactNumber(st.bic_before) + " to " + ExactNumber(st.bic_after) +
-           ". ";
+           st.effect + " (" + d->description + "): " + st.parameter + " = " + G(st.value) + " " +
+           st.unit + " (s.e. " + G(st.se) + ") lowers BIC from " + G(st.bic_before) + " to " +
+           G(st.bic_after) + ". ";
       if (c && !c->explains.empty()) {
         t += "It explains ";
         for (size_t i = 0; i < c->explains.size() && i < 6; ++i)
@@ -646,6 +704,7 @@ class Diagnosis {
   std::unique_ptr<CalibrationRunner> runner_;
   DiagnosisSummary s_;
   Evaluated base_;
+  Eigen::VectorXd fingerprint_base_r_;  // the model on the fingerprint seed
   std::vector<Eigen::VectorXd> noise_kpa_;
   Eigen::VectorXd white_kpa2_, weight_;
   std::vector<Cell> cells_;

@@ -27,19 +27,25 @@ namespace demcal {
 struct DiagnosisOptions {
   // DEM tests (as the calibration that made --params ran them).
   double scale = 3.0, strain = 0.15, inertial_number = 8e-4;
-  std::vector<uint64_t> packing_seeds = {1};      // the model's curves (CRN)
-  std::vector<uint64_t> noise_seeds = {2, 3, 4};  // reruns: the noise floor
+  std::vector<uint64_t> packing_seeds = {1};  // the model's curves (CRN)
+  // Other packings: the first carries the fingerprints (finite differences),
+  // all measure the noise floor, all but the first the score test's variance.
+  std::vector<uint64_t> noise_seeds = {2, 3, 4, 5};
   // Candidate effects; empty = every effect in the table.
   std::vector<std::string> effects;
   // Parameters the calibration fitted (projected out of the score test and
   // refitted in the model step); empty = the clay stage's five plus the
   // grid-soil friction when reinforced tests are recorded.
   std::vector<std::string> free;
+  // Specimens behind each recorded curve (1 for lab tests; the self-test's
+  // recordings may average several packings): scales the noise floor.
+  int recording_replicates = 1;
   int grid_points = 31;      // residual points per test
   double free_step = 0.1;    // finite-difference step of the free parameters (unit coordinates)
   double alpha = 0.01;       // significance of the score test
   int max_effects = 2;       // effects added at most
-  int ceres_iterations = 2;  // model step
+  int ceres_iterations = 3;  // model step (frozen Jacobian: one batch each)
+  double min_bic_drop = 2;   // an effect is kept when BIC falls by this much
   double noise_floor_relative = 0.005;  // smallest point noise, x recorded peak
   double locate_z = 2.0;                // a window "exceeds the noise" beyond this many s.d.
   // Running.

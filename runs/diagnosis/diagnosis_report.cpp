@@ -130,7 +130,8 @@ void Figures(const DiagnosisSummary& s, const std::string& dir) {
   }
   RenderHeatMap(map, dir, "residual_map");
   // Ranking: the score statistic per candidate (log scale would hide zero).
-  PlotFigure rank{"Score test per candidate (dashed: 1% significance)", "", "LM statistic", {}};
+  PlotFigure rank{
+      "Score test per candidate, in ranking order (admissible first)", "", "LM statistic", {}};
   PlotSeries bars{"LM", {}, {}, "impulses", "#1f77b4"};
   for (size_t k = 0; k < s.ranking.size(); ++k) {
     bars.x.push_back(static_cast<double>(k));

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -32,6 +33,14 @@ bool SelftestOptions::IsValid(std::string* error) const {
     for (uint64_t p : diagnosis.packing_seeds)
       if (s == p) return fail("the recordings' seeds must differ from the model's packing seeds");
   if (calibration_iterations < 1) return fail("calibration_iterations must be at least 1");
+  for (const auto& e : EffectTable()) {
+    if (!effects.empty() && std::find(effects.begin(), effects.end(), e.name) == effects.end())
+      continue;
+    const EffectParameter& q = e.parameters.front();
+    if (q.neutral + strength * q.typical > q.upper)
+      return fail("strength " + std::to_string(strength) + " puts " + e.name + "." + q.name +
+                  " above its bound " + std::to_string(q.upper) + "; lower --strength");
+  }
   return diagnosis.IsValid(error);
 }
 
@@ -226,6 +235,7 @@ SelftestSummary RunDiagnosisSelftest(const SelftestOptions& o) {
         o.calibrate ? CalibrateWithout(lab, sl.csv, o, dir + "/calibrate") : o.truth;
     DiagnosisOptions d = o.diagnosis;
     d.out_dir = dir + "/diagnose";
+    d.recording_replicates = static_cast<int>(o.truth_seeds.size());
     d.data_identity = sl.csv + "\n" + FormatParamsToml(start);
     const DiagnosisSummary ds = RunDiagnosis(lab, start, d);
     c.rmse_before_kpa = PooledRmse(ds.before);
