@@ -295,7 +295,8 @@ void DemSystem::ComputePairForces() {
         BondFailure fail;
         if (pp.bond_weibull_modulus > 0) {  // effect bond_strength_scatter
           BondStrength s = pp.strength;
-          const double f = BondStrengthFactor(tag[i], tag[j], pp.bond_weibull_modulus);
+          const double f = BondStrengthFactor(tag[i], tag[j], pp.bond_weibull_inv_modulus,
+                                              pp.bond_weibull_gamma);
           s.tensile *= f;
           s.cohesion *= f;
           fail = CheckBond(b, g, s);

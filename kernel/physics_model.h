@@ -20,8 +20,11 @@ struct PairParams {
   BondStrength strength;
   double rolling_friction = 0;      // effect rolling_resistance; 0 = off
   double bond_weibull_modulus = 0;  // effect bond_strength_scatter; 0 = equal bonds
-  double viscous_ratio = 0;         // effect viscous_damping: beta; 0 = none
-  double suction = 0;               // effect suction_cohesion: s [Pa]; 0 = dry
+  // Its constants, set with the modulus so the contact loop does not
+  // recompute them for every bond at every step: 1/m and Gamma(1 + 1/m).
+  double bond_weibull_inv_modulus = 0, bond_weibull_gamma = 1;
+  double viscous_ratio = 0;  // effect viscous_damping: beta; 0 = none
+  double suction = 0;        // effect suction_cohesion: s [Pa]; 0 = dry
 };
 
 struct PhysicsModel {

@@ -12,7 +12,12 @@ EffectDefinition BondStrengthScatterDefinition() {
             0.3}},
           [](const std::vector<double>& v, PhysicsModel& model) {
             const int s = static_cast<int>(Group::kSoil);
-            model.pair[s][s].bond_weibull_modulus = WeibullModulusForCv(v[0]);
+            PairParams& pp = model.pair[s][s];
+            pp.bond_weibull_modulus = WeibullModulusForCv(v[0]);
+            if (pp.bond_weibull_modulus > 0) {
+              pp.bond_weibull_inv_modulus = 1.0 / pp.bond_weibull_modulus;
+              pp.bond_weibull_gamma = std::tgamma(1.0 + pp.bond_weibull_inv_modulus);
+            }
           }};
 }
 

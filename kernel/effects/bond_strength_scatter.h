@@ -22,15 +22,19 @@ EffectDefinition BondStrengthScatterDefinition();
 double WeibullModulusForCv(double cv);
 
 // The strength factor of the bond between particles with tags a and b
-// (symmetric in a, b) for Weibull modulus m > 0: F^-1(u) / Gamma(1 + 1/m).
-inline double BondStrengthFactor(uint32_t a, uint32_t b, double m) {
+// (symmetric in a, b) for Weibull modulus m > 0: F^-1(u) / Gamma(1 + 1/m),
+// given 1/m and Gamma(1 + 1/m) (constants of the run, computed once).
+inline double BondStrengthFactor(uint32_t a, uint32_t b, double inv_m, double gamma) {
   uint64_t z = (static_cast<uint64_t>(std::min(a, b)) << 32) | std::max(a, b);
   z += 0x9e3779b97f4a7c15ull;  // splitmix64 finaliser
   z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
   z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
   z ^= z >> 31;
   const double u = (static_cast<double>(z >> 11) + 0.5) * 0x1.0p-53;  // in (0, 1)
-  return std::pow(-std::log1p(-u), 1.0 / m) / std::tgamma(1.0 + 1.0 / m);
+  return std::pow(-std::log1p(-u), inv_m) / gamma;
+}
+inline double BondStrengthFactor(uint32_t a, uint32_t b, double m) {
+  return BondStrengthFactor(a, b, 1.0 / m, std::tgamma(1.0 + 1.0 / m));
 }
 
 }  // namespace demcal
