@@ -145,11 +145,6 @@ class Calibration {
     return TestRequests(tests, seeds, ParamsFromSpace(space), EffectsFromSpace(space), settings);
   }
 
-  static std::vector<SimulatedCurve> Curves(const LabData& tests,
-                                            const std::vector<DemResult>& runs, size_t seeds) {
-    return MeanCurves(tests, runs, seeds);
-  }
-
   void RunStage(const StageConfig& st) {
     const auto ts = std::chrono::steady_clock::now();
     const RunnerStats before = runner_->stats();
@@ -196,12 +191,8 @@ class Calibration {
         PointEvaluation& pe = out[i];
         const size_t n = tensile ? 1 : tests.tests.size() * config_.packing_seeds.size();
         std::vector<DemResult> mine(runs.begin() + first[i], runs.begin() + first[i] + n);
-        pe.ok = true;
-        for (const auto& r : mine)
-          if (!r.ok) {
-            pe.ok = false;
-            pe.error = r.error;
-          }
+        pe.error = FirstRunError(mine.begin(), mine.end());
+        pe.ok = pe.error.empty();
         if (!pe.ok) continue;
         try {
           ObjectiveResult obj;
@@ -209,7 +200,7 @@ class Calibration {
             AddTensileTerms(tensile_, {mine[0].peak, mine[0].strain_at_peak},
                             config_.objective.weights, &obj);
           } else {
-            obj = CompareCurves(tests, Curves(tests, mine, config_.packing_seeds.size()),
+            obj = CompareCurves(tests, MeanCurves(tests, mine, config_.packing_seeds.size()),
                                 config_.objective);
           }
           pe.residuals = obj.residuals;
@@ -291,9 +282,9 @@ class Calibration {
       const auto runs = runner_->Run(Requests(space_, tests, config_.packing_seeds, config_.scale));
       for (const auto& r : runs)
         if (!r.ok) throw std::runtime_error("stage " + st.name + ": " + r.error);
-      ss.fits =
-          CompareCurves(tests, Curves(tests, runs, config_.packing_seeds.size()), config_.objective)
-              .tests;
+      ss.fits = CompareCurves(tests, MeanCurves(tests, runs, config_.packing_seeds.size()),
+                              config_.objective)
+                    .tests;
       if (st.kind == StageKind::kValidation) {
         summary_.validation = ss.fits;
         summary_.peak_order_kept = PeakOrderKept(ss.fits);
@@ -387,7 +378,7 @@ class Calibration {
         runner_->Run(Requests(space_, tests, {config_.packing_seeds[0]}, config_.full_scale));
     for (const auto& r : runs)
       if (!r.ok) throw std::runtime_error("stage fullscale: " + r.error);
-    summary_.full_scale = CompareCurves(tests, Curves(tests, runs, 1), config_.objective).tests;
+    summary_.full_scale = CompareCurves(tests, MeanCurves(tests, runs, 1), config_.objective).tests;
     summary_.full_scale_particles = runs[0].particles;
     CalibrationStageSummary ss;
     ss.name = "fullscale";
@@ -397,7 +388,7 @@ class Calibration {
     ss.journal_hits = runner_->stats().journal_hits - before.journal_hits;
     ss.wall_time_s = Since(ts);
     ss.objective_start = ss.objective =
-        CompareCurves(tests, Curves(tests, runs, 1), config_.objective).value;
+        CompareCurves(tests, MeanCurves(tests, runs, 1), config_.objective).value;
     summary_.stages.push_back(ss);
   }
 

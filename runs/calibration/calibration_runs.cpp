@@ -95,6 +95,13 @@ std::vector<SimulatedCurve> MeanCurves(const LabData& tests, const std::vector<D
   return sims;
 }
 
+std::string FirstRunError(std::vector<DemResult>::const_iterator first,
+                          std::vector<DemResult>::const_iterator last) {
+  for (auto it = first; it != last; ++it)
+    if (!it->ok) return it->error.empty() ? std::string("a run failed") : it->error;
+  return "";
+}
+
 std::string DemRequest::Key() const {
   std::ostringstream s;
   s.precision(17);

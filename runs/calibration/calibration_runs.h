@@ -70,6 +70,10 @@ std::vector<DemRequest> TestRequests(const LabData& tests, const std::vector<uin
 std::vector<SimulatedCurve> MeanCurves(const LabData& tests, const std::vector<DemResult>& runs,
                                        size_t seeds);
 
+// The error of the first failed run in [first, last), or "" when all ran.
+std::string FirstRunError(std::vector<DemResult>::const_iterator first,
+                          std::vector<DemResult>::const_iterator last);
+
 struct RunnerStats {
   size_t dem_runs = 0, journal_hits = 0, failed = 0;
   double run_time_s = 0;  // summed wall time of the runs made now

@@ -204,12 +204,8 @@ class Diagnosis {
     for (size_t i = 0; i < pts.size(); ++i) {
       std::vector<DemResult> mine(runs.begin() + i * per, runs.begin() + (i + 1) * per);
       Evaluated& e = out[i];
-      e.ok = true;
-      for (const auto& r : mine)
-        if (!r.ok) {
-          e.ok = false;
-          e.error = r.error;
-        }
+      e.error = FirstRunError(mine.begin(), mine.end());
+      e.ok = e.error.empty();
       if (!e.ok) continue;
       try {
         e.fits = CompareCurves(lab_, MeanCurves(lab_, mine, seeds.size()), oo).tests;
