@@ -78,6 +78,7 @@ class DemSystem {
   const SystemOptions& options() const { return opt_; }
 
   double timestep() const { return dt_; }
+  double skin() const { return skin_; }  // Verlet skin [m]
   double critical_timestep() const { return dt_crit_; }
   // Critical time step of one group's particles alone (INFINITY if none).
   double critical_timestep(Group g) const { return dt_crit_group_[static_cast<int>(g)]; }

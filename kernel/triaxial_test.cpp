@@ -45,6 +45,51 @@ uint64_t Settle(DemSystem& sys, double target, double tol, double unbalanced, ui
                         " steps; check the moduli or raise the step limit");
 }
 
+// The soil particles shrunk to make room for the ribs grow back to their
+// packing radii within fixed walls, pushing their neighbours aside, so the
+// soil keeps the plain specimen's solid volume round the grid (as clay
+// compacted on a grid in the lab does). Returns how many were shrunk.
+size_t RefillAroundGrid(DemSystem& sys, const std::vector<double>& start_radius_of_tag, int steps,
+                        const ProgressFn& progress) {
+  ParticleData& p = sys.particles();
+  std::vector<double> full(start_radius_of_tag.size());
+  size_t shrunk = 0;
+  double max_growth = 0;
+  for (size_t i = 0; i < p.size(); ++i) {
+    const uint32_t t = p.tag[i];
+    full[t] = p.radius[i];
+    if (start_radius_of_tag[t] < p.radius[i]) {
+      ++shrunk;
+      max_growth = std::max(max_growth, p.radius[i] - start_radius_of_tag[t]);
+    }
+  }
+  if (shrunk == 0) return 0;
+  for (Wall* w : {&sys.cell().bottom, &sys.cell().top, &sys.cell().side}) {
+    w->mode = WallMode::kFixed;
+    w->velocity = 0;
+  }
+  const double skin = sys.skin();
+  double grown_since_rebuild = max_growth;  // first step: rebuild on the shrunk radii
+  for (int s = 0; s <= steps; ++s) {
+    const double f = static_cast<double>(s) / steps;
+    ParticleData& q = sys.particles();
+    for (size_t i = 0; i < q.size(); ++i) {
+      const double r0 = start_radius_of_tag[q.tag[i]];
+      q.radius[i] = r0 + (full[q.tag[i]] - r0) * f;
+    }
+    if (s > 0) grown_since_rebuild += max_growth / steps;
+    if (grown_since_rebuild > 0.25 * skin) {
+      sys.RequestRebuild();
+      grown_since_rebuild = 0;
+    }
+    sys.Step();
+    if (progress && s % 500 == 0)
+      progress({"grid-refill", static_cast<double>(s) / steps, "soil regrowing round the ribs"});
+  }
+  sys.RequestRebuild();
+  return shrunk;
+}
+
 struct GridTensionSample {
   std::vector<double> max, mean;  // per layer [N/m]
   std::vector<size_t> broken;
@@ -145,6 +190,10 @@ bool TriaxialOptions::IsValid(std::string* error) const {
     s << "invalid geogrid options (aperture must be a multiple of the particle diameter)";
   else if (!(grid_density > 0))
     s << "grid density must be positive";
+  else if (grid_refill_steps < 0)
+    s << "grid_refill_steps = " << grid_refill_steps << " must be >= 0 (0 = remove, no refill)";
+  else if (!(grid_refill_min_fraction > 0 && grid_refill_min_fraction <= 1))
+    s << "grid_refill_min_fraction = " << grid_refill_min_fraction << " must be in (0, 1]";
   for (const MeasuringSphereSpec& m : measuring_spheres)
     if (s.str().empty() && !(m.radius > 0 && m.height_fraction > 0 && m.height_fraction < 1))
       s << "a measuring sphere needs a positive radius and a height fraction in (0, 1)";
@@ -165,7 +214,9 @@ ParticleData ParticlesFromPacking(const Packing& packing, double density) {
 
 ParticleData ReinforcedParticles(const Packing& packing, double soil_density, int layers,
                                  const GeogridOptions& grid, double grid_density,
-                                 std::vector<int8_t>* layer_of_tag, size_t* soil_removed) {
+                                 std::vector<int8_t>* layer_of_tag, size_t* soil_removed,
+                                 std::vector<double>* start_radius_of_tag,
+                                 double min_start_fraction) {
   const GeogridLayer layer = BuildGeogridLayer(grid, packing.cell_radius - grid.edge_clearance);
   const std::vector<double> heights =
       GeogridLayerHeights(layers, packing.z_bottom, packing.cell_height);
@@ -173,30 +224,36 @@ ParticleData ReinforcedParticles(const Packing& packing, double soil_density, in
   ParticleData p;
   layer_of_tag->clear();
   *soil_removed = 0;
+  if (start_radius_of_tag) start_radius_of_tag->clear();
   for (size_t i = 0; i < packing.size(); ++i) {
     const double r = packing.radius[i];
-    bool overlaps = false;
+    // Largest radius that clears every grid particle (r if none is touched).
+    double fit = r;
     for (double zl : heights) {
       if (std::fabs(packing.z[i] - zl) >= r + rg) continue;
-      // Only grid particles near (x, y) can touch: scan the layer.
-      for (size_t g = 0; g < layer.x.size() && !overlaps; ++g) {
+      for (size_t g = 0; g < layer.x.size(); ++g) {
         const double dx = packing.x[i] - layer.x[g], dy = packing.y[i] - layer.y[g],
                      dz = packing.z[i] - zl;
-        overlaps = dx * dx + dy * dy + dz * dz < (r + rg) * (r + rg);
+        const double d2 = dx * dx + dy * dy + dz * dz;
+        if (d2 < (r + rg) * (r + rg)) fit = std::min(fit, std::sqrt(d2) - rg);
       }
-      if (overlaps) break;
     }
-    if (overlaps) {
+    const bool overlaps = fit < r;
+    // A particle that can shrink to clear the ribs stays and regrows later;
+    // one centred (nearly) on a rib has to go.
+    if (overlaps && !(start_radius_of_tag && fit >= min_start_fraction * r)) {
       ++*soil_removed;
       continue;
     }
     p.Add(packing.x[i], packing.y[i], packing.z[i], r, soil_density);
     layer_of_tag->push_back(-1);
+    if (start_radius_of_tag) start_radius_of_tag->push_back(overlaps ? 0.999 * fit : r);
   }
   for (int l = 0; l < layers; ++l)
     for (size_t g = 0; g < layer.x.size(); ++g) {
       p.Add(layer.x[g], layer.y[g], heights[l], rg, grid_density, Group::kGrid);
       layer_of_tag->push_back(static_cast<int8_t>(l));
+      if (start_radius_of_tag) start_radius_of_tag->push_back(rg);
     }
   return p;
 }
@@ -223,10 +280,12 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   CylinderCell cell = CellFromPacking(packing);
   cell.servo = o.servo;
   std::vector<int8_t> layer_of_tag;
+  std::vector<double> start_radius;  // per tag, for the grid refill
   ParticleData particles;
   if (o.layers > 0) {
-    particles = ReinforcedParticles(packing, o.density, o.layers, o.grid, o.grid_density,
-                                    &layer_of_tag, &res.soil_removed);
+    particles = ReinforcedParticles(
+        packing, o.density, o.layers, o.grid, o.grid_density, &layer_of_tag, &res.soil_removed,
+        o.grid_refill_steps > 0 ? &start_radius : nullptr, o.grid_refill_min_fraction);
   } else {
     particles = ParticlesFromPacking(packing, o.density);
     layer_of_tag.assign(particles.size(), -1);
@@ -264,6 +323,12 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
     if (o.grid_mass_scaling && grid_dt < soil_dt) {
       res.grid_mass_scale = 1.05 * (soil_dt / grid_dt) * (soil_dt / grid_dt);
       sys.ScaleMass(Group::kGrid, res.grid_mass_scale);
+    }
+    if (!start_radius.empty()) {
+      res.soil_shrunk = RefillAroundGrid(sys, start_radius, o.grid_refill_steps, progress);
+      res.stages.push_back(
+          {"grid-refill", static_cast<uint64_t>(o.grid_refill_steps), Seconds(t0)});
+      t0 = std::chrono::steady_clock::now();
     }
     const uint64_t steps = Settle(sys, o.seating_stress, 0.02, o.consolidation_unbalanced,
                                   o.max_consolidation_steps, progress, "grid-settle");

@@ -38,6 +38,11 @@ struct TriaxialOptions {
   // mass so the grid does not limit dt (quasi-static test).
   bool grid_mass_scaling = true;
   double seating_stress = 10e3;  // re-equilibration after inserting the grid [Pa]
+  // Soil particles that overlap a rib are shrunk to clear it and regrown to
+  // their radius over this many steps (0 = remove them, the pre-v4 rule,
+  // which leaves the layers round the grid looser than the plain specimen).
+  int grid_refill_steps = 3000;
+  double grid_refill_min_fraction = 0.1;  // smaller fits are removed [-]
   // Measuring spheres sampled at every curve point (porosity, coordination).
   std::vector<MeasuringSphereSpec> measuring_spheres = DefaultMeasuringSpheres();
   SystemOptions system;
@@ -118,6 +123,7 @@ struct TriaxialResult {
   // Geogrid.
   int layers = 0;
   size_t soil_particles = 0, grid_particles = 0, soil_removed = 0;
+  size_t soil_shrunk = 0;  // shrunk for the grid and regrown (grid refill)
   size_t grid_bonds = 0;
   double grid_mass_scale = 1;
   double peak_grid_tension = 0;  // [N/m]
@@ -129,13 +135,19 @@ struct TriaxialResult {
 
 // The particle data for a packing (soil group, given density).
 ParticleData ParticlesFromPacking(const Packing& packing, double density);
-// Soil of the packing with `layers` geogrid layers put in at equal spacing:
-// soil particles that a grid particle would overlap are removed, the rest of
-// the packing is kept as it is. layer_of_tag[t] is the layer of particle t
-// (-1 for soil). Grid particles follow the soil ones.
+// Soil of the packing with `layers` geogrid layers put in at equal spacing.
+// Without start_radius_of_tag, soil particles that a grid particle would
+// overlap are removed. With it, such a particle is kept if it clears the ribs
+// at min_start_fraction of its radius or more: start_radius_of_tag[t] is then
+// the radius it starts from (its packing radius for all others), and only
+// those centred closer to a rib are removed. The rest of the packing is kept
+// as it is. layer_of_tag[t] is the layer of particle t (-1 for soil). Grid
+// particles follow the soil ones.
 ParticleData ReinforcedParticles(const Packing& packing, double soil_density, int layers,
                                  const GeogridOptions& grid, double grid_density,
-                                 std::vector<int8_t>* layer_of_tag, size_t* soil_removed);
+                                 std::vector<int8_t>* layer_of_tag, size_t* soil_removed,
+                                 std::vector<double>* start_radius_of_tag = nullptr,
+                                 double min_start_fraction = 0.1);
 CylinderCell CellFromPacking(const Packing& packing);
 // Strain rate that keeps the inertial number at `target` under sigma3.
 double StrainRateForInertialNumber(double target, double mean_diameter, double density,

@@ -86,6 +86,7 @@ nlohmann::json SummaryJson(const TriaxialResult& r) {
   j["soil_particles"] = r.soil_particles;
   j["grid_particles"] = r.grid_particles;
   j["soil_removed_for_grid"] = r.soil_removed;
+  j["soil_regrown_round_grid"] = r.soil_shrunk;
   j["grid_bonds"] = r.grid_bonds;
   j["grid_mass_scale"] = r.grid_mass_scale;
   j["grid_height_fraction_nominal"] = r.grid_height_nominal;

@@ -135,6 +135,62 @@ TEST_CASE("a reinforced specimen keeps its grid in place through consolidation",
   CHECK(r.soil_particles + r.soil_removed == Scale3Packing().size());
 }
 
+TEST_CASE("the grid refill keeps the soil round the ribs as dense as the plain specimen",
+          "[geogrid]") {
+  // Removing every soil particle a rib overlaps takes ~12% of the soil out
+  // of a scale-3 specimen with 3 layers and leaves loose layers round the
+  // grid; shrinking them to clear the ribs and regrowing them keeps them.
+  TriaxialOptions o;
+  o.layers = 3;
+  o.axial_strain = 0.002;
+  o.snapshot_strains = {0.0};
+  o.system.threads = 2;
+  o.sigma3 = 50e3;
+  // A stiff clay (the default calibration's), which keeps the voids the
+  // removal rule leaves; a soft one closes them in consolidation.
+  MicroParameters clay;
+  clay.friction = 1.48;
+  clay.effective_modulus = 1.05e8;
+  clay.bond_effective_modulus = 1.09e5;
+  clay.bond_tensile_strength = 2.7e5;
+  clay.bond_cohesion = 3.8e3;
+  const PhysicsModel m = ReinforcedModel(clay, DefaultGeogridParameters(), 0.5);
+  const Packing& packing = Scale3Packing();
+  TriaxialOptions removal = o;
+  removal.grid_refill_steps = 0;
+  const TriaxialResult old_rule = RunTriaxial(packing, m, removal);
+  const TriaxialResult refill = RunTriaxial(packing, m, o);
+  TriaxialOptions plain_o = o;
+  plain_o.layers = 0;
+  const TriaxialResult plain = RunTriaxial(packing, m, plain_o);
+  CHECK(old_rule.soil_shrunk == 0);
+  CHECK(refill.soil_shrunk > 0);
+  CHECK(refill.soil_removed + refill.soil_shrunk == old_rule.soil_removed);
+  CHECK(refill.soil_removed < 0.2 * old_rule.soil_removed);
+  // Every kept particle is back at its packing radius.
+  REQUIRE(refill.snapshots.size() == 1);
+  const ParticleSnapshot& s = refill.snapshots[0];
+  std::vector<double> radius_of_tag(s.tag.size());
+  for (size_t i = 0; i < s.tag.size(); ++i) radius_of_tag[s.tag[i]] = s.radius[i];
+  std::vector<int8_t> layer_of_tag;
+  size_t removed = 0;
+  std::vector<double> start;
+  const ParticleData p = ReinforcedParticles(packing, o.density, o.layers, o.grid, o.grid_density,
+                                             &layer_of_tag, &removed, &start, 0.1);
+  REQUIRE(p.size() == s.tag.size());
+  double worst = 0;
+  for (size_t t = 0; t < p.size(); ++t)
+    worst = std::max(worst, std::fabs(radius_of_tag[t] - p.radius[t]) / p.radius[t]);
+  CHECK(worst < 1e-12);
+  // Consolidated porosity (soil + grid solids): the refill is closer to the
+  // plain specimen's than the removal rule is.
+  CHECK(refill.porosity_consolidated < old_rule.porosity_consolidated - 0.01);
+  CAPTURE(plain.porosity_consolidated, refill.porosity_consolidated,
+          old_rule.porosity_consolidated);
+  CHECK(std::fabs(refill.porosity_consolidated - plain.porosity_consolidated) <
+        0.5 * std::fabs(old_rule.porosity_consolidated - plain.porosity_consolidated));
+}
+
 TEST_CASE("grid tensions stay at zero in an unloaded specimen", "[geogrid]") {
   // Only the grid, inside fixed walls that it does not touch: nothing loads it.
   Packing empty;
