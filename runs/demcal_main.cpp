@@ -142,7 +142,7 @@ struct SpecimenArgs {
 
   PhysicsModel Model(const ParamsFile& p) const {
     PhysicsModel m = ReinforcedModel(p.clay, p.geogrid, p.grid_soil_friction);
-    std::vector<EffectRequest> req;
+    std::vector<EffectRequest> req = p.effects;
     for (const auto& e : effects) req.push_back(ParseEffectSpec(e));
     ApplyEffects(req, m);
     return m;

@@ -51,9 +51,44 @@ ParamsFile ParseParamsToml(const std::string& text, const std::string& source) {
                                       "[0, 10] (Coulomb coefficient, -)");
         out.grid_soil_friction = *v;
       }
+    } else if (k == "effects" && node.is_table()) {
+      for (const auto& [ek, enode] : *node.as_table()) {
+        const std::string name(ek.str()), where = source + ": [effects." + name + "]";
+        const EffectDefinition* def = FindEffect(name);
+        if (!def) {
+          std::string known;
+          for (const auto& e : EffectTable()) known += " " + e.name;
+          throw std::invalid_argument(where + ": unknown effect; known effects:" + known);
+        }
+        if (!enode.is_table())
+          throw std::invalid_argument(where + " must be a table of PARAM = VALUE");
+        EffectRequest r{name, {}};
+        for (const auto& [pk, pnode] : *enode.as_table()) {
+          const std::string pn(pk.str());
+          const EffectParameter* q = nullptr;
+          for (const auto& c : def->parameters)
+            if (c.name == pn) q = &c;
+          if (!q) {
+            std::string known;
+            for (const auto& c : def->parameters) known += " " + c.name;
+            throw std::invalid_argument(where + ": unknown parameter '" + pn +
+                                        "'; parameters:" + known);
+          }
+          r.values[pn] = TomlQuantity(pnode, q->unit, where + " " + pn);
+        }
+        // Bounds and names checked as for --effect.
+        PhysicsModel check;
+        try {
+          ApplyEffects({r}, check);
+        } catch (const std::invalid_argument& e) {
+          throw std::invalid_argument(where + ": " + e.what());
+        }
+        out.effects.push_back(r);
+      }
     } else {
-      throw std::invalid_argument(source + ": unknown section or key '" + k +
-                                  "'; the sections are [clay], [geogrid] and [interface]");
+      throw std::invalid_argument(
+          source + ": unknown section or key '" + k +
+          "'; the sections are [clay], [geogrid], [interface] and [effects.NAME]");
     }
   }
   return out;
@@ -77,6 +112,19 @@ std::string FormatParamsToml(const ParamsFile& params) {
   for (const auto& p : MicroParameterTable())
     s << p.name << " = " << params.geogrid.*(p.field) << "  # " << p.unit << "\n";
   s << "\n[interface]\ngrid_soil_friction = " << params.grid_soil_friction << "  # -\n";
+  // Only when present, so files (and journal keys) without effects are as
+  // before.
+  for (const EffectRequest& e : params.effects) {
+    s << "\n[effects." << e.name << "]\n";
+    const EffectDefinition* def = FindEffect(e.name);
+    for (const auto& [k, v] : e.values) {
+      std::string unit;
+      if (def)
+        for (const auto& q : def->parameters)
+          if (q.name == k) unit = q.unit;
+      s << k << " = " << v << "  # " << unit << "\n";
+    }
+  }
   return s.str();
 }
 

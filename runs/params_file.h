@@ -1,10 +1,12 @@
-// Reads a --params TOML file of micro-parameters: sections [clay] (and later
-// [geogrid]); keys are the MicroParameterTable names; values are SI numbers or
+// Reads a --params TOML file of micro-parameters: sections [clay], [geogrid],
+// [interface] and [effects.NAME]; keys are the MicroParameterTable names; values are SI numbers or
 // strings with units. Unknown sections or keys and out-of-range values are
 // errors that name the file, the key and what to do.
 #pragma once
 #include <string>
+#include <vector>
 
+#include "kernel/effects/effect.h"
 #include "kernel/geogrid.h"
 #include "kernel/micro_parameters.h"
 
@@ -15,6 +17,9 @@ struct ParamsFile {
   MicroParameters geogrid = DefaultGeogridParameters();
   // [interface] grid_soil_friction: Coulomb coefficient of soil-grid contacts.
   double grid_soil_friction = 0.5;
+  // [effects.NAME] PARAM = VALUE: effects switched on (e.g. a calibrated
+  // pore-fluid modulus), applied before any --effect of the command line.
+  std::vector<EffectRequest> effects;
 };
 
 ParamsFile ReadParamsFile(const std::string& path);

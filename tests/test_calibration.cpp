@@ -2,6 +2,7 @@
 // known-answer calibration on a small specimen (recordings made by demcal
 // with other packing seeds, fitted back), SIGKILL/resume to the same result,
 // and a journal of another configuration refused.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cstdlib>
 #include <filesystem>
@@ -74,6 +75,42 @@ TEST_CASE("calibration config: errors name the key and what to do", "[calibratio
   CHECK(c.space.Find("clay.effective_modulus")->value == 40e6);
   CHECK(c.stage.at("interface").sigma3_kpa == std::vector<double>{50, 200});
   CHECK(c.space.Find("effect.grid_interface_adhesion.strength_ratio")->value == 0.0);
+  CHECK_THROWS_WITH(ParseCalibrationToml("[calibration]\ndrainage = \"partial\"\n", "c.toml"),
+                    Contains("drainage = \"partial\" is not known"));
+}
+
+TEST_CASE("drainage = from_lab: undrained recordings free the pore-fluid modulus",
+          "[calibration][inputs]") {
+  LabData undrained, drained;
+  undrained.metadata["drainage"] = "undrained";
+  CalibrationConfig d = DefaultCalibrationConfig();
+  CHECK(d.drainage == "drained");
+  // The default ignores the recordings' drainage line.
+  CHECK(ResolveDrainage(d, undrained).Describe() == d.Describe());
+  d.drainage = "from_lab";
+  const CalibrationConfig u = ResolveDrainage(d, undrained);
+  const auto& free = u.stage.at("clay").free;
+  CHECK(std::count(free.begin(), free.end(), kPoreFluidParameter) == 1);
+  const CalibrationParameter* p = u.space.Find(kPoreFluidParameter);
+  CHECK(p->value == kPoreFluidStart);
+  CHECK(p->lower == kPoreFluidLower);
+  CHECK(p->upper == kPoreFluidUpper);
+  CHECK(p->log_scale);
+  std::string err;
+  CHECK(u.IsValid(&err));
+  // Twice is the same as once (a free list is not extended again).
+  CHECK(ResolveDrainage(u, undrained).stage.at("clay").free == free);
+  // Drained or undeclared recordings, or drainage forced in the config: unchanged.
+  CHECK(ResolveDrainage(d, drained).stage.at("clay").free == d.stage.at("clay").free);
+  CalibrationConfig forced = d;
+  forced.drainage = "drained";
+  CHECK(ResolveDrainage(forced, undrained).Describe() == forced.Describe());
+  forced.drainage = "undrained";
+  CHECK(ResolveDrainage(forced, drained).space.Find(kPoreFluidParameter)->value == kPoreFluidStart);
+  // A start value the config set is kept.
+  CalibrationConfig set = d;
+  set.space.Find(kPoreFluidParameter)->value = 4e6;
+  CHECK(ResolveDrainage(set, undrained).space.Find(kPoreFluidParameter)->value == 4e6);
 }
 
 TEST_CASE("a stage without its tests in the lab file is an error before any run",

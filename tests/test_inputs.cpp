@@ -41,6 +41,29 @@ TEST_CASE("params TOML: values, unknown keys and sections, bad values", "[inputs
   // Round trip.
   const ParamsFile back = ParseParamsToml(FormatParamsToml(p), "round.toml");
   CHECK(back.clay.effective_modulus == p.clay.effective_modulus);
+  CHECK(back.effects.empty());
+  CHECK(FormatParamsToml(p).find("effects") == std::string::npos);
+}
+
+TEST_CASE("params TOML: [effects.NAME] switches effects on, checked like --effect", "[inputs]") {
+  const ParamsFile p = ParseParamsToml(
+      "[clay]\nfriction = 0.4\n[effects.undrained_pore_pressure]\n"
+      "fluid_modulus_over_porosity = \"1.5 MPa\"\n",
+      "e.toml");
+  REQUIRE(p.effects.size() == 1);
+  CHECK(p.effects[0].name == "undrained_pore_pressure");
+  CHECK(p.effects[0].values.at("fluid_modulus_over_porosity") == Approx(1.5e6));
+  const ParamsFile back = ParseParamsToml(FormatParamsToml(p), "round.toml");
+  REQUIRE(back.effects.size() == 1);
+  CHECK(back.effects[0].values == p.effects[0].values);
+  CHECK_THROWS_WITH(ParseParamsToml("[effects.glue]\nx = 1\n", "e.toml"),
+                    Contains("[effects.glue]: unknown effect"));
+  CHECK_THROWS_WITH(ParseParamsToml("[effects.undrained_pore_pressure]\nmodulus = 1e6\n", "e.toml"),
+                    Contains("unknown parameter 'modulus'"));
+  CHECK_THROWS_WITH(ParseParamsToml("[effects.undrained_pore_pressure]\n"
+                                    "fluid_modulus_over_porosity = -5\n",
+                                    "e.toml"),
+                    Contains("e.toml: [effects.undrained_pore_pressure]"));
 }
 
 TEST_CASE("effects: unknown names, parameters and out-of-bounds values", "[inputs][effects]") {

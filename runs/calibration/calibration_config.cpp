@@ -63,11 +63,42 @@ CalibrationConfig DefaultCalibrationConfig() {
   return c;
 }
 
+bool UndrainedTests(const CalibrationConfig& config, const LabData& lab) {
+  if (config.drainage != "from_lab") return config.drainage == "undrained";
+  const auto it = lab.metadata.find("drainage");
+  return it != lab.metadata.end() && it->second == "undrained";
+}
+
+CalibrationConfig ResolveDrainage(const CalibrationConfig& config, const LabData& lab) {
+  CalibrationConfig c = config;
+  if (!UndrainedTests(c, lab)) return c;
+  CalibrationParameter* p = c.space.Find(kPoreFluidParameter);
+  CalibrationParameter neutral;
+  LookupParameter(kPoreFluidParameter, &neutral);
+  if (p->lower == neutral.lower && p->upper == neutral.upper && !p->log_scale) {
+    p->lower = kPoreFluidLower;
+    p->upper = kPoreFluidUpper;
+    p->log_scale = true;
+  }
+  if (p->value == neutral.value) p->value = kPoreFluidStart;
+  auto stage = c.stage.find("clay");
+  if (stage != c.stage.end()) {
+    std::vector<std::string>& free = stage->second.free;
+    if (std::find(free.begin(), free.end(), kPoreFluidParameter) == free.end())
+      free.push_back(kPoreFluidParameter);
+  }
+  return c;
+}
+
 bool CalibrationConfig::IsValid(std::string* error) const {
   auto fail = [&](const std::string& m) {
     if (error) *error = m;
     return false;
   };
+  if (drainage != "from_lab" && drainage != "drained" && drainage != "undrained")
+    return fail("drainage = \"" + drainage +
+                "\" is not known; use \"from_lab\" (the recordings' '# drainage:' line), "
+                "\"drained\" or \"undrained\"");
   if (!(scale >= 1 && scale <= 6))
     return fail("scale must be in [1, 6] (1 = the study's 26,000 particles, 3 = ~1,000)");
   if (!(full_scale >= 1 && full_scale <= 6)) return fail("full_scale must be in [1, 6]");
@@ -100,6 +131,7 @@ std::string CalibrationConfig::Describe() const {
   s << "noise_probes=" << noise_probes << "\nrobustness:";
   for (auto v : robustness_seeds) s << v << ";";
   for (auto v : robustness_sigma3_kpa) s << v << ";";
+  s << "\ndrainage=" << drainage;
   s << "\nfull_scale=" << full_scale << "," << full_scale_sigma3_kpa << ":";
   for (auto v : full_scale_layers) s << v << ";";
   s << "\n";
@@ -177,7 +209,7 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
     CheckKeys(*cal,
               {"scale", "strain", "inertial_number", "packing_seeds", "threads_per_run",
                "noise_probes", "robustness_seeds", "robustness_sigma3", "full_scale",
-               "full_scale_layers", "full_scale_sigma3", "stages", "grid_points"},
+               "full_scale_layers", "full_scale_sigma3", "stages", "grid_points", "drainage"},
               w);
     for (const auto& [k, v] : *cal) {
       const std::string key(k.str()), what = w + " " + key;
@@ -193,6 +225,11 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
       if (key == "full_scale") c.full_scale = Number(v, what);
       if (key == "full_scale_sigma3") c.full_scale_sigma3_kpa = TomlQuantity(v, "kPa", what);
       if (key == "grid_points") c.objective.grid_points = static_cast<int>(Number(v, what));
+      if (key == "drainage") {
+        auto d = v.value<std::string>();
+        if (!d) throw std::invalid_argument(what + " must be a string");
+        c.drainage = *d;
+      }
       if (key == "stages") {
         c.stages = Strings(v, what);
         for (const auto& s : c.stages) StageKindFromName(s);

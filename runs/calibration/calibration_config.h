@@ -11,6 +11,7 @@
 #include "calibrate/optimizer.h"
 #include "calibrate/parameter_space.h"
 #include "objectives/curve_objective.h"
+#include "objectives/lab_data.h"
 
 namespace demcal {
 
@@ -54,6 +55,16 @@ struct CalibrationConfig {
   ParameterSpace space = DefaultParameterSpace();
   ObjectiveOptions objective;
   std::string source = "(defaults)";
+  // Drainage of the model's tests: "drained" (the default), "undrained", or
+  // "from_lab" (the recordings' '# drainage:' line). Undrained switches on
+  // undrained_pore_pressure and frees its K_w/n in the clay stage
+  // (ResolveDrainage): a compacted, partly saturated clay's pore-fluid
+  // stiffness is not known beforehand. The default stays drained although
+  // the seed tests are CU: measured on the seed data, the undrained
+  // calibration fitted the plain curves better but the reinforced ones worse
+  // (validation objective 1.88 against 1.25) and took 21 instead of 13 min
+  // (docs/calibration.md).
+  std::string drainage = "drained";
 
   bool IsValid(std::string* error) const;
   // Canonical text of everything that changes a result (not the stage list):
@@ -62,6 +73,18 @@ struct CalibrationConfig {
 };
 
 CalibrationConfig DefaultCalibrationConfig();
+
+// The parameter an undrained calibration frees, its start and search range
+// (log scale) when the config does not set them.
+inline constexpr const char* kPoreFluidParameter =
+    "effect.undrained_pore_pressure.fluid_modulus_over_porosity";
+inline constexpr double kPoreFluidStart = 1e6, kPoreFluidLower = 1e5, kPoreFluidUpper = 3e7;
+// True when the calibration's tests are undrained (config or recordings).
+bool UndrainedTests(const CalibrationConfig& config, const LabData& lab);
+// For undrained tests: switches the pore-pressure effect on at its start
+// value (unless the config set it) and frees it in the clay stage (unless the
+// stage already lists it). Drained tests: the config unchanged.
+CalibrationConfig ResolveDrainage(const CalibrationConfig& config, const LabData& lab);
 // Defaults overridden by the TOML text. Unknown keys, stages or parameter
 // names are errors naming the key and what is allowed.
 CalibrationConfig ParseCalibrationToml(const std::string& text, const std::string& source);

@@ -53,6 +53,9 @@ void SpaceFromParams(const ParamsFile& params, ParameterSpace* space) {
       c.value = params.grid_soil_friction;
     }
   }
+  for (const EffectRequest& e : params.effects)
+    for (const auto& [k, v] : e.values)
+      if (CalibrationParameter* c = space->Find("effect." + e.name + "." + k)) c->value = v;
 }
 
 namespace {
@@ -409,7 +412,9 @@ CalibrationSummary RunCalibration(const CalibrationConfig& config, const LabData
                                   const CalibrationRunOptions& options) {
   std::string err;
   if (!config.IsValid(&err)) throw std::invalid_argument(config.source + ": " + err);
-  Calibration c(config, lab, tensile, options);
+  const CalibrationConfig resolved = ResolveDrainage(config, lab);
+  if (!resolved.IsValid(&err)) throw std::invalid_argument(config.source + ": " + err);
+  Calibration c(resolved, lab, tensile, options);
   return c.Run();
 }
 

@@ -276,16 +276,17 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
                              const std::string& dir, bool report) {
   {
     std::ofstream t(dir + "/calibrated.toml");
-    t << "# calibrated by demcal calibrate (" << lab.source << ")\n"
-      << FormatParamsToml(ParamsFromSpace(s.calibrated));
+    ParamsFile p = ParamsFromSpace(s.calibrated);
+    p.effects = EffectsFromSpace(s.calibrated);
+    t << "# calibrated by demcal calibrate (" << lab.source << ")\n" << FormatParamsToml(p);
     if (!t) throw std::runtime_error("cannot write " + dir + "/calibrated.toml");
   }
   nlohmann::json j;
   nlohmann::json params = nlohmann::json::object();
   for (const auto& p : s.calibrated.parameters()) params[p.name] = p.value;
   j["parameters"] = params;
-  // Effects switched on by the calibration (calibrated.toml cannot hold them;
-  // pass them as --effect NAME:PARAM=VALUE).
+  // Effects switched on by the calibration (also in calibrated.toml's
+  // [effects.NAME]), as --effect specs.
   nlohmann::json effects = nlohmann::json::array();
   for (const auto& e : EffectsFromSpace(s.calibrated)) {
     std::string spec = e.name + ":";

@@ -135,8 +135,20 @@ class Diagnosis {
       space_ = fs;
       for (size_t j = 0; j < free_.size(); ++j) unit_[free_[j]] = u0[j];
     }
+    // Effects the params file switches on are part of the model, not
+    // candidates (a fingerprint is a step from the neutral value).
+    for (const EffectRequest& r : params.effects) s_.model_effects.push_back(r.name);
+    auto in_model = [&](const std::string& n) {
+      return std::find(s_.model_effects.begin(), s_.model_effects.end(), n) !=
+             s_.model_effects.end();
+    };
+    for (const auto& n : o.effects)
+      if (in_model(n))
+        throw std::invalid_argument("diagnose: effect '" + n +
+                                    "' is already on in the params file ([effects." + n +
+                                    "]); drop it from --effects or from the file");
     for (const auto& e : EffectTable())
-      if (o.effects.empty() ||
+      if ((o.effects.empty() && !in_model(e.name)) ||
           std::find(o.effects.begin(), o.effects.end(), e.name) != o.effects.end())
         candidates_.push_back(&e);
     settings_ = {o.scale, o.strain, o.inertial_number, params.clay};

@@ -92,6 +92,7 @@ struct ModelStep {
 
 struct DiagnosisSummary {
   std::vector<std::string> free, candidates;
+  std::vector<std::string> model_effects;  // on in the params file, not candidates
   std::vector<TestFit> before, after;
   std::vector<LocatedWindow> windows;   // every window; `exceeds` marks the located ones
   std::vector<CandidateScore> ranking;  // best first

@@ -95,6 +95,7 @@ void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::
   j["plain_words"] = s.plain_words;
   j["free"] = s.free;
   j["candidates"] = s.candidates;
+  j["model_effects"] = s.model_effects;
   j["noise_sd_kPa"] = s.noise_sd_kpa;
   j["settings"] = {{"scale", o.scale},
                    {"strain", o.strain},
