@@ -159,6 +159,13 @@ TEST_CASE("diagnose: bad input is refused before any run, naming the problem",
   ParamsFile p;
   p.clay.friction = 50;
   CHECK_THROWS_WITH(RunDiagnosis(lab, p, o), Contains("params file") && Contains("clay.friction"));
+  // An effect the params file already switches on is part of the model.
+  ParamsFile with_effect;
+  with_effect.effects = {{"platen_friction", {{"friction", 0.2}}}};
+  o.effects = {"platen_friction"};
+  CHECK_THROWS_WITH(RunDiagnosis(lab, with_effect, o),
+                    Contains("'platen_friction' is already on in the params file"));
+  o.effects = {};
   CHECK(!fs::exists(dir / "out" / "journal.csv"));
   // The command line: reinforced recordings need a params file with the grid.
   std::ofstream(dir / "lab2.csv") << "sigma3_kPa,layers,axial_strain,deviator_stress_kPa\n"
