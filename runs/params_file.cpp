@@ -54,29 +54,21 @@ ParamsFile ParseParamsToml(const std::string& text, const std::string& source) {
     } else if (k == "effects" && node.is_table()) {
       for (const auto& [ek, enode] : *node.as_table()) {
         const std::string name(ek.str()), where = source + ": [effects." + name + "]";
-        const EffectDefinition* def = FindEffect(name);
-        if (!def) {
-          std::string known;
-          for (const auto& e : EffectTable()) known += " " + e.name;
-          throw std::invalid_argument(where + ": unknown effect; known effects:" + known);
-        }
         if (!enode.is_table())
           throw std::invalid_argument(where + " must be a table of PARAM = VALUE");
+        // The table gives each known parameter's unit; unknown effect or
+        // parameter names are left to ApplyEffects below, which lists the
+        // known ones (the same messages as for --effect).
+        const EffectDefinition* def = FindEffect(name);
         EffectRequest r{name, {}};
         for (const auto& [pk, pnode] : *enode.as_table()) {
           const std::string pn(pk.str());
           const EffectParameter* q = nullptr;
-          for (const auto& c : def->parameters)
-            if (c.name == pn) q = &c;
-          if (!q) {
-            std::string known;
-            for (const auto& c : def->parameters) known += " " + c.name;
-            throw std::invalid_argument(where + ": unknown parameter '" + pn +
-                                        "'; parameters:" + known);
-          }
-          r.values[pn] = TomlQuantity(pnode, q->unit, where + " " + pn);
+          if (def)
+            for (const auto& c : def->parameters)
+              if (c.name == pn) q = &c;
+          r.values[pn] = q ? TomlQuantity(pnode, q->unit, where + " " + pn) : 0.0;
         }
-        // Bounds and names checked as for --effect.
         PhysicsModel check;
         try {
           ApplyEffects({r}, check);

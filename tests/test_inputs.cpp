@@ -56,10 +56,13 @@ TEST_CASE("params TOML: [effects.NAME] switches effects on, checked like --effec
   const ParamsFile back = ParseParamsToml(FormatParamsToml(p), "round.toml");
   REQUIRE(back.effects.size() == 1);
   CHECK(back.effects[0].values == p.effects[0].values);
-  CHECK_THROWS_WITH(ParseParamsToml("[effects.glue]\nx = 1\n", "e.toml"),
-                    Contains("[effects.glue]: unknown effect"));
+  CHECK_THROWS_WITH(
+      ParseParamsToml("[effects.glue]\nx = 1\n", "e.toml"),
+      Contains("[effects.glue]: unknown effect 'glue'") && Contains("suction_cohesion"));
   CHECK_THROWS_WITH(ParseParamsToml("[effects.undrained_pore_pressure]\nmodulus = 1e6\n", "e.toml"),
-                    Contains("unknown parameter 'modulus'"));
+                    Contains("e.toml: [effects.undrained_pore_pressure]") &&
+                        Contains("has no parameter 'modulus'") &&
+                        Contains("fluid_modulus_over_porosity"));
   CHECK_THROWS_WITH(ParseParamsToml("[effects.undrained_pore_pressure]\n"
                                     "fluid_modulus_over_porosity = -5\n",
                                     "e.toml"),

@@ -63,11 +63,14 @@ CalibrationConfig DefaultCalibrationConfig() {
   return c;
 }
 
+namespace {
+// True when the calibration's tests are undrained (config or recordings).
 bool UndrainedTests(const CalibrationConfig& config, const LabData& lab) {
   if (config.drainage != "from_lab") return config.drainage == "undrained";
   const auto it = lab.metadata.find("drainage");
   return it != lab.metadata.end() && it->second == "undrained";
 }
+}  // namespace
 
 CalibrationConfig ResolveDrainage(const CalibrationConfig& config, const LabData& lab) {
   CalibrationConfig c = config;

@@ -79,8 +79,6 @@ CalibrationConfig DefaultCalibrationConfig();
 inline constexpr const char* kPoreFluidParameter =
     "effect.undrained_pore_pressure.fluid_modulus_over_porosity";
 inline constexpr double kPoreFluidStart = 1e6, kPoreFluidLower = 1e5, kPoreFluidUpper = 3e7;
-// True when the calibration's tests are undrained (config or recordings).
-bool UndrainedTests(const CalibrationConfig& config, const LabData& lab);
 // For undrained tests: switches the pore-pressure effect on at its start
 // value (unless the config set it) and frees it in the clay stage (unless the
 // stage already lists it). Drained tests: the config unchanged.
