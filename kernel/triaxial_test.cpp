@@ -49,6 +49,22 @@ uint64_t Settle(DemSystem& sys, double target, double tol, double unbalanced, ui
 // packing radii within fixed walls, pushing their neighbours aside, so the
 // soil keeps the plain specimen's solid volume round the grid (as clay
 // compacted on a grid in the lab does). Returns how many were shrunk.
+// The model while the soil is placed round the grid: soil-soil and soil-grid
+// pairs at `friction` without the effects that hold particles in place
+// (rolling resistance, suction), as the plain packing was made; the ribs
+// keep their own law. friction < 0: the model unchanged.
+PhysicsModel PlacementModel(const PhysicsModel& model, double friction) {
+  if (friction < 0) return model;
+  PhysicsModel m = model;
+  const int s = static_cast<int>(Group::kSoil), g = static_cast<int>(Group::kGrid);
+  for (auto [a, b] : {std::pair{s, s}, std::pair{s, g}, std::pair{g, s}}) {
+    m.pair[a][b].friction = friction;
+    m.pair[a][b].rolling_friction = 0;
+    m.pair[a][b].suction = 0;
+  }
+  return m;
+}
+
 size_t RefillAroundGrid(DemSystem& sys, const std::vector<double>& start_radius_of_tag, int steps,
                         const ProgressFn& progress) {
   ParticleData& p = sys.particles();
@@ -194,6 +210,8 @@ bool TriaxialOptions::IsValid(std::string* error) const {
     s << "grid_refill_steps = " << grid_refill_steps << " must be >= 0 (0 = remove, no refill)";
   else if (!(grid_refill_min_fraction > 0 && grid_refill_min_fraction <= 1))
     s << "grid_refill_min_fraction = " << grid_refill_min_fraction << " must be in (0, 1]";
+  else if (std::isnan(grid_placement_friction))
+    s << "grid_placement_friction must be a number (negative = the model's own friction)";
   for (const MeasuringSphereSpec& m : measuring_spheres)
     if (s.str().empty() && !(m.radius > 0 && m.height_fraction > 0 && m.height_fraction < 1))
       s << "a measuring sphere needs a positive radius and a height fraction in (0, 1)";
@@ -324,6 +342,8 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
       res.grid_mass_scale = 1.05 * (soil_dt / grid_dt) * (soil_dt / grid_dt);
       sys.ScaleMass(Group::kGrid, res.grid_mass_scale);
     }
+    if (o.grid_placement_friction >= 0)
+      sys.SetModel(PlacementModel(model, o.grid_placement_friction));
     if (!start_radius.empty()) {
       res.soil_shrunk = RefillAroundGrid(sys, start_radius, o.grid_refill_steps, progress);
       res.stages.push_back(
@@ -334,6 +354,7 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
                                   o.max_consolidation_steps, progress, "grid-settle");
     res.stages.push_back({"grid-settle", steps, Seconds(t0)});
     t0 = std::chrono::steady_clock::now();
+    if (o.grid_placement_friction >= 0) sys.SetModel(model);
   }
 
   // Bonds on the seated soil contacts.

@@ -158,6 +158,10 @@ TEST_CASE("the grid refill keeps the soil round the ribs as dense as the plain s
   const Packing& packing = Scale3Packing();
   TriaxialOptions removal = o;
   removal.grid_refill_steps = 0;
+  removal.grid_placement_friction = -1;  // the session-4 rules: the clay's friction
+  TriaxialOptions own_friction = o;
+  own_friction.grid_placement_friction = -1;
+  const TriaxialResult arched = RunTriaxial(packing, m, own_friction);
   const TriaxialResult old_rule = RunTriaxial(packing, m, removal);
   const TriaxialResult refill = RunTriaxial(packing, m, o);
   TriaxialOptions plain_o = o;
@@ -185,10 +189,15 @@ TEST_CASE("the grid refill keeps the soil round the ribs as dense as the plain s
   // Consolidated porosity (soil + grid solids): the refill is closer to the
   // plain specimen's than the removal rule is.
   CHECK(refill.porosity_consolidated < old_rule.porosity_consolidated - 0.01);
-  CAPTURE(plain.porosity_consolidated, refill.porosity_consolidated,
+  CAPTURE(plain.porosity_consolidated, refill.porosity_consolidated, arched.porosity_consolidated,
           old_rule.porosity_consolidated);
   CHECK(std::fabs(refill.porosity_consolidated - plain.porosity_consolidated) <
         0.5 * std::fabs(old_rule.porosity_consolidated - plain.porosity_consolidated));
+  // Placed at the packing's friction (the default) the soil round the grid is
+  // as dense as the plain specimen (measured 0.4484 against 0.4472); regrown
+  // at the clay's friction of 1.48 it arches and stays looser (0.4616).
+  CHECK(std::fabs(refill.porosity_consolidated - plain.porosity_consolidated) < 0.005);
+  CHECK(arched.porosity_consolidated > plain.porosity_consolidated + 0.01);
 }
 
 TEST_CASE("grid tensions stay at zero in an unloaded specimen", "[geogrid]") {
