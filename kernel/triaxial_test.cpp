@@ -50,9 +50,9 @@ uint64_t Settle(DemSystem& sys, double target, double tol, double unbalanced, ui
 // soil keeps the plain specimen's solid volume round the grid (as clay
 // compacted on a grid in the lab does). Returns how many were shrunk.
 // The model while the soil is placed round the grid: soil-soil and soil-grid
-// pairs at `friction` without the effects that hold particles in place
-// (rolling resistance, suction), as the plain packing was made; the ribs
-// keep their own law. friction < 0: the model unchanged.
+// pairs at `friction` and no contact effect (rolling resistance, suction,
+// dashpots, platen friction), as the plain packing was made; the ribs keep
+// their own law. friction < 0: the model unchanged.
 PhysicsModel PlacementModel(const PhysicsModel& model, double friction) {
   if (friction < 0) return model;
   PhysicsModel m = model;
@@ -61,7 +61,9 @@ PhysicsModel PlacementModel(const PhysicsModel& model, double friction) {
     m.pair[a][b].friction = friction;
     m.pair[a][b].rolling_friction = 0;
     m.pair[a][b].suction = 0;
+    m.pair[a][b].viscous_ratio = 0;
   }
+  m.platen_friction = 0;
   return m;
 }
 
