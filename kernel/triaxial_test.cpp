@@ -45,16 +45,11 @@ uint64_t Settle(DemSystem& sys, double target, double tol, double unbalanced, ui
                         " steps; check the moduli or raise the step limit");
 }
 
-// The soil particles shrunk to make room for the ribs grow back to their
-// packing radii within fixed walls, pushing their neighbours aside, so the
-// soil keeps the plain specimen's solid volume round the grid (as clay
-// compacted on a grid in the lab does). Returns how many were shrunk.
 // The model while the soil is placed round the grid: soil-soil and soil-grid
 // pairs at `friction` and no contact effect (rolling resistance, suction,
 // dashpots, platen friction), as the plain packing was made; the ribs keep
-// their own law. friction < 0: the model unchanged.
+// their own law.
 PhysicsModel PlacementModel(const PhysicsModel& model, double friction) {
-  if (friction < 0) return model;
   PhysicsModel m = model;
   const int s = static_cast<int>(Group::kSoil), g = static_cast<int>(Group::kGrid);
   for (auto [a, b] : {std::pair{s, s}, std::pair{s, g}, std::pair{g, s}}) {
@@ -67,6 +62,10 @@ PhysicsModel PlacementModel(const PhysicsModel& model, double friction) {
   return m;
 }
 
+// The soil particles shrunk to make room for the ribs grow back to their
+// packing radii within fixed walls, pushing their neighbours aside, so the
+// soil keeps the plain specimen's solid volume round the grid (as clay
+// compacted on a grid in the lab does). Returns how many were shrunk.
 size_t RefillAroundGrid(DemSystem& sys, const std::vector<double>& start_radius_of_tag, int steps,
                         const ProgressFn& progress) {
   ParticleData& p = sys.particles();
@@ -344,6 +343,7 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
       res.grid_mass_scale = 1.05 * (soil_dt / grid_dt) * (soil_dt / grid_dt);
       sys.ScaleMass(Group::kGrid, res.grid_mass_scale);
     }
+    // Negative: the model's own law, and no SetModel (the session-4 path).
     if (o.grid_placement_friction >= 0)
       sys.SetModel(PlacementModel(model, o.grid_placement_friction));
     if (!start_radius.empty()) {

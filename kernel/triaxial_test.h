@@ -44,12 +44,12 @@ struct TriaxialOptions {
   int grid_refill_steps = 3000;
   double grid_refill_min_fraction = 0.1;  // smaller fits are removed [-]
   // Soil friction while the soil is regrown and re-seated round the grid:
-  // the packing's seating friction (PackingOptions::friction), so the soil
-  // round the grid is placed as the plain packing was. With the clay's own
-  // (calibrated, often > 1) friction the regrown particles arch and the
-  // layers round the grid stay looser than the plain specimen (porosity
-  // 0.466 against 0.442 at scale 3, 3 layers). Negative = the model's own.
-  double grid_placement_friction = 0.3;
+  // the packing's seating friction, so the soil round the grid is placed as
+  // the plain packing was. With the clay's own (calibrated, often > 1)
+  // friction the regrown particles arch and the layers round the grid stay
+  // looser than the plain specimen (porosity 0.462 against 0.447 at scale 3,
+  // 3 layers, mu 1.48). Negative = the model's own.
+  double grid_placement_friction = PackingOptions{}.friction;
   // Measuring spheres sampled at every curve point (porosity, coordination).
   std::vector<MeasuringSphereSpec> measuring_spheres = DefaultMeasuringSpheres();
   SystemOptions system;
