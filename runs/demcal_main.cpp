@@ -366,7 +366,7 @@ int CmdCalibrate(CalibrateArgs a) {
     std::stringstream ss(a.stages);
     std::string item;
     while (std::getline(ss, item, ',')) {
-      StageKindFromName(item);
+      CheckStageName(config, item);
       a.run.stages.push_back(item);
     }
   }
@@ -646,9 +646,10 @@ int main(int argc, char** argv) {
   ca->add_option("--tensile", cal.tensile, "geogrid target CSV (default: PET50-50, 50 kN/m)");
   ca->add_option("--config", cal.config, "calibration TOML (stages, bounds, optimisers)");
   ca->add_option("--params", cal.params, "start values: a TOML micro-parameter file");
-  ca->add_option("--stages", cal.stages,
-                 "comma-separated stages to run (geogrid,clay,interface,validation,fullscale); "
-                 "default: the configuration's");
+  ca->add_option(
+      "--stages", cal.stages,
+      "comma-separated stages to run (geogrid,clay,cohesion,interface,validation,fullscale or "
+      "one the config defines); default: the configuration's");
   ca->add_option("--scale", cal.scale, "particle-size scale of the calibration runs (default 3)");
   ca->add_flag("--resume", cal.run.resume, "continue the journal in --out");
   ca->add_option("--workers", cal.run.workers, "runs at once; 0 = all cores")

@@ -67,6 +67,23 @@ TEST_CASE("calibration config: errors name the key and what to do", "[calibratio
       Contains("unknown calibration stage 'glue'"));
   CHECK_THROWS_WITH(ParseCalibrationToml("[stages.clay]\nglobal = \"pso\"\n", "c.toml"),
                     Contains("pso"));
+  // A new stage needs a kind, and takes its settings from that kind.
+  CHECK_THROWS_WITH(ParseCalibrationToml("[stages.polish]\nfree = [\"clay.friction\"]\n", "c.toml"),
+                    Contains("[stages.polish]") && Contains("kind = \"clay\""));
+  CHECK_THROWS_WITH(ParseCalibrationToml("[stages.polish]\nkind = \"soil\"\n", "c.toml"),
+                    Contains("unknown stage kind 'soil'"));
+  CHECK_THROWS_WITH(ParseCalibrationToml("[stages.clay]\nkind = \"interface\"\n", "c.toml"),
+                    Contains("built-in stage of another kind"));
+  const CalibrationConfig polish = ParseCalibrationToml(
+      "[calibration]\nstages = [\"clay\", \"polish\", \"validation\"]\n"
+      "[stages.polish]\nkind = \"clay\"\nfree = [\"clay.friction\"]\nglobal = \"none\"\n",
+      "c.toml");
+  CHECK(polish.stage.at("polish").kind == StageKind::kClay);
+  CHECK(polish.stage.at("polish").free == std::vector<std::string>{"clay.friction"});
+  CHECK(polish.stage.at("polish").optimizer.ceres_iterations ==
+        DefaultCalibrationConfig().stage.at("clay").optimizer.ceres_iterations);
+  CHECK_THROWS_WITH(CheckStageName(polish, "glue"),
+                    Contains("unknown calibration stage 'glue'") && Contains("polish"));
   const CalibrationConfig c = ParseCalibrationToml(
       "[parameters.\"clay.effective_modulus\"]\nvalue = \"40 MPa\"\n"
       "[stages.interface]\nsigma3 = [50, 200]\n"
@@ -111,6 +128,28 @@ TEST_CASE("drainage = from_lab: undrained recordings free the pore-fluid modulus
   CalibrationConfig set = d;
   set.space.Find(kPoreFluidParameter)->value = 4e6;
   CHECK(ResolveDrainage(set, undrained).space.Find(kPoreFluidParameter)->value == 4e6);
+}
+
+TEST_CASE("the default calibration fits suction cohesion after the clay stage", "[calibration]") {
+  const CalibrationConfig d = DefaultCalibrationConfig();
+  CHECK(d.stages ==
+        std::vector<std::string>{"geogrid", "clay", "cohesion", "interface", "validation"});
+  const StageConfig& h = d.stage.at("cohesion");
+  CHECK(h.kind == StageKind::kClay);
+  CHECK(h.free == std::vector<std::string>{"clay.friction", kSuctionParameter});
+  // The clay stage runs without suction: it starts at its neutral value, so
+  // the clay stage's runs are those of a model without the effect.
+  const CalibrationParameter* p = d.space.Find(kSuctionParameter);
+  CalibrationParameter neutral;
+  REQUIRE(LookupParameter(kSuctionParameter, &neutral));
+  CHECK(p->value == neutral.value);
+  CHECK(p->lower == 0);
+  CHECK(p->upper == kSuctionUpper);
+  CHECK_FALSE(p->log_scale);
+  const auto& clay_free = d.stage.at("clay").free;
+  CHECK(std::find(clay_free.begin(), clay_free.end(), kSuctionParameter) == clay_free.end());
+  std::string err;
+  CHECK(d.IsValid(&err));
 }
 
 TEST_CASE("a stage without its tests in the lab file is an error before any run",

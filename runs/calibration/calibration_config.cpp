@@ -14,8 +14,18 @@ StageKind StageKindFromName(const std::string& n) {
   if (n == "interface") return StageKind::kInterface;
   if (n == "validation") return StageKind::kValidation;
   if (n == "fullscale") return StageKind::kFullScale;
-  throw std::invalid_argument("unknown calibration stage '" + n +
-                              "'; stages are geogrid, clay, interface, validation, fullscale");
+  throw std::invalid_argument("unknown stage kind '" + n +
+                              "'; kinds are geogrid, clay, interface, validation, fullscale");
+}
+
+void CheckStageName(const CalibrationConfig& c, const std::string& name) {
+  if (c.stage.count(name)) return;
+  std::string known;
+  for (const auto& [n, st] : c.stage) known += (known.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("unknown calibration stage '" + name + "'; stages are " + known +
+                              ", or define [stages." + name +
+                              "] with kind = \"clay\" (or geogrid, interface, validation, "
+                              "fullscale) in the config");
 }
 
 CalibrationConfig DefaultCalibrationConfig() {
@@ -42,24 +52,52 @@ CalibrationConfig DefaultCalibrationConfig() {
   k.optimizer.global = "crs2";
   k.optimizer.global_evaluations = 12;
   // Rejected LM steps cost one evaluation (BatchCost reuses the Jacobian).
-  k.optimizer.ceres_iterations = 6;
+  // One iteration: on the seed data six found nothing below the CRS2 best
+  // (the steps are lost in the chaos noise) and cost ~250 s; the cohesion
+  // stage refines friction anyway.
+  k.optimizer.ceres_iterations = 1;
   // Under common random numbers the objective still jumps by ~30% between
   // points 1e-9 apart (measured by the noise probe): only steps of ~10% of
   // a range move it by more than that.
   k.optimizer.derivative_step = 0.1;
+  // Moist clay's cohesion: capillary suction survives bond breakage, so the
+  // plain curves harden to 15% strain as the lab's do (bond cohesion alone
+  // softens after the peak). It trades off against friction (intercept and
+  // slope of the strength envelope), so both are searched together, on a
+  // grid (DIRECT) because single points are noisy; the other clay values
+  // stay at the clay stage's result. Measured on the seed data: validation
+  // objective 0.48 against 0.83 without it (docs/studies/calibration_seed.md).
+  StageConfig h{
+      "cohesion", StageKind::kClay, {"clay.friction", std::string(kSuctionParameter)}, {}, {}};
+  // DIRECT alone: on the seed data its 10 points found the best at the
+  // 9th; an LM iteration after it (7 evaluations, ~110 s) moved the
+  // objective from 0.043 to 0.034, inside the noise probes' s.d. of 0.027.
+  h.optimizer.global = "direct";
+  h.optimizer.global_evaluations = 10;
+  h.optimizer.local = "none";
+  h.optimizer.derivative_step = 0.1;
   // One weak parameter, and a reinforced run costs ~17 core-s at scale 3:
   // fitted on the 100 kPa tests, checked on all in the validation stage.
+  // DIRECT alone: a 1-D grid of 6 points resolves it to ~0.05; an LM polish
+  // after it moved the objective by less than its noise.
   StageConfig i{"interface", StageKind::kInterface, {"interface.grid_soil_friction"}, {100}, {}};
   i.optimizer.global = "direct";
-  i.optimizer.global_evaluations = 3;
-  i.optimizer.ceres_iterations = 2;
+  i.optimizer.global_evaluations = 6;
+  i.optimizer.local = "none";
   i.optimizer.derivative_step = 0.1;
   StageConfig v{"validation", StageKind::kValidation, {}, {}, {}};
   v.optimizer.global = "none";
   v.optimizer.local = "none";
   StageConfig f{"fullscale", StageKind::kFullScale, {}, {}, {}};
   f.optimizer = v.optimizer;
-  for (const StageConfig& s : {g, k, i, v, f}) c.stage[s.name] = s;
+  for (const StageConfig& s : {g, k, h, i, v, f}) c.stage[s.name] = s;
+  c.stages = {"geogrid", "clay", "cohesion", "interface", "validation"};
+  // Suction starts at its neutral 0 (the clay stage runs without it) and is
+  // searched up to 100 kPa, a moist clay's matric suction.
+  CalibrationParameter* suction = c.space.Find(kSuctionParameter);
+  suction->lower = 0;
+  suction->upper = kSuctionUpper;
+  suction->log_scale = false;
   return c;
 }
 
@@ -233,10 +271,7 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
         if (!d) throw std::invalid_argument(what + " must be a string");
         c.drainage = *d;
       }
-      if (key == "stages") {
-        c.stages = Strings(v, what);
-        for (const auto& s : c.stages) StageKindFromName(s);
-      }
+      if (key == "stages") c.stages = Strings(v, what);  // checked below, after [stages]
       if (key == "robustness_seeds") {
         c.robustness_seeds.clear();
         for (double d : Numbers(v, what)) c.robustness_seeds.push_back(static_cast<uint64_t>(d));
@@ -277,15 +312,35 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
   if (const toml::table* ss = t["stages"].as_table()) {
     for (const auto& [k, v] : *ss) {
       const std::string name(k.str()), w = source + ": [stages." + name + "]";
-      StageKindFromName(name);
-      StageConfig& st = c.stage[name];
       const toml::table* stt = v.as_table();
       if (!stt) throw std::invalid_argument(w + " must be a table");
       CheckKeys(*stt,
-                {"free", "sigma3", "global", "global_evaluations", "population", "local",
+                {"kind", "free", "sigma3", "global", "global_evaluations", "population", "local",
                  "local_evaluations", "ceres_iterations", "derivative_step", "function_tolerance",
                  "seed", "target_objective"},
                 w);
+      // A new stage starts from the settings of the built-in stage its kind
+      // names (tests, optimiser, free list); a built-in stage keeps its kind.
+      const auto kind_value = (*stt)["kind"].value<std::string>();
+      if ((*stt)["kind"] && !kind_value) throw std::invalid_argument(w + " kind must be a string");
+      if (!c.stage.count(name)) {
+        if (!kind_value)
+          throw std::invalid_argument(
+              w +
+              " is not a built-in stage (geogrid, clay, cohesion, interface, validation, "
+              "fullscale); give it kind = \"clay\" (plain-soil curves) or geogrid, interface, "
+              "validation, fullscale");
+        StageKindFromName(*kind_value);  // throws for an unknown kind
+        // Kind names are the names of the built-in stages of that kind.
+        StageConfig base = DefaultCalibrationConfig().stage.at(*kind_value);
+        base.name = name;
+        c.stage[name] = base;
+      } else if (kind_value && StageKindFromName(*kind_value) != c.stage[name].kind) {
+        throw std::invalid_argument(w + " kind = \"" + *kind_value + "\": '" + name +
+                                    "' is a built-in stage of another kind; give the stage a "
+                                    "new name to use that kind");
+      }
+      StageConfig& st = c.stage[name];
       OptimizerOptions& o = st.optimizer;
       for (const auto& [sk, sv] : *stt) {
         const std::string key(sk.str()), what = w + " " + key;
@@ -314,6 +369,13 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
         if (key == "seed") o.seed = static_cast<uint64_t>(Number(sv, what));
         if (key == "target_objective") o.target_objective = Number(sv, what);
       }
+    }
+  }
+  for (const auto& s : c.stages) {
+    try {
+      CheckStageName(c, s);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(source + ": [calibration] stages: " + e.what());
     }
   }
   std::string e;

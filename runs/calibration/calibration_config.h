@@ -15,7 +15,8 @@
 
 namespace demcal {
 
-// geogrid: tensile target; clay: plain-soil curves; interface: reinforced
+// geogrid: tensile target; clay: plain-soil curves (the built-in stages
+// clay and cohesion); interface: reinforced
 // curves; validation: all curves, nothing free, plus the robustness reruns;
 // fullscale: the calibrated parameters at full scale (not in the default).
 enum class StageKind { kGeogrid, kClay, kInterface, kValidation, kFullScale };
@@ -50,7 +51,7 @@ struct CalibrationConfig {
   std::vector<int> full_scale_layers = {0, 3};
   double full_scale_sigma3_kpa = 100;
   // Stages run by default, in order, and the settings of every stage.
-  std::vector<std::string> stages = {"geogrid", "clay", "interface", "validation"};
+  std::vector<std::string> stages = {"geogrid", "clay", "cohesion", "interface", "validation"};
   std::map<std::string, StageConfig> stage;
   ParameterSpace space = DefaultParameterSpace();
   ObjectiveOptions objective;
@@ -72,6 +73,11 @@ struct CalibrationConfig {
   std::string Describe() const;
 };
 
+// The cohesion stage's parameter and its default search range (linear,
+// from the neutral 0).
+inline constexpr const char* kSuctionParameter = "effect.suction_cohesion.suction";
+inline constexpr double kSuctionUpper = 1e5;
+
 CalibrationConfig DefaultCalibrationConfig();
 
 // The parameter an undrained calibration frees, its start and search range
@@ -87,6 +93,10 @@ CalibrationConfig ResolveDrainage(const CalibrationConfig& config, const LabData
 // names are errors naming the key and what is allowed.
 CalibrationConfig ParseCalibrationToml(const std::string& text, const std::string& source);
 
-StageKind StageKindFromName(const std::string& name);  // throws for unknown names
+// The kind of a built-in stage name (geogrid, clay, interface, validation,
+// fullscale); throws for other names.
+StageKind StageKindFromName(const std::string& name);
+// Throws, naming the stages the config defines, when it has no stage 'name'.
+void CheckStageName(const CalibrationConfig& config, const std::string& name);
 
 }  // namespace demcal

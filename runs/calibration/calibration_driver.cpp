@@ -119,7 +119,7 @@ class Calibration {
     // Check every stage before the first run: a bad stage late in the list
     // must not waste the ones before it.
     for (const auto& name : stages) {
-      if (!config_.stage.count(name)) StageKindFromName(name);
+      CheckStageName(config_, name);
       const StageConfig& st = config_.stage.at(name);
       if (st.kind == StageKind::kClay || st.kind == StageKind::kInterface) Subset(lab_, st);
     }
