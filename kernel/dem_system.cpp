@@ -82,8 +82,6 @@ void DemSystem::Rebuild() {
   if (nl_.builds() % static_cast<uint64_t>(opt_.sort_every) == 0)
     nl_.SortParticlesByCell(p_, skin_);
   nl_.Build(p_, skin_, opt_.threads);
-  // The blow-up limit follows the current radii (they grow while packing).
-  blowup_radius_ = *std::min_element(p_.radius.begin(), p_.radius.end());
   const size_t np = nl_.pairs();
   if (pf_.size() < np) {
     // Grows only when the list outgrows every earlier one.
@@ -446,7 +444,11 @@ void DemSystem::IntegrateParticles() {
       p_.z[i] += sz;
       const double s2 = sx * sx + sy * sy + sz * sz;
       if (!(s2 < INFINITY)) cs.finite = false;
-      cs.max_step_disp2 = std::max(cs.max_step_disp2, s2);
+      if (s2 > cs.max_step_ratio2 * r * r) {
+        cs.max_step_ratio2 = s2 / (r * r);
+        cs.ratio_step2 = s2;
+        cs.ratio_radius = r;
+      }
       const double ex = p_.x[i] - p_.x0[i], ey = p_.y[i] - p_.y0[i], ez = p_.z[i] - p_.z0[i];
       cs.max_disp2 = std::max(cs.max_disp2, ex * ex + ey * ey + ez * ez);
     }
@@ -469,7 +471,7 @@ void DemSystem::Step() {
     w->stiffness = 0;
     w->contacts = 0;
   }
-  double max_disp2 = 0, max_step2 = 0;
+  double max_disp2 = 0, max_ratio2 = 0, ratio_step2 = 0, ratio_radius = 0;
   bool finite = true;
   for (const ChunkSums& cs : chunks_) {
     for (int w = 0; w < 3; ++w) {
@@ -478,15 +480,23 @@ void DemSystem::Step() {
       walls[w]->contacts += cs.contacts[w];
     }
     max_disp2 = std::max(max_disp2, cs.max_disp2);
-    max_step2 = std::max(max_step2, cs.max_step_disp2);
+    if (cs.max_step_ratio2 > max_ratio2) {
+      max_ratio2 = cs.max_step_ratio2;
+      ratio_step2 = cs.ratio_step2;
+      ratio_radius = cs.ratio_radius;
+    }
     finite = finite && cs.finite;
   }
-  const double limit = opt_.blowup_step_ratio * blowup_radius_;
-  if (!finite || max_step2 > limit * limit) {
+  // Per particle, against its own radius: a particle shrunk to clear the
+  // grid ribs (10% of its radius) must not set the limit for the others,
+  // which relax at their own scale (a full-scale specimen's first steps at a
+  // stiffer law than its packing's move particles ~1e-2 of their radii).
+  const double ratio = opt_.blowup_step_ratio;
+  if (!finite || max_ratio2 > ratio * ratio) {
     std::ostringstream s;
-    s << "blow-up at step " << step_ << " (t = " << time_ << " s): a particle moved "
-      << std::sqrt(max_step2) << " m in one step, more than " << opt_.blowup_step_ratio
-      << " of the smallest radius; the time step " << dt_
+    s << "blow-up at step " << step_ << " (t = " << time_ << " s): a particle of radius "
+      << ratio_radius << " m moved " << std::sqrt(ratio_step2) << " m in one step, more than "
+      << ratio << " of its radius; the time step " << dt_
       << " s is too large for these stiffnesses or the loading is too fast. "
       << "Lower --timestep-safety, the loading rate, or raise --mass-scale";
     throw SimulationError(s.str());

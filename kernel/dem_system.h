@@ -23,8 +23,8 @@ struct SystemOptions {
   int threads = 1;               // OpenMP threads
   int sort_every = 20;           // neighbour rebuilds between cell reorders
   double mass_scale = 1;         // density scaling of the inertial mass
-  // A particle moving more than this fraction of the min radius in one step
-  // means the integration is unstable.
+  // A particle moving more than this fraction of its own radius in one
+  // step means the integration is unstable.
   double blowup_step_ratio = 0.1;
 
   bool IsValid(std::string* error) const;
@@ -115,8 +115,10 @@ class DemSystem {
     double force[3] = {0, 0, 0};
     double stiffness[3] = {0, 0, 0};
     int contacts[3] = {0, 0, 0};
-    double max_disp2 = 0;       // since the last rebuild
-    double max_step_disp2 = 0;  // in this step
+    double max_disp2 = 0;  // since the last rebuild
+    // Largest (step / radius)^2 of a particle in this step, and that step^2
+    // and radius: the blow-up test is per particle.
+    double max_step_ratio2 = 0, ratio_step2 = 0, ratio_radius = 0;
     bool finite = true;
   };
 
@@ -136,7 +138,6 @@ class DemSystem {
   mutable std::vector<ContactCounts> count_parts_;
   mutable std::vector<double> count_force_;
   double skin_ = 0, rmin_ = 0;
-  double blowup_radius_ = 0;  // smallest radius at the last rebuild
   double dt_ = 0, dt_crit_ = 0, time_ = 0;
   double dt_crit_group_[kNumGroups] = {INFINITY, INFINITY};
   uint64_t step_ = 0;

@@ -211,6 +211,12 @@ TEST_CASE("known answers are fitted back, and a killed calibration resumes to th
   const std::string jr = Slurp(dir / "ref" / "journal.csv"),
                     jk = Slurp(dir / "killed" / "journal.csv");
   CHECK(std::count(jk.begin(), jk.end(), '\n') == std::count(jr.begin(), jr.end(), '\n'));
+  // The resumed summary still counts every run: its own plus the earlier
+  // processes' from the journal.
+  const auto jkill = nlohmann::json::parse(Slurp(dir / "killed" / "summary.json"));
+  CHECK(jkill["dem_runs"].get<size_t>() + jkill["resumed_dem_runs"].get<size_t>() ==
+        j["dem_runs"].get<size_t>());
+  CHECK(j["resumed_dem_runs"].get<size_t>() == 0);
   // Resuming with another configuration is refused.
   std::ofstream(dir / "other.toml")
       << std::string(kKnownAnswerConfig) + "function_tolerance = 1e-4\n";

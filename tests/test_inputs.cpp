@@ -105,6 +105,20 @@ TEST_CASE("a blow-up mid-run stops with a message", "[inputs]") {
   CHECK_THROWS_AS(s.Step(), SimulationError);
 }
 
+TEST_CASE("the blow-up test is per particle, against its own radius", "[inputs]") {
+  using namespace demcal::testing;
+  PhysicsModel model = SingleMaterialModel(Material(1e6));
+  // A 1 mm sphere far from a 0.01 mm one (as a particle shrunk round a rib).
+  DemSystem s = TwoSpheres(1e-3, 1e-5, 5e-3, model, true);
+  s.Step();
+  // 5% of its own radius per step: fast, but not unstable, although it is
+  // five times the small sphere's radius.
+  s.particles().vx[0] = 0.05e-3 / s.timestep();
+  CHECK_NOTHROW(s.Step());
+  s.particles().vx[0] = 0.2e-3 / s.timestep();
+  CHECK_THROWS_WITH(s.Step(), Contains("of its radius") && Contains("radius 0.001 m"));
+}
+
 TEST_CASE("options validation names the bad field", "[inputs]") {
   std::string err;
   TriaxialOptions o;

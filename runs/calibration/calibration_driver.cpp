@@ -134,6 +134,8 @@ class Calibration {
       summary_.calibrated = space_;
       summary_.wall_time_s = Since(t0_);
       summary_.dem_runs = runner_->stats().dem_runs;
+      summary_.resumed_dem_runs = runner_->stats().resumed_runs;
+      summary_.resumed_run_time_s = runner_->stats().resumed_run_time_s;
       WriteCalibrationOutputs(config_, lab_, tensile_, summary_, options_.out_dir, options_.report);
     }
     return summary_;

@@ -64,6 +64,10 @@ struct CalibrationSummary {
   int evaluations = 0;
   size_t dem_runs = 0;
   double wall_time_s = 0;
+  // Runs an earlier process made and this one took from the journal
+  // (--resume), and their summed wall time (core-s / threads per run).
+  size_t resumed_dem_runs = 0;
+  double resumed_run_time_s = 0;
   // Validation: every recorded test at the calibrated values.
   std::vector<TestFit> validation;
   bool peak_order_kept = true;

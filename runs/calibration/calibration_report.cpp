@@ -180,8 +180,14 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
                lab.source.c_str(), lab.tests.size(), config.scale,
                config.scale == 3 ? "about 1,000 particles" : "reduced", 100 * config.strain,
                config.inertial_number, Seeds(config.packing_seeds).c_str());
-  std::fprintf(f, "%d evaluations, %zu DEM runs, %.0f s wall time.\n\n", s.evaluations, s.dem_runs,
+  std::fprintf(f, "%d evaluations, %zu DEM runs, %.0f s wall time", s.evaluations, s.dem_runs,
                s.wall_time_s);
+  if (s.resumed_dem_runs > 0)
+    std::fprintf(f,
+                 " in this process; resumed: %zu more DEM runs (%.0f s of run time) came from "
+                 "the journal of an earlier one (the tables count them as journal hits)",
+                 s.resumed_dem_runs, s.resumed_run_time_s);
+  std::fprintf(f, ".\n\n");
   std::fprintf(f,
                "## Stages\n\n| stage | free | evaluations | DEM runs | journal hits | wall "
                "time (s) | objective start | objective end | objective noise (s.d.) | "
@@ -301,6 +307,8 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
   j["evaluations"] = s.evaluations;
   j["dem_runs"] = s.dem_runs;
   j["wall_time_s"] = s.wall_time_s;
+  j["resumed_dem_runs"] = s.resumed_dem_runs;
+  j["resumed_run_time_s"] = s.resumed_run_time_s;
   j["scale"] = config.scale;
   nlohmann::json tests = nlohmann::json::array();
   for (const auto& f : LatestFits(s)) tests.push_back(FitJson(f));

@@ -217,8 +217,12 @@ std::vector<DemResult> CalibrationRunner::Run(const std::vector<DemRequest>& req
   std::set<std::string> queued;
   for (size_t i = 0; i < requests.size(); ++i) {
     keys.push_back(requests[i].Key());
-    if (done_.count(keys[i])) {
+    if (auto d = done_.find(keys[i]); d != done_.end()) {
       ++stats_.journal_hits;
+      if (d->second.from_journal && resumed_used_.insert(keys[i]).second) {
+        ++stats_.resumed_runs;
+        stats_.resumed_run_time_s += d->second.wall_time_s;
+      }
     } else if (queued.insert(keys[i]).second) {
       pending.push_back(i);
     }

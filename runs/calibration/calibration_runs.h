@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -77,6 +78,11 @@ std::string FirstRunError(std::vector<DemResult>::const_iterator first,
 struct RunnerStats {
   size_t dem_runs = 0, journal_hits = 0, failed = 0;
   double run_time_s = 0;  // summed wall time of the runs made now
+  // Distinct runs an earlier process made (the journal of a --resume) that
+  // this one used, and their summed wall time: so a resumed calibration's
+  // summary still says what the whole calibration cost.
+  size_t resumed_runs = 0;
+  double resumed_run_time_s = 0;
 };
 
 class CalibrationRunner {
@@ -97,6 +103,7 @@ class CalibrationRunner {
  private:
   std::unique_ptr<AppendJournal> journal_;
   std::map<std::string, DemResult> done_;
+  std::set<std::string> resumed_used_;  // earlier-process runs counted in stats_
   std::string cache_dir_;
   int workers_, threads_per_run_;
   RunnerStats stats_;
