@@ -488,9 +488,9 @@ void DemSystem::Step() {
     finite = finite && cs.finite;
   }
   // Per particle, against its own radius: a particle shrunk to clear the
-  // grid ribs (10% of its radius) must not set the limit for the others,
-  // which relax at their own scale (a full-scale specimen's first steps at a
-  // stiffer law than its packing's move particles ~1e-2 of their radii).
+  // grid ribs (to 10% of its radius) must not set the limit for the others
+  // (measured: a 5 um step in the first steps of a full-scale 3-layer
+  // refill, under 0.1 of the moving particle's radius, stopped the run).
   const double ratio = opt_.blowup_step_ratio;
   if (!finite || max_ratio2 > ratio * ratio) {
     std::ostringstream s;

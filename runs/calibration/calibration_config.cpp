@@ -66,7 +66,7 @@ CalibrationConfig DefaultCalibrationConfig() {
   // slope of the strength envelope), so both are searched together, on a
   // grid (DIRECT) because single points are noisy; the other clay values
   // stay at the clay stage's result. Measured on the seed data: validation
-  // objective 0.48 against 0.83 without it (docs/studies/calibration_seed.md).
+  // objective 0.47 against 0.83 without it (docs/studies/calibration_seed.md).
   StageConfig h{
       "cohesion", StageKind::kClay, {"clay.friction", std::string(kSuctionParameter)}, {}, {}};
   // DIRECT alone: on the seed data its 10 points found the best at the
