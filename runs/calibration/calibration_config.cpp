@@ -8,14 +8,18 @@
 
 namespace demcal {
 
+namespace {
+// The stage kinds, which are also the names of the built-in stages of each.
+constexpr const char* kStageKinds = "geogrid, clay, interface, validation, fullscale";
+}  // namespace
+
 StageKind StageKindFromName(const std::string& n) {
   if (n == "geogrid") return StageKind::kGeogrid;
   if (n == "clay") return StageKind::kClay;
   if (n == "interface") return StageKind::kInterface;
   if (n == "validation") return StageKind::kValidation;
   if (n == "fullscale") return StageKind::kFullScale;
-  throw std::invalid_argument("unknown stage kind '" + n +
-                              "'; kinds are geogrid, clay, interface, validation, fullscale");
+  throw std::invalid_argument("unknown stage kind '" + n + "'; kinds are " + kStageKinds);
 }
 
 void CheckStageName(const CalibrationConfig& c, const std::string& name) {
@@ -23,9 +27,8 @@ void CheckStageName(const CalibrationConfig& c, const std::string& name) {
   std::string known;
   for (const auto& [n, st] : c.stage) known += (known.empty() ? "" : ", ") + n;
   throw std::invalid_argument("unknown calibration stage '" + name + "'; stages are " + known +
-                              ", or define [stages." + name +
-                              "] with kind = \"clay\" (or geogrid, interface, validation, "
-                              "fullscale) in the config");
+                              ", or define [stages." + name + "] with kind = one of " +
+                              kStageKinds + " in the config");
 }
 
 CalibrationConfig DefaultCalibrationConfig() {
@@ -91,7 +94,6 @@ CalibrationConfig DefaultCalibrationConfig() {
   StageConfig f{"fullscale", StageKind::kFullScale, {}, {}, {}};
   f.optimizer = v.optimizer;
   for (const StageConfig& s : {g, k, h, i, v, f}) c.stage[s.name] = s;
-  c.stages = {"geogrid", "clay", "cohesion", "interface", "validation"};
   // Suction starts at its neutral 0 (the clay stage runs without it) and is
   // searched up to 100 kPa, a moist clay's matric suction.
   CalibrationParameter* suction = c.space.Find(kSuctionParameter);
@@ -325,11 +327,10 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
       if ((*stt)["kind"] && !kind_value) throw std::invalid_argument(w + " kind must be a string");
       if (!c.stage.count(name)) {
         if (!kind_value)
-          throw std::invalid_argument(
-              w +
-              " is not a built-in stage (geogrid, clay, cohesion, interface, validation, "
-              "fullscale); give it kind = \"clay\" (plain-soil curves) or geogrid, interface, "
-              "validation, fullscale");
+          throw std::invalid_argument(w +
+                                      " is not a built-in stage; give it kind = \"clay\" (the "
+                                      "plain-soil curves) or another of " +
+                                      std::string(kStageKinds));
         StageKindFromName(*kind_value);  // throws for an unknown kind
         // Kind names are the names of the built-in stages of that kind.
         StageConfig base = DefaultCalibrationConfig().stage.at(*kind_value);
