@@ -745,6 +745,13 @@ int main(int argc, char** argv) {
     c->add_option("--max-effects", o.max_effects, "effects added at most")->capture_default_str();
     c->add_option("--ceres-iterations", o.ceres_iterations, "LM iterations of each refit")
         ->capture_default_str();
+    c->add_option("--min-signal-to-chaos", o.min_signal_to_chaos,
+                  "a candidate is tested only if its fingerprint is this many times the "
+                  "divergence of a 1e-9 move (rms); 0 = no screen")
+        ->capture_default_str();
+    c->add_flag("!--no-null-refit", o.null_refit,
+                "judge a candidate's refit against the start only, not also against the same "
+                "refit without it (halves the model step's cost)");
     c->add_flag("--resume", o.resume, "continue the journal in --out");
     c->add_option("--workers", o.workers, "runs at once; 0 = all cores")->capture_default_str();
     c->add_option("--cache", o.cache_dir, "folder of cached packings");

@@ -226,3 +226,48 @@ TEST_CASE("known answers are fitted back, and a killed calibration resumes to th
   CHECK(WEXITSTATUS(rc) == 2);
   CHECK_THAT(Slurp(dir / "err.txt"), Contains("different calibration configuration"));
 }
+
+TEST_CASE("the robustness reruns give the fit of the packing-mean curves", "[calibration]") {
+  // The packing mean over the calibration seed and robustness seed 2 must be
+  // exactly the validation of a calibration that averages seeds 1 and 2.
+  const fs::path dir = Fresh("calibration_packing_mean");
+  SyntheticLabOptions so;
+  so.sigma3_kpa = {50, 200};
+  so.layers = {0};
+  so.seeds = {101};
+  so.scale = 4;
+  so.strain = 0.05;
+  so.tensile = false;
+  so.quiet = true;
+  so.cache_dir = (dir / "cache").string();
+  const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
+  const TensileTarget target = ParseTensileCsv(SeedTensileCsv(), "t.csv");
+  const std::string base =
+      "[calibration]\nscale = 4\nstrain = 0.05\nnoise_probes = 0\nstages = [\"validation\"]\n";
+  CalibrationRunOptions o;
+  o.quiet = true;
+  o.cache_dir = so.cache_dir;
+  o.out_dir = (dir / "robust").string();
+  const CalibrationSummary r = RunCalibration(
+      ParseCalibrationToml(base + "packing_seeds = [1]\nrobustness_seeds = [2]\n", "r.toml"), lab,
+      target, o);
+  o.out_dir = (dir / "mean").string();
+  const CalibrationSummary m = RunCalibration(
+      ParseCalibrationToml(base + "packing_seeds = [1, 2]\nrobustness_seeds = []\n", "m.toml"), lab,
+      target, o);
+  REQUIRE(r.packing_mean.size() == 2);
+  CHECK(r.packing_mean_seeds == 2);
+  REQUIRE(m.validation.size() == 2);
+  CHECK(m.packing_mean.empty());
+  for (size_t k = 0; k < 2; ++k) {
+    CHECK(r.packing_mean[k].sigma3_kpa == m.validation[k].sigma3_kpa);
+    CHECK(r.packing_mean[k].rmse_relative == m.validation[k].rmse_relative);
+    CHECK(r.packing_mean[k].peak_sim_kpa == m.validation[k].peak_sim_kpa);
+    // One packing's curve is not the mean's.
+    CHECK(r.packing_mean[k].peak_sim_kpa != r.validation[k].peak_sim_kpa);
+  }
+  const auto j = nlohmann::json::parse(Slurp(dir / "robust" / "summary.json"));
+  CHECK(j["packing_mean"]["packings"] == 2);
+  CHECK(j["packing_mean"]["tests"].size() == 2);
+  CHECK(Slurp(dir / "robust" / "report.md").find("Fit of the packing mean") != std::string::npos);
+}

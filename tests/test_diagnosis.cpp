@@ -234,3 +234,51 @@ TEST_CASE("diagnose on recordings without a concealed effect reports nothing mis
     CHECK(r.ranking[k].statistic == s.ranking[k].statistic);
   }
 }
+
+TEST_CASE("diagnose: a candidate is judged against the same refit without it", "[diagnosis]") {
+  // Recordings without any effect, diagnosed from a friction 50% too high,
+  // the best candidate let through (alpha 0.49): the model step must refit the
+  // friction alone first (the null refit) and keep the candidate only if it
+  // beats that refit by the BIC margin, not merely the poor start.
+  const fs::path dir = Fresh("diagnose_null_refit");
+  DiagnosisOptions d;
+  d.scale = 4;
+  d.strain = 0.10;
+  d.noise_seeds = {2, 3, 4};
+  d.free = {"clay.friction"};
+  d.effects = {"membrane_restraint", "platen_friction", "undrained_pore_pressure"};
+  d.alpha = 0.49;             // the largest allowed: let the best candidate through
+  d.min_signal_to_chaos = 0;  // this test is about the refit, not the screen
+  d.max_effects = 1;
+  d.ceres_iterations = 2;
+  d.quiet = true;
+  d.cache_dir = (dir / "cache").string();
+  d.out_dir = (dir / "diagnose").string();
+  SyntheticLabOptions so;
+  so.sigma3_kpa = {50, 200};
+  so.layers = {0};
+  so.scale = 4;
+  so.strain = 0.10;
+  so.noise_kpa = 1.0;
+  so.tensile = false;
+  so.quiet = true;
+  so.cache_dir = d.cache_dir;
+  const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
+  ParamsFile start;
+  start.clay.friction = 0.45;  // truth 0.3
+  const DiagnosisSummary s = RunDiagnosis(lab, start, d);
+  REQUIRE(s.steps.size() == 1);
+  const ModelStep& st = s.steps[0];
+  CHECK(st.null_evaluations >= 1);
+  CHECK(st.fits_null.size() == 2);
+  // Refitting the wrong friction alone recovers most of the misfit.
+  CHECK(st.bic_null < st.bic_before - 2);
+  CHECK(st.kept ==
+        (st.bic_after <= std::min(st.bic_before, st.bic_null) - d.min_bic_drop && st.value > 0));
+  // The recordings have no effect: nothing may be kept.
+  CHECK(!st.kept);
+  CHECK(s.verdict.empty());
+  const nlohmann::json j = nlohmann::json::parse(Slurp(dir / "diagnose" / "diagnosis.json"));
+  CHECK(j["steps"][0]["bic_null_refit"].get<double>() == st.bic_null);
+  CHECK(j["steps"][0]["rmse_null_refit_kPa"].size() == 2);
+}

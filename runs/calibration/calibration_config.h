@@ -45,7 +45,11 @@ struct CalibrationConfig {
   // Validation: reruns on other packing seeds (peak spread).
   std::vector<uint64_t> robustness_seeds = {2, 3, 4};
   // Confining pressures rerun there (all layer counts); empty = every test.
-  std::vector<double> robustness_sigma3_kpa = {100};
+  // Every test by default: the reruns then also give the fit of the curves
+  // averaged over packings (CalibrationSummary::packing_mean), which one
+  // packing's fit overstates (session 7: ordered peaks on the 4-packing
+  // mean, not on the calibration packing alone).
+  std::vector<double> robustness_sigma3_kpa = {};
   // Full-scale check.
   double full_scale = 1.0;
   std::vector<int> full_scale_layers = {0, 3};

@@ -360,6 +360,17 @@ class Calibration {
       row.max = *std::max_element(row.peaks_kpa.begin(), row.peaks_kpa.end());
       summary_.robustness.push_back(row);
     }
+    const std::string failed = FirstRunError(runs.begin(), runs.end());
+    if (!failed.empty()) {
+      // The peaks of the runs that went through are still reported above.
+      std::fprintf(stderr, "[%7.1f s] robustness: a run failed (%s); no packing-mean fit\n",
+                   Since(t0_), failed.c_str());
+      return;
+    }
+    summary_.packing_mean =
+        CompareCurves(tests, MeanCurves(tests, runs, seeds.size()), config_.objective).tests;
+    summary_.packing_mean_seeds = seeds.size();
+    summary_.packing_mean_order_kept = PeakOrderKept(summary_.packing_mean);
   }
 
   void RunFullScale() {

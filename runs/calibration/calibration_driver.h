@@ -72,6 +72,13 @@ struct CalibrationSummary {
   std::vector<TestFit> validation;
   bool peak_order_kept = true;
   std::vector<RobustnessRow> robustness;
+  // The tests of the robustness check fitted by their curve averaged over
+  // the calibration packing and the robustness packings: the model's
+  // prediction without one packing's luck (the calibration packing alone
+  // is what the optimiser tuned to, so it flatters the fit).
+  std::vector<TestFit> packing_mean;
+  size_t packing_mean_seeds = 0;
+  bool packing_mean_order_kept = true;
   std::vector<TestFit> full_scale;
   size_t full_scale_particles = 0;
 };

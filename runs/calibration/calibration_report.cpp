@@ -57,29 +57,42 @@ nlohmann::json FitJson(const TestFit& f) {
           {"e50_sim_MPa", f.e50_sim_kpa / 1e3}};
 }
 
+// Lab points against DEM lines for every test at one sigma3.
+void CurveFigure(const std::vector<TestFit>& fits, double s3, const std::string& title,
+                 const std::string& dir, const std::string& name) {
+  PlotFigure fig;
+  fig.title = title;
+  fig.xlabel = "axial strain (%)";
+  fig.ylabel = "deviator stress q (kPa)";
+  for (const auto& f : fits) {
+    if (f.sigma3_kpa != s3) continue;
+    PlotSeries lab{LayerName(f.layers) + " lab", {}, f.lab, "points", kLayerColors[f.layers % 6]};
+    PlotSeries sim{LayerName(f.layers) + " DEM", {}, f.sim, "lines", kLayerColors[f.layers % 6]};
+    for (double e : f.grid) {
+      lab.x.push_back(100 * e);
+      sim.x.push_back(100 * e);
+    }
+    fig.series.push_back(lab);
+    fig.series.push_back(sim);
+  }
+  RenderFigure(fig, dir, name);
+}
+
 void Figures(const CalibrationConfig& config, const TensileTarget& tensile,
              const CalibrationSummary& s, const std::string& dir) {
   const std::vector<TestFit> fits = LatestFits(s);
   std::set<double> sigmas;
   for (const auto& f : fits) sigmas.insert(f.sigma3_kpa);
-  for (double s3 : sigmas) {
-    PlotFigure fig;
-    fig.title = fmt::format("Lab (points) and calibrated DEM (lines), σ3 = {:g} kPa", s3);
-    fig.xlabel = "axial strain (%)";
-    fig.ylabel = "deviator stress q (kPa)";
-    for (const auto& f : fits) {
-      if (f.sigma3_kpa != s3) continue;
-      PlotSeries lab{LayerName(f.layers) + " lab", {}, f.lab, "points", kLayerColors[f.layers % 6]};
-      PlotSeries sim{LayerName(f.layers) + " DEM", {}, f.sim, "lines", kLayerColors[f.layers % 6]};
-      for (double e : f.grid) {
-        lab.x.push_back(100 * e);
-        sim.x.push_back(100 * e);
-      }
-      fig.series.push_back(lab);
-      fig.series.push_back(sim);
-    }
-    RenderFigure(fig, dir, fmt::format("fit_sigma3_{:g}kPa", s3));
-  }
+  for (double s3 : sigmas)
+    CurveFigure(fits, s3, fmt::format("Lab (points) and calibrated DEM (lines), σ3 = {:g} kPa", s3),
+                dir, fmt::format("fit_sigma3_{:g}kPa", s3));
+  std::set<double> mean_sigmas;
+  for (const auto& f : s.packing_mean) mean_sigmas.insert(f.sigma3_kpa);
+  for (double s3 : mean_sigmas)
+    CurveFigure(s.packing_mean, s3,
+                fmt::format("Lab (points) and the DEM mean of {} packings (lines), σ3 = {:g} kPa",
+                            s.packing_mean_seeds, s3),
+                dir, fmt::format("fit_mean_sigma3_{:g}kPa", s3));
   {
     PlotFigure fig;
     fig.title = "Convergence: best objective so far (log10)";
@@ -257,6 +270,34 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
                    r.mean, r.sd, r.min, r.max, 100 * r.sd / r.mean);
     std::fprintf(f, "\n![robustness](robustness.png)\n");
   }
+  if (!s.packing_mean.empty()) {
+    int within = 0;
+    for (const auto& t : s.packing_mean) within += t.rmse_relative <= 0.10;
+    std::fprintf(f,
+                 "\n## Fit of the packing mean\n\nThe same tests fitted by their curve averaged "
+                 "over the calibration packing and the %zu robustness packings (%zu in all): the "
+                 "model's prediction without one packing's luck. The optimiser tuned the "
+                 "parameters to the calibration packing, so the fit above flatters the model.\n\n"
+                 "| sigma3 (kPa) | layers | RMSE / peak, mean curve | calibration packing | "
+                 "peak lab | peak mean DEM |\n|---|---|---|---|---|---|\n",
+                 s.packing_mean_seeds - 1, s.packing_mean_seeds);
+    for (const auto& t : s.packing_mean) {
+      double own = NAN;
+      for (const auto& v : s.validation)
+        if (v.sigma3_kpa == t.sigma3_kpa && v.layers == t.layers) own = v.rmse_relative;
+      std::fprintf(f, "| %g | %d | %.1f%% | %.1f%% | %.1f | %.1f |\n", t.sigma3_kpa, t.layers,
+                   100 * t.rmse_relative, 100 * own, t.peak_lab_kpa, t.peak_sim_kpa);
+    }
+    std::fprintf(f,
+                 "\n%d of %zu mean curves within 10%% of their peak; ordering of the mean peaks "
+                 "across layer counts %s.\n\n",
+                 within, s.packing_mean.size(),
+                 s.packing_mean_order_kept ? "kept at every sigma3" : "**not kept**");
+    std::set<double> sig;
+    for (const auto& t : s.packing_mean) sig.insert(t.sigma3_kpa);
+    for (double s3 : sig)
+      std::fprintf(f, "![mean, sigma3 = %g kPa](fit_mean_sigma3_%gkPa.png)\n", s3, s3);
+  }
   if (!s.full_scale.empty()) {
     std::fprintf(f,
                  "\n## Full scale\n\nThe calibrated parameters at scale %g (%zu particles) "
@@ -350,6 +391,13 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
                    {"mean_kPa", r.mean},
                    {"sd_kPa", r.sd}});
   j["robustness"] = rob;
+  if (!s.packing_mean.empty()) {
+    nlohmann::json tests = nlohmann::json::array();
+    for (const auto& t : s.packing_mean) tests.push_back(FitJson(t));
+    j["packing_mean"] = {{"packings", s.packing_mean_seeds},
+                         {"tests", tests},
+                         {"peak_order_kept", s.packing_mean_order_kept}};
+  }
   nlohmann::json full = nlohmann::json::array();
   for (const auto& f : s.full_scale) full.push_back(FitJson(f));
   j["full_scale"] = full;

@@ -56,6 +56,7 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (!(alpha > 0 && alpha < 0.5)) return fail("alpha must be in (0, 0.5)");
   if (max_effects < 0 || max_effects > 4) return fail("max_effects must be 0 to 4");
   if (ceres_iterations < 1) return fail("ceres_iterations must be at least 1");
+  if (!(min_signal_to_chaos >= 0)) return fail("min_signal_to_chaos must be 0 (no screen) or more");
   if (recording_replicates < 1) return fail("recording_replicates must be at least 1");
   return true;
 }
@@ -390,6 +391,16 @@ class Diagnosis {
       m.SetFreeValues(m.FromUnit(u));
       pts.push_back(m);
     }
+    // The chaos probe: every free parameter moved by 1e-9 of its range. Its
+    // difference from the base run is pure trajectory divergence, the part
+    // of every fingerprint that is not the effect's response.
+    {
+      std::vector<double> u = u0;
+      for (double& v : u) v = v + 1e-9 > 1.0 ? v - 1e-9 : v + 1e-9;
+      ParameterSpace p = fs;
+      p.SetFreeValues(p.FromUnit(u));
+      pts.push_back(p);
+    }
     Log("name: fingerprints of " + std::to_string(free_.size()) + " free parameter(s) and " +
         std::to_string(candidates_.size()) + " candidate effect(s)");
     // Fingerprints on the first noise seed, not on the model's packings: a
@@ -431,6 +442,14 @@ class Diagnosis {
       const EffectParameter& q = candidates_[c]->parameters.front();
       step_value_.push_back(p.Find("effect." + candidates_[c]->name + "." + q.name)->value -
                             q.neutral);
+    }
+    const Evaluated& probe = ev.back();
+    if (probe.ok) {
+      s_.chaos_rms_kpa = std::sqrt((probe.r - fingerprint_base_r_).squaredNorm() / n);
+      Log("name: chaos probe (1e-9 move) differs from its base run by " + G(s_.chaos_rms_kpa) +
+          " kPa rms");
+    } else {
+      Log("name: the chaos probe failed (" + probe.error + "); fingerprints are not screened");
     }
     s_.ranking = Score(base_.r, {});
     if (!s_.ranking.empty()) {
@@ -481,7 +500,12 @@ class Diagnosis {
       cs.identifiable = t.identifiable;
       cs.estimate = q.neutral + t.strength * step_value_[c];
       cs.estimate_se = t.strength_se * std::fabs(step_value_[c]);
-      cs.admissible = t.identifiable && t.strength > 0;
+      // A response no larger than a 1e-9 move's divergence is chaos, not the
+      // effect: the score test would read a random vector as a shape.
+      cs.signal_to_chaos =
+          s_.chaos_rms_kpa > 0 ? cs.fingerprint_rms_kpa / s_.chaos_rms_kpa : HUGE_VAL;
+      cs.above_chaos = cs.signal_to_chaos >= o_.min_signal_to_chaos;
+      cs.admissible = t.identifiable && t.strength > 0 && cs.above_chaos;
       if (t.identifiable)
         for (size_t k = 0; k < cells_.size(); ++k) {
           double before = 0, after = 0;
@@ -522,8 +546,80 @@ class Diagnosis {
     throw std::logic_error("unknown candidate " + name);
   }
 
+  // One Ceres refit of `ms`'s free parameters from the current point.
+  struct Refitted {
+    OptimizerSummary summary;
+    ParameterSpace fit;
+    Evaluated best;
+  };
+  Refitted Refit(const ParameterSpace& ms) {
+    OptimizerOptions oo;
+    oo.global = "none";
+    oo.local = "ceres";
+    oo.ceres_iterations = o_.ceres_iterations;
+    oo.derivative_step = o_.free_step;
+    // The Jacobian is the one of step 2 (free parameters and fingerprints,
+    // per unit coordinate, whitened), frozen: one batch per iteration.
+    {
+      const auto names = ms.FreeNames();
+      Eigen::MatrixXd J(jp_.rows(), static_cast<Eigen::Index>(names.size()));
+      for (size_t j = 0; j < names.size(); ++j) {
+        const auto fit = std::find(free_.begin(), free_.end(), names[j]);
+        if (fit != free_.end()) {
+          J.col(j) = jp_.col(fit - free_.begin());
+        } else {
+          size_t c = 0;
+          while (c < candidates_.size() && names[j] != "effect." + candidates_[c]->name + "." +
+                                                           candidates_[c]->parameters.front().name)
+            ++c;
+          J.col(j) = fingerprints_.at(c) / o_.free_step;  // per unit coordinate
+        }
+      }
+      const Eigen::MatrixXd Jw = weight_.asDiagonal() * J;
+      oo.frozen_jacobian.resize(Jw.size());
+      for (Eigen::Index i = 0; i < Jw.rows(); ++i)
+        for (Eigen::Index j = 0; j < Jw.cols(); ++j)
+          oo.frozen_jacobian[i * Jw.cols() + j] = Jw(i, j);
+    }
+    const Eigen::VectorXd w = weight_;
+    std::map<std::string, Evaluated> seen;
+    auto evaluate = [&](const std::vector<std::vector<double>>& us) {
+      std::vector<ParameterSpace> pts;
+      for (const auto& u : us) {
+        ParameterSpace p = ms;
+        p.SetFreeValues(p.FromUnit(u));
+        pts.push_back(p);
+      }
+      const auto ev = Evaluate(pts, o_.packing_seeds);
+      std::vector<PointEvaluation> out(us.size());
+      for (size_t i = 0; i < us.size(); ++i) {
+        out[i].ok = ev[i].ok;
+        out[i].error = ev[i].error;
+        if (!ev[i].ok) continue;
+        const Eigen::VectorXd rw = ev[i].r.cwiseProduct(w);
+        out[i].residuals.assign(rw.data(), rw.data() + rw.size());
+        out[i].objective = rw.squaredNorm();
+        std::string key;
+        for (double v : us[i]) key += ExactNumber(v) + ",";
+        seen[key] = ev[i];
+      }
+      return out;
+    };
+    Refitted out{Minimize(evaluate, UnitStart(ms), oo), ms, {}};
+    out.fit.SetFreeValues(out.fit.FromUnit(out.summary.best_unit));
+    std::string key;
+    for (double v : out.summary.best_unit) key += ExactNumber(v) + ",";
+    out.best = seen.at(key);
+    return out;
+  }
+
   // 3. Switch on the best significant candidate, refit, keep if BIC falls;
-  // then the next.
+  // then the next. The comparison is against the same refit without the
+  // candidate (the null refit), not against the starting point: on a chaotic
+  // DEM objective any refit of the free parameters finds a luckier point, so
+  // a BIC drop from the start alone credits the candidate with what the
+  // refit of the others did (session 6: membrane_restraint "kept" at a
+  // value whose radial stress is under 0.5 kPa).
   void Model() {
     ParameterSpace at = space_;
     Eigen::VectorXd r = base_.r;
@@ -544,93 +640,53 @@ class Diagnosis {
       const size_t ci = CandidateIndex(best->effect);
       std::vector<const EffectDefinition*> effects;
       for (size_t k : on) effects.push_back(candidates_[k]);
-      effects.push_back(candidates_[ci]);
-      ParameterSpace ms = ModelSpace(at, effects);
-      Log("model: " + best->effect + " switched on, refitting " + std::to_string(ms.FreeCount()) +
-          " parameters (Ceres)");
       ModelStep st;
       st.effect = best->effect;
       st.parameter = best->parameter;
       st.unit = best->unit;
       st.bic_before = bic;
-      OptimizerOptions oo;
-      oo.global = "none";
-      oo.local = "ceres";
-      oo.ceres_iterations = o_.ceres_iterations;
-      oo.derivative_step = o_.free_step;
-      // The Jacobian is the one of step 2 (free parameters and fingerprints,
-      // per unit coordinate, whitened), frozen: one batch per iteration.
-      {
-        const auto names = ms.FreeNames();
-        Eigen::MatrixXd J(jp_.rows(), static_cast<Eigen::Index>(names.size()));
-        for (size_t j = 0; j < names.size(); ++j) {
-          const auto fit = std::find(free_.begin(), free_.end(), names[j]);
-          if (fit != free_.end()) {
-            J.col(j) = jp_.col(fit - free_.begin());
-          } else {
-            size_t c = 0;
-            while (c < candidates_.size() &&
-                   names[j] != "effect." + candidates_[c]->name + "." +
-                                   candidates_[c]->parameters.front().name)
-              ++c;
-            J.col(j) = fingerprints_.at(c) / o_.free_step;  // per unit coordinate
-          }
-        }
-        const Eigen::MatrixXd Jw = weight_.asDiagonal() * J;
-        oo.frozen_jacobian.resize(Jw.size());
-        for (Eigen::Index i = 0; i < Jw.rows(); ++i)
-          for (Eigen::Index j = 0; j < Jw.cols(); ++j)
-            oo.frozen_jacobian[i * Jw.cols() + j] = Jw(i, j);
+      const int k_null = static_cast<int>(free_.size() + on.size());
+      if (o_.null_refit) {
+        const ParameterSpace ns = ModelSpace(at, effects);
+        Log("model: null refit of " + std::to_string(ns.FreeCount()) + " parameters without " +
+            best->effect + " (Ceres)");
+        const Refitted null_fit = Refit(ns);
+        st.null_evaluations = null_fit.summary.evaluations;
+        st.bic_null = Bic(null_fit.best.r, k_null);
+        st.fits_null = null_fit.best.fits;
+        Log("model: null refit BIC " + G(st.bic_before) + " -> " + G(st.bic_null));
+      } else {
+        st.bic_null = st.bic_before;
       }
-      const Eigen::VectorXd w = weight_;
-      std::map<std::string, Evaluated> seen;
-      auto evaluate = [&](const std::vector<std::vector<double>>& us) {
-        std::vector<ParameterSpace> pts;
-        for (const auto& u : us) {
-          ParameterSpace p = ms;
-          p.SetFreeValues(p.FromUnit(u));
-          pts.push_back(p);
-        }
-        const auto ev = Evaluate(pts, o_.packing_seeds);
-        std::vector<PointEvaluation> out(us.size());
-        for (size_t i = 0; i < us.size(); ++i) {
-          out[i].ok = ev[i].ok;
-          out[i].error = ev[i].error;
-          if (!ev[i].ok) continue;
-          const Eigen::VectorXd rw = ev[i].r.cwiseProduct(w);
-          out[i].residuals.assign(rw.data(), rw.data() + rw.size());
-          out[i].objective = rw.squaredNorm();
-          std::string key;
-          for (double v : us[i]) key += ExactNumber(v) + ",";
-          seen[key] = ev[i];
-        }
-        return out;
-      };
-      const OptimizerSummary os = Minimize(evaluate, UnitStart(ms), oo);
-      st.evaluations = os.evaluations;
-      st.optimizer_message = os.local_message;
-      ParameterSpace fit = ms;
-      fit.SetFreeValues(fit.FromUnit(os.best_unit));
-      std::string key;
-      for (double v : os.best_unit) key += ExactNumber(v) + ",";
-      const Evaluated& best_eval = seen.at(key);
+      effects.push_back(candidates_[ci]);
+      const ParameterSpace ms = ModelSpace(at, effects);
+      Log("model: " + best->effect + " switched on, refitting " + std::to_string(ms.FreeCount()) +
+          " parameters (Ceres)");
+      const Refitted with = Refit(ms);
+      st.evaluations = with.summary.evaluations;
+      st.optimizer_message = with.summary.local_message;
+      const ParameterSpace& fit = with.fit;
+      const Evaluated& best_eval = with.best;
       const EffectParameter& q = candidates_[ci]->parameters.front();
       st.value = fit.Find("effect." + best->effect + "." + q.name)->value;
       st.se = best->estimate_se;
       st.fits = best_eval.fits;
-      st.bic_after = Bic(best_eval.r, static_cast<int>(free_.size() + on.size() + 1));
-      // Kept on positive evidence (Kass & Raftery: a BIC drop of 2 or more),
-      // not on any drop: a refit that only trades one test's misfit for
-      // another's moves BIC by a fraction of a unit.
-      st.kept = st.bic_after <= st.bic_before - o_.min_bic_drop && st.value > q.neutral;
+      st.bic_after = Bic(best_eval.r, k_null + 1);
+      // Kept on positive evidence (Kass & Raftery: a BIC drop of 2 or more)
+      // against both the start and the null refit, not on any drop: a refit
+      // that only trades one test's misfit for another's moves BIC by a
+      // fraction of a unit.
+      st.kept = st.bic_after <= std::min(st.bic_before, st.bic_null) - o_.min_bic_drop &&
+                st.value > q.neutral;
       Log("model: " + best->effect + " " + q.name + " = " + G(st.value) + " " + q.unit + ", BIC " +
-          G(st.bic_before) + " -> " + G(st.bic_after) + (st.kept ? " (kept)" : " (not kept)"));
+          G(st.bic_before) + " (null refit " + G(st.bic_null) + ") -> " + G(st.bic_after) +
+          (st.kept ? " (kept)" : " (not kept)"));
       s_.steps.push_back(st);
       if (!st.kept) break;
       const auto fit_names = fit.FreeNames();
-      for (size_t j = 0; j < fit_names.size(); ++j) unit_[fit_names[j]] = os.best_unit[j];
-      fit.SetFree({});
+      for (size_t j = 0; j < fit_names.size(); ++j) unit_[fit_names[j]] = with.summary.best_unit[j];
       at = fit;
+      at.SetFree({});
       r = best_eval.r;
       on.push_back(ci);
       bic = st.bic_after;
@@ -668,7 +724,9 @@ class Diagnosis {
       } else {
         t += top->effect + " is significant by the score test (p = " + G(top->p_value) +
              "), but refitting it does not lower BIC by " + G(o_.min_bic_drop) +
-             " or more, so no effect is kept: the mismatch is not one of the candidates' shapes.";
+             " or more below the start and the same refit without it, so no effect is kept: "
+             "what the refit gains, the free parameters gain without it, or the mismatch is not "
+             "one of the candidates' shapes.";
       }
       return t;
     }

@@ -46,6 +46,12 @@ struct DiagnosisOptions {
   int max_effects = 2;       // effects added at most
   int ceres_iterations = 3;  // model step (frozen Jacobian: one batch each)
   double min_bic_drop = 2;   // an effect is kept when BIC falls by this much
+  // Compare each candidate's refit with the same refit without it (doubles
+  // the model step's cost); false = against the starting point only.
+  bool null_refit = true;
+  // A candidate's fingerprint must be this many times the chaos probe's
+  // difference (rms) to be tested; 0 = no screen.
+  double min_signal_to_chaos = 2.0;
   double noise_floor_relative = 0.005;  // smallest point noise, x recorded peak
   double locate_z = 2.0;                // a window "exceeds the noise" beyond this many s.d.
   // Running.
@@ -77,13 +83,22 @@ struct CandidateScore {
   double estimate = 0, estimate_se = 0;         // linearised parameter value and s.e.
   bool identifiable = true, admissible = true;  // admissible: estimate > neutral
   double fingerprint_rms_kpa = 0;               // size of the response at the step
-  std::vector<std::string> explains;            // "sigma3 50 kPa, 0 layers, peak", ...
+  // Fingerprint rms over the chaos probe's; admissible only when at least
+  // DiagnosisOptions::min_signal_to_chaos.
+  double signal_to_chaos = 0;
+  bool above_chaos = true;
+  std::vector<std::string> explains;  // "sigma3 50 kPa, 0 layers, peak", ...
 };
 
 struct ModelStep {
   std::string effect, parameter, unit;
   double value = 0, se = 0;
   double bic_before = 0, bic_after = 0;
+  // The same refit without this effect (the free parameters and the effects
+  // already kept): the effect is kept only if it beats this too.
+  double bic_null = 0;
+  int null_evaluations = 0;
+  std::vector<TestFit> fits_null;
   bool kept = false;
   int evaluations = 0;
   std::vector<TestFit> fits;  // at the refitted point
@@ -104,6 +119,9 @@ struct DiagnosisSummary {
   // The residual map: per test, grid strain and residual [kPa] before.
   std::vector<std::vector<double>> residual_kpa;
   std::vector<double> noise_sd_kpa;  // mean point noise per test
+  // Rms difference of a 1e-9 move of the free parameters from its base run
+  // on the fingerprint seed: the chaos in every fingerprint (0 = not measured).
+  double chaos_rms_kpa = 0;
   size_t dem_runs = 0, journal_hits = 0;
   int evaluations = 0;
   double wall_time_s = 0;

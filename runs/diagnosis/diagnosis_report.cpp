@@ -62,6 +62,8 @@ void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::
                             {"estimate_se", c.estimate_se},
                             {"fingerprint_step", c.step},
                             {"fingerprint_rms_kPa", c.fingerprint_rms_kpa},
+                            {"signal_to_chaos", c.signal_to_chaos},
+                            {"above_chaos", c.above_chaos},
                             {"identifiable", c.identifiable},
                             {"admissible", c.admissible},
                             {"fingerprint_ok", c.ok},
@@ -84,6 +86,9 @@ void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::
                           {"standard_error", st.se},
                           {"bic_before", st.bic_before},
                           {"bic_after", st.bic_after},
+                          {"bic_null_refit", st.bic_null},
+                          {"null_refit_evaluations", st.null_evaluations},
+                          {"rmse_null_refit_kPa", RmseList(st.fits_null)},
                           {"kept", st.kept},
                           {"evaluations", st.evaluations},
                           {"optimizer", st.optimizer_message},
@@ -97,6 +102,7 @@ void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::
   j["candidates"] = s.candidates;
   j["model_effects"] = s.model_effects;
   j["noise_sd_kPa"] = s.noise_sd_kpa;
+  j["chaos_rms_kPa"] = s.chaos_rms_kpa;
   j["settings"] = {{"scale", o.scale},
                    {"strain", o.strain},
                    {"inertial_number", o.inertial_number},
@@ -104,7 +110,9 @@ void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::
                    {"noise_seeds", o.noise_seeds},
                    {"alpha", o.alpha},
                    {"free_step", o.free_step},
-                   {"ceres_iterations", o.ceres_iterations}};
+                   {"ceres_iterations", o.ceres_iterations},
+                   {"null_refit", o.null_refit},
+                   {"min_signal_to_chaos", o.min_signal_to_chaos}};
   j["evaluations"] = s.evaluations;
   j["dem_runs"] = s.dem_runs;
   j["journal_hits"] = s.journal_hits;
@@ -191,6 +199,12 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
                  100 * w.strain_to, w.mean_residual_kpa, w.noise_kpa, w.exceeds ? "**yes**" : "no");
   std::fprintf(f, "\n## 2. Which physics is missing: score test per candidate\n\n");
   if (figures) std::fprintf(f, "![ranking](ranking.png)\n\n");
+  if (s.chaos_rms_kpa > 0)
+    std::fprintf(f,
+                 "Chaos probe: a 1e-9 move of the free parameters changes the fingerprint seed's "
+                 "curves by %.2f kPa rms; a candidate whose fingerprint is under %.3g times that "
+                 "is not tested (its \"fingerprint\" is mostly trajectory divergence).\n\n",
+                 s.chaos_rms_kpa, o.min_signal_to_chaos);
   std::fprintf(
       f,
       "Free parameters projected out: %s. When the effect is absent LM ~ F(1, nu), nu from "
@@ -202,7 +216,11 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
     const auto& c = s.ranking[k];
     std::string note = !c.ok             ? "fingerprint run failed: " + c.error
                        : !c.identifiable ? "not identifiable (free parameters reproduce it)"
-                       : !c.admissible   ? "wrong sign (the data ask for less than none)"
+                       : !c.above_chaos  ? fmt::format(
+                                               "response {:.2g} x the chaos of a 1e-9 move: not "
+                                                "told from chaos",
+                                               c.signal_to_chaos)
+                       : !c.admissible ? "wrong sign (the data ask for less than none)"
                        : c.explains.empty()
                            ? ""
                            : "explains " + fmt::format("{}", fmt::join(c.explains, "; "));
@@ -216,12 +234,18 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
     std::fprintf(f, "No candidate was significant; nothing refitted.\n");
   else
     std::fprintf(f,
-                 "| effect | fitted value | s.e. | BIC before | BIC after | kept "
-                 "|\n|---|---|---|---|---|---|\n");
+                 "| effect | fitted value | s.e. | BIC before | BIC of the null refit (without "
+                 "it) | BIC after | kept |\n|---|---|---|---|---|---|---|\n");
   for (const auto& st : s.steps)
-    std::fprintf(f, "| %s | %s = %.4g %s | %.2g | %.2f | %.2f | %s |\n", st.effect.c_str(),
-                 st.parameter.c_str(), st.value, st.unit.c_str(), st.se, st.bic_before,
+    std::fprintf(f, "| %s | %s = %.4g %s | %.2g | %.2f | %.2f | %.2f | %s |\n", st.effect.c_str(),
+                 st.parameter.c_str(), st.value, st.unit.c_str(), st.se, st.bic_before, st.bic_null,
                  st.bic_after, st.kept ? "yes" : "no");
+  if (!s.steps.empty())
+    std::fprintf(f,
+                 "\nAn effect is kept when its refit lowers BIC by %.3g or more below both the "
+                 "start and the null refit (the same Ceres refit of the free parameters without "
+                 "it): on a chaotic objective a refit alone finds a luckier point.\n",
+                 o.min_bic_drop);
   std::fprintf(f,
                "\nBIC = N ln(S/N) + k ln N over the N test windows (S: sum of squared window-mean "
                "residuals; points inside a window are strongly correlated, so windows count as "
