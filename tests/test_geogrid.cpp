@@ -273,4 +273,33 @@ TEST_CASE("grid_interface_adhesion: a soil-grid bond breaks at ratio x sigma_c; 
   REQUIRE(broke > 0);
   CHECK(std::abs(broke - expected) <= 1);
   CHECK(sys.bond_breaks()[0].mode == BondFailure::kTensile);
+  // Its own modulus: four times stiffer, the same strength, a quarter of the
+  // stretch at failure.
+  PhysicsModel stiff = base;
+  ApplyEffects({{"grid_interface_adhesion",
+                 {{"strength_ratio", 2.0}, {"bond_modulus", 4 * clay.bond_effective_modulus}}}},
+               stiff);
+  const int s = static_cast<int>(Group::kSoil), g = static_cast<int>(Group::kGrid);
+  CHECK(stiff.pair[s][g].bond_modulus == 4 * clay.bond_effective_modulus);
+  CHECK(stiff.pair[g][s].bond_modulus == 4 * clay.bond_effective_modulus);
+  CHECK(stiff.pair[s][s].bond_modulus == base.pair[s][s].bond_modulus);
+  CHECK(stiff.pair[s][g].strength.tensile == glued.pair[s][g].strength.tensile);
+  ParticleData q;
+  q.Add(0, 0, 0, r, 2650);
+  q.Add(2 * r + 1e-9, 0, 0, r, 800);
+  q.group[1] = static_cast<uint8_t>(Group::kGrid);
+  q.fixed[0] = q.fixed[1] = 1;
+  DemSystem sys4(std::move(q), stiff, far, so);
+  REQUIRE(sys4.InstallBonds(0.01, Group::kSoil, Group::kGrid) == 1);
+  for (size_t i = 0; i < 2; ++i)
+    if (sys4.particles().tag[i] == 1) sys4.particles().vx[i] = v;
+  const int expected4 =
+      static_cast<int>(std::ceil(2 * clay.bond_tensile_strength / (knb * 4) / (v * dt)));
+  int broke4 = -1;
+  for (int k = 1; k <= 2 * expected4 && broke4 < 0; ++k) {
+    sys4.Step();
+    if (!sys4.bond_breaks().empty()) broke4 = k;
+  }
+  REQUIRE(broke4 > 0);
+  CHECK(std::abs(broke4 - expected4) <= 1);
 }

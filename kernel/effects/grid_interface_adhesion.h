@@ -2,8 +2,8 @@
 // particles that touch it after consolidation-seating (the clay sticks to
 // and fills the apertures of the grid; without it a grid layer is an
 // unbonded frictional plane in bonded clay). The bonds use the clay's bond
-// modulus and stiffness ratio, and the clay's strengths times
-// `strength_ratio`; 0 (neutral) installs none.
+// modulus (or `bond_modulus` when given) and stiffness ratio, and the clay's
+// strengths times `strength_ratio`; strength_ratio 0 (neutral) installs none.
 #pragma once
 #include "effect.h"
 
