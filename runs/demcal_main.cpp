@@ -652,6 +652,9 @@ int main(int argc, char** argv) {
       "one the config defines); default: the configuration's");
   ca->add_option("--scale", cal.scale, "particle-size scale of the calibration runs (default 3)");
   ca->add_flag("--resume", cal.run.resume, "continue the journal in --out");
+  ca->add_flag("--retry-failed", cal.run.retry_failed,
+               "with --resume: run again the runs the journal records as failed (they are "
+               "replayed as failed otherwise)");
   ca->add_option("--workers", cal.run.workers, "runs at once; 0 = all cores")
       ->capture_default_str();
   ca->add_option("--cache", cal.run.cache_dir, "folder of cached packings");
@@ -753,6 +756,8 @@ int main(int argc, char** argv) {
                 "judge a candidate's refit against the start only, not also against the same "
                 "refit without it (halves the model step's cost)");
     c->add_flag("--resume", o.resume, "continue the journal in --out");
+    c->add_flag("--retry-failed", o.retry_failed,
+                "with --resume: run again the runs the journal records as failed");
     c->add_option("--workers", o.workers, "runs at once; 0 = all cores")->capture_default_str();
     c->add_option("--cache", o.cache_dir, "folder of cached packings");
     c->add_flag("--quiet", o.quiet, "no progress on stderr");

@@ -271,3 +271,53 @@ TEST_CASE("the robustness reruns give the fit of the packing-mean curves", "[cal
   CHECK(j["packing_mean"]["tests"].size() == 2);
   CHECK(Slurp(dir / "robust" / "report.md").find("Fit of the packing mean") != std::string::npos);
 }
+
+TEST_CASE("a resumed calibration replays a failed run as failed; retry_failed runs it again",
+          "[calibration][resume]") {
+  const fs::path dir = Fresh("calibration_retry_failed");
+  SyntheticLabOptions so;
+  so.sigma3_kpa = {100};
+  so.layers = {0};
+  so.scale = 4;
+  so.strain = 0.02;
+  so.tensile = false;
+  so.quiet = true;
+  so.cache_dir = (dir / "cache").string();
+  const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
+  const TensileTarget target = ParseTensileCsv(SeedTensileCsv(), "t.csv");
+  const CalibrationConfig c = ParseCalibrationToml(
+      "[calibration]\nscale = 4\nstrain = 0.02\nnoise_probes = 0\nrobustness_seeds = []\n"
+      "stages = [\"validation\"]\n",
+      "v.toml");
+  CalibrationRunOptions o;
+  o.quiet = true;
+  o.report = false;
+  o.cache_dir = so.cache_dir;
+  o.out_dir = (dir / "out").string();
+  const CalibrationSummary first = RunCalibration(c, lab, target, o);
+  REQUIRE(first.validation.size() == 1);
+  // Mark the journal's one run as failed, as a blow-up would have left it.
+  const fs::path jp = dir / "out" / "journal.csv";
+  std::string j = Slurp(jp);
+  const size_t at = j.find(",triaxial,100,0,1,ok,");
+  REQUIRE(at != std::string::npos);
+  j.replace(j.find(",ok,", at), 4, ",failed,");
+  std::ofstream(jp, std::ios::trunc) << j;
+  o.resume = true;
+  CHECK_THROWS_WITH(RunCalibration(c, lab, target, o), Contains("stage validation"));
+  o.retry_failed = true;
+  const CalibrationSummary retried = RunCalibration(c, lab, target, o);
+  REQUIRE(retried.validation.size() == 1);
+  CHECK(retried.dem_runs == 1);
+  CHECK(retried.validation[0].rmse_relative == first.validation[0].rmse_relative);
+  // Without --resume the flag is refused.
+  o.resume = false;
+  CHECK_THROWS_WITH(RunCalibration(c, lab, target, o), Contains("--resume"));
+  // The retried run is the journal's latest line for its key: a plain
+  // --resume now serves it.
+  o.resume = true;
+  o.retry_failed = false;
+  const CalibrationSummary again = RunCalibration(c, lab, target, o);
+  CHECK(again.dem_runs == 0);
+  CHECK(again.validation[0].rmse_relative == first.validation[0].rmse_relative);
+}

@@ -281,4 +281,11 @@ TEST_CASE("diagnose: a candidate is judged against the same refit without it", "
   const nlohmann::json j = nlohmann::json::parse(Slurp(dir / "diagnose" / "diagnosis.json"));
   CHECK(j["steps"][0]["bic_null_refit"].get<double>() == st.bic_null);
   CHECK(j["steps"][0]["rmse_null_refit_kPa"].size() == 2);
+  // Fingerprints are taken at each effect's typical strength, also where its
+  // upper bound is below typical / free_step (membrane: 2000 N/m, bound 5000).
+  for (const auto& c : s.ranking) {
+    const EffectParameter& q = FindEffect(c.effect)->parameters.front();
+    INFO(c.effect);
+    CHECK(c.step == Approx(std::min(q.upper, q.neutral + q.typical)).epsilon(1e-12));
+  }
 }

@@ -18,6 +18,7 @@ namespace demcal {
 struct CalibrationRunOptions {
   std::string out_dir = "results/calibrate";
   bool resume = false;
+  bool retry_failed = false;        // with resume: rerun the journal's failed runs
   std::string cache_dir;            // packings; "" = DefaultCacheDir()
   int workers = 0;                  // 0 = all cores
   bool quiet = false;               // no progress lines

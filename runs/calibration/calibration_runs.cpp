@@ -181,7 +181,8 @@ DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int 
 }
 
 CalibrationRunner::CalibrationRunner(const std::string& path, const std::string& hash, bool resume,
-                                     std::string cache_dir, int workers, int threads_per_run)
+                                     std::string cache_dir, int workers, int threads_per_run,
+                                     bool retry_failed)
     : journal_(std::make_unique<AppendJournal>(path, kMagic, hash, kHeader, resume, "calibration")),
       cache_dir_(cache_dir.empty() ? DefaultCacheDir() : std::move(cache_dir)),
       workers_(workers),
@@ -205,6 +206,11 @@ CalibrationRunner::CalibrationRunner(const std::string& path, const std::string&
     }
     r.error = c.back();
     r.from_journal = true;
+    // A later line of the same key (a retried run) replaces an earlier one.
+    if (!r.ok && retry_failed) {
+      done_.erase(c[0]);
+      continue;
+    }
     done_[c[0]] = r;
   }
 }

@@ -88,8 +88,11 @@ struct RunnerStats {
 class CalibrationRunner {
  public:
   // Opens DIR/journal.csv (resume as for campaigns); `config_hash` must match.
+  // retry_failed: runs the journal records as failed are run again instead
+  // of replayed (after a fix, or for a blow-up that was the machine's).
   CalibrationRunner(const std::string& journal_path, const std::string& config_hash, bool resume,
-                    std::string cache_dir, int workers, int threads_per_run);
+                    std::string cache_dir, int workers, int threads_per_run,
+                    bool retry_failed = false);
   ~CalibrationRunner();
 
   // Results in request order; duplicates run once; finished runs journaled

@@ -58,6 +58,9 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (ceres_iterations < 1) return fail("ceres_iterations must be at least 1");
   if (!(min_signal_to_chaos >= 0)) return fail("min_signal_to_chaos must be 0 (no screen) or more");
   if (recording_replicates < 1) return fail("recording_replicates must be at least 1");
+  if (retry_failed && !resume)
+    return fail(
+        "--retry-failed reruns the failed runs of an earlier journal: give it with --resume");
   return true;
 }
 
@@ -159,7 +162,7 @@ class Diagnosis {
                 "\nI=" + ExactNumber(o.inertial_number) + "\n";
     runner_ = std::make_unique<CalibrationRunner>(o.out_dir + "/journal.csv",
                                                   TextHash(describe + o.data_identity), o.resume,
-                                                  o.cache_dir, o.workers, 1);
+                                                  o.cache_dir, o.workers, 1, o.retry_failed);
     runner_->set_verbose(!o.quiet);
     s_.free = free_;
     for (const auto* c : candidates_) s_.candidates.push_back(c->name);
@@ -344,8 +347,10 @@ class Diagnosis {
   }
 
   // The space of a model step: the free parameters plus `effects`, each
-  // effect's range [neutral, typical / free_step] so that one finite-
-  // difference step from neutral is exactly the fingerprint's point.
+  // effect's range [neutral, min(upper, typical / free_step)], so that a
+  // step of free_step from neutral is the fingerprint's point (typical)
+  // unless the physical bound caps the range; the fingerprint's unit step is
+  // then larger (unit_step_).
   ParameterSpace ModelSpace(const ParameterSpace& at,
                             const std::vector<const EffectDefinition*>& effects) const {
     ParameterSpace s = at;
@@ -387,7 +392,16 @@ class Diagnosis {
       const size_t ke = std::find(names.begin(), names.end(),
                                   "effect." + e->name + "." + e->parameters.front().name) -
                         names.begin();
-      u.at(ke) += o_.free_step;  // the effect coordinate, from neutral (0)
+      // The step is the effect's typical strength, as its table says: where
+      // the physical upper bound caps the refit's range below typical /
+      // free_step, a step of free_step in unit coordinates would be smaller
+      // (membrane_restraint: 500 instead of 2000 N/m, a response under the
+      // chaos at scale 3).
+      const CalibrationParameter* c = m.Find(names[ke]);
+      const EffectParameter& q = e->parameters.front();
+      const double target = std::min(q.neutral + q.typical, c->upper);
+      unit_step_.push_back((target - c->lower) / (c->upper - c->lower));
+      u.at(ke) += unit_step_.back();  // the effect coordinate, from neutral (0)
       m.SetFreeValues(m.FromUnit(u));
       pts.push_back(m);
     }
@@ -572,7 +586,7 @@ class Diagnosis {
           while (c < candidates_.size() && names[j] != "effect." + candidates_[c]->name + "." +
                                                            candidates_[c]->parameters.front().name)
             ++c;
-          J.col(j) = fingerprints_.at(c) / o_.free_step;  // per unit coordinate
+          J.col(j) = fingerprints_.at(c) / unit_step_.at(c);  // per unit coordinate
         }
       }
       const Eigen::MatrixXd Jw = weight_.asDiagonal() * J;
@@ -779,6 +793,7 @@ class Diagnosis {
   std::vector<bool> fingerprint_ok_;
   std::vector<std::string> fingerprint_error_;
   std::vector<double> step_value_;
+  std::vector<double> unit_step_;  // fingerprint step per candidate, unit coordinates
 };
 
 }  // namespace

@@ -50,8 +50,10 @@ struct DiagnosisOptions {
   // the model step's cost); false = against the starting point only.
   bool null_refit = true;
   // A candidate's fingerprint must be this many times the chaos probe's
-  // difference (rms) to be tested; 0 = no screen.
-  double min_signal_to_chaos = 2.0;
+  // difference (rms) to be tested; 0 = no screen. A fingerprint is the
+  // effect's response s plus divergence c, rms sqrt(s^2 + c^2): sqrt(2) asks
+  // for a response at least as large as the divergence in it.
+  double min_signal_to_chaos = 1.4142135623730951;
   double noise_floor_relative = 0.005;  // smallest point noise, x recorded peak
   double locate_z = 2.0;                // a window "exceeds the noise" beyond this many s.d.
   // Running.
@@ -59,6 +61,7 @@ struct DiagnosisOptions {
   std::string cache_dir;
   int workers = 0;
   bool resume = false, quiet = false, report = true;
+  bool retry_failed = false;  // with resume: rerun the journal's failed runs
   std::string data_identity;  // lab + params text: part of the journal hash
   bool IsValid(std::string* error) const;
 };
