@@ -43,6 +43,22 @@ local = "ceres"
 ceres_iterations = 6
 derivative_step = 0.03
 )";
+
+// Recordings by demcal of plain tests at Table 5's parameters, ~400
+// particles, on packing 101 (not a calibration packing).
+LabData SmallPlainLab(const std::vector<double>& sigma3_kpa, double strain,
+                      const std::string& cache_dir) {
+  SyntheticLabOptions so;
+  so.sigma3_kpa = sigma3_kpa;
+  so.layers = {0};
+  so.seeds = {101};
+  so.scale = 4;
+  so.strain = strain;
+  so.tensile = false;
+  so.quiet = true;
+  so.cache_dir = cache_dir;
+  return ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
+}
 }  // namespace
 
 TEST_CASE("calibration config: errors name the key and what to do", "[calibration][inputs]") {
@@ -231,22 +247,14 @@ TEST_CASE("the robustness reruns give the fit of the packing-mean curves", "[cal
   // The packing mean over the calibration seed and robustness seed 2 must be
   // exactly the validation of a calibration that averages seeds 1 and 2.
   const fs::path dir = Fresh("calibration_packing_mean");
-  SyntheticLabOptions so;
-  so.sigma3_kpa = {50, 200};
-  so.layers = {0};
-  so.seeds = {101};
-  so.scale = 4;
-  so.strain = 0.05;
-  so.tensile = false;
-  so.quiet = true;
-  so.cache_dir = (dir / "cache").string();
-  const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
+  const std::string cache = (dir / "cache").string();
+  const LabData lab = SmallPlainLab({50, 200}, 0.05, cache);
   const TensileTarget target = ParseTensileCsv(SeedTensileCsv(), "t.csv");
   const std::string base =
       "[calibration]\nscale = 4\nstrain = 0.05\nnoise_probes = 0\nstages = [\"validation\"]\n";
   CalibrationRunOptions o;
   o.quiet = true;
-  o.cache_dir = so.cache_dir;
+  o.cache_dir = cache;
   o.out_dir = (dir / "robust").string();
   const CalibrationSummary r = RunCalibration(
       ParseCalibrationToml(base + "packing_seeds = [1]\nrobustness_seeds = [2]\n", "r.toml"), lab,
@@ -275,15 +283,8 @@ TEST_CASE("the robustness reruns give the fit of the packing-mean curves", "[cal
 TEST_CASE("a resumed calibration replays a failed run as failed; retry_failed runs it again",
           "[calibration][resume]") {
   const fs::path dir = Fresh("calibration_retry_failed");
-  SyntheticLabOptions so;
-  so.sigma3_kpa = {100};
-  so.layers = {0};
-  so.scale = 4;
-  so.strain = 0.02;
-  so.tensile = false;
-  so.quiet = true;
-  so.cache_dir = (dir / "cache").string();
-  const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
+  const std::string cache = (dir / "cache").string();
+  const LabData lab = SmallPlainLab({100}, 0.02, cache);
   const TensileTarget target = ParseTensileCsv(SeedTensileCsv(), "t.csv");
   const CalibrationConfig c = ParseCalibrationToml(
       "[calibration]\nscale = 4\nstrain = 0.02\nnoise_probes = 0\nrobustness_seeds = []\n"
@@ -292,7 +293,7 @@ TEST_CASE("a resumed calibration replays a failed run as failed; retry_failed ru
   CalibrationRunOptions o;
   o.quiet = true;
   o.report = false;
-  o.cache_dir = so.cache_dir;
+  o.cache_dir = cache;
   o.out_dir = (dir / "out").string();
   const CalibrationSummary first = RunCalibration(c, lab, target, o);
   REQUIRE(first.validation.size() == 1);

@@ -244,35 +244,44 @@ TEST_CASE("grid_interface_adhesion: a soil-grid bond breaks at ratio x sigma_c; 
   PhysicsModel glued = base;
   ApplyEffects({{"grid_interface_adhesion", {{"strength_ratio", 2.0}}}}, glued);
   REQUIRE(GridInterfaceBonded(glued));
-  // A soil sphere and a grid sphere 1 nm apart; the grid one pulled away.
+  // A soil sphere and a grid sphere 1 nm apart, bonded; the grid one pulled
+  // away at v. Returns the step at which the bond broke (-1: not within
+  // max_steps) and the failure mode.
   const double r = 1e-3, dt = 1e-6, v = 1e-3;
-  ParticleData p;
-  p.Add(0, 0, 0, r, 2650);
-  p.Add(2 * r + 1e-9, 0, 0, r, 800);
-  p.group[1] = static_cast<uint8_t>(Group::kGrid);
-  p.fixed[0] = p.fixed[1] = 1;
   CylinderCell far;
   far.bottom.position = -1;
   far.top.position = 1;
   far.side.position = 1;
   SystemOptions so;
   so.timestep = dt;
-  DemSystem sys(std::move(p), glued, far, so);
-  CHECK(sys.InstallBonds(0.01, Group::kSoil, Group::kSoil) == 0);
-  REQUIRE(sys.InstallBonds(0.01, Group::kSoil, Group::kGrid) == 1);
-  for (size_t i = 0; i < 2; ++i)
-    if (sys.particles().tag[i] == 1) sys.particles().vx[i] = v;
+  auto pull_apart = [&](const PhysicsModel& model, int max_steps, BondFailure* mode) {
+    ParticleData p;
+    p.Add(0, 0, 0, r, 2650);
+    p.Add(2 * r + 1e-9, 0, 0, r, 800);
+    p.group[1] = static_cast<uint8_t>(Group::kGrid);
+    p.fixed[0] = p.fixed[1] = 1;
+    DemSystem sys(std::move(p), model, far, so);
+    CHECK(sys.InstallBonds(0.01, Group::kSoil, Group::kSoil) == 0);
+    REQUIRE(sys.InstallBonds(0.01, Group::kSoil, Group::kGrid) == 1);
+    for (size_t i = 0; i < 2; ++i)
+      if (sys.particles().tag[i] == 1) sys.particles().vx[i] = v;
+    for (int k = 1; k <= max_steps; ++k) {
+      sys.Step();
+      if (!sys.bond_breaks().empty()) {
+        *mode = sys.bond_breaks()[0].mode;
+        return k;
+      }
+    }
+    return -1;
+  };
   // kn-bar = E-bar* / (R1 + R2); failure at sigma = 2 sigma_c.
   const double knb = clay.bond_effective_modulus / (2 * r);
   const int expected = static_cast<int>(std::ceil(2 * clay.bond_tensile_strength / knb / (v * dt)));
-  int broke = -1;
-  for (int k = 1; k <= 2 * expected && broke < 0; ++k) {
-    sys.Step();
-    if (!sys.bond_breaks().empty()) broke = k;
-  }
+  BondFailure mode = BondFailure::kNone;
+  const int broke = pull_apart(glued, 2 * expected, &mode);
   REQUIRE(broke > 0);
   CHECK(std::abs(broke - expected) <= 1);
-  CHECK(sys.bond_breaks()[0].mode == BondFailure::kTensile);
+  CHECK(mode == BondFailure::kTensile);
   // Its own modulus: four times stiffer, the same strength, a quarter of the
   // stretch at failure.
   PhysicsModel stiff = base;
@@ -284,22 +293,11 @@ TEST_CASE("grid_interface_adhesion: a soil-grid bond breaks at ratio x sigma_c; 
   CHECK(stiff.pair[g][s].bond_modulus == 4 * clay.bond_effective_modulus);
   CHECK(stiff.pair[s][s].bond_modulus == base.pair[s][s].bond_modulus);
   CHECK(stiff.pair[s][g].strength.tensile == glued.pair[s][g].strength.tensile);
-  ParticleData q;
-  q.Add(0, 0, 0, r, 2650);
-  q.Add(2 * r + 1e-9, 0, 0, r, 800);
-  q.group[1] = static_cast<uint8_t>(Group::kGrid);
-  q.fixed[0] = q.fixed[1] = 1;
-  DemSystem sys4(std::move(q), stiff, far, so);
-  REQUIRE(sys4.InstallBonds(0.01, Group::kSoil, Group::kGrid) == 1);
-  for (size_t i = 0; i < 2; ++i)
-    if (sys4.particles().tag[i] == 1) sys4.particles().vx[i] = v;
   const int expected4 =
       static_cast<int>(std::ceil(2 * clay.bond_tensile_strength / (knb * 4) / (v * dt)));
-  int broke4 = -1;
-  for (int k = 1; k <= 2 * expected4 && broke4 < 0; ++k) {
-    sys4.Step();
-    if (!sys4.bond_breaks().empty()) broke4 = k;
-  }
+  mode = BondFailure::kNone;
+  const int broke4 = pull_apart(stiff, 2 * expected4, &mode);
   REQUIRE(broke4 > 0);
   CHECK(std::abs(broke4 - expected4) <= 1);
+  CHECK(mode == BondFailure::kTensile);
 }
