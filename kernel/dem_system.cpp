@@ -446,7 +446,6 @@ void DemSystem::IntegrateParticles() {
       if (!(s2 < INFINITY)) cs.finite = false;
       if (s2 > cs.max_step_ratio2 * r * r) {
         cs.max_step_ratio2 = s2 / (r * r);
-        cs.ratio_step2 = s2;
         cs.ratio_radius = r;
       }
       const double ex = p_.x[i] - p_.x0[i], ey = p_.y[i] - p_.y0[i], ez = p_.z[i] - p_.z0[i];
@@ -471,7 +470,7 @@ void DemSystem::Step() {
     w->stiffness = 0;
     w->contacts = 0;
   }
-  double max_disp2 = 0, max_ratio2 = 0, ratio_step2 = 0, ratio_radius = 0;
+  double max_disp2 = 0, max_ratio2 = 0, ratio_radius = 0;
   bool finite = true;
   for (const ChunkSums& cs : chunks_) {
     for (int w = 0; w < 3; ++w) {
@@ -482,7 +481,6 @@ void DemSystem::Step() {
     max_disp2 = std::max(max_disp2, cs.max_disp2);
     if (cs.max_step_ratio2 > max_ratio2) {
       max_ratio2 = cs.max_step_ratio2;
-      ratio_step2 = cs.ratio_step2;
       ratio_radius = cs.ratio_radius;
     }
     finite = finite && cs.finite;
@@ -495,8 +493,8 @@ void DemSystem::Step() {
   if (!finite || max_ratio2 > ratio * ratio) {
     std::ostringstream s;
     s << "blow-up at step " << step_ << " (t = " << time_ << " s): a particle of radius "
-      << ratio_radius << " m moved " << std::sqrt(ratio_step2) << " m in one step, more than "
-      << ratio << " of its radius; the time step " << dt_
+      << ratio_radius << " m moved " << std::sqrt(max_ratio2) * ratio_radius
+      << " m in one step, more than " << ratio << " of its radius; the time step " << dt_
       << " s is too large for these stiffnesses or the loading is too fast. "
       << "Lower --timestep-safety, the loading rate, or raise --mass-scale";
     throw SimulationError(s.str());

@@ -116,9 +116,9 @@ class DemSystem {
     double stiffness[3] = {0, 0, 0};
     int contacts[3] = {0, 0, 0};
     double max_disp2 = 0;  // since the last rebuild
-    // Largest (step / radius)^2 of a particle in this step, and that step^2
-    // and radius: the blow-up test is per particle.
-    double max_step_ratio2 = 0, ratio_step2 = 0, ratio_radius = 0;
+    // Largest (step / radius)^2 of a particle in this step, and that
+    // particle's radius: the blow-up test is per particle.
+    double max_step_ratio2 = 0, ratio_radius = 0;
     bool finite = true;
   };
 

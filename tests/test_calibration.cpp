@@ -311,9 +311,14 @@ TEST_CASE("a resumed calibration replays a failed run as failed; retry_failed ru
   REQUIRE(retried.validation.size() == 1);
   CHECK(retried.dem_runs == 1);
   CHECK(retried.validation[0].rmse_relative == first.validation[0].rmse_relative);
-  // Without --resume the flag is refused.
+  // Without --resume the flag is refused before any journal is opened (in a
+  // fresh folder: no file is left behind).
   o.resume = false;
-  CHECK_THROWS_WITH(RunCalibration(c, lab, target, o), Contains("--resume"));
+  o.out_dir = (dir / "no_resume").string();
+  CHECK_THROWS_WITH(RunCalibration(c, lab, target, o),
+                    Contains("--retry-failed") && Contains("--resume"));
+  CHECK_FALSE(fs::exists(dir / "no_resume" / "journal.csv"));
+  o.out_dir = (dir / "out").string();
   // The retried run is the journal's latest line for its key: a plain
   // --resume now serves it.
   o.resume = true;

@@ -104,9 +104,6 @@ class Calibration {
   Calibration(const CalibrationConfig& c, const LabData& lab, const TensileTarget& t,
               const CalibrationRunOptions& o)
       : config_(c), lab_(lab), tensile_(t), options_(o), t0_(std::chrono::steady_clock::now()) {
-    if (o.retry_failed && !o.resume)
-      throw std::invalid_argument(
-          "--retry-failed reruns the failed runs of an earlier journal: give it with --resume");
     std::filesystem::create_directories(o.out_dir);
     runner_ = std::make_unique<CalibrationRunner>(
         o.out_dir + "/journal.csv", TextHash(c.Describe() + "\n" + o.data_identity), o.resume,

@@ -180,10 +180,21 @@ DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int 
   return out;
 }
 
+namespace {
+// Checked before the journal is opened, so a refused call leaves no file.
+std::unique_ptr<AppendJournal> OpenRunJournal(const std::string& path, const std::string& hash,
+                                              bool resume, bool retry_failed) {
+  if (retry_failed && !resume)
+    throw std::invalid_argument(
+        "--retry-failed reruns the failed runs of an earlier journal: give it with --resume");
+  return std::make_unique<AppendJournal>(path, kMagic, hash, kHeader, resume, "calibration");
+}
+}  // namespace
+
 CalibrationRunner::CalibrationRunner(const std::string& path, const std::string& hash, bool resume,
                                      std::string cache_dir, int workers, int threads_per_run,
                                      bool retry_failed)
-    : journal_(std::make_unique<AppendJournal>(path, kMagic, hash, kHeader, resume, "calibration")),
+    : journal_(OpenRunJournal(path, hash, resume, retry_failed)),
       cache_dir_(cache_dir.empty() ? DefaultCacheDir() : std::move(cache_dir)),
       workers_(workers),
       threads_per_run_(threads_per_run) {

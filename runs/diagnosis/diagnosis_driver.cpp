@@ -58,9 +58,6 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (ceres_iterations < 1) return fail("ceres_iterations must be at least 1");
   if (!(min_signal_to_chaos >= 0)) return fail("min_signal_to_chaos must be 0 (no screen) or more");
   if (recording_replicates < 1) return fail("recording_replicates must be at least 1");
-  if (retry_failed && !resume)
-    return fail(
-        "--retry-failed reruns the failed runs of an earlier journal: give it with --resume");
   return true;
 }
 

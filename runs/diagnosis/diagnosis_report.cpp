@@ -86,7 +86,8 @@ void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::
                           {"standard_error", st.se},
                           {"bic_before", st.bic_before},
                           {"bic_after", st.bic_after},
-                          {"bic_null_refit", st.bic_null},
+                          {"bic_null_refit", st.null_evaluations > 0 ? nlohmann::json(st.bic_null)
+                                                                     : nlohmann::json(nullptr)},
                           {"null_refit_evaluations", st.null_evaluations},
                           {"rmse_null_refit_kPa", RmseList(st.fits_null)},
                           {"kept", st.kept},
