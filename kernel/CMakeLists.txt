@@ -18,6 +18,7 @@ add_library(demcal_kernel
   effects/bond_strength_scatter.cpp
   effects/viscous_damping.cpp
   effects/suction_cohesion.cpp
+  effects/grid_interface_suction.cpp
 )
 target_include_directories(demcal_kernel PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(demcal_kernel PUBLIC OpenMP::OpenMP_CXX)

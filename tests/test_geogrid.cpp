@@ -8,11 +8,15 @@
 #include "kernel/effects/effect.h"
 #include "kernel/effects/grid_interface_adhesion.h"
 #include "kernel/geogrid.h"
+#include "kernel/linear_contact.h"
 #include "kernel/specimen.h"
 #include "kernel/tensile_test.h"
 #include "kernel/triaxial_test.h"
+#include "test_helpers.h"
 
 using namespace demcal;
+using demcal::testing::FarWalls;
+using demcal::testing::IndexOf;
 
 TEST_CASE("grid layer geometry: aperture, ribs, disc, bonds", "[geogrid]") {
   GeogridOptions o;
@@ -300,4 +304,48 @@ TEST_CASE("grid_interface_adhesion: a soil-grid bond breaks at ratio x sigma_c; 
   REQUIRE(broke4 > 0);
   CHECK(std::abs(broke4 - expected4) <= 1);
   CHECK(mode == BondFailure::kTensile);
+}
+
+TEST_CASE(
+    "grid_interface_suction: a soil and a grid sphere attract with s pi min(R)^2; soil "
+    "pairs keep their own suction; neutral changes nothing",
+    "[geogrid][effects]") {
+  MicroParameters clay;
+  clay.effective_modulus = 1e6;
+  clay.damping = 0;
+  MicroParameters grid = DefaultGeogridParameters();
+  const PhysicsModel base = ReinforcedModel(clay, grid, 0.5);
+  PhysicsModel neutral = base;
+  ApplyEffects({{"grid_interface_suction", {}}}, neutral);
+  CHECK(std::memcmp(&neutral.pair, &base.pair, sizeof(base.pair)) == 0);
+  CHECK(!neutral.SuctionEnabled());
+  const double s = 4e4, rs = 1e-3, rg = 0.5e-3;  // the grid sphere is the smaller
+  PhysicsModel wet = base;
+  ApplyEffects({{"grid_interface_suction", {{"suction", s}}}}, wet);
+  const int S = static_cast<int>(Group::kSoil), G = static_cast<int>(Group::kGrid);
+  CHECK(wet.pair[S][S].suction == 0.0);  // soil-soil menisci are suction_cohesion's
+  CHECK(wet.pair[G][G].suction == 0.0);
+  // Force on the soil sphere (at x = 0) from a grid sphere at surface gap
+  // `gap` along +x; `grid_second` false makes the second sphere soil too.
+  auto force_on_soil = [&](const PhysicsModel& model, double gap, bool grid_second = true) {
+    ParticleData p;
+    p.Add(0, 0, 0, rs, 2650);
+    p.Add(rs + rg + gap, 0, 0, rg, 800);
+    if (grid_second) p.group[1] = static_cast<uint8_t>(Group::kGrid);
+    p.fixed[0] = p.fixed[1] = 1;
+    SystemOptions o;
+    o.timestep = 1e-7;
+    DemSystem sys(std::move(p), model, FarWalls(), o);
+    sys.Step();
+    return sys.particles().fx[IndexOf(sys, 0)];
+  };
+  const double fcap = s * M_PI * rg * rg;                // min(R) is the grid sphere's
+  CHECK(force_on_soil(wet, 0.02 * rg) == Approx(fcap));  // towards the grid
+  CHECK(force_on_soil(wet, 0.049 * rg) == Approx(fcap));
+  CHECK(force_on_soil(wet, 0.08 * rg) == 0.0);         // meniscus broken
+  CHECK(force_on_soil(wet, 0.02 * rg, false) == 0.0);  // soil-soil: dry
+  CHECK(force_on_soil(base, 0.02 * rg) == 0.0);        // neutral: none
+  const double overlap = 1e-7;                         // touching: the clay's spring minus the pull
+  CHECK(force_on_soil(wet, -overlap) ==
+        Approx(-LinearNormalStiffness(rs, rg, clay.effective_modulus) * overlap + fcap));
 }

@@ -105,7 +105,8 @@ TEST_CASE("neutral effect values are bit-identical to the model without them", "
                 {"undrained_pore_pressure", {}},
                 {"bond_strength_scatter", {}},
                 {"viscous_damping", {}},
-                {"suction_cohesion", {}}},
+                {"suction_cohesion", {}},
+                {"grid_interface_suction", {}}},
                neutral);
   PhysicsModel on = plain;
   ApplyEffects({{"platen_friction", {{"friction", 0.5}}}}, on);

@@ -6,6 +6,7 @@
 #include "bond_strength_scatter.h"
 #include "effect.h"
 #include "grid_interface_adhesion.h"
+#include "grid_interface_suction.h"
 #include "membrane_restraint.h"
 #include "platen_friction.h"
 #include "rolling_resistance.h"
@@ -21,6 +22,7 @@ const std::vector<EffectDefinition>& EffectTable() {
       GridInterfaceAdhesionDefinition(), MembraneRestraintDefinition(),
       UndrainedPorePressureDefinition(), BondStrengthScatterDefinition(),
       ViscousDampingDefinition(),        SuctionCohesionDefinition(),
+      GridInterfaceSuctionDefinition(),
   };
   return table;
 }

@@ -1,0 +1,19 @@
+#include "grid_interface_suction.h"
+
+namespace demcal {
+
+EffectDefinition GridInterfaceSuctionDefinition() {
+  return {"grid_interface_suction",
+          "capillary attraction between the geogrid and near soil particles (interface adhesion "
+          "that does not grow with confinement): F = s pi min(R)^2 up to a gap of 0.05 min(R)",
+          {{"suction", "Pa", 0.0, 0.0, 1e6,
+            "matric suction s over the grid-soil menisci; 0 = none (soil-soil suction is "
+            "suction_cohesion's)",
+            5e4}},
+          [](const std::vector<double>& v, PhysicsModel& model) {
+            const int s = static_cast<int>(Group::kSoil), g = static_cast<int>(Group::kGrid);
+            model.pair[s][g].suction = model.pair[g][s].suction = v[0];
+          }};
+}
+
+}  // namespace demcal
