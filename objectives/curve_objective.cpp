@@ -48,8 +48,11 @@ ObjectiveResult CompareCurves(const LabData& lab, const std::vector<SimulatedCur
       f.grid.push_back(e);
       f.lab.push_back(Interpolate(rec.axial_strain, rec.deviator_stress_kpa, e));
       f.sim.push_back(Interpolate(sim->axial_strain, sim->deviator_stress_kpa, e));
+      if (sim->volumetric_strain.size() == sim->axial_strain.size())
+        f.sim_volumetric.push_back(Interpolate(sim->axial_strain, sim->volumetric_strain, e));
       sum2 += (f.sim.back() - f.lab.back()) * (f.sim.back() - f.lab.back());
     }
+    f.sim_radius_m = sim->radius_m;
     const CurveMetrics ml = ComputeCurveMetrics(rec.axial_strain, rec.deviator_stress_kpa);
     const CurveMetrics ms = ComputeCurveMetrics(sim->axial_strain, sim->deviator_stress_kpa);
     f.rmse_kpa = std::sqrt(sum2 / o.grid_points);

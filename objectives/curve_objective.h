@@ -14,6 +14,10 @@ struct SimulatedCurve {
   int layers = 0;
   std::vector<double> axial_strain;  // fraction, increasing
   std::vector<double> deviator_stress_kpa;
+  // Optional (empty / 0 when not simulated): compression positive, and the
+  // specimen radius at the start of shear [m].
+  std::vector<double> volumetric_strain;
+  double radius_m = 0;
 };
 
 struct ObjectiveWeights {
@@ -38,6 +42,8 @@ struct TestFit {
   double sigma3_kpa = 0;
   int layers = 0;
   std::vector<double> grid, lab, sim;  // strain fraction, q [kPa]
+  std::vector<double> sim_volumetric;  // on grid, when simulated (else empty)
+  double sim_radius_m = 0;
   double rmse_kpa = 0;
   double rmse_relative = 0;  // over the recorded peak
   double peak_lab_kpa = 0, peak_sim_kpa = 0;

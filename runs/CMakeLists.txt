@@ -26,6 +26,7 @@ add_library(demcal_runs
   calibration/calibration_driver.cpp
   calibration/calibration_report.cpp
   calibration/synthetic_lab.cpp
+  diagnosis/boundary_fingerprint.cpp
   diagnosis/diagnosis_driver.cpp
   diagnosis/diagnosis_report.cpp
   diagnosis/diagnosis_selftest.cpp

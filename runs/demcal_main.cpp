@@ -752,6 +752,10 @@ int main(int argc, char** argv) {
                   "a candidate is tested only if its fingerprint is this many times the "
                   "divergence of a 1e-9 move (rms); 0 = no screen")
         ->capture_default_str();
+    c->add_flag("!--no-linearised-fingerprints", o.linearised_boundary,
+                "finite differences (a second run each) for membrane_restraint and "
+                "undrained_pore_pressure too, instead of their response linearised from the "
+                "base run");
     c->add_flag("!--no-null-refit", o.null_refit,
                 "judge a candidate's refit against the start only, not also against the same "
                 "refit without it (halves the model step's cost)");

@@ -8,8 +8,11 @@
 #include <random>
 
 #include "calibrate/omitted_effect_test.h"
+#include "kernel/effects/membrane_restraint.h"
 #include "objectives/lab_data.h"
+#include "runs/calibration/calibration_runs.h"
 #include "runs/calibration/synthetic_lab.h"
+#include "runs/diagnosis/boundary_fingerprint.h"
 #include "runs/diagnosis/diagnosis_driver.h"
 #include "runs/diagnosis/diagnosis_selftest.h"
 #include "test_files.h"
@@ -111,6 +114,103 @@ TEST_CASE(
   CHECK(std::fabs(c.Jp.col(0).dot(m)) < 1e-10);
   CHECK(std::fabs(c.Jp.col(1).dot(m)) < 1e-10);
   CHECK_THROWS_AS(TestOmittedEffect(r, c.Jp, je, {}, {}), std::invalid_argument);
+}
+
+TEST_CASE("linearised boundary fingerprints: dq = (dq/dsigma3 + 1) sigma_m and -(dq/dsigma3) u",
+          "[diagnosis]") {
+  // Curves q = 100 e + b sigma3 (slope b exactly), eps_v = -0.2 e (dilating),
+  // radius 30 mm: the formulas by hand.
+  const double b = 0.8, r0 = 0.03;
+  std::vector<TestFit> fits;
+  for (int layers : {0, 1})
+    for (double s3 : {50.0, 100.0, 200.0}) {
+      if (layers == 1 && s3 != 100.0) continue;  // one pressure only: the plain slope
+      TestFit f;
+      f.sigma3_kpa = s3;
+      f.layers = layers;
+      for (int k = 0; k <= 10; ++k) {
+        const double e = 0.01 * k;
+        f.grid.push_back(e);
+        f.sim.push_back(100 * e + b * s3 + 7 * layers);
+        f.sim_volumetric.push_back(-0.2 * e);
+      }
+      f.sim_radius_m = r0;
+      fits.push_back(f);
+    }
+  for (size_t t = 0; t < fits.size(); ++t) {
+    const std::vector<double> slope = DeviatorSlopeOverConfinement(fits, t);
+    REQUIRE(slope.size() == fits[t].grid.size());
+    for (double v : slope) CHECK(v == Approx(b));
+  }
+  std::vector<double> dq;
+  REQUIRE(LinearisedBoundaryResponse("membrane_restraint", 2000, fits, &dq));
+  REQUIRE(dq.size() == 4 * 11);
+  for (size_t t = 0; t < fits.size(); ++t)
+    for (size_t k = 0; k < 11; ++k) {
+      const double e = fits[t].grid[k];
+      const double r = r0 * std::sqrt((1 + 0.2 * e) / (1 - e));
+      CHECK(dq[t * 11 + k] == Approx((b + 1) * 2000 * (r - r0) / (r0 * r) / 1e3).margin(1e-12));
+    }
+  REQUIRE(LinearisedBoundaryResponse("undrained_pore_pressure", 3e6, fits, &dq));
+  for (size_t t = 0; t < fits.size(); ++t)
+    for (size_t k = 0; k < 11; ++k)  // u < 0 (dilation): q rises
+      CHECK(dq[t * 11 + k] == Approx(-b * 3e6 * (-0.2 * fits[t].grid[k]) / 1e3).margin(1e-12));
+  // What it cannot do: other effects, curves without volumetric strain, a
+  // single pressure and no plain tests.
+  CHECK(!LinearisedBoundaryResponse("platen_friction", 0.3, fits, &dq));
+  std::vector<TestFit> dry = fits;
+  dry[2].sim_volumetric.clear();
+  CHECK(!LinearisedBoundaryResponse("membrane_restraint", 2000, dry, &dq));
+  const std::vector<TestFit> lone = {fits.back()};
+  CHECK(DeviatorSlopeOverConfinement(lone, 0).empty());
+  CHECK(!LinearisedBoundaryResponse("membrane_restraint", 2000, lone, &dq));
+}
+
+TEST_CASE("linearised pore-pressure response agrees with the DEM's finite difference",
+          "[diagnosis]") {
+  // A strong effect on a small specimen, where the finite difference stands
+  // well above the trajectory divergence: the first-order response from the
+  // base runs must have its shape (correlation) and sign. Not its size: at
+  // the typical strength the pore pressure moves the confinement by tens of
+  // percent and the dilation responds (the finite difference is a secant);
+  // measured rms ratios linearised / finite difference 0.4-4.9
+  // (docs/diagnosis.md), which is why the model step's Jacobian column of
+  // such an effect is a finite difference.
+  const std::string cache = Fresh("linearised_fd").string();
+  auto run = [&](double s3, double k) {
+    DemRequest rq;
+    rq.sigma3_kpa = s3;
+    rq.scale = 4;
+    rq.strain = 0.10;
+    if (k > 0) rq.effects = {{"undrained_pore_pressure", {{"fluid_modulus_over_porosity", k}}}};
+    const DemResult r = RunDemRequest(rq, cache, 1);
+    REQUIRE(r.ok);
+    REQUIRE(r.volumetric.size() == r.strain.size());
+    TestFit f;
+    f.sigma3_kpa = s3;
+    f.grid = r.strain;
+    f.sim = r.value;
+    f.sim_volumetric = r.volumetric;
+    f.sim_radius_m = r.radius_m;
+    return f;
+  };
+  const double k = 3e6;
+  const std::vector<TestFit> base = {run(50, 0), run(200, 0)};
+  const TestFit with = run(50, k);
+  std::vector<double> lin;
+  REQUIRE(LinearisedBoundaryResponse("undrained_pore_pressure", k, base, &lin));
+  const size_t n = base[0].grid.size();
+  double dot = 0, ff = 0, ll = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const double fd = with.sim[i] - base[0].sim[i];
+    dot += fd * lin[i];
+    ff += fd * fd;
+    ll += lin[i] * lin[i];
+  }
+  INFO("rms finite difference " << std::sqrt(ff / n) << " kPa, linearised " << std::sqrt(ll / n)
+                                << " kPa, correlation " << dot / std::sqrt(ff * ll));
+  CHECK(std::sqrt(ff / n) > 5.0);  // a real response, not noise
+  CHECK(dot / std::sqrt(ff * ll) > 0.8);
 }
 
 TEST_CASE("BIC and the F tail against closed forms", "[diagnosis]") {
@@ -216,6 +316,14 @@ TEST_CASE("diagnose on recordings without a concealed effect reports nothing mis
   CHECK(s.steps.empty());
   REQUIRE(s.ranking.size() == 3);
   for (const auto& c : s.ranking) CHECK(!(c.admissible && c.p_value < d.alpha));
+  // The boundary effects' fingerprints come from the base run (two plain
+  // pressures give dq/dsigma3); platen friction's from a second run.
+  for (const auto& c : s.ranking) {
+    INFO(c.effect);
+    CHECK(c.fingerprint_method ==
+          (c.effect == "platen_friction" ? "finite_difference" : "linearised"));
+    CHECK(c.above_chaos);
+  }
   REQUIRE(s.before.size() == 2);
   CHECK(s.after[0].rmse_kpa == s.before[0].rmse_kpa);
   CHECK(s.windows.size() >= 4);

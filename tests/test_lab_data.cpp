@@ -185,7 +185,12 @@ TEST_CASE("curve objective: zero for identical curves, grows with a known offset
   std::vector<SimulatedCurve> same, shifted;
   const double delta = 5.0;
   for (const auto& t : lab.tests) {
-    same.push_back({t.sigma3_kpa, t.layers, t.axial_strain, t.deviator_stress_kpa});
+    SimulatedCurve c;
+    c.sigma3_kpa = t.sigma3_kpa;
+    c.layers = t.layers;
+    c.axial_strain = t.axial_strain;
+    c.deviator_stress_kpa = t.deviator_stress_kpa;
+    same.push_back(c);
     SimulatedCurve s = same.back();
     for (double& q : s.deviator_stress_kpa) q += delta;
     shifted.push_back(s);

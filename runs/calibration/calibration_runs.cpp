@@ -24,7 +24,8 @@ namespace {
 const char* kMagic = "# demcal calibration journal v1";
 const char* kHeader =
     "key,kind,sigma3_kPa,layers,seed,status,wall_time_s,peak,strain_at_peak,"
-    "peak_grid_tension_kN_per_m,max_inertial_number,particles,points,strain...,value...,error";
+    "peak_grid_tension_kN_per_m,max_inertial_number,particles,points,strain...,value...,"
+    "radius_m,volumetric_points,volumetric...,error";
 
 void Describe(std::ostringstream& s, const char* section, const MicroParameters& m) {
   for (const auto& p : MicroParameterTable())
@@ -82,13 +83,29 @@ std::vector<SimulatedCurve> MeanCurves(const LabData& tests, const std::vector<D
     throw std::logic_error("MeanCurves: runs do not match tests x seeds");
   std::vector<SimulatedCurve> sims;
   for (size_t i = 0; i < tests.tests.size(); ++i) {
-    SimulatedCurve c{tests.tests[i].sigma3_kpa, tests.tests[i].layers, runs[i * seeds].strain,
-                     std::vector<double>(runs[i * seeds].value.size(), 0.0)};
+    SimulatedCurve c;
+    c.sigma3_kpa = tests.tests[i].sigma3_kpa;
+    c.layers = tests.tests[i].layers;
+    c.axial_strain = runs[i * seeds].strain;
+    c.deviator_stress_kpa.assign(runs[i * seeds].value.size(), 0.0);
     for (size_t s = 0; s < seeds; ++s) {
       const DemResult& r = runs[i * seeds + s];
       if (r.value.size() != c.deviator_stress_kpa.size())
         throw std::logic_error("curves of one test have different strain points");
       for (size_t k = 0; k < r.value.size(); ++k) c.deviator_stress_kpa[k] += r.value[k] / seeds;
+    }
+    // Volumetric strain and radius only when every run has them.
+    bool volumetric = true;
+    for (size_t s = 0; s < seeds; ++s)
+      volumetric = volumetric && runs[i * seeds + s].volumetric.size() == c.axial_strain.size();
+    if (volumetric) {
+      c.volumetric_strain.assign(c.axial_strain.size(), 0.0);
+      for (size_t s = 0; s < seeds; ++s) {
+        const DemResult& r = runs[i * seeds + s];
+        for (size_t k = 0; k < r.volumetric.size(); ++k)
+          c.volumetric_strain[k] += r.volumetric[k] / seeds;
+        c.radius_m += r.radius_m / seeds;
+      }
     }
     sims.push_back(c);
   }
@@ -153,18 +170,23 @@ DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int 
       TriaxialOptions o = CurveTestOptions(rq.params, rq.sigma3_kpa, rq.strain, rq.layers, threads);
       o.target_inertial_number = rq.inertial_number;
       const TriaxialResult r = RunTriaxial(packing, ModelFor(rq.params, rq.effects), o, progress);
-      std::vector<double> e, q;
+      std::vector<double> e, q, ev;
       for (const auto& p : r.curve) {
         e.push_back(p.axial_strain);
         q.push_back(p.deviator_stress / 1e3);
+        ev.push_back(p.volumetric_strain);
       }
       // Start the curve at the origin: the lab curves do, and the first
       // recorded DEM point sits one record interval in.
       if (!e.empty() && e.front() > 0) {
         e.insert(e.begin(), 0.0);
         q.insert(q.begin(), 0.0);
+        ev.insert(ev.begin(), 0.0);
       }
       Resample(e, q, 76, &out.strain, &out.value);
+      std::vector<double> strain_again;
+      Resample(e, ev, 76, &strain_again, &out.volumetric);
+      out.radius_m = r.specimen_diameter / 2;
       out.peak = r.peak_deviator / 1e3;
       out.strain_at_peak = r.axial_strain_at_peak;
       out.peak_grid_tension_kn_per_m = r.peak_grid_tension / 1e3;
@@ -210,11 +232,16 @@ CalibrationRunner::CalibrationRunner(const std::string& path, const std::string&
     r.max_inertial_number = std::strtod(c[10].c_str(), nullptr);
     r.particles = std::strtoul(c[11].c_str(), nullptr, 10);
     const size_t n = std::strtoul(c[12].c_str(), nullptr, 10);
-    if (c.size() != 14 + 2 * n) continue;
+    if (c.size() < 16 + 2 * n) continue;
+    const size_t nv = std::strtoul(c[14 + 2 * n].c_str(), nullptr, 10);
+    if (c.size() != 16 + 2 * n + nv) continue;
     for (size_t i = 0; i < n; ++i) {
       r.strain.push_back(std::strtod(c[13 + i].c_str(), nullptr));
       r.value.push_back(std::strtod(c[13 + n + i].c_str(), nullptr));
     }
+    r.radius_m = std::strtod(c[13 + 2 * n].c_str(), nullptr);
+    for (size_t i = 0; i < nv; ++i)
+      r.volumetric.push_back(std::strtod(c[15 + 2 * n + i].c_str(), nullptr));
     r.error = c.back();
     r.from_journal = true;
     // A later line of the same key (a retried run) replaces an earlier one.
@@ -304,6 +331,8 @@ std::vector<DemResult> CalibrationRunner::Run(const std::vector<DemRequest>& req
             std::to_string(r.strain.size());
         for (double v : r.strain) line += "," + ExactNumber(v);
         for (double v : r.value) line += "," + ExactNumber(v);
+        line += "," + ExactNumber(r.radius_m) + "," + std::to_string(r.volumetric.size());
+        for (double v : r.volumetric) line += "," + ExactNumber(v);
         journal_->Append(line + "," + CellText(r.error));
         done_[keys[pending[k]]] = r;
         ++stats_.dem_runs;

@@ -45,6 +45,11 @@ struct DemResult {
   // Triaxial: deviator q [kPa] vs axial strain; tensile: tension [kN/m] vs
   // strain. Resampled at record points.
   std::vector<double> strain, value;
+  // Triaxial: volumetric strain (compression positive) at the same points,
+  // and the specimen radius at the start of shear [m]; empty / 0 for a
+  // tensile run. The diagnosis linearises the boundary effects from them.
+  std::vector<double> volumetric;
+  double radius_m = 0;
   double peak = 0, strain_at_peak = 0;  // q [kPa] or ultimate tension [kN/m]
   double peak_grid_tension_kn_per_m = 0;
   double max_inertial_number = 0;

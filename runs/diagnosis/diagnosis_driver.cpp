@@ -13,6 +13,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "boundary_fingerprint.h"
 #include "calibrate/omitted_effect_test.h"
 #include "calibrate/optimizer.h"
 #include "objectives/curve_metrics.h"
@@ -277,7 +278,10 @@ class Diagnosis {
       const double ns = static_cast<double>(o_.packing_seeds.size());
       const double f = std::sqrt((1.0 / o_.recording_replicates + 1.0 / ns) / (1.0 + 1.0 / ns));
       noise_kpa_.push_back(f * (e[0].r - base_.r));
-      if (seed == o_.noise_seeds.front()) fingerprint_base_r_ = e[0].r;
+      if (seed == o_.noise_seeds.front()) {
+        fingerprint_base_r_ = e[0].r;
+        fingerprint_base_fits_ = e[0].fits;
+      }
     }
     const Eigen::Index n = base_.r.size();
     white_kpa2_ = Eigen::VectorXd::Zero(n);
@@ -382,6 +386,8 @@ class Diagnosis {
       pts.push_back(p);
       steps.push_back(h);
     }
+    // Each candidate's point in pts (-1: linearised, no run).
+    std::vector<int> fd_point;
     for (const auto* e : candidates_) {
       ParameterSpace m = ModelSpace(space_, {e});
       std::vector<double> u = UnitStart(m);
@@ -400,7 +406,18 @@ class Diagnosis {
       unit_step_.push_back((target - c->lower) / (c->upper - c->lower));
       u.at(ke) += unit_step_.back();  // the effect coordinate, from neutral (0)
       m.SetFreeValues(m.FromUnit(u));
-      pts.push_back(m);
+      step_value_.push_back(m.Find(names[ke])->value - q.neutral);
+      fd_space_.push_back(m);
+      std::vector<double> lin;
+      if (o_.linearised_boundary &&
+          LinearisedBoundaryResponse(e->name, step_value_.back(), fingerprint_base_fits_, &lin)) {
+        linearised_.push_back(Eigen::Map<Eigen::VectorXd>(lin.data(), lin.size()));
+        fd_point.push_back(-1);
+      } else {
+        linearised_.emplace_back();
+        fd_point.push_back(static_cast<int>(pts.size()));
+        pts.push_back(m);
+      }
     }
     // The chaos probe: every free parameter moved by 1e-9 of its range. Its
     // difference from the base run is pure trajectory divergence, the part
@@ -412,8 +429,11 @@ class Diagnosis {
       p.SetFreeValues(p.FromUnit(u));
       pts.push_back(p);
     }
+    size_t linearised = 0;
+    for (int k : fd_point) linearised += k < 0;
     Log("name: fingerprints of " + std::to_string(free_.size()) + " free parameter(s) and " +
-        std::to_string(candidates_.size()) + " candidate effect(s)");
+        std::to_string(candidates_.size()) + " candidate effect(s)" +
+        (linearised ? " (" + std::to_string(linearised) + " linearised from the base run)" : ""));
     // Fingerprints on the first noise seed, not on the model's packings: a
     // finite difference carries the chaotic divergence of its trajectory
     // minus its base run's noise, and on the model's own packings that base
@@ -443,16 +463,18 @@ class Diagnosis {
     for (size_t j = 0; j < free_.size(); ++j)
       jp_.col(j) = (ev[j].r - fingerprint_base_r_) / steps[j];
     for (size_t c = 0; c < candidates_.size(); ++c) {
-      const Evaluated& e = ev[free_.size() + c];
+      if (fd_point[c] < 0) {
+        fingerprints_.push_back(linearised_[c]);
+        fingerprint_ok_.push_back(true);
+        fingerprint_error_.emplace_back();
+        continue;
+      }
+      const Evaluated& e = ev[fd_point[c]];
       Eigen::VectorXd je =
           e.ok ? Eigen::VectorXd(e.r - fingerprint_base_r_) : Eigen::VectorXd::Zero(n);
       fingerprints_.push_back(je);
       fingerprint_ok_.push_back(e.ok);
       fingerprint_error_.push_back(e.error);
-      const ParameterSpace& p = pts[free_.size() + c];
-      const EffectParameter& q = candidates_[c]->parameters.front();
-      step_value_.push_back(p.Find("effect." + candidates_[c]->name + "." + q.name)->value -
-                            q.neutral);
     }
     const Evaluated& probe = ev.back();
     if (probe.ok) {
@@ -512,10 +534,12 @@ class Diagnosis {
       cs.estimate = q.neutral + t.strength * step_value_[c];
       cs.estimate_se = t.strength_se * std::fabs(step_value_[c]);
       // A response no larger than a 1e-9 move's divergence is chaos, not the
-      // effect: the score test would read a random vector as a shape.
+      // effect: the score test would read a random vector as a shape. A
+      // linearised fingerprint has no divergence in it: not screened.
       cs.signal_to_chaos =
           s_.chaos_rms_kpa > 0 ? cs.fingerprint_rms_kpa / s_.chaos_rms_kpa : HUGE_VAL;
-      cs.above_chaos = cs.signal_to_chaos >= o_.min_signal_to_chaos;
+      cs.fingerprint_method = linearised_[c].size() > 0 ? "linearised" : "finite_difference";
+      cs.above_chaos = linearised_[c].size() > 0 || cs.signal_to_chaos >= o_.min_signal_to_chaos;
       cs.admissible = t.identifiable && t.strength > 0 && cs.above_chaos;
       if (t.identifiable)
         for (size_t k = 0; k < cells_.size(); ++k) {
@@ -557,6 +581,26 @@ class Diagnosis {
     throw std::logic_error("unknown candidate " + name);
   }
 
+  // The Jacobian column of candidate c in a refit: its fingerprint, except
+  // that a linearised one is replaced by a finite difference at the same
+  // step (one batch, on the fingerprint seed, the first time): the
+  // linearisation has the response's shape, which is all the score test
+  // needs, but not its size at a typical strength, where the confinement it
+  // changes feeds back into the dilation (docs/diagnosis.md).
+  Eigen::VectorXd RefitColumn(size_t c) {
+    if (linearised_.at(c).size() == 0) return fingerprints_.at(c);
+    auto it = refit_column_.find(c);
+    if (it == refit_column_.end()) {
+      const Evaluated e = Evaluate({fd_space_.at(c)}, {o_.noise_seeds.front()})[0];
+      Log("model: finite-difference Jacobian column of " + candidates_[c]->name +
+          (e.ok ? "" : " failed (" + e.error + "); using its linearised fingerprint"));
+      it = refit_column_
+               .emplace(c, e.ok ? Eigen::VectorXd(e.r - fingerprint_base_r_) : fingerprints_[c])
+               .first;
+    }
+    return it->second;
+  }
+
   // One Ceres refit of `ms`'s free parameters from the current point.
   struct Refitted {
     OptimizerSummary summary;
@@ -583,7 +627,7 @@ class Diagnosis {
           while (c < candidates_.size() && names[j] != "effect." + candidates_[c]->name + "." +
                                                            candidates_[c]->parameters.front().name)
             ++c;
-          J.col(j) = fingerprints_.at(c) / unit_step_.at(c);  // per unit coordinate
+          J.col(j) = RefitColumn(c) / unit_step_.at(c);  // per unit coordinate
         }
       }
       const Eigen::MatrixXd Jw = weight_.asDiagonal() * J;
@@ -781,7 +825,11 @@ class Diagnosis {
   std::unique_ptr<CalibrationRunner> runner_;
   DiagnosisSummary s_;
   Evaluated base_;
-  Eigen::VectorXd fingerprint_base_r_;  // the model on the fingerprint seed
+  Eigen::VectorXd fingerprint_base_r_;          // the model on the fingerprint seed
+  std::vector<TestFit> fingerprint_base_fits_;  // and its curves
+  std::vector<Eigen::VectorXd> linearised_;     // per candidate; empty = finite difference
+  std::vector<ParameterSpace> fd_space_;        // per candidate: its fingerprint's point
+  std::map<size_t, Eigen::VectorXd> refit_column_;
   std::vector<Eigen::VectorXd> noise_kpa_;
   Eigen::VectorXd white_kpa2_, weight_;
   std::vector<Cell> cells_;

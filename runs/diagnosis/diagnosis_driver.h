@@ -54,6 +54,11 @@ struct DiagnosisOptions {
   // effect's response s plus divergence c, rms sqrt(s^2 + c^2): sqrt(2) asks
   // for a response at least as large as the divergence in it.
   double min_signal_to_chaos = 1.4142135623730951;
+  // Fingerprints of the boundary effects (membrane_restraint,
+  // undrained_pore_pressure) linearised from the fingerprint seed's own run
+  // (boundary_fingerprint.h): no second run, no divergence, so no chaos
+  // screen. false = finite differences for them as for every other effect.
+  bool linearised_boundary = true;
   double noise_floor_relative = 0.005;  // smallest point noise, x recorded peak
   double locate_z = 2.0;                // a window "exceeds the noise" beyond this many s.d.
   // Running.
@@ -90,6 +95,8 @@ struct CandidateScore {
   // DiagnosisOptions::min_signal_to_chaos.
   double signal_to_chaos = 0;
   bool above_chaos = true;
+  // "linearised" (from the base run, no chaos in it) or "finite_difference".
+  std::string fingerprint_method = "finite_difference";
   std::vector<std::string> explains;  // "sigma3 50 kPa, 0 layers, peak", ...
 };
 

@@ -63,6 +63,7 @@ void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::
                             {"fingerprint_step", c.step},
                             {"fingerprint_rms_kPa", c.fingerprint_rms_kpa},
                             {"signal_to_chaos", c.signal_to_chaos},
+                            {"fingerprint_method", c.fingerprint_method},
                             {"above_chaos", c.above_chaos},
                             {"identifiable", c.identifiable},
                             {"admissible", c.admissible},
@@ -113,7 +114,8 @@ void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::
                    {"free_step", o.free_step},
                    {"ceres_iterations", o.ceres_iterations},
                    {"null_refit", o.null_refit},
-                   {"min_signal_to_chaos", o.min_signal_to_chaos}};
+                   {"min_signal_to_chaos", o.min_signal_to_chaos},
+                   {"linearised_boundary", o.linearised_boundary}};
   j["evaluations"] = s.evaluations;
   j["dem_runs"] = s.dem_runs;
   j["journal_hits"] = s.journal_hits;
@@ -204,7 +206,10 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
     std::fprintf(f,
                  "Chaos probe: a 1e-9 move of the free parameters changes the fingerprint seed's "
                  "curves by %.2f kPa rms; a candidate whose fingerprint is under %.3g times that "
-                 "is not tested (its \"fingerprint\" is mostly trajectory divergence).\n\n",
+                 "is not tested (its \"fingerprint\" is mostly trajectory divergence). The "
+                 "boundary effects' fingerprints are linearised from the base run (the change "
+                 "of the confining stress times dq/dsigma3 across the recorded pressures): no "
+                 "second run, so no divergence and no screen.\n\n",
                  s.chaos_rms_kpa, o.min_signal_to_chaos);
   std::fprintf(
       f,
@@ -225,6 +230,8 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
                        : c.explains.empty()
                            ? ""
                            : "explains " + fmt::format("{}", fmt::join(c.explains, "; "));
+    if (c.fingerprint_method == "linearised")
+      note = "fingerprint linearised from the base run" + (note.empty() ? "" : "; " + note);
     std::fprintf(f, "| %zu | %s | %.3g | %.2g | %.0f%% | %s = %.3g ± %.2g %s | %.2f | %s |\n",
                  k + 1, c.effect.c_str(), c.statistic, c.p_value, 100 * c.explained_fraction,
                  c.parameter.c_str(), c.estimate, c.estimate_se, c.unit.c_str(),
