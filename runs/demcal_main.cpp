@@ -678,6 +678,11 @@ int main(int argc, char** argv) {
   sy->add_option("--noise", syn.o.noise_kpa, "s.d. of Gaussian noise added to q [kPa]")
       ->capture_default_str();
   sy->add_option("--noise-seed", syn.o.noise_seed, "seed of the noise")->capture_default_str();
+  sy->add_flag("--volumetric", syn.o.volumetric,
+               "also record the volumetric strain (a drained test's volume change)");
+  sy->add_option("--noise-volumetric", syn.o.noise_volumetric,
+                 "s.d. of Gaussian noise added to the volumetric strain [-]")
+      ->capture_default_str();
   sy->add_option("--effect", syn.effects, "switch on an effect, NAME:PARAM=VALUE (repeatable)");
   sy->add_option("--cache", syn.o.cache_dir, "folder of cached packings");
   sy->add_option("--out", syn.out, "lab CSV to write")->capture_default_str();
@@ -752,6 +757,8 @@ int main(int argc, char** argv) {
                   "a candidate is tested only if its fingerprint is this many times the "
                   "divergence of a 1e-9 move (rms); 0 = no screen")
         ->capture_default_str();
+    c->add_flag("!--no-volumetric", o.use_volumetric,
+                "compare q only, also where the recordings carry the volumetric strain");
     c->add_flag("!--no-linearised-fingerprints", o.linearised_boundary,
                 "finite differences (a second run each) for membrane_restraint and "
                 "undrained_pore_pressure too, instead of their response linearised from the "
@@ -786,6 +793,12 @@ int main(int argc, char** argv) {
   stc->add_option("--strength", st.o.strength, "concealed value = strength x the typical value")
       ->capture_default_str();
   stc->add_option("--noise", st.o.noise_kpa, "s.d. of the recordings' noise [kPa]")
+      ->capture_default_str();
+  stc->add_flag("--volumetric", st.o.volumetric,
+                "the recordings also carry the volumetric strain (drained volume change), "
+                "which the diagnosis then compares as well");
+  stc->add_option("--noise-volumetric", st.o.noise_volumetric,
+                  "s.d. of the recordings' volumetric-strain noise [-]")
       ->capture_default_str();
   stc->add_option("--truth-seeds", st.truth_seeds, "packing seeds of the recordings")
       ->capture_default_str();

@@ -397,3 +397,53 @@ TEST_CASE("diagnose: a candidate is judged against the same refit without it", "
     CHECK(c.step == Approx(std::min(q.upper, q.neutral + q.typical)).epsilon(1e-12));
   }
 }
+
+TEST_CASE("diagnose compares the volumetric strain where the recordings have it", "[diagnosis]") {
+  // Recordings with a volume gauge (synthetic, drained): the located
+  // windows come for q and for eps_v, the boundary effects' fingerprints are
+  // finite differences (their linearisation knows q only), and with the
+  // volume change ignored the windows are q's alone.
+  const fs::path dir = Fresh("diagnose_volumetric");
+  SyntheticLabOptions so;
+  so.sigma3_kpa = {50, 200};
+  so.layers = {0};
+  so.seeds = {101};
+  so.scale = 4;
+  so.strain = 0.10;
+  so.noise_kpa = 1.0;
+  so.volumetric = true;
+  so.tensile = false;
+  so.quiet = true;
+  so.cache_dir = (dir / "cache").string();
+  const std::string csv = MakeSyntheticLab(ParamsFile{}, so).csv;
+  CHECK_THAT(csv, Contains("volumetric_strain") && Contains("# noise_volumetric: 0.0001"));
+  const LabData lab = ParseLabCsv(csv, "synthetic");
+  REQUIRE(lab.tests.size() == 2);
+  REQUIRE(lab.tests[0].volumetric_strain.size() == lab.tests[0].axial_strain.size());
+  DiagnosisOptions d;
+  d.scale = 4;
+  d.strain = 0.10;
+  d.noise_seeds = {2, 3, 4};
+  d.free = {"clay.friction", "clay.effective_modulus"};
+  d.effects = {"membrane_restraint", "platen_friction"};
+  d.quiet = true;
+  d.report = false;
+  d.cache_dir = so.cache_dir;
+  d.out_dir = (dir / "with").string();
+  const DiagnosisSummary s = RunDiagnosis(lab, ParamsFile{}, d);
+  size_t q = 0, ev = 0;
+  for (const auto& w : s.windows) (w.observable == "volumetric_strain" ? ev : q) += 1;
+  CHECK(q >= 4);
+  CHECK(ev == q);  // the same windows, per observable
+  for (const auto& c : s.ranking) CHECK(c.fingerprint_method == "finite_difference");
+  CHECK(s.verdict.empty());  // at the true parameters: nothing missing
+  const nlohmann::json j = nlohmann::json::parse(Slurp(dir / "with" / "diagnosis.json"));
+  bool seen = false;
+  for (const auto& w : j["windows"]) seen = seen || w["observable"] == "volumetric_strain";
+  CHECK(seen);
+  d.use_volumetric = false;
+  d.out_dir = (dir / "without").string();
+  const DiagnosisSummary t = RunDiagnosis(lab, ParamsFile{}, d);
+  for (const auto& w : t.windows) CHECK(w.observable == "deviator_stress");
+  CHECK(t.windows.size() == q);
+}

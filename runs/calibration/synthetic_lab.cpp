@@ -62,7 +62,9 @@ SyntheticLab MakeSyntheticLab(const ParamsFile& truth, const SyntheticLabOptions
     for (const auto& [k, v] : e.values) out.csv += fmt::format(" {}={:g}", k, v);
     out.csv += "\n";
   }
-  out.csv += "sigma3_kPa,layers,axial_strain,deviator_stress_kPa\n";
+  if (o.volumetric) out.csv += fmt::format("# noise_volumetric: {:g}\n", o.noise_volumetric);
+  out.csv += o.volumetric ? "sigma3_kPa,layers,axial_strain,deviator_stress_kPa,volumetric_strain\n"
+                          : "sigma3_kPa,layers,axial_strain,deviator_stress_kPa\n";
   const size_t ns = o.seeds.size();
   const size_t ntests = o.sigma3_kpa.size() * o.layers.size();
   for (size_t t = 0; t < ntests; ++t) {
@@ -78,7 +80,19 @@ SyntheticLab MakeSyntheticLab(const ParamsFile& truth, const SyntheticLabOptions
       // Recordings start at the origin after consolidation and q >= 0 (the
       // DEM's first point can sit a fraction of a kPa off the servo target).
       q = i == 0 ? 0.0 : std::max(0.0, q);
-      out.csv += fmt::format("{:g},{},{:.6f},{:.6f}\n", r0.sigma3_kpa, r0.layers, e, q);
+      out.csv += fmt::format("{:g},{},{:.6f},{:.6f}", r0.sigma3_kpa, r0.layers, e, q);
+      if (o.volumetric) {
+        double ev = 0;
+        for (size_t s = 0; s < ns; ++s) {
+          const DemResult& r = res[t * ns + s];
+          if (r.volumetric.size() != r.strain.size())
+            throw std::runtime_error("synthetic lab: a run has no volumetric strain");
+          ev += Interpolate(r.strain, r.volumetric, std::min(e, r.strain.back())) / ns;
+        }
+        if (o.noise_volumetric > 0 && i > 0) ev += o.noise_volumetric * noise(rng);
+        out.csv += fmt::format(",{:.8f}", i == 0 ? 0.0 : ev);
+      }
+      out.csv += "\n";
     }
   }
   if (!o.tensile) return out;

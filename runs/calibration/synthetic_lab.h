@@ -20,6 +20,10 @@ struct SyntheticLabOptions {
   double scale = 3, strain = 0.15, inertial_number = 8e-4;
   int points = 61;       // recorded points per test, 0 to strain
   double noise_kpa = 0;  // s.d. of Gaussian noise added to q
+  // Also record the volumetric strain (compression positive), as a drained
+  // test's volume gauge would, with Gaussian noise of this s.d. [-].
+  bool volumetric = false;
+  double noise_volumetric = 1e-4;
   uint64_t noise_seed = 1;
   std::vector<EffectRequest> effects;
   bool tensile = true;  // also the strip's tensile target

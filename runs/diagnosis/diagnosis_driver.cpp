@@ -82,8 +82,7 @@ double Since(std::chrono::steady_clock::time_point t0) {
 // The recording's white scatter: the variance of its second differences,
 // var(y[j+1] - 2 y[j] + y[j-1]) = 6 s^2 for white noise of s.d. s on a
 // smooth curve.
-double LabWhiteVariance(const TriaxialRecord& t) {
-  const auto& y = t.deviator_stress_kpa;
+double WhiteVariance(const std::vector<double>& y) {
   if (y.size() < 5) return 0;
   double sum = 0;
   for (size_t j = 1; j + 1 < y.size(); ++j) {
@@ -92,6 +91,12 @@ double LabWhiteVariance(const TriaxialRecord& t) {
   }
   return sum / (y.size() - 2) / 6.0;
 }
+double LabWhiteVariance(const TriaxialRecord& t) { return WhiteVariance(t.deviator_stress_kpa); }
+
+// Volumetric-strain residuals are in units of 1e-3, so their sizes read
+// like the kPa of q's in the tables (whitening makes the unit irrelevant to
+// the statistics).
+constexpr double kVolumetricUnit = 1e3;
 
 const char* kWindows[] = {"initial", "pre-peak", "peak", "post-peak"};
 
@@ -120,6 +125,11 @@ class Diagnosis {
     std::string err;
     if (!o.IsValid(&err)) throw std::invalid_argument("diagnose: " + err);
     CheckRunnable();
+    if (o.use_volumetric)
+      for (size_t t = 0; t < lab.tests.size(); ++t)
+        if (!lab.tests[t].volumetric_strain.empty() &&
+            lab.tests[t].volumetric_strain.size() == lab.tests[t].axial_strain.size())
+          volumetric_tests_.push_back(t);
     space_ = DefaultParameterSpace();
     SpaceFromParams(params, &space_);
     if (!space_.IsValid(&err))
@@ -231,6 +241,23 @@ class Diagnosis {
       std::vector<double> r;
       for (const auto& f : e.fits)
         for (size_t k = 0; k < f.grid.size(); ++k) r.push_back(f.sim[k] - f.lab[k]);
+      // Then the volumetric blocks, after all of q's (so q's offsets stay).
+      for (size_t t : volumetric_tests_) {
+        const TestFit& f = e.fits[t];
+        const TriaxialRecord& rec = lab_.tests[t];
+        if (f.sim_volumetric.size() != f.grid.size()) {
+          e.ok = false;
+          e.error =
+              "a run has no volumetric strain (a journal of an older demcal?); choose "
+              "another --out";
+          break;
+        }
+        for (size_t k = 0; k < f.grid.size(); ++k)
+          r.push_back(kVolumetricUnit *
+                      (f.sim_volumetric[k] -
+                       Interpolate(rec.axial_strain, rec.volumetric_strain, f.grid[k])));
+      }
+      if (!e.ok) continue;
       e.r = Eigen::Map<Eigen::VectorXd>(r.data(), r.size());
     }
     s_.evaluations += static_cast<int>(pts.size());
@@ -308,6 +335,36 @@ class Diagnosis {
         Cell c;
         c.test = t;
         c.window = w;
+        c.offset = k0;
+        for (size_t k = 0; k < f.grid.size(); ++k)
+          if (win[k] == w) c.points.push_back(static_cast<int>(k0 + k));
+        if (!c.points.empty()) cells_.push_back(c);
+      }
+      k0 += f.grid.size();
+    }
+    for (size_t t : volumetric_tests_) {
+      const TestFit& f = base_.fits[t];
+      std::vector<double> lab_ev;
+      for (double v : lab_.tests[t].volumetric_strain) lab_ev.push_back(kVolumetricUnit * v);
+      const double white = WhiteVariance(lab_ev);
+      double top = 0;
+      for (double v : lab_ev) top = std::max(top, std::fabs(v));
+      const double floor = o_.noise_floor_relative * top;
+      for (size_t k = 0; k < f.grid.size(); ++k) {
+        double var = white + floor * floor;
+        for (const auto& d : noise_kpa_) var += d[k0 + k] * d[k0 + k] / noise_kpa_.size();
+        // A recording without scatter and a noiseless model (identical
+        // reruns) would leave no variance: keep the point out then.
+        weight_[k0 + k] = var > 0 ? 1 / std::sqrt(var) : 0.0;
+        white_kpa2_[k0 + k] = white + floor * floor;
+      }
+      const std::vector<int> win = WindowOfPoints(f);
+      for (int w = 0; w < 4; ++w) {
+        Cell c;
+        c.test = t;
+        c.window = w;
+        c.offset = k0;
+        c.volumetric = true;
         for (size_t k = 0; k < f.grid.size(); ++k)
           if (win[k] == w) c.points.push_back(static_cast<int>(k0 + k));
         if (!c.points.empty()) cells_.push_back(c);
@@ -324,9 +381,10 @@ class Diagnosis {
       lw.sigma3_kpa = f.sigma3_kpa;
       lw.layers = f.layers;
       lw.window = kWindows[cell.window];
+      if (cell.volumetric) lw.observable = "volumetric_strain";
       const Eigen::Index first = cell.points.front(), last = cell.points.back();
-      lw.strain_from = f.grid[first - PointOffset(cell.test)];
-      lw.strain_to = f.grid[last - PointOffset(cell.test)];
+      lw.strain_from = f.grid[first - cell.offset];
+      lw.strain_to = f.grid[last - cell.offset];
       lw.mean_residual_kpa = m[c];
       double var = white_kpa2_[first] / cell.points.size();
       for (const auto& v : mn) var += v[c] * v[c] / mn.size();
@@ -339,12 +397,6 @@ class Diagnosis {
     for (const auto& w : s_.windows) located += w.exceeds;
     Log("locate: " + std::to_string(located) + " of " + std::to_string(s_.windows.size()) +
         " windows exceed the noise");
-  }
-
-  Eigen::Index PointOffset(size_t test) const {
-    Eigen::Index k = 0;
-    for (size_t t = 0; t < test; ++t) k += base_.fits[t].grid.size();
-    return k;
   }
 
   // The space of a model step: the free parameters plus `effects`, each
@@ -409,7 +461,9 @@ class Diagnosis {
       step_value_.push_back(m.Find(names[ke])->value - q.neutral);
       fd_space_.push_back(m);
       std::vector<double> lin;
-      if (o_.linearised_boundary &&
+      // Linearised only on q (its volumetric response is not first-order
+      // known): with volumetric residuals, a finite difference.
+      if (o_.linearised_boundary && volumetric_tests_.empty() &&
           LinearisedBoundaryResponse(e->name, step_value_.back(), fingerprint_base_fits_, &lin)) {
         linearised_.push_back(Eigen::Map<Eigen::VectorXd>(lin.data(), lin.size()));
         fd_point.push_back(-1);
@@ -811,8 +865,11 @@ class Diagnosis {
   struct Cell {
     size_t test = 0;
     int window = 0;
+    Eigen::Index offset = 0;  // of the test's block in the residual vector
+    bool volumetric = false;  // a volumetric-strain block (else q)
     std::vector<int> points;
   };
+  std::vector<size_t> volumetric_tests_;  // tests whose volumetric strain is compared
 
   const LabData& lab_;
   const DiagnosisOptions& o_;

@@ -59,6 +59,11 @@ struct DiagnosisOptions {
   // (boundary_fingerprint.h): no second run, no divergence, so no chaos
   // screen. false = finite differences for them as for every other effect.
   bool linearised_boundary = true;
+  // Residuals of the volumetric strain too (x 1e3, whitened by their own
+  // noise like q's), for every test whose recording has it: the membrane,
+  // the pore pressure and rolling resistance change the volume response in
+  // ways the clay parameters' q response does not mimic. false = q only.
+  bool use_volumetric = true;
   double noise_floor_relative = 0.005;  // smallest point noise, x recorded peak
   double locate_z = 2.0;                // a window "exceeds the noise" beyond this many s.d.
   // Running.
@@ -76,6 +81,8 @@ struct LocatedWindow {
   double sigma3_kpa = 0;
   int layers = 0;
   std::string window;  // initial | pre-peak | peak | post-peak
+  // "deviator_stress" (residual in kPa) or "volumetric_strain" (in 1e-3).
+  std::string observable = "deviator_stress";
   double strain_from = 0, strain_to = 0;
   double mean_residual_kpa = 0;  // simulation - recording
   double noise_kpa = 0;          // s.d. of that mean under the noise

@@ -46,7 +46,8 @@ void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::
         {"sigma3_kPa", w.sigma3_kpa}, {"layers", w.layers},
         {"window", w.window},         {"strain_from", w.strain_from},
         {"strain_to", w.strain_to},   {"mean_residual_kPa", w.mean_residual_kpa},
-        {"noise_kPa", w.noise_kpa},   {"exceeds_noise", w.exceeds}};
+        {"noise_kPa", w.noise_kpa},   {"exceeds_noise", w.exceeds},
+        {"observable", w.observable}};
     j["windows"].push_back(e);
     if (w.exceeds) j["located"].push_back(e);
   }
@@ -194,12 +195,16 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
   std::fprintf(f, "## 1. Where the simulation and the recordings differ\n\n");
   if (figures) std::fprintf(f, "![residual map](residual_map.png)\n\n");
   std::fprintf(f,
+               "Residuals of q in kPa; of the volumetric strain (where recorded), marked "
+               "\"εv\", in 1e-3.\n\n"
                "| test | window | strain (%%) | mean residual (kPa) | noise s.d. (kPa) | beyond "
                "noise |\n|---|---|---|---|---|---|\n");
   for (const auto& w : s.windows)
-    std::fprintf(f, "| %s | %s | %.1f–%.1f | %+.1f | %.1f | %s |\n",
-                 TestName(w.sigma3_kpa, w.layers).c_str(), w.window.c_str(), 100 * w.strain_from,
-                 100 * w.strain_to, w.mean_residual_kpa, w.noise_kpa, w.exceeds ? "**yes**" : "no");
+    std::fprintf(f, "| %s%s | %s | %.1f–%.1f | %+.1f | %.1f | %s |\n",
+                 TestName(w.sigma3_kpa, w.layers).c_str(),
+                 w.observable == "volumetric_strain" ? " εv" : "", w.window.c_str(),
+                 100 * w.strain_from, 100 * w.strain_to, w.mean_residual_kpa, w.noise_kpa,
+                 w.exceeds ? "**yes**" : "no");
   std::fprintf(f, "\n## 2. Which physics is missing: score test per candidate\n\n");
   if (figures) std::fprintf(f, "![ranking](ranking.png)\n\n");
   if (s.chaos_rms_kpa > 0)

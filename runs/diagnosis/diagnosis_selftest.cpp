@@ -127,6 +127,9 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
                    {"layers", o.layers},
                    {"strength", o.strength},
                    {"noise_kPa", o.noise_kpa},
+                   {"volumetric", o.volumetric},
+                   {"noise_volumetric",
+                    o.volumetric ? nlohmann::json(o.noise_volumetric) : nlohmann::json(nullptr)},
                    {"truth_seeds", o.truth_seeds},
                    {"packing_seeds", o.diagnosis.packing_seeds},
                    {"noise_seeds", o.diagnosis.noise_seeds},
@@ -139,10 +142,15 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
   std::fprintf(f,
                "# Diagnosis self-test\n\nRecordings by demcal at scale %g (tests: sigma3 %s kPa "
                "x layers %s; packing seed(s) of the recordings differ from the model's), noise "
-               "s.d. %g kPa, each concealed effect at %g x its typical value; %s; then "
+               "s.d. %g kPa%s, each concealed effect at %g x its typical value; %s; then "
                "`demcal diagnose`. %d of %zu cases pass (%.0f s).\n\n",
                o.diagnosis.scale, fmt::format("{}", fmt::join(o.sigma3_kpa, ", ")).c_str(),
-               fmt::format("{}", fmt::join(o.layers, ", ")).c_str(), o.noise_kpa, o.strength,
+               fmt::format("{}", fmt::join(o.layers, ", ")).c_str(), o.noise_kpa,
+               o.volumetric ? fmt::format("; volumetric strain recorded too (noise s.d. {:g})",
+                                          o.noise_volumetric)
+                                  .c_str()
+                            : "",
+               o.strength,
                o.calibrate ? "calibrated without it (Ceres on the free parameters)"
                            : "diagnosed at the true parameters",
                s.passed, s.cases.size(), s.wall_time_s);
@@ -210,6 +218,8 @@ SelftestSummary RunDiagnosisSelftest(const SelftestOptions& o) {
     so.inertial_number = o.diagnosis.inertial_number;
     so.points = o.points;
     so.noise_kpa = o.noise_kpa;
+    so.volumetric = o.volumetric;
+    so.noise_volumetric = o.noise_volumetric;
     so.noise_seed = 1 + s.cases.size();
     so.tensile = false;
     so.packing_clay = o.truth.clay;

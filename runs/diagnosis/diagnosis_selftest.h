@@ -25,6 +25,9 @@ struct SelftestOptions {
   double strength = 1.0;             // concealed value = strength x the effect's typical value
   std::vector<uint64_t> truth_seeds = {101};
   double noise_kpa = 1.0;  // s.d. of the recordings' noise
+  // Recordings with the volumetric strain too (and its noise s.d. [-]).
+  bool volumetric = false;
+  double noise_volumetric = 1e-4;
   int points = 61;
   bool calibrate = true;  // calibrate without the effect first (else diagnose at the truth)
   int calibration_iterations = 2;
