@@ -58,6 +58,22 @@ struct LinearCase {
     return d;
   }
 };
+
+// The recordings of the pipeline tests: two plain tests (50 and 200 kPa) at
+// scale 4 to 10% strain on packing 101, 1 kPa noise, no tensile target.
+SyntheticLabOptions SmallPlainLab(const std::string& cache_dir) {
+  SyntheticLabOptions so;
+  so.sigma3_kpa = {50, 200};
+  so.layers = {0};
+  so.seeds = {101};
+  so.scale = 4;
+  so.strain = 0.10;
+  so.noise_kpa = 1.0;
+  so.tensile = false;
+  so.quiet = true;
+  so.cache_dir = cache_dir;
+  return so;
+}
 }  // namespace
 
 TEST_CASE("omitted-effect score test: a concealed effect is found and its strength recovered",
@@ -299,15 +315,7 @@ TEST_CASE("diagnose on recordings without a concealed effect reports nothing mis
   o.diagnosis.quiet = true;
   o.diagnosis.report = false;
   o.diagnosis.cache_dir = (dir / "cache").string();
-  SyntheticLabOptions so;
-  so.sigma3_kpa = o.sigma3_kpa;
-  so.layers = o.layers;
-  so.scale = 4;
-  so.strain = 0.10;
-  so.noise_kpa = 1.0;
-  so.tensile = false;
-  so.quiet = true;
-  so.cache_dir = o.diagnosis.cache_dir;
+  const SyntheticLabOptions so = SmallPlainLab(o.diagnosis.cache_dir);
   const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
   DiagnosisOptions d = o.diagnosis;
   d.out_dir = (dir / "diagnose").string();
@@ -362,15 +370,7 @@ TEST_CASE("diagnose: a candidate is judged against the same refit without it", "
   d.quiet = true;
   d.cache_dir = (dir / "cache").string();
   d.out_dir = (dir / "diagnose").string();
-  SyntheticLabOptions so;
-  so.sigma3_kpa = {50, 200};
-  so.layers = {0};
-  so.scale = 4;
-  so.strain = 0.10;
-  so.noise_kpa = 1.0;
-  so.tensile = false;
-  so.quiet = true;
-  so.cache_dir = d.cache_dir;
+  const SyntheticLabOptions so = SmallPlainLab(d.cache_dir);
   const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
   ParamsFile start;
   start.clay.friction = 0.45;  // truth 0.3
@@ -404,17 +404,8 @@ TEST_CASE("diagnose compares the volumetric strain where the recordings have it"
   // finite differences (their linearisation knows q only), and with the
   // volume change ignored the windows are q's alone.
   const fs::path dir = Fresh("diagnose_volumetric");
-  SyntheticLabOptions so;
-  so.sigma3_kpa = {50, 200};
-  so.layers = {0};
-  so.seeds = {101};
-  so.scale = 4;
-  so.strain = 0.10;
-  so.noise_kpa = 1.0;
+  SyntheticLabOptions so = SmallPlainLab((dir / "cache").string());
   so.volumetric = true;
-  so.tensile = false;
-  so.quiet = true;
-  so.cache_dir = (dir / "cache").string();
   const std::string csv = MakeSyntheticLab(ParamsFile{}, so).csv;
   CHECK_THAT(csv, Contains("volumetric_strain") && Contains("# noise_volumetric: 0.0001"));
   const LabData lab = ParseLabCsv(csv, "synthetic");
