@@ -283,6 +283,35 @@ class Diagnosis {
     return GaussianBic(rss, static_cast<int>(cells_.size()), k);
   }
 
+  // Weights (point noise: the reruns' realisations plus the recording's
+  // white scatter and a floor) and the strain-window cells of test t's
+  // block at offset k0; returns the block's mean noise s.d.
+  double AddBlock(size_t t, double white, double floor, Eigen::Index k0, bool volumetric) {
+    const TestFit& f = base_.fits[t];
+    double mean_sd = 0;
+    for (size_t k = 0; k < f.grid.size(); ++k) {
+      double var = white + floor * floor;
+      for (const auto& d : noise_kpa_) var += d[k0 + k] * d[k0 + k] / noise_kpa_.size();
+      // A recording without scatter and a noiseless model (identical
+      // reruns) would leave no variance: keep the point out then.
+      weight_[k0 + k] = var > 0 ? 1 / std::sqrt(var) : 0.0;
+      white_kpa2_[k0 + k] = white + floor * floor;
+      mean_sd += std::sqrt(var) / f.grid.size();
+    }
+    const std::vector<int> win = WindowOfPoints(f);
+    for (int w = 0; w < 4; ++w) {
+      Cell c;
+      c.test = t;
+      c.window = w;
+      c.offset = k0;
+      c.volumetric = volumetric;
+      for (size_t k = 0; k < f.grid.size(); ++k)
+        if (win[k] == w) c.points.push_back(static_cast<int>(k0 + k));
+      if (!c.points.empty()) cells_.push_back(c);
+    }
+    return mean_sd;
+  }
+
   // 1. The model's residuals, the noise floor, the located windows.
   void Locate() {
     Log("locate: " + std::to_string(lab_.tests.size()) + " recorded tests, " +
@@ -316,59 +345,20 @@ class Diagnosis {
     Eigen::Index k0 = 0;
     for (size_t t = 0; t < base_.fits.size(); ++t) {
       const TestFit& f = base_.fits[t];
-      const double white = LabWhiteVariance(lab_.tests[t]);
       const double floor = o_.noise_floor_relative * f.peak_lab_kpa;
-      const std::vector<int> win = WindowOfPoints(f);
-      double mean_sd = 0;
-      for (size_t k = 0; k < f.grid.size(); ++k) {
-        double var = white + floor * floor;
-        for (const auto& d : noise_kpa_) var += d[k0 + k] * d[k0 + k] / noise_kpa_.size();
-        weight_[k0 + k] = 1 / std::sqrt(var);
-        white_kpa2_[k0 + k] = white + floor * floor;
-        mean_sd += std::sqrt(var) / f.grid.size();
-      }
-      s_.noise_sd_kpa.push_back(mean_sd);
+      s_.noise_sd_kpa.push_back(AddBlock(t, LabWhiteVariance(lab_.tests[t]), floor, k0, false));
       std::vector<double> rt;
       for (size_t k = 0; k < f.grid.size(); ++k) rt.push_back(base_.r[k0 + k]);
       s_.residual_kpa.push_back(rt);
-      for (int w = 0; w < 4; ++w) {
-        Cell c;
-        c.test = t;
-        c.window = w;
-        c.offset = k0;
-        for (size_t k = 0; k < f.grid.size(); ++k)
-          if (win[k] == w) c.points.push_back(static_cast<int>(k0 + k));
-        if (!c.points.empty()) cells_.push_back(c);
-      }
       k0 += f.grid.size();
     }
     for (size_t t : volumetric_tests_) {
       const TestFit& f = base_.fits[t];
       std::vector<double> lab_ev;
       for (double v : lab_.tests[t].volumetric_strain) lab_ev.push_back(kVolumetricUnit * v);
-      const double white = WhiteVariance(lab_ev);
       double top = 0;
       for (double v : lab_ev) top = std::max(top, std::fabs(v));
-      const double floor = o_.noise_floor_relative * top;
-      for (size_t k = 0; k < f.grid.size(); ++k) {
-        double var = white + floor * floor;
-        for (const auto& d : noise_kpa_) var += d[k0 + k] * d[k0 + k] / noise_kpa_.size();
-        // A recording without scatter and a noiseless model (identical
-        // reruns) would leave no variance: keep the point out then.
-        weight_[k0 + k] = var > 0 ? 1 / std::sqrt(var) : 0.0;
-        white_kpa2_[k0 + k] = white + floor * floor;
-      }
-      const std::vector<int> win = WindowOfPoints(f);
-      for (int w = 0; w < 4; ++w) {
-        Cell c;
-        c.test = t;
-        c.window = w;
-        c.offset = k0;
-        c.volumetric = true;
-        for (size_t k = 0; k < f.grid.size(); ++k)
-          if (win[k] == w) c.points.push_back(static_cast<int>(k0 + k));
-        if (!c.points.empty()) cells_.push_back(c);
-      }
+      AddBlock(t, WhiteVariance(lab_ev), o_.noise_floor_relative * top, k0, true);
       k0 += f.grid.size();
     }
     const std::vector<double> m = CellMeans(base_.r);
