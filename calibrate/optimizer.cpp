@@ -32,6 +32,8 @@ bool OptimizerOptions::IsValid(std::string* error) const {
   if (!(derivative_step > 0 && derivative_step <= 0.25))
     return fail("derivative_step must be in (0, 0.25] (unit coordinates of the search range)");
   if (!(function_tolerance > 0)) return fail("function_tolerance must be positive");
+  if (!(initial_trust_region_radius > 0))
+    return fail("initial_trust_region_radius must be positive");
   if (population < 0) return fail("population must be 0 (automatic) or positive");
   if (!(target_objective >= 0)) return fail("target_objective must be 0 (off) or positive");
   return true;
@@ -137,8 +139,8 @@ std::string NloptPhase(Recorder* rec, nlopt_algorithm alg, const std::vector<dou
 // batch of forward-difference points.
 class BatchCost : public ceres::CostFunction {
  public:
-  BatchCost(Recorder* rec, int n, int m, double h, std::vector<double> frozen)
-      : rec_(rec), n_(n), h_(h), frozen_(std::move(frozen)) {
+  BatchCost(Recorder* rec, int n, int m, double h, std::vector<double> frozen, bool broyden)
+      : rec_(rec), n_(n), h_(h), frozen_(std::move(frozen)), broyden_(broyden) {
     set_num_residuals(m);
     mutable_parameter_block_sizes()->push_back(n);
   }
@@ -154,11 +156,12 @@ class BatchCost : public ceres::CostFunction {
     const int m = num_residuals();
     if (!r0[0].ok || static_cast<int>(r0[0].residuals.size()) != m) return false;
     std::copy(r0[0].residuals.begin(), r0[0].residuals.end(), residuals);
-    if (!jac) return true;
     if (!frozen_.empty()) {
-      std::copy(frozen_.begin(), frozen_.end(), jacobians[0]);
+      if (broyden_) BroydenUpdate(x, r0[0].residuals, jac);
+      if (jac) std::copy(frozen_.begin(), frozen_.end(), jacobians[0]);
       return true;
     }
+    if (!jac) return true;
     if (!last_jacobian_.empty() && !(r0[0].objective < accepted_objective_)) {
       std::copy(last_jacobian_.begin(), last_jacobian_.end(), jacobians[0]);
       return true;
@@ -184,10 +187,36 @@ class BatchCost : public ceres::CostFunction {
   }
 
  private:
+  // J += (dr - J dx) dx^T / |dx|^2 for the step dx from the current point
+  // (the last one Ceres asked a Jacobian at) to x; each point once.
+  void BroydenUpdate(const std::vector<double>& x, const std::vector<double>& r,
+                     bool is_current) const {
+    if (!anchor_x_.empty() && x != anchor_x_ && x != last_update_x_) {
+      double dx2 = 0;
+      for (int j = 0; j < n_; ++j) dx2 += (x[j] - anchor_x_[j]) * (x[j] - anchor_x_[j]);
+      if (dx2 > 0) {
+        const int m = num_residuals();
+        for (int i = 0; i < m; ++i) {
+          double pred = 0;
+          for (int j = 0; j < n_; ++j) pred += frozen_[i * n_ + j] * (x[j] - anchor_x_[j]);
+          const double c = (r[i] - anchor_r_[i] - pred) / dx2;
+          for (int j = 0; j < n_; ++j) frozen_[i * n_ + j] += c * (x[j] - anchor_x_[j]);
+        }
+        last_update_x_ = x;
+      }
+    }
+    if (is_current) {
+      anchor_x_ = x;
+      anchor_r_ = r;
+    }
+  }
+
   Recorder* rec_;
   int n_;
   double h_;
-  std::vector<double> frozen_;
+  mutable std::vector<double> frozen_;
+  bool broyden_;
+  mutable std::vector<double> anchor_x_, anchor_r_, last_update_x_;
   mutable std::vector<double> last_jacobian_;
   mutable double accepted_objective_ = INFINITY;
 };
@@ -200,8 +229,9 @@ std::string CeresPhase(Recorder* rec, const OptimizerOptions& o) {
   if (!o.frozen_jacobian.empty() && o.frozen_jacobian.size() != static_cast<size_t>(n) * m)
     throw std::invalid_argument("frozen_jacobian has " + std::to_string(o.frozen_jacobian.size()) +
                                 " entries; the problem needs " + std::to_string(n * m));
-  problem.AddResidualBlock(new BatchCost(rec, n, m, o.derivative_step, o.frozen_jacobian), nullptr,
-                           x.data());
+  problem.AddResidualBlock(
+      new BatchCost(rec, n, m, o.derivative_step, o.frozen_jacobian, o.broyden_updates), nullptr,
+      x.data());
   for (int j = 0; j < n; ++j) {
     problem.SetParameterLowerBound(x.data(), j, 0.0);
     problem.SetParameterUpperBound(x.data(), j, 1.0);
@@ -216,7 +246,12 @@ std::string CeresPhase(Recorder* rec, const OptimizerOptions& o) {
   so.gradient_tolerance = 1e-8;
   // A modest first radius: noisy Jacobians make a full Gauss-Newton jump
   // across the box more often wrong than right.
-  so.initial_trust_region_radius = 1.0;
+  so.initial_trust_region_radius = o.initial_trust_region_radius;
+  // With a frozen Jacobian, the projected line search Ceres runs on a
+  // bounded problem tests sufficient decrease against that Jacobian's
+  // gradient, not the objective's, so it backtracks often, and each trial is
+  // a DEM batch; without it an iteration is one trial step, accepted or not.
+  if (!o.frozen_jacobian.empty()) so.max_num_line_search_step_size_iterations = 0;
   so.use_nonmonotonic_steps = false;  // BatchCost relies on monotonic acceptance
   so.num_threads = 1;                 // the parallelism is in the batch evaluator
   so.logging_type = ceres::SILENT;

@@ -47,6 +47,17 @@ struct OptimizerOptions {
   // caller already has one (the diagnosis's fingerprints): each LM
   // iteration then costs one batch instead of n + 1. Empty = differences.
   std::vector<double> frozen_jacobian;
+  // With a frozen Jacobian: a rank-one (Broyden) update from every trial
+  // step, so a column taken as a secant from one point follows a curved
+  // response (no extra runs). A short step's difference carries more of the
+  // DEM's chaotic noise; the monotonic LM acceptance rejects what a bad
+  // update proposes.
+  bool broyden_updates = true;
+  // Ceres's first trust-region radius (LM damping 1 / radius, relative to
+  // the Jacobian's own diagonal): 1 is about half a Gauss-Newton step, for
+  // noisy finite differences; a caller whose Jacobian it trusts (the
+  // diagnosis's fingerprints) may start near the full step.
+  double initial_trust_region_radius = 1.0;
 
   bool IsValid(std::string* error) const;
 };

@@ -438,3 +438,49 @@ TEST_CASE("diagnose compares the volumetric strain where the recordings have it"
   for (const auto& w : t.windows) CHECK(w.observable == "deviator_stress");
   CHECK(t.windows.size() == q);
 }
+
+TEST_CASE(
+    "diagnose names a concealed pore pressure from the volume change, keeps it, and "
+    "params_after reruns the refitted model",
+    "[diagnosis]") {
+  // The suite's lighter self-test: recordings with the undrained pore
+  // pressure on at twice its typical strength and a volume gauge, diagnosed
+  // from the true clay parameters without it (friction free). On q alone the
+  // pore pressure is not identifiable from the clay parameters
+  // (docs/diagnosis_selftest.md); with eps_v it must be named, refitted and kept.
+  const fs::path dir = Fresh("diagnose_pore_pressure");
+  SyntheticLabOptions so = SmallPlainLab((dir / "cache").string());
+  so.volumetric = true;
+  const double truth = 6e6;
+  so.effects = {{"undrained_pore_pressure", {{"fluid_modulus_over_porosity", truth}}}};
+  const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
+  DiagnosisOptions d;
+  d.scale = 4;
+  d.strain = 0.10;
+  d.noise_seeds = {2, 3, 4};
+  d.free = {"clay.friction"};
+  d.effects = {"membrane_restraint", "platen_friction", "undrained_pore_pressure"};
+  d.max_effects = 1;
+  d.quiet = true;
+  d.cache_dir = so.cache_dir;
+  d.out_dir = (dir / "diagnose").string();
+  const DiagnosisSummary s = RunDiagnosis(lab, ParamsFile{}, d);
+  REQUIRE(!s.ranking.empty());
+  CHECK(s.ranking.front().effect == "undrained_pore_pressure");
+  CHECK(s.ranking.front().p_value < d.alpha);
+  REQUIRE(s.steps.size() == 1);
+  const ModelStep& st = s.steps[0];
+  INFO("K_w/n refitted " << st.value << " Pa (truth " << truth << "), BIC " << st.bic_before
+                         << " -> " << st.bic_after << " (null refit " << st.bic_null << ")");
+  CHECK(st.effect == "undrained_pore_pressure");
+  CHECK(st.kept);
+  REQUIRE(s.verdict.size() == 1);
+  CHECK(st.value == Approx(truth).epsilon(0.25));
+  // params_after.toml holds the kept effect at the refitted value.
+  const ParamsFile after =
+      ParseParamsToml(Slurp(dir / "diagnose" / "params_after.toml"), "params_after.toml");
+  REQUIRE(after.effects.size() == 1);
+  CHECK(after.effects[0].name == "undrained_pore_pressure");
+  CHECK(after.effects[0].values.at("fluid_modulus_over_porosity") == st.value);
+  CHECK(after.clay.friction == s.params_after.clay.friction);
+}

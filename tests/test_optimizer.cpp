@@ -210,3 +210,46 @@ TEST_CASE("Ceres with a frozen Jacobian: one evaluation per iteration, exact on 
   o.frozen_jacobian.pop_back();
   CHECK_THROWS_AS(Minimize(ev, {0.5, 0.5}, o), std::invalid_argument);
 }
+
+TEST_CASE("Ceres with a frozen secant Jacobian: Broyden updates follow a curved response",
+          "[calibrate]") {
+  // r_i = c_i (h(u0) - h(u0*)) + d_i (u1 - u1*), h(u) = 1 - exp(-3u): a
+  // saturating response, like a diagnosis candidate whose fingerprint is a
+  // finite difference from the neutral value. The frozen column is that
+  // secant over [0, 0.3]; at the truth u0* = 0.8 the local slope is 7x
+  // smaller, so frozen steps fall short and each LM iteration creeps; the
+  // rank-one updates make the column the local secant (superlinear).
+  auto h = [](double u) { return 1 - std::exp(-3 * u); };
+  const std::vector<double> c = {1, 2, 0.5, 1.5}, d = {0.3, -1, 1, 0.2};
+  const std::vector<double> us = {0.8, 0.6};
+  auto residuals = [&](const std::vector<double>& u) {
+    std::vector<double> r;
+    for (size_t i = 0; i < c.size(); ++i)
+      r.push_back(c[i] * (h(u[0]) - h(us[0])) + d[i] * (u[1] - us[1]));
+    return r;
+  };
+  BatchEvaluator ev = [&](const std::vector<std::vector<double>>& pts) {
+    std::vector<PointEvaluation> out;
+    for (const auto& p : pts) out.push_back(Eval(residuals(p)));
+    return out;
+  };
+  OptimizerOptions o;
+  o.global = "none";
+  o.ceres_iterations = 8;
+  o.function_tolerance = 1e-12;
+  o.derivative_step = 0.05;
+  const double secant = (h(0.3) - h(0)) / 0.3;
+  for (size_t i = 0; i < c.size(); ++i) {
+    o.frozen_jacobian.push_back(c[i] * secant);
+    o.frozen_jacobian.push_back(d[i]);
+  }
+  o.broyden_updates = false;
+  const OptimizerSummary frozen = Minimize(ev, {0.0, 0.5}, o);
+  o.broyden_updates = true;
+  const OptimizerSummary updated = Minimize(ev, {0.0, 0.5}, o);
+  INFO("u0 frozen " << frozen.best_unit[0] << ", Broyden " << updated.best_unit[0]);
+  CHECK(std::abs(frozen.best_unit[0] - us[0]) > 0.1);
+  CHECK(std::abs(updated.best_unit[0] - us[0]) < 0.005);
+  CHECK(updated.best_objective < 0.01 * frozen.best_objective);
+  CHECK(updated.evaluations <= frozen.evaluations + 1);  // no finite differences
+}

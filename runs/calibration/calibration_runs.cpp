@@ -271,6 +271,18 @@ std::vector<DemResult> CalibrationRunner::Run(const std::vector<DemRequest>& req
       pending.push_back(i);
     }
   }
+  // Longest first, so the last runs of a batch are short and no core idles
+  // long at its end: at a fixed inertial number the loading rate grows with
+  // sqrt(sigma3), so a 50 kPa test takes about twice a 200 kPa one's steps.
+  // Results are stored by key, so the order never changes them.
+  auto expected_cost = [&](size_t i) {
+    const DemRequest& rq = requests[i];
+    if (rq.kind != DemRunKind::kTriaxial) return 0.0;
+    // each layer adds ~20% (grid particles, settling round the ribs)
+    return (1.0 + 0.2 * rq.layers) / std::sqrt(std::max(rq.sigma3_kpa, 1e-3));
+  };
+  std::stable_sort(pending.begin(), pending.end(),
+                   [&](size_t a, size_t b) { return expected_cost(a) > expected_cost(b); });
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   // Few runs: give each more threads (results do not depend on the count).
   const int threads = std::max(threads_per_run_, cores / std::max<int>(1, pending.size()));

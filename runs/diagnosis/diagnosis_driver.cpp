@@ -657,6 +657,11 @@ class Diagnosis {
     oo.local = "ceres";
     oo.ceres_iterations = o_.ceres_iterations;
     oo.derivative_step = o_.free_step;
+    // Start near the Gauss-Newton step: the Jacobian is the fingerprints
+    // the score test already relied on, and the default radius (half a step)
+    // left a concealed effect's refit at half its strength in three
+    // iterations (docs/diagnosis.md).
+    oo.initial_trust_region_radius = 1e3;
     // The Jacobian is the one of step 2 (free parameters and fingerprints,
     // per unit coordinate, whitened), frozen: one batch per iteration.
     {
@@ -791,7 +796,10 @@ class Diagnosis {
       bic = st.bic_after;
       s_.after = st.fits;
       s_.bic_after = bic;
+      // With the model's effects and the kept ones, so that `--params
+      // params_after.toml` reruns the refitted model as it is.
       s_.params_after = ParamsFromSpace(at);
+      s_.params_after.effects = EffectsFromSpace(at);
       // The verdict in the order the effects were added (most significant
       // first), at the latest refit's values.
       s_.verdict.clear();

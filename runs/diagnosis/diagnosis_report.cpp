@@ -281,8 +281,8 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
       std::fprintf(f, "![sigma3 = %g kPa](overlay_sigma3_%gkPa.png)\n", s3, s3);
   }
   std::fprintf(f,
-               "\nRefitted parameters: `params_after.toml` (use with `--params`, and the "
-               "verdict's effects with `--effect`).\n");
+               "\nRefitted parameters: `params_after.toml`, with the model's effects and "
+               "the kept ones (use with `--params`).\n");
   std::fclose(f);
 }
 }  // namespace
