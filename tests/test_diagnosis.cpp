@@ -74,6 +74,22 @@ SyntheticLabOptions SmallPlainLab(const std::string& cache_dir) {
   so.cache_dir = cache_dir;
   return so;
 }
+
+// The small diagnosis of those recordings: friction free, three candidates,
+// one model step.
+DiagnosisOptions SmallFrictionDiagnosis(const fs::path& dir) {
+  DiagnosisOptions d;
+  d.scale = 4;
+  d.strain = 0.10;
+  d.noise_seeds = {2, 3, 4};
+  d.free = {"clay.friction"};
+  d.effects = {"membrane_restraint", "platen_friction", "undrained_pore_pressure"};
+  d.max_effects = 1;
+  d.quiet = true;
+  d.cache_dir = (dir / "cache").string();
+  d.out_dir = (dir / "diagnose").string();
+  return d;
+}
 }  // namespace
 
 TEST_CASE("omitted-effect score test: a concealed effect is found and its strength recovered",
@@ -357,19 +373,10 @@ TEST_CASE("diagnose: a candidate is judged against the same refit without it", "
   // friction alone first (the null refit) and keep the candidate only if it
   // beats that refit by the BIC margin, not merely the poor start.
   const fs::path dir = Fresh("diagnose_null_refit");
-  DiagnosisOptions d;
-  d.scale = 4;
-  d.strain = 0.10;
-  d.noise_seeds = {2, 3, 4};
-  d.free = {"clay.friction"};
-  d.effects = {"membrane_restraint", "platen_friction", "undrained_pore_pressure"};
+  DiagnosisOptions d = SmallFrictionDiagnosis(dir);
   d.alpha = 0.49;             // the largest allowed: let the best candidate through
   d.min_signal_to_chaos = 0;  // this test is about the refit, not the screen
-  d.max_effects = 1;
   d.ceres_iterations = 2;
-  d.quiet = true;
-  d.cache_dir = (dir / "cache").string();
-  d.out_dir = (dir / "diagnose").string();
   const SyntheticLabOptions so = SmallPlainLab(d.cache_dir);
   const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
   ParamsFile start;
@@ -454,16 +461,7 @@ TEST_CASE(
   const double truth = 6e6;
   so.effects = {{"undrained_pore_pressure", {{"fluid_modulus_over_porosity", truth}}}};
   const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
-  DiagnosisOptions d;
-  d.scale = 4;
-  d.strain = 0.10;
-  d.noise_seeds = {2, 3, 4};
-  d.free = {"clay.friction"};
-  d.effects = {"membrane_restraint", "platen_friction", "undrained_pore_pressure"};
-  d.max_effects = 1;
-  d.quiet = true;
-  d.cache_dir = so.cache_dir;
-  d.out_dir = (dir / "diagnose").string();
+  const DiagnosisOptions d = SmallFrictionDiagnosis(dir);
   const DiagnosisSummary s = RunDiagnosis(lab, ParamsFile{}, d);
   REQUIRE(!s.ranking.empty());
   CHECK(s.ranking.front().effect == "undrained_pore_pressure");
