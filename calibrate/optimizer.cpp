@@ -244,8 +244,8 @@ std::string CeresPhase(Recorder* rec, const OptimizerOptions& o) {
   so.function_tolerance = o.function_tolerance;
   so.parameter_tolerance = 1e-4;
   so.gradient_tolerance = 1e-8;
-  // A modest first radius: noisy Jacobians make a full Gauss-Newton jump
-  // across the box more often wrong than right.
+  // By default a modest first radius: noisy Jacobians make a full
+  // Gauss-Newton jump across the box more often wrong than right.
   so.initial_trust_region_radius = o.initial_trust_region_radius;
   // With a frozen Jacobian, the projected line search Ceres runs on a
   // bounded problem tests sufficient decrease against that Jacobian's

@@ -237,7 +237,6 @@ TEST_CASE("Ceres with a frozen secant Jacobian: Broyden updates follow a curved 
   o.global = "none";
   o.ceres_iterations = 8;
   o.function_tolerance = 1e-12;
-  o.derivative_step = 0.05;
   const double secant = (h(0.3) - h(0)) / 0.3;
   for (size_t i = 0; i < c.size(); ++i) {
     o.frozen_jacobian.push_back(c[i] * secant);
