@@ -14,6 +14,7 @@
 #include "objectives/lab_data.h"
 #include "runs/calibration/calibration_config.h"
 #include "runs/calibration/calibration_driver.h"
+#include "runs/calibration/calibration_runs.h"
 #include "runs/calibration/synthetic_lab.h"
 #include "runs/params_file.h"
 #include "test_files.h"
@@ -166,6 +167,21 @@ TEST_CASE("the default calibration fits suction cohesion after the clay stage", 
   CHECK(std::find(clay_free.begin(), clay_free.end(), kSuctionParameter) == clay_free.end());
   std::string err;
   CHECK(d.IsValid(&err));
+}
+
+TEST_CASE("a run's key leaves out geogrid-only effects on a plain test, and only there",
+          "[calibration][journal]") {
+  DemRequest plain;
+  plain.layers = 0;
+  DemRequest with = plain;
+  with.effects = {{"grid_interface_suction", {{"suction", 5e4}}}};
+  CHECK(with.Key() == plain.Key());  // the plain test runs without it: same run
+  with.effects.push_back({"platen_friction", {{"friction", 0.2}}});
+  CHECK(with.Key() != plain.Key());
+  DemRequest reinforced = plain, reinforced_with = plain;
+  reinforced.layers = reinforced_with.layers = 1;
+  reinforced_with.effects = {{"grid_interface_adhesion", {{"strength_ratio", 3.0}}}};
+  CHECK(reinforced_with.Key() != reinforced.Key());
 }
 
 TEST_CASE("a stage without its tests in the lab file is an error before any run",

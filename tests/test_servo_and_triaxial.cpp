@@ -119,6 +119,41 @@ TEST_CASE("neutral effect values are bit-identical to the model without them", "
   CHECK(c.curve.back().deviator_stress != a.curve.back().deviator_stress);
 }
 
+TEST_CASE("a geogrid-only effect at its typical strength leaves a plain test bit-identical",
+          "[effects]") {
+  // Why runners may drop these effects from plain tests (EffectsActingOn):
+  // checked with and without the soil's own suction, whose pair-loop branch
+  // grid_interface_suction would otherwise switch on.
+  const Packing& pk = SmallPacking(4);
+  int flagged = 0;
+  for (const bool moist : {false, true}) {
+    PhysicsModel plain = SingleMaterialModel(MicroParameters{});
+    if (moist) ApplyEffects({{"suction_cohesion", {{"suction", 2e4}}}}, plain);
+    const TriaxialResult a = RunTriaxial(pk, plain, ShortTest(2, 0.01));
+    for (const auto& e : EffectTable()) {
+      if (!e.geogrid_only) continue;
+      ++flagged;
+      PhysicsModel with = plain;
+      const EffectParameter& q = e.parameters.front();
+      ApplyEffects({{e.name, {{q.name, q.neutral + q.typical}}}}, with);
+      CHECK(std::memcmp(&with.pair, &plain.pair, sizeof(plain.pair)) != 0);  // it does act
+      const TriaxialResult b = RunTriaxial(pk, with, ShortTest(2, 0.01));
+      REQUIRE(a.curve.size() == b.curve.size());
+      for (size_t k = 0; k < a.curve.size(); ++k) {
+        INFO(e.name << " moist " << moist << " point " << k);
+        CHECK(std::memcmp(&a.curve[k].deviator_stress, &b.curve[k].deviator_stress, 8) == 0);
+        CHECK(std::memcmp(&a.curve[k].volumetric_strain, &b.curve[k].volumetric_strain, 8) == 0);
+      }
+    }
+  }
+  CHECK(flagged == 4);  // grid_interface_adhesion and grid_interface_suction, twice
+  const std::vector<EffectRequest> rq = {{"grid_interface_suction", {{"suction", 5e4}}},
+                                         {"platen_friction", {{"friction", 0.2}}}};
+  CHECK(EffectsActingOn(rq, 0).size() == 1);
+  CHECK(EffectsActingOn(rq, 0).front().name == "platen_friction");
+  CHECK(EffectsActingOn(rq, 2).size() == 2);
+}
+
 TEST_CASE("membrane_restraint: E_m t_m (R - R0) / (R0 R), held by the side wall and added to q",
           "[effects]") {
   CHECK(MembraneRadialStress(420, 0.03, 0.03) == 0.0);

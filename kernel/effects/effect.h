@@ -31,6 +31,9 @@ struct EffectDefinition {
   // Writes the effect's validated values (one per parameter, in order) into
   // the physics model.
   void (*apply)(const std::vector<double>& values, PhysicsModel& model);
+  // Acts only between soil and geogrid particles: a plain-soil test runs
+  // bit-identically without it (tested), so runners may leave it out there.
+  bool geogrid_only = false;
 };
 
 // A user's request: effect name and the parameter values given; parameters
@@ -39,6 +42,11 @@ struct EffectRequest {
   std::string name;
   std::map<std::string, double> values;
 };
+
+// `requests` without the geogrid-only effects when the specimen has no
+// geogrid (layers == 0); unchanged otherwise.
+std::vector<EffectRequest> EffectsActingOn(const std::vector<EffectRequest>& requests,
+                                           int layers);
 
 const std::vector<EffectDefinition>& EffectTable();
 const EffectDefinition* FindEffect(const std::string& name);

@@ -33,6 +33,17 @@ const EffectDefinition* FindEffect(const std::string& name) {
   return nullptr;
 }
 
+std::vector<EffectRequest> EffectsActingOn(const std::vector<EffectRequest>& requests,
+                                           int layers) {
+  if (layers > 0) return requests;
+  std::vector<EffectRequest> out;
+  for (const auto& r : requests) {
+    const EffectDefinition* def = FindEffect(r.name);
+    if (!def || !def->geogrid_only) out.push_back(r);  // unknown names fail in ApplyEffects
+  }
+  return out;
+}
+
 void ApplyEffects(const std::vector<EffectRequest>& requests, PhysicsModel& model) {
   for (const auto& r : requests) {
     const EffectDefinition* def = FindEffect(r.name);

@@ -25,7 +25,8 @@ EffectDefinition GridInterfaceAdhesionDefinition() {
               p->strength.cohesion *= v[0];
               if (v[1] > 0) p->bond_modulus = v[1];
             }
-          }};
+          },
+          /*geogrid_only=*/true};
 }
 
 bool GridInterfaceBonded(const PhysicsModel& model) {

@@ -13,7 +13,8 @@ EffectDefinition GridInterfaceSuctionDefinition() {
           [](const std::vector<double>& v, PhysicsModel& model) {
             const int s = static_cast<int>(Group::kSoil), g = static_cast<int>(Group::kGrid);
             model.pair[s][g].suction = model.pair[g][s].suction = v[0];
-          }};
+          },
+          /*geogrid_only=*/true};
 }
 
 }  // namespace demcal

@@ -134,7 +134,10 @@ std::string DemRequest::Key() const {
       Describe(s, "geogrid", params.geogrid);
       s << "grid_soil_friction=" << params.grid_soil_friction << "\n";
     }
-    for (const auto& e : effects) {
+    // A plain test runs without the geogrid-only effects (RunDemRequest), so
+    // they are not part of its key: the diagnosis's fingerprint of such an
+    // effect on a plain test is then the base run, not a second run.
+    for (const auto& e : EffectsActingOn(effects, layers)) {
       s << "effect " << e.name;
       for (const auto& [k, v] : e.values) s << " " << k << "=" << v;
       s << "\n";
@@ -169,7 +172,8 @@ DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int 
       const Packing packing = LoadOrGeneratePacking(po, cache_dir, {}, nullptr);
       TriaxialOptions o = CurveTestOptions(rq.params, rq.sigma3_kpa, rq.strain, rq.layers, threads);
       o.target_inertial_number = rq.inertial_number;
-      const TriaxialResult r = RunTriaxial(packing, ModelFor(rq.params, rq.effects), o, progress);
+      const TriaxialResult r = RunTriaxial(packing, ModelFor(rq.params, EffectsActingOn(rq.effects, rq.layers)), o,
+                                              progress);
       std::vector<double> e, q, ev;
       for (const auto& p : r.curve) {
         e.push_back(p.axial_strain);
