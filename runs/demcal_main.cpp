@@ -757,6 +757,11 @@ int main(int argc, char** argv) {
                   "a candidate is tested only if its fingerprint is this many times the "
                   "divergence of a 1e-9 move (rms); 0 = no screen")
         ->capture_default_str();
+    c->add_option("--prescreen-signal-to-chaos", o.prescreen_signal_to_chaos,
+                  "each candidate runs first on the tests at the middle sigma3; under this many "
+                  "times the 1e-9 move's divergence there it is not run on the others; 0 = no "
+                  "pre-screen")
+        ->capture_default_str();
     c->add_flag("!--no-volumetric", o.use_volumetric,
                 "compare q only, also where the recordings carry the volumetric strain");
     c->add_flag("!--no-linearised-fingerprints", o.linearised_boundary,

@@ -405,6 +405,60 @@ TEST_CASE("diagnose: a candidate is judged against the same refit without it", "
   }
 }
 
+TEST_CASE("diagnose's pre-screen stops a candidate on the middle sigma3's tests, nothing else",
+          "[diagnosis]") {
+  // No model step: the fingerprints and the score tests only. Run with no
+  // pre-screen, with one that stops every finite-difference candidate, and
+  // with the default (platen friction's response is well above the chaos).
+  const fs::path dir = Fresh("diagnose_prescreen");
+  DiagnosisOptions d = SmallFrictionDiagnosis(dir);
+  d.max_effects = 0;
+  d.report = false;
+  const LabData lab =
+      ParseLabCsv(MakeSyntheticLab(ParamsFile{}, SmallPlainLab(d.cache_dir)).csv, "synthetic");
+  auto run = [&](double prescreen, const char* out) {
+    DiagnosisOptions o = d;
+    o.prescreen_signal_to_chaos = prescreen;
+    o.out_dir = (dir / out).string();
+    return RunDiagnosis(lab, ParamsFile{}, o);
+  };
+  auto find = [](const DiagnosisSummary& s, const std::string& e) {
+    for (const auto& c : s.ranking)
+      if (c.effect == e) return c;
+    FAIL("no " << e);
+    return CandidateScore{};
+  };
+  const DiagnosisSummary none = run(0, "none"), all = run(1e6, "all"),
+                         dflt = run(DiagnosisOptions{}.prescreen_signal_to_chaos, "default");
+  // Two plain tests: the pre-screen's is the 200 kPa one (the upper middle).
+  const CandidateScore pf_none = find(none, "platen_friction"),
+                       pf_all = find(all, "platen_friction"),
+                       pf_dflt = find(dflt, "platen_friction");
+  CHECK(pf_none.fingerprint_method == "finite_difference");
+  CHECK(pf_all.fingerprint_method == "prescreened");
+  CHECK(!pf_all.admissible);
+  CHECK(pf_all.signal_to_chaos > 1.2);  // on the 200 kPa test alone
+  CHECK(pf_all.fingerprint_rms_kpa > 0);
+  // Stopped: its 50 kPa run is not made (one test on one fingerprint seed).
+  CHECK(all.dem_runs == none.dem_runs - 1);
+  // Let through: the same runs and bit-identical statistics.
+  CHECK(pf_dflt.fingerprint_method == "finite_difference");
+  CHECK(dflt.dem_runs == none.dem_runs);
+  CHECK(pf_dflt.statistic == pf_none.statistic);
+  CHECK(pf_dflt.signal_to_chaos == pf_none.signal_to_chaos);
+  // The linearised candidates are not pre-screened.
+  for (const char* e : {"membrane_restraint", "undrained_pore_pressure"}) {
+    INFO(e);
+    CHECK(find(all, e).fingerprint_method == "linearised");
+    CHECK(find(all, e).statistic == find(none, e).statistic);
+  }
+  DiagnosisOptions bad = d;
+  bad.prescreen_signal_to_chaos = -1;
+  std::string err;
+  CHECK(!bad.IsValid(&err));
+  CHECK(err.find("prescreen_signal_to_chaos") != std::string::npos);
+}
+
 TEST_CASE("diagnose compares the volumetric strain where the recordings have it", "[diagnosis]") {
   // Recordings with a volume gauge (synthetic, drained): the located
   // windows come for q and for eps_v, the boundary effects' fingerprints are

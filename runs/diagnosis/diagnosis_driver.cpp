@@ -58,6 +58,8 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (max_effects < 0 || max_effects > 4) return fail("max_effects must be 0 to 4");
   if (ceres_iterations < 1) return fail("ceres_iterations must be at least 1");
   if (!(min_signal_to_chaos >= 0)) return fail("min_signal_to_chaos must be 0 (no screen) or more");
+  if (!(prescreen_signal_to_chaos >= 0))
+    return fail("prescreen_signal_to_chaos must be 0 (no pre-screen) or more");
   if (recording_replicates < 1) return fail("recording_replicates must be at least 1");
   return true;
 }
@@ -164,6 +166,7 @@ class Diagnosis {
           std::find(o.effects.begin(), o.effects.end(), e.name) != o.effects.end())
         candidates_.push_back(&e);
     settings_ = {o.scale, o.strain, o.inertial_number, params.clay};
+    ChoosePrescreenTests();
     std::filesystem::create_directories(o.out_dir);
     std::string describe = "diagnosis v1\n";
     describe += "scale=" + ExactNumber(o.scale) + "\nstrain=" + ExactNumber(o.strain) +
@@ -213,31 +216,97 @@ class Diagnosis {
     }
   }
 
+  // The pre-screen's tests: every test at the middle recorded sigma3 (the
+  // upper middle of an even count, the cheaper runs). None when there is
+  // only one sigma3 (the pre-screen would be the whole run) or no screen.
+  void ChoosePrescreenTests() {
+    if (!(o_.prescreen_signal_to_chaos > 0) || !(o_.min_signal_to_chaos > 0)) return;
+    std::vector<double> s3;
+    for (const auto& t : lab_.tests) s3.push_back(t.sigma3_kpa);
+    std::sort(s3.begin(), s3.end());
+    s3.erase(std::unique(s3.begin(), s3.end()), s3.end());
+    if (s3.size() < 2) return;
+    const double mid = s3[s3.size() / 2];
+    screen_lab_ = lab_;
+    screen_lab_.tests.clear();
+    for (size_t t = 0; t < lab_.tests.size(); ++t)
+      if (lab_.tests[t].sigma3_kpa == mid) {
+        screen_tests_.push_back(t);
+        screen_lab_.tests.push_back(lab_.tests[t]);
+      }
+  }
+
+  // Whether candidate e is pre-screened: it must act on some pre-screen
+  // test (a geogrid-only effect on plain tests would read as nothing).
+  bool Prescreened(const EffectDefinition& e) const {
+    if (screen_tests_.empty()) return false;
+    if (!e.geogrid_only) return true;
+    for (size_t t : screen_tests_)
+      if (lab_.tests[t].layers > 0) return true;
+    return false;
+  }
+
+  // Rms over the pre-screen's tests of a's curves minus the fingerprint
+  // seed's base curves (q, and εv x 1e3 where it is compared): the lab
+  // cancels, so this is the rms of the residual change there. `a` holds the
+  // fits of the pre-screen's tests (a_subset) or of all tests.
+  double PrescreenRms(const std::vector<TestFit>& a, bool a_subset) const {
+    double sum = 0;
+    size_t n = 0;
+    for (size_t i = 0; i < screen_tests_.size(); ++i) {
+      const size_t t = screen_tests_[i];
+      const TestFit& fa = a.at(a_subset ? i : t);
+      const TestFit& fb = fingerprint_base_fits_.at(t);
+      for (size_t k = 0; k < fb.sim.size(); ++k, ++n)
+        sum += (fa.sim[k] - fb.sim[k]) * (fa.sim[k] - fb.sim[k]);
+      if (std::find(volumetric_tests_.begin(), volumetric_tests_.end(), t) !=
+          volumetric_tests_.end())
+        for (size_t k = 0; k < fb.sim_volumetric.size(); ++k, ++n)
+          sum += kVolumetricUnit * kVolumetricUnit * (fa.sim_volumetric[k] - fb.sim_volumetric[k]) *
+                 (fa.sim_volumetric[k] - fb.sim_volumetric[k]);
+    }
+    return n ? std::sqrt(sum / n) : 0.0;
+  }
+
   // Evaluates points (full parameter spaces) on `seeds`, in one batch.
   std::vector<Evaluated> Evaluate(const std::vector<ParameterSpace>& pts,
                                   const std::vector<uint64_t>& seeds) {
+    return EvaluateOn(pts, std::vector<const LabData*>(pts.size(), &lab_), seeds);
+  }
+
+  // As Evaluate, point i on the tests of labs[i] (lab_ or a subset of its
+  // tests, e.g. the pre-screen's), in one batch. Residual vectors only for
+  // points on lab_; the others come back with their fits.
+  std::vector<Evaluated> EvaluateOn(const std::vector<ParameterSpace>& pts,
+                                    const std::vector<const LabData*>& labs,
+                                    const std::vector<uint64_t>& seeds) {
     std::vector<DemRequest> rq;
-    for (const auto& p : pts)
-      for (auto& r : TestRequests(lab_, seeds, ParamsFromSpace(p), EffectsFromSpace(p), settings_))
+    std::vector<size_t> first;  // point i's runs start at first[i]
+    for (size_t i = 0; i < pts.size(); ++i) {
+      first.push_back(rq.size());
+      for (auto& r : TestRequests(*labs[i], seeds, ParamsFromSpace(pts[i]),
+                                  EffectsFromSpace(pts[i]), settings_))
         rq.push_back(r);
+    }
+    first.push_back(rq.size());
     const auto runs = runner_->Run(rq);
-    const size_t per = lab_.tests.size() * seeds.size();
     std::vector<Evaluated> out(pts.size());
     ObjectiveOptions oo;
     oo.grid_points = o_.grid_points;
     for (size_t i = 0; i < pts.size(); ++i) {
-      std::vector<DemResult> mine(runs.begin() + i * per, runs.begin() + (i + 1) * per);
+      std::vector<DemResult> mine(runs.begin() + first[i], runs.begin() + first[i + 1]);
       Evaluated& e = out[i];
       e.error = FirstRunError(mine.begin(), mine.end());
       e.ok = e.error.empty();
       if (!e.ok) continue;
       try {
-        e.fits = CompareCurves(lab_, MeanCurves(lab_, mine, seeds.size()), oo).tests;
+        e.fits = CompareCurves(*labs[i], MeanCurves(*labs[i], mine, seeds.size()), oo).tests;
       } catch (const std::exception& ex) {
         e.ok = false;
         e.error = ex.what();
         continue;
       }
+      if (labs[i] != &lab_) continue;
       std::vector<double> r;
       for (const auto& f : e.fits)
         for (size_t k = 0; k < f.grid.size(); ++k) r.push_back(f.sim[k] - f.lab[k]);
@@ -428,8 +497,11 @@ class Diagnosis {
       pts.push_back(p);
       steps.push_back(h);
     }
-    // Each candidate's point in pts (-1: linearised, no run).
+    // Each candidate's point in pts (-1: linearised, no run; -2: in
+    // sub_pts, the pre-screen's points on its tests only).
     std::vector<int> fd_point;
+    std::vector<ParameterSpace> sub_pts;
+    std::vector<size_t> sub_candidate;
     for (const auto* e : candidates_) {
       ParameterSpace m = ModelSpace(space_, {e});
       std::vector<double> u = UnitStart(m);
@@ -457,6 +529,11 @@ class Diagnosis {
           LinearisedBoundaryResponse(e->name, step_value_.back(), fingerprint_base_fits_, &lin)) {
         linearised_.push_back(Eigen::Map<Eigen::VectorXd>(lin.data(), lin.size()));
         fd_point.push_back(-1);
+      } else if (Prescreened(*e)) {
+        linearised_.emplace_back();
+        fd_point.push_back(-2);
+        sub_candidate.push_back(fd_point.size() - 1);
+        sub_pts.push_back(m);
       } else {
         linearised_.emplace_back();
         fd_point.push_back(static_cast<int>(pts.size()));
@@ -474,7 +551,7 @@ class Diagnosis {
       pts.push_back(p);
     }
     size_t linearised = 0;
-    for (int k : fd_point) linearised += k < 0;
+    for (int k : fd_point) linearised += k == -1;
     Log("name: fingerprints of " + std::to_string(free_.size()) + " free parameter(s) and " +
         std::to_string(candidates_.size()) + " candidate effect(s)" +
         (linearised ? " (" + std::to_string(linearised) + " linearised from the base run)" : ""));
@@ -484,7 +561,17 @@ class Diagnosis {
     // noise is also in the residual, which makes any noisy fingerprint look
     // like an explanation. On another packing the two are independent.
     const std::vector<uint64_t> fp_seeds = {o_.noise_seeds.front()};
-    auto ev = Evaluate(pts, fp_seeds);
+    if (!sub_pts.empty())
+      Log("name: " + std::to_string(sub_pts.size()) +
+          " candidate(s) first on the pre-screen's tests (sigma3 " +
+          ExactNumber(lab_.tests[screen_tests_.front()].sigma3_kpa) + " kPa)");
+    std::vector<ParameterSpace> all = pts;
+    all.insert(all.end(), sub_pts.begin(), sub_pts.end());
+    std::vector<const LabData*> labs(pts.size(), &lab_);
+    labs.resize(all.size(), &screen_lab_);
+    auto ev = EvaluateOn(all, labs, fp_seeds);
+    const std::vector<Evaluated> sub_ev(ev.begin() + pts.size(), ev.end());
+    ev.resize(pts.size());
     // A free parameter's step that fails (a blow-up at a stiffer or
     // rougher point) is retried on the other side.
     for (size_t j = 0; j < free_.size(); ++j) {
@@ -506,7 +593,55 @@ class Diagnosis {
     jp_ = Eigen::MatrixXd(n, static_cast<Eigen::Index>(free_.size()));
     for (size_t j = 0; j < free_.size(); ++j)
       jp_.col(j) = (ev[j].r - fingerprint_base_r_) / steps[j];
+    // The pre-screen: candidates whose response on its tests is under
+    // prescreen_signal_to_chaos times the chaos probe's there stop; the
+    // others run on the remaining tests (their pre-screen runs are journal
+    // hits). Without the probe (it failed) every candidate runs on.
+    screened_.assign(candidates_.size(), false);
+    prescreen_rms_.assign(candidates_.size(), 0.0);
+    prescreen_ratio_.assign(candidates_.size(), 0.0);
+    if (!sub_pts.empty()) {
+      const Evaluated& probe = ev.back();
+      const double chaos = probe.ok ? PrescreenRms(probe.fits, false) : 0.0;
+      std::vector<ParameterSpace> go;
+      std::vector<size_t> go_candidate;
+      std::string screened_names;
+      for (size_t i = 0; i < sub_pts.size(); ++i) {
+        const size_t c = sub_candidate[i];
+        if (sub_ev[i].ok && chaos > 0) {
+          prescreen_rms_[c] = PrescreenRms(sub_ev[i].fits, true);
+          prescreen_ratio_[c] = prescreen_rms_[c] / chaos;
+          Log("name: pre-screen " + candidates_[c]->name + " " + G(prescreen_rms_[c]) +
+              " kPa rms (" + G(prescreen_ratio_[c]) + "x the chaos)");
+          if (prescreen_ratio_[c] < o_.prescreen_signal_to_chaos) {
+            screened_[c] = true;
+            screened_names += (screened_names.empty() ? "" : ", ") + candidates_[c]->name + " (" +
+                              G(prescreen_ratio_[c]) + "x)";
+            continue;
+          }
+        }
+        // A failed pre-screen run is rerun in full (from the journal) and
+        // reported as a failed fingerprint.
+        fd_point[c] = static_cast<int>(pts.size() + go.size());
+        go.push_back(sub_pts[i]);
+        go_candidate.push_back(c);
+      }
+      Log("name: pre-screen chaos " + G(chaos) + " kPa rms; " +
+          (screened_names.empty() ? std::string("none") : screened_names) + " under " +
+          G(o_.prescreen_signal_to_chaos) + "x: not run on the other tests; " +
+          std::to_string(go.size()) + " run on");
+      if (!go.empty()) {
+        const auto ev2 = Evaluate(go, fp_seeds);
+        ev.insert(ev.end(), ev2.begin(), ev2.end());
+      }
+    }
     for (size_t c = 0; c < candidates_.size(); ++c) {
+      if (screened_[c]) {
+        fingerprints_.push_back(Eigen::VectorXd::Zero(n));  // not used: never tested
+        fingerprint_ok_.push_back(true);
+        fingerprint_error_.emplace_back();
+        continue;
+      }
       if (fd_point[c] < 0) {
         fingerprints_.push_back(linearised_[c]);
         fingerprint_ok_.push_back(true);
@@ -520,7 +655,7 @@ class Diagnosis {
       fingerprint_ok_.push_back(e.ok);
       fingerprint_error_.push_back(e.error);
     }
-    const Evaluated& probe = ev.back();
+    const Evaluated& probe = ev[pts.size() - 1];
     if (probe.ok) {
       s_.chaos_rms_kpa = std::sqrt((probe.r - fingerprint_base_r_).squaredNorm() / n);
       Log("name: chaos probe (1e-9 move) differs from its base run by " + G(s_.chaos_rms_kpa) +
@@ -564,6 +699,15 @@ class Diagnosis {
       cs.ok = fingerprint_ok_[c];
       cs.error = fingerprint_error_[c];
       if (!cs.ok) {
+        cs.admissible = false;
+        out.push_back(cs);
+        continue;
+      }
+      if (screened_[c]) {
+        cs.fingerprint_method = "prescreened";
+        cs.fingerprint_rms_kpa = prescreen_rms_[c];
+        cs.signal_to_chaos = prescreen_ratio_[c];
+        cs.above_chaos = false;
         cs.admissible = false;
         out.push_back(cs);
         continue;
@@ -893,7 +1037,11 @@ class Diagnosis {
   std::vector<bool> fingerprint_ok_;
   std::vector<std::string> fingerprint_error_;
   std::vector<double> step_value_;
-  std::vector<double> unit_step_;  // fingerprint step per candidate, unit coordinates
+  std::vector<double> unit_step_;     // fingerprint step per candidate, unit coordinates
+  LabData screen_lab_;                // the pre-screen's tests (ChoosePrescreenTests)
+  std::vector<size_t> screen_tests_;  // their indices in lab_
+  std::vector<bool> screened_;        // per candidate: stopped by the pre-screen
+  std::vector<double> prescreen_rms_, prescreen_ratio_;
 };
 
 }  // namespace

@@ -54,6 +54,18 @@ struct DiagnosisOptions {
   // effect's response s plus divergence c, rms sqrt(s^2 + c^2): sqrt(2) asks
   // for a response at least as large as the divergence in it.
   double min_signal_to_chaos = 1.4142135623730951;
+  // Pre-screen of the finite-difference fingerprints: each candidate runs
+  // first on the tests at one recorded sigma3 (the middle one, every layer
+  // count), where the chaos probe is measured too; one whose response there
+  // is under this many times the probe's is not run on the other tests and
+  // is reported as pre-screened (not tested). A fingerprint that is pure
+  // divergence has a ratio near 1 (two independent divergences); 1.2 lets
+  // through a response of 2/3 of the divergence (sqrt(1 + 0.66^2)), below
+  // the full screen's 1 (sqrt(2)), so a candidate near that is still run in
+  // full. Seed data: the four candidates the full screen rejects (0.86-1.09
+  // there) read 1.02-1.18 on the 100 kPa tests. 0 = every candidate on every
+  // test.
+  double prescreen_signal_to_chaos = 1.2;
   // Fingerprints of the boundary effects (membrane_restraint,
   // undrained_pore_pressure) linearised from the fingerprint seed's own run
   // (boundary_fingerprint.h): no second run, no divergence, so no chaos
@@ -102,7 +114,10 @@ struct CandidateScore {
   // DiagnosisOptions::min_signal_to_chaos.
   double signal_to_chaos = 0;
   bool above_chaos = true;
-  // "linearised" (from the base run, no chaos in it) or "finite_difference".
+  // "linearised" (from the base run, no chaos in it), "finite_difference",
+  // or "prescreened" (run only on the pre-screen's tests, where its response
+  // was under DiagnosisOptions::prescreen_signal_to_chaos times the chaos;
+  // fingerprint_rms_kpa and signal_to_chaos are then those tests').
   std::string fingerprint_method = "finite_difference";
   std::vector<std::string> explains;  // "sigma3 50 kPa, 0 layers, peak", ...
 };

@@ -116,6 +116,7 @@ void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::
                    {"ceres_iterations", o.ceres_iterations},
                    {"null_refit", o.null_refit},
                    {"min_signal_to_chaos", o.min_signal_to_chaos},
+                   {"prescreen_signal_to_chaos", o.prescreen_signal_to_chaos},
                    {"linearised_boundary", o.linearised_boundary}};
   j["evaluations"] = s.evaluations;
   j["dem_runs"] = s.dem_runs;
@@ -227,10 +228,16 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
     const auto& c = s.ranking[k];
     std::string note = !c.ok             ? "fingerprint run failed: " + c.error
                        : !c.identifiable ? "not identifiable (free parameters reproduce it)"
-                       : !c.above_chaos  ? fmt::format(
-                                               "response {:.2g} x the chaos of a 1e-9 move: not "
-                                                "told from chaos",
-                                               c.signal_to_chaos)
+                       : c.fingerprint_method == "prescreened"
+                           ? fmt::format(
+                                 "pre-screened: on the middle sigma3's tests its response is "
+                                 "{:.2g} x the chaos there (under {:.3g}): not run on the others, "
+                                 "not tested",
+                                 c.signal_to_chaos, o.prescreen_signal_to_chaos)
+                       : !c.above_chaos ? fmt::format(
+                                              "response {:.2g} x the chaos of a 1e-9 move: not "
+                                              "told from chaos",
+                                              c.signal_to_chaos)
                        : !c.admissible ? "wrong sign (the data ask for less than none)"
                        : c.explains.empty()
                            ? ""
