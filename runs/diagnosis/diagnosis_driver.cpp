@@ -604,7 +604,6 @@ class Diagnosis {
       const Evaluated& probe = ev.back();
       const double chaos = probe.ok ? PrescreenRms(probe.fits, false) : 0.0;
       std::vector<ParameterSpace> go;
-      std::vector<size_t> go_candidate;
       std::string screened_names;
       for (size_t i = 0; i < sub_pts.size(); ++i) {
         const size_t c = sub_candidate[i];
@@ -624,7 +623,6 @@ class Diagnosis {
         // reported as a failed fingerprint.
         fd_point[c] = static_cast<int>(pts.size() + go.size());
         go.push_back(sub_pts[i]);
-        go_candidate.push_back(c);
       }
       Log("name: pre-screen chaos " + G(chaos) + " kPa rms; " +
           (screened_names.empty() ? std::string("none") : screened_names) + " under " +

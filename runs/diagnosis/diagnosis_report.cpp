@@ -215,8 +215,15 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
                  "is not tested (its \"fingerprint\" is mostly trajectory divergence). The "
                  "boundary effects' fingerprints are linearised from the base run (the change "
                  "of the confining stress times dq/dsigma3 across the recorded pressures): no "
-                 "second run, so no divergence and no screen.\n\n",
-                 s.chaos_rms_kpa, o.min_signal_to_chaos);
+                 "second run, so no divergence and no screen.%s\n\n",
+                 s.chaos_rms_kpa, o.min_signal_to_chaos,
+                 o.prescreen_signal_to_chaos > 0
+                     ? fmt::format(" Pre-screen: the other candidates ran first on the tests at "
+                                   "the middle recorded sigma3; those under {:.3g} times the "
+                                   "chaos there were not run on the rest.",
+                                   o.prescreen_signal_to_chaos)
+                           .c_str()
+                     : "");
   std::fprintf(
       f,
       "Free parameters projected out: %s. When the effect is absent LM ~ F(1, nu), nu from "
@@ -231,7 +238,7 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
                        : c.fingerprint_method == "prescreened"
                            ? fmt::format(
                                  "pre-screened: on the middle sigma3's tests its response is "
-                                 "{:.2g} x the chaos there (under {:.3g}): not run on the others, "
+                                 "{:.3g} x the chaos there (under {:.3g}): not run on the others, "
                                  "not tested",
                                  c.signal_to_chaos, o.prescreen_signal_to_chaos)
                        : !c.above_chaos ? fmt::format(
@@ -244,6 +251,11 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
                            : "explains " + fmt::format("{}", fmt::join(c.explains, "; "));
     if (c.fingerprint_method == "linearised")
       note = "fingerprint linearised from the base run" + (note.empty() ? "" : "; " + note);
+    if (c.fingerprint_method == "prescreened") {  // never tested: no statistic to show
+      std::fprintf(f, "| %zu | %s | – | – | – | – | %.2f (pre-screen tests) | %s |\n", k + 1,
+                   c.effect.c_str(), c.fingerprint_rms_kpa, note.c_str());
+      continue;
+    }
     std::fprintf(f, "| %zu | %s | %.3g | %.2g | %.0f%% | %s = %.3g ± %.2g %s | %.2f | %s |\n",
                  k + 1, c.effect.c_str(), c.statistic, c.p_value, 100 * c.explained_fraction,
                  c.parameter.c_str(), c.estimate, c.estimate_se, c.unit.c_str(),
