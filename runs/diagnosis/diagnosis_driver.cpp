@@ -260,7 +260,8 @@ class Diagnosis {
       for (size_t k = 0; k < fb.sim.size(); ++k, ++n)
         sum += (fa.sim[k] - fb.sim[k]) * (fa.sim[k] - fb.sim[k]);
       if (std::find(volumetric_tests_.begin(), volumetric_tests_.end(), t) !=
-          volumetric_tests_.end())
+              volumetric_tests_.end() &&
+          fa.sim_volumetric.size() == fb.sim_volumetric.size())
         for (size_t k = 0; k < fb.sim_volumetric.size(); ++k, ++n)
           sum += kVolumetricUnit * kVolumetricUnit * (fa.sim_volumetric[k] - fb.sim_volumetric[k]) *
                  (fa.sim_volumetric[k] - fb.sim_volumetric[k]);
