@@ -577,13 +577,18 @@ int CmdEffects(bool json) {
                           {"upper", p.upper},
                           {"typical", p.typical},
                           {"description", p.description}});
-      list.push_back({{"name", e.name}, {"description", e.description}, {"parameters", params}});
+      list.push_back({{"name", e.name},
+                      {"description", e.description},
+                      {"geogrid_only", e.geogrid_only},
+                      {"parameters", params}});
     }
     std::printf("%s\n", list.dump(2).c_str());
     return 0;
   }
   for (const auto& e : EffectTable()) {
-    std::printf("%s\n  %s\n", e.name.c_str(), e.description.c_str());
+    std::printf("%s%s\n  %s\n", e.name.c_str(),
+                e.geogrid_only ? " (acts between grid and soil only: not run on plain tests)" : "",
+                e.description.c_str());
     for (const auto& p : e.parameters)
       std::printf("  - %s [%s]: neutral %g, bounds [%g, %g], typical %g; %s\n", p.name.c_str(),
                   p.unit.c_str(), p.neutral, p.lower, p.upper, p.typical, p.description.c_str());

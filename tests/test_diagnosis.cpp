@@ -405,6 +405,25 @@ TEST_CASE("diagnose: a candidate is judged against the same refit without it", "
   }
 }
 
+TEST_CASE("demcal effects --json lists every effect, its parameters and geogrid_only",
+          "[diagnosis][inputs]") {
+  const fs::path dir = Fresh("effects_json");
+  REQUIRE(Shell(std::string(DEMCAL_BINARY) + " effects --json > " + (dir / "e.json").string()) ==
+          0);
+  const nlohmann::json j = nlohmann::json::parse(Slurp(dir / "e.json"));
+  REQUIRE(j.size() == EffectTable().size());
+  for (const auto& e : j) {
+    const EffectDefinition* d = FindEffect(e["name"].get<std::string>());
+    REQUIRE(d);
+    INFO(d->name);
+    CHECK(e["geogrid_only"].get<bool>() == d->geogrid_only);
+    CHECK(e["geogrid_only"].get<bool>() == (d->name.rfind("grid_interface_", 0) == 0));
+    REQUIRE(e["parameters"].size() == d->parameters.size());
+    for (const auto& p : e["parameters"])
+      for (const char* k : {"name", "unit", "neutral", "lower", "upper"}) CHECK(p.contains(k));
+  }
+}
+
 TEST_CASE("diagnose's pre-screen stops a candidate on the middle sigma3's tests, nothing else",
           "[diagnosis]") {
   // No model step: the fingerprints and the score tests only. Run with no
