@@ -789,13 +789,7 @@ int main(int argc, char** argv) {
   diag_common(dgc, dg.o, dg.effects, dg.free, dg.packing_seeds, dg.noise_seeds, dg.no_plots);
   dgc->add_option("--out", dg.o.out_dir, "output folder")->capture_default_str();
 
-  SelftestArgs st;
-  st.o.diagnosis.scale = 4;
-  // Refits run closer to convergence than diagnose's 3 (kept there for the
-  // seed diagnosis's 30 min): at scale 4 an LM iteration costs seconds, and
-  // a concealed pore pressure's K_w/n was 4.13, 4.54 and 4.79 MPa (truth 6)
-  // after 3, 6 and 10 (docs/diagnosis_selftest.md, session 10).
-  st.o.diagnosis.ceres_iterations = 10;
+  SelftestArgs st;  // its diagnosis defaults (scale 4, 10 refit iterations): SelftestOptions
   CLI::App* stc = app.add_subcommand(
       "diagnose-selftest",
       "conceal each effect in recordings made by demcal, calibrate without it, diagnose: "

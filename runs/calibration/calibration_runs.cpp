@@ -172,8 +172,8 @@ DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int 
       const Packing packing = LoadOrGeneratePacking(po, cache_dir, {}, nullptr);
       TriaxialOptions o = CurveTestOptions(rq.params, rq.sigma3_kpa, rq.strain, rq.layers, threads);
       o.target_inertial_number = rq.inertial_number;
-      const TriaxialResult r = RunTriaxial(packing, ModelFor(rq.params, EffectsActingOn(rq.effects, rq.layers)), o,
-                                              progress);
+      const TriaxialResult r = RunTriaxial(
+          packing, ModelFor(rq.params, EffectsActingOn(rq.effects, rq.layers)), o, progress);
       std::vector<double> e, q, ev;
       for (const auto& p : r.curve) {
         e.push_back(p.axial_strain);

@@ -31,7 +31,17 @@ struct SelftestOptions {
   int points = 61;
   bool calibrate = true;  // calibrate without the effect first (else diagnose at the truth)
   int calibration_iterations = 2;
-  DiagnosisOptions diagnosis;  // scale, strain, seeds, candidates; out_dir per case
+  // Scale, strain, seeds, candidates (out_dir per case). Scale 4 and 10 LM
+  // iterations per refit, not diagnose's 3 (kept there for the seed
+  // diagnosis's 30 min): at scale 4 an iteration costs seconds, and a
+  // concealed pore pressure's K_w/n was 4.13, 4.54 and 4.79 MPa (truth 6)
+  // after 3, 6 and 10 (docs/diagnosis_selftest.md, session 10).
+  DiagnosisOptions diagnosis = [] {
+    DiagnosisOptions d;
+    d.scale = 4;
+    d.ceres_iterations = 10;
+    return d;
+  }();
   std::string out_dir = "results/diagnose-selftest";
   bool IsValid(std::string* error) const;
 };
