@@ -466,6 +466,8 @@ std::vector<uint64_t> SeedList(const std::string& text, const std::string& what)
 struct DiagnoseArgs {
   std::string lab, params, effects, free, packing_seeds = "1", noise_seeds = "2,3,4,5";
   bool no_plots = false;
+  std::vector<std::string> reuse_runs;
+  bool no_reuse_runs = false;
   DiagnosisOptions o;
 };
 
@@ -503,9 +505,21 @@ int CmdDiagnose(DiagnoseArgs a) {
         "with the reinforced tests, or drop them from the lab file)");
   a.o.data_identity =
       (a.lab.empty() ? SeedLabCsv() : ReadTextFile(a.lab, "lab file")) + "\n" + params_text;
+  // By default the calibration that wrote calibrated.toml left its journal
+  // beside it: its validation and robustness runs are the base and
+  // noise-seed runs here (same keys), so they are not made again.
+  if (a.no_reuse_runs && !a.reuse_runs.empty())
+    throw std::invalid_argument("give --reuse-runs or --no-reuse-runs, not both");
+  a.o.reuse_journals = a.reuse_runs;
+  if (a.reuse_runs.empty() && !a.no_reuse_runs) {
+    const auto beside = std::filesystem::path(a.params).parent_path() / "journal.csv";
+    if (std::filesystem::exists(beside)) a.o.reuse_journals.push_back(beside.string());
+  }
   const DiagnosisSummary s = RunDiagnosis(lab, params, a.o);
-  std::printf("diagnose: %d evaluations, %zu DEM runs (%zu from the journal), %.0f s\n",
-              s.evaluations, s.dem_runs, s.journal_hits, s.wall_time_s);
+  std::printf(
+      "diagnose: %d evaluations, %zu DEM runs (%zu from the journal, %zu of them reused "
+      "from another journal), %.0f s\n",
+      s.evaluations, s.dem_runs, s.journal_hits, s.imported_runs, s.wall_time_s);
   for (size_t k = 0; k < s.ranking.size() && k < 8; ++k)
     std::printf("  %zu. %-24s LM %9.3g  p %.2g  explained %3.0f%%%s\n", k + 1,
                 s.ranking[k].effect.c_str(), s.ranking[k].statistic, s.ranking[k].p_value,
@@ -787,6 +801,11 @@ int main(int argc, char** argv) {
   dgc->add_option("--lab", dg.lab, "lab CSV (default: the embedded seed-study curves)");
   dgc->add_option("--params", dg.params, "calibrated micro-parameters (calibrated.toml)");
   diag_common(dgc, dg.o, dg.effects, dg.free, dg.packing_seeds, dg.noise_seeds, dg.no_plots);
+  dgc->add_option("--reuse-runs", dg.reuse_runs,
+                  "run journals (journal.csv) whose finished runs are served instead of rerun "
+                  "(repeatable; default: the journal beside --params, if there is one)");
+  dgc->add_flag("--no-reuse-runs", dg.no_reuse_runs,
+                "make every run here, even with a journal beside --params");
   dgc->add_option("--out", dg.o.out_dir, "output folder")->capture_default_str();
 
   SelftestArgs st;  // its diagnosis defaults (scale 4, 10 refit iterations): SelftestOptions

@@ -343,3 +343,61 @@ TEST_CASE("a resumed calibration replays a failed run as failed; retry_failed ru
   CHECK(again.dem_runs == 0);
   CHECK(again.validation[0].rmse_relative == first.validation[0].rmse_relative);
 }
+
+TEST_CASE("a runner serves another journal's finished runs by key and copies them into its own",
+          "[calibration][resume]") {
+  const fs::path dir = Fresh("runner_import");
+  const std::string cache = (dir / "cache").string();
+  auto request = [](double sigma3) {
+    DemRequest r;
+    r.sigma3_kpa = sigma3;
+    r.scale = 4;
+    r.strain = 0.02;
+    return r;
+  };
+  fs::create_directories(dir / "a");
+  fs::create_directories(dir / "b");
+  const std::string ja = (dir / "a" / "journal.csv").string();
+  const std::string jb = (dir / "b" / "journal.csv").string();
+  std::vector<DemResult> made;
+  {
+    CalibrationRunner a(ja, "calibration config", false, cache, 1, 1);
+    made = a.Run({request(100)});
+    REQUIRE(made[0].ok);
+    CHECK(a.stats().dem_runs == 1);
+  }
+  {
+    // Another configuration (hash) may reuse them: a key stands for itself.
+    CalibrationRunner b(jb, "diagnosis config", false, cache, 1, 1);
+    CHECK(b.ImportRuns(ja) == 1);
+    const std::vector<DemResult> got = b.Run({request(100), request(50), request(100)});
+    CHECK(b.stats().dem_runs == 1);  // only the 50 kPa run is made
+    CHECK(b.stats().journal_hits == 2);
+    CHECK(b.stats().imported_runs == 1);
+    CHECK(b.stats().imported_run_time_s == made[0].wall_time_s);
+    CHECK(got[0].value == made[0].value);
+    CHECK(got[0].volumetric == made[0].volumetric);
+    CHECK(got[2].value == made[0].value);
+    CHECK(got[1].value != made[0].value);
+  }
+  {
+    // The imported run is now in b's own journal: resuming b needs no import.
+    CalibrationRunner b(jb, "diagnosis config", true, cache, 1, 1);
+    const std::vector<DemResult> got = b.Run({request(100), request(50)});
+    CHECK(b.stats().dem_runs == 0);
+    CHECK(got[0].value == made[0].value);
+  }
+  // A failed run is not taken; a file that is not a run journal is refused.
+  std::string text = Slurp(ja);
+  text.replace(text.find(",ok,"), 4, ",failed,");
+  const fs::path failed = dir / "failed.csv";
+  std::ofstream(failed) << text;
+  const fs::path other = dir / "other.csv";
+  std::ofstream(other) << "sigma3_kPa,layers\n100,0\n";
+  {
+    CalibrationRunner c((dir / "c.csv").string(), "x", false, cache, 1, 1);
+    CHECK(c.ImportRuns(failed.string()) == 0);
+    CHECK_THROWS_WITH(c.ImportRuns(other.string()), Contains("not a demcal run journal"));
+    CHECK_THROWS_WITH(c.ImportRuns((dir / "missing.csv").string()), Contains("cannot read"));
+  }
+}

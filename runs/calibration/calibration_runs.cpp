@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -207,6 +208,37 @@ DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int 
 }
 
 namespace {
+// One journal line (Run() writes them) back into its key and result;
+// false for a line that is not complete.
+bool ParseRunLine(const std::string& line, std::string* key, DemResult* out) {
+  const auto c = SplitCells(line);
+  if (c.size() < 14) return false;
+  DemResult r;
+  r.ok = c[5] == "ok";
+  r.wall_time_s = std::strtod(c[6].c_str(), nullptr);
+  r.peak = std::strtod(c[7].c_str(), nullptr);
+  r.strain_at_peak = std::strtod(c[8].c_str(), nullptr);
+  r.peak_grid_tension_kn_per_m = std::strtod(c[9].c_str(), nullptr);
+  r.max_inertial_number = std::strtod(c[10].c_str(), nullptr);
+  r.particles = std::strtoul(c[11].c_str(), nullptr, 10);
+  const size_t n = std::strtoul(c[12].c_str(), nullptr, 10);
+  if (c.size() < 16 + 2 * n) return false;
+  const size_t nv = std::strtoul(c[14 + 2 * n].c_str(), nullptr, 10);
+  if (c.size() != 16 + 2 * n + nv) return false;
+  for (size_t i = 0; i < n; ++i) {
+    r.strain.push_back(std::strtod(c[13 + i].c_str(), nullptr));
+    r.value.push_back(std::strtod(c[13 + n + i].c_str(), nullptr));
+  }
+  r.radius_m = std::strtod(c[13 + 2 * n].c_str(), nullptr);
+  for (size_t i = 0; i < nv; ++i)
+    r.volumetric.push_back(std::strtod(c[15 + 2 * n + i].c_str(), nullptr));
+  r.error = c.back();
+  r.from_journal = true;
+  *key = c[0];
+  *out = std::move(r);
+  return true;
+}
+
 // Checked before the journal is opened, so a refused call leaves no file.
 std::unique_ptr<AppendJournal> OpenRunJournal(const std::string& path, const std::string& hash,
                                               bool resume, bool retry_failed) {
@@ -225,36 +257,42 @@ CalibrationRunner::CalibrationRunner(const std::string& path, const std::string&
       workers_(workers),
       threads_per_run_(threads_per_run) {
   for (const std::string& line : journal_->existing_lines()) {
-    const auto c = SplitCells(line);
-    if (c.size() < 14) continue;  // unreadable line: that run is redone
+    std::string key;
     DemResult r;
-    r.ok = c[5] == "ok";
-    r.wall_time_s = std::strtod(c[6].c_str(), nullptr);
-    r.peak = std::strtod(c[7].c_str(), nullptr);
-    r.strain_at_peak = std::strtod(c[8].c_str(), nullptr);
-    r.peak_grid_tension_kn_per_m = std::strtod(c[9].c_str(), nullptr);
-    r.max_inertial_number = std::strtod(c[10].c_str(), nullptr);
-    r.particles = std::strtoul(c[11].c_str(), nullptr, 10);
-    const size_t n = std::strtoul(c[12].c_str(), nullptr, 10);
-    if (c.size() < 16 + 2 * n) continue;
-    const size_t nv = std::strtoul(c[14 + 2 * n].c_str(), nullptr, 10);
-    if (c.size() != 16 + 2 * n + nv) continue;
-    for (size_t i = 0; i < n; ++i) {
-      r.strain.push_back(std::strtod(c[13 + i].c_str(), nullptr));
-      r.value.push_back(std::strtod(c[13 + n + i].c_str(), nullptr));
-    }
-    r.radius_m = std::strtod(c[13 + 2 * n].c_str(), nullptr);
-    for (size_t i = 0; i < nv; ++i)
-      r.volumetric.push_back(std::strtod(c[15 + 2 * n + i].c_str(), nullptr));
-    r.error = c.back();
-    r.from_journal = true;
+    if (!ParseRunLine(line, &key, &r)) continue;  // unreadable line: that run is redone
     // A later line of the same key (a retried run) replaces an earlier one.
     if (!r.ok && retry_failed) {
-      done_.erase(c[0]);
+      done_.erase(key);
       continue;
     }
-    done_[c[0]] = r;
+    done_[key] = r;
   }
+}
+
+size_t CalibrationRunner::ImportRuns(const std::string& path) {
+  std::ifstream in(path);
+  if (!in)
+    throw std::invalid_argument("cannot read the run journal " + path +
+                                " whose runs were to be reused; give an existing journal.csv");
+  std::string magic, line;
+  std::getline(in, magic);
+  if (magic != kMagic)
+    throw std::invalid_argument(path + " is not a demcal run journal (its first line is not \"" +
+                                std::string(kMagic) +
+                                "\"); give the journal.csv of a calibration or diagnosis");
+  std::getline(in, line);  // configuration hash: keys stand for themselves
+  std::getline(in, line);  // column header
+  size_t offered = 0;
+  while (std::getline(in, line)) {
+    std::string key;
+    DemResult r;
+    // A torn last line or a failed run is not taken.
+    if (!ParseRunLine(line, &key, &r) || !r.ok) continue;
+    if (done_.count(key)) continue;
+    imported_[key] = {line, r};
+    ++offered;
+  }
+  return offered;
 }
 
 CalibrationRunner::~CalibrationRunner() = default;
@@ -271,6 +309,14 @@ std::vector<DemResult> CalibrationRunner::Run(const std::vector<DemRequest>& req
         ++stats_.resumed_runs;
         stats_.resumed_run_time_s += d->second.wall_time_s;
       }
+    } else if (auto m = imported_.find(keys[i]); m != imported_.end()) {
+      journal_->Append(m->second.line);
+      ++stats_.journal_hits;
+      ++stats_.imported_runs;
+      stats_.imported_run_time_s += m->second.result.wall_time_s;
+      resumed_used_.insert(keys[i]);  // counted once, as imported
+      done_[keys[i]] = std::move(m->second.result);
+      imported_.erase(m);
     } else if (queued.insert(keys[i]).second) {
       pending.push_back(i);
     }

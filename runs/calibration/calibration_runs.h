@@ -88,6 +88,10 @@ struct RunnerStats {
   // summary still says what the whole calibration cost.
   size_t resumed_runs = 0;
   double resumed_run_time_s = 0;
+  // Distinct runs taken from other journals (ImportRuns), and their
+  // summed wall time when they were made.
+  size_t imported_runs = 0;
+  double imported_run_time_s = 0;
 };
 
 class CalibrationRunner {
@@ -104,6 +108,13 @@ class CalibrationRunner {
   // as they finish; the rest run on all cores.
   std::vector<DemResult> Run(const std::vector<DemRequest>& requests);
   const RunnerStats& stats() const { return stats_; }
+  // Makes the finished runs of another run journal (a calibration's, a
+  // diagnosis's) available as if they were in this one. A run's key hashes
+  // everything the run depends on, so a run found there is the run that
+  // would be made here; a run used is copied into this journal, so a resume
+  // does not need the other file. Failed runs are not taken. Returns how
+  // many runs it offers; a file that is not a run journal is an error.
+  size_t ImportRuns(const std::string& journal_path);
   // Progress lines on stderr: each finished run of a batch, and a heartbeat
   // of running tests every 30 s.
   void set_verbose(bool v) { verbose_ = v; }
@@ -111,6 +122,11 @@ class CalibrationRunner {
  private:
   std::unique_ptr<AppendJournal> journal_;
   std::map<std::string, DemResult> done_;
+  struct ImportedRun {
+    std::string line;  // as journaled, copied into this journal when used
+    DemResult result;
+  };
+  std::map<std::string, ImportedRun> imported_;
   std::set<std::string> resumed_used_;  // earlier-process runs counted in stats_
   std::string cache_dir_;
   int workers_, threads_per_run_;

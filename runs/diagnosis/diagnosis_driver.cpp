@@ -175,6 +175,11 @@ class Diagnosis {
                                                   TextHash(describe + o.data_identity), o.resume,
                                                   o.cache_dir, o.workers, 1, o.retry_failed);
     runner_->set_verbose(!o.quiet);
+    for (const std::string& j : o.reuse_journals) {
+      const size_t n = runner_->ImportRuns(j);
+      Log(fmt::format(
+          "reusing the finished runs of {} where they are this diagnosis's ({} offered)", j, n));
+    }
     s_.free = free_;
     for (const auto* c : candidates_) s_.candidates.push_back(c->name);
     s_.params_before = params;
@@ -186,6 +191,7 @@ class Diagnosis {
     Model();
     s_.dem_runs = runner_->stats().dem_runs;
     s_.journal_hits = runner_->stats().journal_hits;
+    s_.imported_runs = runner_->stats().imported_runs;
     s_.wall_time_s = Since(t0_);
     WriteDiagnosisReport(lab_, o_, s_, o_.out_dir, o_.report);
     return s_;

@@ -84,6 +84,10 @@ struct DiagnosisOptions {
   int workers = 0;
   bool resume = false, quiet = false, report = true;
   bool retry_failed = false;  // with resume: rerun the journal's failed runs
+  // Other run journals whose finished runs are served instead of rerun (the
+  // calibration's beside calibrated.toml: its validation and robustness
+  // runs are this diagnosis's base and noise-seed runs).
+  std::vector<std::string> reuse_journals;
   std::string data_identity;  // lab + params text: part of the journal hash
   bool IsValid(std::string* error) const;
 };
@@ -155,6 +159,7 @@ struct DiagnosisSummary {
   // on the fingerprint seed: the chaos in every fingerprint (0 = not measured).
   double chaos_rms_kpa = 0;
   size_t dem_runs = 0, journal_hits = 0;
+  size_t imported_runs = 0;  // of the journal hits, runs of the reused journals
   int evaluations = 0;
   double wall_time_s = 0;
 };

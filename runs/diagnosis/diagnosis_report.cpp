@@ -121,6 +121,7 @@ void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::
   j["evaluations"] = s.evaluations;
   j["dem_runs"] = s.dem_runs;
   j["journal_hits"] = s.journal_hits;
+  j["imported_runs"] = s.imported_runs;
   j["wall_time_s"] = s.wall_time_s;
   std::ofstream f(dir + "/diagnosis.json");
   f << j.dump(2) << "\n";
@@ -190,9 +191,9 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
   std::fprintf(f,
                "Model: scale %g, packing seed(s) %zu, noise floor from %zu other packing seeds "
                "and the recordings' scatter; %d evaluations, %zu DEM runs (%zu from the "
-               "journal), %.0f s.\n\n",
+               "journal, %zu of them from a reused journal), %.0f s.\n\n",
                o.scale, o.packing_seeds.size(), o.noise_seeds.size(), s.evaluations, s.dem_runs,
-               s.journal_hits, s.wall_time_s);
+               s.journal_hits, s.imported_runs, s.wall_time_s);
   std::fprintf(f, "## 1. Where the simulation and the recordings differ\n\n");
   if (figures) std::fprintf(f, "![residual map](residual_map.png)\n\n");
   std::fprintf(f,
