@@ -370,7 +370,17 @@ TEST_CASE("a runner serves another journal's finished runs by key and copies the
     // Another configuration (hash) may reuse them: a key stands for itself.
     CalibrationRunner b(jb, "diagnosis config", false, cache, 1, 1);
     CHECK(b.ImportRuns(ja) == 1);
-    const std::vector<DemResult> got = b.Run({request(100), request(50), request(100)});
+    // The diagnosis's requests take their packing from the calibrated clay,
+    // the calibration's from its start values: the packing depends only on
+    // porosity and density, so the runs are the same and so are the keys.
+    DemRequest calibrated = request(100);
+    calibrated.packing_clay.friction = 0.61;
+    calibrated.packing_clay.effective_modulus = 1.05e8;
+    REQUIRE(calibrated.Key() == request(100).Key());
+    DemRequest other_porosity = request(100);
+    other_porosity.packing_clay.porosity = 0.40;
+    CHECK(other_porosity.Key() != request(100).Key());
+    const std::vector<DemResult> got = b.Run({calibrated, request(50), request(100)});
     CHECK(b.stats().dem_runs == 1);  // only the 50 kPa run is made
     CHECK(b.stats().journal_hits == 2);
     CHECK(b.stats().imported_runs == 1);

@@ -130,7 +130,10 @@ std::string DemRequest::Key() const {
     s << sigma3_kpa << "," << layers << "," << seed << "," << scale << "," << strain << ","
       << inertial_number << "\n";
     Describe(s, "clay", params.clay);
-    Describe(s, "packing", packing_clay);
+    // What the packing depends on (its own key: porosity and density of
+    // packing_clay, not its stiffness or friction), so runs on the same
+    // packing share keys whatever start values a calibration had.
+    s << PackingOptionsFor(packing_clay, scale, seed, 1).Key() << "\n";
     if (layers > 0) {
       Describe(s, "geogrid", params.geogrid);
       s << "grid_soil_friction=" << params.grid_soil_friction << "\n";
