@@ -505,9 +505,11 @@ int CmdDiagnose(DiagnoseArgs a) {
         "with the reinforced tests, or drop them from the lab file)");
   a.o.data_identity =
       (a.lab.empty() ? SeedLabCsv() : ReadTextFile(a.lab, "lab file")) + "\n" + params_text;
-  // By default the calibration that wrote calibrated.toml left its journal
-  // beside it: its validation and robustness runs are the base and
-  // noise-seed runs here (same keys), so they are not made again.
+  // By default the journal beside calibrated.toml (the calibration's) is
+  // offered: its validation and robustness runs are meant to be the base and
+  // noise-seed runs here. Not yet served: the locate step's parameters go
+  // through a one-ulp round trip (docs/diagnosis.md, "Runs the calibration
+  // made"); another diagnosis's journal is served in full.
   if (a.no_reuse_runs && !a.reuse_runs.empty())
     throw std::invalid_argument("give --reuse-runs or --no-reuse-runs, not both");
   a.o.reuse_journals = a.reuse_runs;
