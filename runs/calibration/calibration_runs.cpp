@@ -4,7 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -273,24 +273,15 @@ CalibrationRunner::CalibrationRunner(const std::string& path, const std::string&
 }
 
 size_t CalibrationRunner::ImportRuns(const std::string& path) {
-  std::ifstream in(path);
-  if (!in)
+  if (!std::filesystem::exists(path))
     throw std::invalid_argument("cannot read the run journal " + path +
                                 " whose runs were to be reused; give an existing journal.csv");
-  std::string magic, line;
-  std::getline(in, magic);
-  if (magic != kMagic)
-    throw std::invalid_argument(path + " is not a demcal run journal (its first line is not \"" +
-                                std::string(kMagic) +
-                                "\"); give the journal.csv of a calibration or diagnosis");
-  std::getline(in, line);  // configuration hash: keys stand for themselves
-  std::getline(in, line);  // column header
   size_t offered = 0;
-  while (std::getline(in, line)) {
+  // The configuration hash is not checked: a run's key stands for itself.
+  for (const std::string& line : ReadJournalRuns(path, kMagic, kHeader, "run")) {
     std::string key;
     DemResult r;
-    // A torn last line or a failed run is not taken.
-    if (!ParseRunLine(line, &key, &r) || !r.ok) continue;
+    if (!ParseRunLine(line, &key, &r) || !r.ok) continue;  // failed runs are not taken
     if (done_.count(key)) continue;
     imported_[key] = {line, r};
     ++offered;

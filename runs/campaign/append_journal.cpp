@@ -44,6 +44,38 @@ std::string CellText(std::string s) {
   return s;
 }
 
+std::vector<std::string> CompleteJournalLines(const std::string& path, size_t* complete_bytes,
+                                              size_t* file_bytes) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::invalid_argument("cannot read the journal " + path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  // Only complete lines count: a job killed while writing leaves a torn one.
+  const size_t nl = text.rfind('\n');
+  const size_t complete = nl == std::string::npos ? 0 : nl + 1;
+  std::stringstream lines(text.substr(0, complete));
+  std::vector<std::string> out;
+  std::string line;
+  while (std::getline(lines, line)) out.push_back(line);
+  if (complete_bytes) *complete_bytes = complete;
+  if (file_bytes) *file_bytes = text.size();
+  return out;
+}
+
+std::vector<std::string> ReadJournalRuns(const std::string& path, const std::string& magic,
+                                         const std::string& header, const std::string& what) {
+  std::vector<std::string> all = CompleteJournalLines(path, nullptr, nullptr);
+  if (all.empty() || all[0] != magic)
+    throw std::invalid_argument(path + " is not a demcal " + what + " journal");
+  if (all.size() < 3) return {};
+  if (all[2] != header)
+    throw std::invalid_argument(path +
+                                ": unexpected journal columns (written by another demcal "
+                                "version?); its runs cannot be reused");
+  return {all.begin() + 3, all.end()};
+}
+
 AppendJournal::AppendJournal(const std::string& path, const std::string& magic,
                              const std::string& hash, const std::string& header, bool resume,
                              const std::string& what)
@@ -53,17 +85,10 @@ AppendJournal::AppendJournal(const std::string& path, const std::string& magic,
     if (!resume)
       throw std::invalid_argument("a journal already exists at " + path +
                                   "; pass --resume to continue it, or choose another --out");
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    const std::string text = ss.str();
-    // Only complete lines count: a job killed while writing leaves a torn one.
-    const size_t nl = text.rfind('\n');
-    const size_t complete = nl == std::string::npos ? 0 : nl + 1;
-    std::stringstream lines(text.substr(0, complete));
-    std::string line;
+    size_t complete = 0, size = 0;
+    const std::vector<std::string> all = CompleteJournalLines(path, &complete, &size);
     int n = 0;
-    while (std::getline(lines, line)) {
+    for (const std::string& line : all) {
       ++n;
       if (n == 1 && line != magic)
         throw std::invalid_argument(path + " is not a demcal " + what + " journal");
@@ -78,7 +103,7 @@ AppendJournal::AppendJournal(const std::string& path, const std::string& magic,
                                     "demcal version?); choose another --out");
       if (n > 3) lines_.push_back(line);
     }
-    if (complete < text.size()) std::filesystem::resize_file(path, complete);
+    if (complete < size) std::filesystem::resize_file(path, complete);
     if (n < 3) std::filesystem::remove(path);  // header never completed: start again
   }
   const bool fresh = !std::filesystem::exists(path);

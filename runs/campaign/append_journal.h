@@ -32,6 +32,15 @@ class AppendJournal {
   std::vector<std::string> lines_;
 };
 
+// The complete lines of a journal file (a torn last line is left out), with
+// the bytes they fill and the file's size.
+std::vector<std::string> CompleteJournalLines(const std::string& path, size_t* complete_bytes,
+                                              size_t* file_bytes);
+// Read-only, for reusing another job's runs: the data lines of a journal,
+// its magic and column header checked but not its configuration hash.
+std::vector<std::string> ReadJournalRuns(const std::string& path, const std::string& magic,
+                                         const std::string& header, const std::string& what);
+
 // FNV-1a hash of a text, as 16 hex digits.
 std::string TextHash(const std::string& text);
 // A number written so that reading it back gives the same double.
