@@ -54,6 +54,10 @@ std::vector<double> ParameterSpace::FromUnit(const std::vector<double>& u) const
   for (const auto& p : parameters_) {
     if (!p.free) continue;
     const double t = std::clamp(u.at(k++), 0.0, 1.0);
+    if (p.pinned && t == p.pinned_unit) {
+      v.push_back(p.pinned_value);
+      continue;
+    }
     v.push_back(p.log_scale ? p.lower * std::pow(p.upper / p.lower, t)
                             : p.lower + t * (p.upper - p.lower));
   }
@@ -71,6 +75,17 @@ void ParameterSpace::SetFreeValues(const std::vector<double>& values) {
   size_t k = 0;
   for (auto& p : parameters_)
     if (p.free) p.value = values.at(k++);
+}
+
+void ParameterSpace::PinFreeValues() {
+  const std::vector<double> u = ToUnit(FreeValues());
+  size_t k = 0;
+  for (auto& p : parameters_) {
+    if (!p.free) continue;
+    p.pinned = true;
+    p.pinned_unit = u[k++];
+    p.pinned_value = p.value;
+  }
 }
 
 void ParameterSpace::SetFree(const std::vector<std::string>& names) {

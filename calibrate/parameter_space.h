@@ -17,6 +17,12 @@ struct CalibrationParameter {
   bool log_scale = false;
   bool free = false;
   std::string description;
+  // Set by ParameterSpace::PinFreeValues: FromUnit maps exactly pinned_unit
+  // back to pinned_value, so a point read from a file survives the unit
+  // round trip bit for bit (its runs are the very runs that file's
+  // calibration made, and a journal serves them).
+  bool pinned = false;
+  double pinned_unit = 0, pinned_value = 0;
 };
 
 class ParameterSpace {
@@ -38,6 +44,10 @@ class ParameterSpace {
   std::vector<double> FromUnit(const std::vector<double>& unit) const;
   std::vector<double> FreeValues() const;
   void SetFreeValues(const std::vector<double>& values);
+
+  // Pins every free parameter's current value to its unit coordinate (see
+  // CalibrationParameter::pinned). Other unit coordinates map as before.
+  void PinFreeValues();
 
   // Frees exactly `names` (all others fixed). Unknown names are an error.
   void SetFree(const std::vector<std::string>& names);

@@ -10,11 +10,14 @@
 #include "calibrate/omitted_effect_test.h"
 #include "kernel/effects/membrane_restraint.h"
 #include "objectives/lab_data.h"
+#include "runs/calibration/calibration_config.h"
+#include "runs/calibration/calibration_driver.h"
 #include "runs/calibration/calibration_runs.h"
 #include "runs/calibration/synthetic_lab.h"
 #include "runs/diagnosis/boundary_fingerprint.h"
 #include "runs/diagnosis/diagnosis_driver.h"
 #include "runs/diagnosis/diagnosis_selftest.h"
+#include "runs/params_file.h"
 #include "test_files.h"
 
 using namespace demcal;
@@ -554,4 +557,63 @@ TEST_CASE(
   CHECK(after.effects[0].name == "undrained_pore_pressure");
   CHECK(after.effects[0].values.at("fluid_modulus_over_porosity") == st.value);
   CHECK(after.clay.friction == s.params_after.clay.friction);
+}
+
+TEST_CASE("diagnose serves its base and noise runs from the calibration's journal, bit for bit",
+          "[diagnosis][resume]") {
+  // A calibration's validation (packing 1) and robustness reruns (2-4) at
+  // a bond strength the log unit map moves by an ulp; then a diagnosis of
+  // its calibrated.toml at packings 1 and 2-4, offered that journal.
+  const fs::path dir = Fresh("diagnose_reuse_calibration");
+  const std::string cache = (dir / "cache").string();
+  const LabData lab =
+      ParseLabCsv(MakeSyntheticLab(ParamsFile{}, SmallPlainLab(cache)).csv, "synthetic");
+  const std::vector<std::string> free = {"clay.bond_tensile_strength"};
+  ParameterSpace unit = DefaultParameterSpace();
+  unit.SetFree(free);
+  double strength = 0;
+  for (int k = 1; k < 1000 && strength == 0; ++k) {
+    const double x = 15e3 + k * 1.2345678901;
+    if (unit.FromUnit(unit.ToUnit({x}))[0] != x) strength = x;
+  }
+  REQUIRE(strength != 0);  // a value that does not survive the round trip unpinned
+  CalibrationConfig c = ParseCalibrationToml(
+      "[calibration]\nscale = 4\nstrain = 0.10\nnoise_probes = 0\n"
+      "robustness_seeds = [2, 3, 4]\nstages = [\"validation\"]\n",
+      "v.toml");
+  ParamsFile start;
+  start.clay.bond_tensile_strength = strength;
+  SpaceFromParams(start, &c.space);
+  CalibrationRunOptions co;
+  co.quiet = true;
+  co.report = false;
+  co.cache_dir = cache;
+  co.out_dir = (dir / "calibrate").string();
+  const CalibrationSummary cal =
+      RunCalibration(c, lab, ParseTensileCsv(SeedTensileCsv(), "t.csv"), co);
+  REQUIRE(cal.validation.size() == 2);
+  const ParamsFile params = ReadParamsFile((dir / "calibrate" / "calibrated.toml").string());
+  REQUIRE(params.clay.bond_tensile_strength == strength);
+
+  DiagnosisOptions d = SmallFrictionDiagnosis(dir);
+  d.cache_dir = cache;
+  d.free = free;
+  d.noise_seeds = {2, 3, 4};
+  d.effects = {"membrane_restraint"};  // linearised: no run of its own
+  d.max_effects = 0;
+  d.report = false;
+  d.reuse_journals = {(dir / "calibrate" / "journal.csv").string()};
+  const DiagnosisSummary s = RunDiagnosis(lab, params, d);
+  // Two tests on packings 1-4 are the calibration's; only the bond
+  // strength's finite-difference step is run.
+  CHECK(s.imported_runs == 8);
+  // Served, not approximated: the same residuals as a diagnosis that runs them.
+  DiagnosisOptions own = d;
+  own.reuse_journals.clear();
+  own.out_dir = (dir / "own").string();
+  const DiagnosisSummary r = RunDiagnosis(lab, params, own);
+  CHECK(r.imported_runs == 0);
+  CHECK(r.dem_runs == s.dem_runs + 8);
+  REQUIRE(r.before.size() == s.before.size());
+  for (size_t t = 0; t < r.before.size(); ++t) CHECK(r.before[t].rmse_kpa == s.before[t].rmse_kpa);
 }

@@ -59,6 +59,32 @@ TEST_CASE("parameter space maps free parameters to unit coordinates", "[calibrat
   CHECK(s.IsValid(&err));
 }
 
+TEST_CASE("pinned values survive the unit round trip bit for bit", "[calibrate]") {
+  ParameterSpace s = DefaultParameterSpace();
+  s.SetFree({"clay.friction", "clay.bond_tensile_strength"});
+  // Values a calibration wrote; the log map moves some of them by an ulp
+  // (the seed's calibrated bond strength is one).
+  const std::vector<double> strengths = {269942.47670834034, 123456.789, 3.3e5, 987654.321,
+                                         54321.0123};
+  int moved = 0;
+  for (double x : strengths) {
+    ParameterSpace p = s;
+    p.SetFreeValues({0.31711, x});
+    const auto u = p.ToUnit(p.FreeValues());
+    if (p.FromUnit(u)[1] != x) ++moved;
+    p.PinFreeValues();
+    const auto exact = p.FromUnit(u);
+    CHECK(exact[0] == 0.31711);
+    CHECK(exact[1] == x);
+    // Any other coordinate maps as before (a step is a step).
+    std::vector<double> step = u;
+    step[1] += 1e-3;
+    CHECK(p.FromUnit(step)[1] == s.FromUnit(step)[1]);
+    CHECK(p.FromUnit(step)[0] == 0.31711);
+  }
+  CHECK(moved > 0);  // else the test would not test the pin
+}
+
 TEST_CASE("parameter space errors name the parameter", "[calibrate][inputs]") {
   ParameterSpace s = DefaultParameterSpace();
   CHECK_THROWS_WITH(s.SetFree({"clay.fricton"}),

@@ -140,8 +140,12 @@ class Diagnosis {
       // Work in the optimiser's unit coordinates from the start: the model
       // is evaluated at FromUnit(u0), so the model step's Ceres start point
       // and its first Jacobian are the very runs made here (journal hits).
+      // Pinned, u0 maps back to the file's values exactly, not one ulp off:
+      // the locate step's runs are then the calibration's own runs, which
+      // its journal serves (--reuse-runs).
       ParameterSpace fs = space_;
       fs.SetFree(o.free.empty() ? DefaultDiagnosisFree(lab) : o.free);
+      fs.PinFreeValues();
       free_ = fs.FreeNames();
       const std::vector<double> u0 = fs.ToUnit(fs.FreeValues());
       fs.SetFreeValues(fs.FromUnit(u0));
