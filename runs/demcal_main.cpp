@@ -506,10 +506,9 @@ int CmdDiagnose(DiagnoseArgs a) {
   a.o.data_identity =
       (a.lab.empty() ? SeedLabCsv() : ReadTextFile(a.lab, "lab file")) + "\n" + params_text;
   // By default the journal beside calibrated.toml (the calibration's) is
-  // offered: its validation and robustness runs are meant to be the base and
-  // noise-seed runs here. Not yet served: the locate step's parameters go
-  // through a one-ulp round trip (docs/diagnosis.md, "Runs the calibration
-  // made"); another diagnosis's journal is served in full.
+  // offered: its validation and robustness runs are the base and noise-seed
+  // runs here (the diagnosis pins the file's values, so the keys match:
+  // docs/diagnosis.md, "Runs the calibration made").
   if (a.no_reuse_runs && !a.reuse_runs.empty())
     throw std::invalid_argument("give --reuse-runs or --no-reuse-runs, not both");
   a.o.reuse_journals = a.reuse_runs;
