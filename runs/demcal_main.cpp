@@ -514,7 +514,14 @@ int CmdDiagnose(DiagnoseArgs a) {
   a.o.reuse_journals = a.reuse_runs;
   if (a.reuse_runs.empty() && !a.no_reuse_runs) {
     const auto beside = std::filesystem::path(a.params).parent_path() / "journal.csv";
-    if (std::filesystem::exists(beside)) a.o.reuse_journals.push_back(beside.string());
+    if (std::filesystem::exists(beside))
+      a.o.reuse_journals.push_back(beside.string());
+    else if (!a.o.quiet)
+      std::fprintf(stderr,
+                   "diagnose: no journal.csv beside %s: every run is made here (the "
+                   "journal of the calibration that wrote it would serve its validation "
+                   "and robustness runs; --reuse-runs FILE names one)\n",
+                   a.params.c_str());
   }
   const DiagnosisSummary s = RunDiagnosis(lab, params, a.o);
   std::printf(
