@@ -148,7 +148,16 @@ bool LookupParameter(const std::string& name, CalibrationParameter* out) {
   const size_t dot = name.find('.');
   if (dot == std::string::npos) return false;
   const std::string section = name.substr(0, dot), key = name.substr(dot + 1);
-  if (section == "clay" || section == "geogrid") {
+  if (name == kGridRibRadiusParameter) {
+    // Geometry, set rather than fitted: the aperture must stay a whole
+    // multiple of the rib particles' diameter, which no continuous search
+    // keeps (CalibrationConfig::IsValid refuses to free it).
+    p.unit = "m";
+    p.value = 1e-3;
+    p.lower = 0.5e-3;
+    p.upper = 5e-3;
+    p.description = "geogrid: radius of the spheres the ribs are chained from (rib width / 2)";
+  } else if (section == "clay" || section == "geogrid") {
     const ParameterInfo* info = FindMicroParameter(key);
     if (!info) return false;
     const MicroParameters m = section == "clay" ? MicroParameters{} : DefaultGeogridParameters();
@@ -203,6 +212,8 @@ ParameterSpace DefaultParameterSpace() {
       ps.push_back(p);
     }
   CalibrationParameter p;
+  LookupParameter(kGridRibRadiusParameter, &p);
+  ps.push_back(p);
   LookupParameter("interface.grid_soil_friction", &p);
   ps.push_back(p);
   for (const auto& e : EffectTable())

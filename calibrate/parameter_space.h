@@ -60,9 +60,12 @@ class ParameterSpace {
   std::vector<CalibrationParameter> parameters_;
 };
 
+// The grid's rib particle radius [m]: geometry a config sets, never frees.
+inline constexpr const char* kGridRibRadiusParameter = "geogrid.rib_radius";
+
 // Known calibration parameter names with their admissible SI ranges, taken
 // from the kernel's descriptor table (clay.*, geogrid.*) plus
-// interface.grid_soil_friction and effect.NAME.PARAM (the effects table, at
+// geogrid.rib_radius, interface.grid_soil_friction and effect.NAME.PARAM (the effects table, at
 // their neutral values). Returns false for an unknown name.
 bool LookupParameter(const std::string& name, CalibrationParameter* out);
 

@@ -22,14 +22,15 @@ bool GeogridOptions::IsValid(std::string* error) const {
   return false;
 }
 
-MicroParameters DefaultGeogridParameters() {
+MicroParameters DefaultGeogridParameters(double rib_radius) {
   MicroParameters m;
   m.friction = 0.5;              // Table 5
   m.density = 800;               // Table 5
   m.effective_modulus = 2.45e9;  // contact stiffness of touching rib particles
   m.stiffness_ratio = 1.5;
-  // sigma_c = F_rib / (pi R^2) = 1 kN / (pi 1 mm^2); E-bar = sigma_c / 0.13.
-  m.bond_tensile_strength = 1000.0 / (M_PI * 1e-6);
+  // sigma_c = F_rib / (pi R^2) = 1 kN / (pi 1 mm^2); E-bar = sigma_c / 0.13
+  // (a chain of bonds of length 2R in series: F = E-bar pi R^2 strain).
+  m.bond_tensile_strength = 1000.0 / (M_PI * rib_radius * rib_radius);
   m.bond_effective_modulus = m.bond_tensile_strength / 0.13;
   m.bond_cohesion = m.bond_tensile_strength;
   m.bond_stiffness_ratio = 1.5;

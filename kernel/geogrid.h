@@ -22,8 +22,9 @@ struct GeogridOptions {
 
 // Micro-parameters of the grid's bonded particles. The defaults make a rib
 // carry 1 kN (50 kN/m at 20 mm spacing) at 13% elongation; the derivation
-// and why they differ from the seed's Table 5 is in docs/geogrid.md.
-MicroParameters DefaultGeogridParameters();
+// and why they differ from the seed's Table 5 is in docs/geogrid.md. The
+// bond strengths and modulus scale as 1 / rib_radius^2 (same rib force).
+MicroParameters DefaultGeogridParameters(double rib_radius = 1e-3);
 
 // One grid layer in its own plane (z = 0), centred on the axis.
 struct GeogridLayer {

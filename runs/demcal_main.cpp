@@ -28,6 +28,7 @@
 #include "runs/progress.h"
 #include "runs/toml_input.h"
 #include "runs/triaxial_output.h"
+#include "runs/triaxial_setup.h"
 #include "runs/units.h"
 
 namespace demcal {
@@ -158,6 +159,7 @@ TriaxialResult RunSpecimen(const SpecimenArgs& a, const ParamsFile& params, doub
   const PhysicsModel model = a.Model(params);  // validate before packing
   TriaxialOptions to = a.Triaxial(params.clay);
   to.grid_density = params.geogrid.density;
+  to.grid = GridFor(params);
   to.record_points = record_points;
   std::string err;
   if (!po.IsValid(&err) || !to.IsValid(&err)) throw std::invalid_argument(err);
@@ -291,6 +293,7 @@ struct TensileArgs {
 int CmdTensile(const TensileArgs& a) {
   const ParamsFile params = a.params.empty() ? ParamsFile{} : ReadParamsFile(a.params);
   TensileOptions o;
+  o.grid = GridFor(params);
   o.ribs = a.ribs;
   o.apertures = a.apertures;
   o.strain_rate = a.rate;

@@ -17,6 +17,7 @@
 #include "runs/packing_cache.h"
 #include "runs/progress.h"
 #include "runs/triaxial_output.h"
+#include "runs/triaxial_setup.h"
 #include "runs/vtk_writer.h"
 
 namespace demcal {
@@ -162,6 +163,7 @@ void RunMicroStudy(const ParamsFile& params, MicroOptions o) {
     to.layers = layers;
     to.density = params.clay.density;
     to.grid_density = params.geogrid.density;
+    to.grid = GridFor(params);
     to.snapshot_strains = {0.0, o.snapshot_strain};
     to.measuring_spheres.clear();
     for (double h : o.sphere_heights) {

@@ -38,7 +38,21 @@ ParamsFile ParseParamsToml(const std::string& text, const std::string& source) {
     if (k == "clay" && node.is_table()) {
       ReadSection(*node.as_table(), k, source, &out.clay);
     } else if (k == "geogrid" && node.is_table()) {
-      ReadSection(*node.as_table(), k, source, &out.geogrid);
+      // rib_radius is the grid's geometry, not a micro-parameter.
+      toml::table micro = *node.as_table();
+      if (const toml::node* r = micro.get("rib_radius")) {
+        out.grid_rib_radius = TomlQuantity(*r, "m", source + ": [geogrid] rib_radius");
+        GeogridOptions g;
+        g.particle_radius = out.grid_rib_radius;
+        std::string err;
+        if (!g.IsValid(&err))
+          throw std::invalid_argument(source + ": [geogrid] rib_radius: " + err +
+                                      " (20 mm apertures: 1, 1.25, 2, 2.5 mm ...)");
+        micro.erase("rib_radius");
+        // Values the section does not give follow the rib geometry.
+        out.geogrid = DefaultGeogridParameters(out.grid_rib_radius);
+      }
+      ReadSection(micro, k, source, &out.geogrid);
     } else if (k == "interface" && node.is_table()) {
       for (const auto& [ik, inode] : *node.as_table()) {
         if (ik.str() != "grid_soil_friction")
@@ -103,6 +117,8 @@ std::string FormatParamsToml(const ParamsFile& params) {
   s << "\n[geogrid]\n";
   for (const auto& p : MicroParameterTable())
     s << p.name << " = " << params.geogrid.*(p.field) << "  # " << p.unit << "\n";
+  if (params.grid_rib_radius != kDefaultGridRibRadius)
+    s << "rib_radius = " << params.grid_rib_radius << "  # m\n";
   s << "\n[interface]\ngrid_soil_friction = " << params.grid_soil_friction << "  # -\n";
   // Only when present, so files (and journal keys) without effects are as
   // before.

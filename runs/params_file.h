@@ -12,11 +12,18 @@
 
 namespace demcal {
 
+inline constexpr double kDefaultGridRibRadius = 1e-3;  // GeogridOptions' default [m]
+
 struct ParamsFile {
   MicroParameters clay;
   MicroParameters geogrid = DefaultGeogridParameters();
   // [interface] grid_soil_friction: Coulomb coefficient of soil-grid contacts.
   double grid_soil_friction = 0.5;
+  // [geogrid] rib_radius: radius of the spheres the ribs are chained from
+  // [m], which sets the ribs' width (the aperture must be a whole multiple of
+  // their diameter). Written only when not the default 1 mm, so files and
+  // journal keys without it are as before.
+  double grid_rib_radius = kDefaultGridRibRadius;
   // [effects.NAME] PARAM = VALUE: effects switched on (e.g. a calibrated
   // pore-fluid modulus), applied before any --effect of the command line.
   std::vector<EffectRequest> effects;

@@ -16,6 +16,13 @@ inline PhysicsModel ModelFor(const ParamsFile& p, const std::vector<EffectReques
   return model;
 }
 
+// The grid's geometry of this params file (rib width).
+inline GeogridOptions GridFor(const ParamsFile& p) {
+  GeogridOptions g;
+  g.particle_radius = p.grid_rib_radius;
+  return g;
+}
+
 // A curve-only test (no snapshots) of this material.
 inline TriaxialOptions CurveTestOptions(const ParamsFile& p, double sigma3_kpa, double strain,
                                         int layers, int threads) {
@@ -25,6 +32,7 @@ inline TriaxialOptions CurveTestOptions(const ParamsFile& p, double sigma3_kpa, 
   o.layers = layers;
   o.density = p.clay.density;
   o.grid_density = p.geogrid.density;
+  o.grid = GridFor(p);
   o.snapshot_strains = {};
   o.system.threads = threads;
   return o;

@@ -11,6 +11,7 @@
 #include <random>
 #include <sstream>
 
+#include "kernel/geogrid.h"
 #include "objectives/lab_data.h"
 #include "runs/calibration/calibration_config.h"
 #include "runs/calibration/calibration_driver.h"
@@ -111,6 +112,29 @@ TEST_CASE("calibration config: errors name the key and what to do", "[calibratio
   CHECK(c.space.Find("effect.grid_interface_adhesion.strength_ratio")->value == 0.0);
   CHECK_THROWS_WITH(ParseCalibrationToml("[calibration]\ndrainage = \"partial\"\n", "c.toml"),
                     Contains("drainage = \"partial\" is not known"));
+  // The grid's rib radius: geometry a config sets (the grid's bond start
+  // values follow it), never frees; at its default it keys nothing.
+  const CalibrationConfig ribs =
+      ParseCalibrationToml("[parameters.\"geogrid.rib_radius\"]\nvalue = \"2 mm\"\n", "c.toml");
+  CHECK(ribs.space.Find("geogrid.bond_tensile_strength")->value ==
+        DefaultGeogridParameters(2e-3).bond_tensile_strength);
+  CHECK(ribs.space.Find("geogrid.bond_effective_modulus")->value ==
+        DefaultGeogridParameters(2e-3).bond_effective_modulus);
+  CHECK(ParamsFromSpace(ribs.space).grid_rib_radius == Approx(2e-3));
+  CHECK(ribs.Describe() != DefaultCalibrationConfig().Describe());
+  CHECK(DefaultCalibrationConfig().Describe().find("rib_radius") == std::string::npos);
+  CHECK_THROWS_WITH(
+      ParseCalibrationToml("[parameters.\"geogrid.rib_radius\"]\nvalue = \"1.5 mm\"\n", "c.toml"),
+      Contains("whole multiple"));
+  CHECK_THROWS_WITH(
+      ParseCalibrationToml("[stages.interface]\nfree = [\"geogrid.rib_radius\"]\n", "c.toml"),
+      Contains("geogrid.rib_radius, which is geometry"));
+  DemRequest one, two;
+  two.params.grid_rib_radius = 2e-3;
+  one.layers = two.layers = 1;
+  CHECK(one.Key() != two.Key());
+  two.params.grid_rib_radius = 1e-3;
+  CHECK(one.Key() == two.Key());
 }
 
 TEST_CASE("drainage = from_lab: undrained recordings free the pore-fluid modulus",
@@ -294,6 +318,56 @@ TEST_CASE("the robustness reruns give the fit of the packing-mean curves", "[cal
   CHECK(j["packing_mean"]["packings"] == 2);
   CHECK(j["packing_mean"]["tests"].size() == 2);
   CHECK(Slurp(dir / "robust" / "report.md").find("Fit of the packing mean") != std::string::npos);
+}
+
+TEST_CASE("a stage's own packing_seeds average its curves over those packings, and only its",
+          "[calibration]") {
+  // The clay stage on seeds 1 and 2 must fit exactly the curves a
+  // calibration averaging seeds 1 and 2 throughout fits, while the
+  // validation after it stays on the calibration's one packing.
+  const fs::path dir = Fresh("calibration_stage_packings");
+  const std::string cache = (dir / "cache").string();
+  const LabData lab = SmallPlainLab({50, 200}, 0.05, cache);
+  const TensileTarget target = ParseTensileCsv(SeedTensileCsv(), "t.csv");
+  const std::string base =
+      "[calibration]\nscale = 4\nstrain = 0.05\nnoise_probes = 0\nrobustness_seeds = []\n"
+      "stages = [\"clay\", \"validation\"]\n";
+  const std::string clay =
+      "[stages.clay]\nfree = [\"clay.friction\"]\nglobal = \"none\"\nlocal = \"none\"\n";
+  CalibrationRunOptions o;
+  o.quiet = true;
+  o.cache_dir = cache;
+  o.out_dir = (dir / "stage").string();
+  const CalibrationConfig staged = ParseCalibrationToml(
+      base + "packing_seeds = [1]\n" + clay + "packing_seeds = [1, 2]\n", "s.toml");
+  CHECK(staged.stage.at("clay").packing_seeds == std::vector<uint64_t>{1, 2});
+  CHECK(staged.stage.at("validation").packing_seeds.empty());
+  const CalibrationSummary s = RunCalibration(staged, lab, target, o);
+  o.out_dir = (dir / "all").string();
+  const CalibrationSummary a = RunCalibration(
+      ParseCalibrationToml(base + "packing_seeds = [1, 2]\n" + clay, "a.toml"), lab, target, o);
+  o.out_dir = (dir / "one").string();
+  const CalibrationSummary one = RunCalibration(
+      ParseCalibrationToml(base + "packing_seeds = [1]\n" + clay, "o.toml"), lab, target, o);
+  REQUIRE(s.stages.size() == 2);
+  REQUIRE(a.stages.size() == 2);
+  REQUIRE(one.stages.size() == 2);
+  CHECK(s.stages[0].dem_runs == 4);  // two tests on two packings
+  CHECK(s.stages[0].objective == a.stages[0].objective);
+  CHECK(s.stages[0].objective != one.stages[0].objective);
+  REQUIRE(s.validation.size() == 2);
+  for (size_t k = 0; k < 2; ++k) {
+    CHECK(s.validation[k].rmse_relative == one.validation[k].rmse_relative);
+    CHECK(s.validation[k].rmse_relative != a.validation[k].rmse_relative);
+  }
+  // It keys the journal, so a journal without it is another configuration.
+  CHECK(staged.Describe() != ParseCalibrationToml(base + clay, "n.toml").Describe());
+  CHECK(DefaultCalibrationConfig().Describe().find("packings=") == std::string::npos);
+  CHECK_THROWS_WITH(
+      ParseCalibrationToml("[stages.validation]\npacking_seeds = [1, 2]\n", "v.toml"),
+      Contains("stage validation sets packing_seeds") && Contains("robustness_seeds"));
+  CHECK_THROWS_WITH(ParseCalibrationToml("[stages.clay]\npacking_seeds = [1.5]\n", "v.toml"),
+                    Contains("packing_seeds must list whole, non-negative seeds"));
 }
 
 TEST_CASE("a resumed calibration replays a failed run as failed; retry_failed runs it again",

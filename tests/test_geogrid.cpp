@@ -101,6 +101,42 @@ TEST_CASE("tensile strip: elastic slope of the rib chains and failure at the bon
   CHECK(r.curve.back().tension_kn_per_m < 0.2 * r.ultimate_tension_kn_per_m);
 }
 
+TEST_CASE("wider ribs: the default bonds scale as 1 / R^2 and the strip keeps 50 kN/m at 13%",
+          "[geogrid][tensile]") {
+  // Ribs of 2 mm spheres (4 mm wide, 5 per aperture): the bond area is 4x,
+  // so sigma-bar_c and E-bar fall 4x for the same rib force and stiffness.
+  const MicroParameters g1 = DefaultGeogridParameters();
+  const MicroParameters g2 = DefaultGeogridParameters(2e-3);
+  CHECK(g2.bond_tensile_strength == Approx(g1.bond_tensile_strength / 4).epsilon(1e-12));
+  CHECK(g2.bond_effective_modulus == Approx(g1.bond_effective_modulus / 4).epsilon(1e-12));
+  CHECK(g2.bond_cohesion == Approx(g1.bond_cohesion / 4).epsilon(1e-12));
+  TensileOptions o;
+  o.grid.particle_radius = 2e-3;
+  o.ribs = 3;
+  o.apertures = 6;
+  o.system.threads = 2;
+  REQUIRE(o.IsValid(nullptr));
+  const TensileResult r = RunTensileTest(g2, o);
+  const double area = M_PI * 4e-6;
+  const double slope = g2.bond_effective_modulus * area / o.grid.aperture;  // N/m per strain
+  const TensilePoint* p = nullptr;
+  for (const auto& q : r.curve)
+    if (q.strain >= 0.05) {
+      p = &q;
+      break;
+    }
+  REQUIRE(p != nullptr);
+  CHECK(p->tension_kn_per_m * 1e3 / p->strain == Approx(slope).epsilon(0.01));
+  CHECK(r.ultimate_tension_kn_per_m == Approx(50).margin(2.5));
+  CHECK(r.strain_at_ultimate == Approx(0.13).margin(0.02));
+  // A radius the aperture is no whole multiple of is refused, by name.
+  GeogridOptions bad;
+  bad.particle_radius = 1.5e-3;
+  std::string err;
+  CHECK(!bad.IsValid(&err));
+  CHECK(err.find("whole multiple") != std::string::npos);
+}
+
 namespace {
 const Packing& Scale3Packing() {
   static const Packing p = [] {

@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 
 #include "kernel/effects/effect.h"
+#include "kernel/geogrid.h"
 #include "kernel/specimen.h"
 #include "kernel/triaxial_test.h"
 #include "runs/effect_spec.h"
@@ -43,6 +44,28 @@ TEST_CASE("params TOML: values, unknown keys and sections, bad values", "[inputs
   CHECK(back.clay.effective_modulus == p.clay.effective_modulus);
   CHECK(back.effects.empty());
   CHECK(FormatParamsToml(p).find("effects") == std::string::npos);
+}
+
+TEST_CASE("params TOML: [geogrid] rib_radius sets the ribs' width; the grid's defaults follow it",
+          "[inputs][geogrid]") {
+  const ParamsFile p = ParseParamsToml("[geogrid]\nrib_radius = \"2 mm\"\n", "r.toml");
+  CHECK(p.grid_rib_radius == Approx(2e-3));
+  CHECK(p.geogrid.bond_tensile_strength ==
+        DefaultGeogridParameters(p.grid_rib_radius).bond_tensile_strength);
+  // A value the section gives wins over the rib-scaled default.
+  const ParamsFile q =
+      ParseParamsToml("[geogrid]\nbond_cohesion = 1e8\nrib_radius = 0.002\n", "r.toml");
+  CHECK(q.geogrid.bond_cohesion == 1e8);
+  CHECK(q.geogrid.bond_effective_modulus == DefaultGeogridParameters(2e-3).bond_effective_modulus);
+  const ParamsFile back = ParseParamsToml(FormatParamsToml(p), "round.toml");
+  CHECK(back.grid_rib_radius == p.grid_rib_radius);
+  CHECK(back.geogrid.bond_tensile_strength == p.geogrid.bond_tensile_strength);
+  // The default is not written, so files and run keys without it stay as they were.
+  CHECK(FormatParamsToml(ParamsFile{}).find("rib_radius") == std::string::npos);
+  CHECK_THROWS_WITH(ParseParamsToml("[geogrid]\nrib_radius = \"1.5 mm\"\n", "r.toml"),
+                    Contains("rib_radius") && Contains("whole multiple"));
+  CHECK_THROWS_WITH(ParseParamsToml("[geogrid]\nrib_radius = \"2 kPa\"\n", "r.toml"),
+                    Contains("rib_radius"));
 }
 
 TEST_CASE("params TOML: [effects.NAME] switches effects on, checked like --effect", "[inputs]") {

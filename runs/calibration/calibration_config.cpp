@@ -1,9 +1,12 @@
 #include "calibration_config.h"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
+#include "kernel/geogrid.h"
+#include "kernel/micro_parameters.h"
 #include "runs/toml_input.h"
 
 namespace demcal {
@@ -37,6 +40,7 @@ CalibrationConfig DefaultCalibrationConfig() {
                 StageKind::kGeogrid,
                 {"geogrid.bond_effective_modulus", "geogrid.bond_tensile_strength"},
                 {},
+                {},
                 {}};
   // The strip's response is nearly linear in both (tension ~ sigma-bar_c,
   // elongation ~ sigma-bar_c / E-bar*) and the start comes from the beam
@@ -50,6 +54,7 @@ CalibrationConfig DefaultCalibrationConfig() {
                 StageKind::kClay,
                 {"clay.friction", "clay.effective_modulus", "clay.bond_effective_modulus",
                  "clay.bond_tensile_strength", "clay.bond_cohesion"},
+                {},
                 {},
                 {}};
   k.optimizer.global = "crs2";
@@ -71,7 +76,7 @@ CalibrationConfig DefaultCalibrationConfig() {
   // stay at the clay stage's result. Measured on the seed data: validation
   // objective 0.47 against 0.83 without it (docs/studies/calibration_seed.md).
   StageConfig h{
-      "cohesion", StageKind::kClay, {"clay.friction", std::string(kSuctionParameter)}, {}, {}};
+      "cohesion", StageKind::kClay, {"clay.friction", std::string(kSuctionParameter)}, {}, {}, {}};
   // DIRECT alone: on the seed data its 10 points found the best at the
   // 9th; an LM iteration after it (7 evaluations, ~110 s) moved the
   // objective from 0.043 to 0.034, inside the noise probes' s.d. of 0.027.
@@ -83,15 +88,16 @@ CalibrationConfig DefaultCalibrationConfig() {
   // fitted on the 100 kPa tests, checked on all in the validation stage.
   // DIRECT alone: a 1-D grid of 6 points resolves it to ~0.05; an LM polish
   // after it moved the objective by less than its noise.
-  StageConfig i{"interface", StageKind::kInterface, {"interface.grid_soil_friction"}, {100}, {}};
+  StageConfig i{"interface", StageKind::kInterface, {"interface.grid_soil_friction"}, {100}, {},
+                {}};
   i.optimizer.global = "direct";
   i.optimizer.global_evaluations = 6;
   i.optimizer.local = "none";
   i.optimizer.derivative_step = 0.1;
-  StageConfig v{"validation", StageKind::kValidation, {}, {}, {}};
+  StageConfig v{"validation", StageKind::kValidation, {}, {}, {}, {}};
   v.optimizer.global = "none";
   v.optimizer.local = "none";
-  StageConfig f{"fullscale", StageKind::kFullScale, {}, {}, {}};
+  StageConfig f{"fullscale", StageKind::kFullScale, {}, {}, {}, {}};
   f.optimizer = v.optimizer;
   for (const StageConfig& s : {g, k, h, i, v, f}) c.stage[s.name] = s;
   // Suction starts at its neutral 0 (the clay stage runs without it) and is
@@ -155,9 +161,21 @@ bool CalibrationConfig::IsValid(std::string* error) const {
   for (const auto& name : stages) {
     if (!stage.count(name)) return fail("stage '" + name + "' has no settings");
     const StageConfig& s = stage.at(name);
-    for (const auto& p : s.free)
+    for (const auto& p : s.free) {
       if (!space.Find(p)) return fail("stage " + name + " frees the unknown parameter '" + p + "'");
+      if (p == kGridRibRadiusParameter)
+        return fail("stage " + name + " frees " + p +
+                    ", which is geometry (the aperture must stay a whole multiple of the rib "
+                    "particles' diameter): set it under [parameters.\"" +
+                    p + "\"] instead");
+    }
     if (!s.optimizer.IsValid(&e)) return fail("stage " + name + ": " + e);
+    if (!s.packing_seeds.empty() &&
+        (s.kind == StageKind::kGeogrid || s.kind == StageKind::kValidation ||
+         s.kind == StageKind::kFullScale))
+      return fail("stage " + name +
+                  " sets packing_seeds, but only clay and interface stages average packings "
+                  "(the validation uses [calibration] packing_seeds and robustness_seeds)");
   }
   return true;
 }
@@ -185,9 +203,9 @@ std::string CalibrationConfig::Describe() const {
     // (bit-identity), so it stays out: adding effects to the table must not
     // invalidate existing journals.
     CalibrationParameter neutral;
-    if (p.name.rfind("effect.", 0) == 0 && LookupParameter(p.name, &neutral) &&
-        p.value == neutral.value && p.lower == neutral.lower && p.upper == neutral.upper &&
-        std::find(freed.begin(), freed.end(), p.name) == freed.end())
+    if ((p.name.rfind("effect.", 0) == 0 || p.name == kGridRibRadiusParameter) &&
+        LookupParameter(p.name, &neutral) && p.value == neutral.value && p.lower == neutral.lower &&
+        p.upper == neutral.upper && std::find(freed.begin(), freed.end(), p.name) == freed.end())
       continue;
     s << p.name << "=" << p.value << "[" << p.lower << "," << p.upper << "]"
       << (p.log_scale ? "log" : "lin") << "\n";
@@ -197,6 +215,11 @@ std::string CalibrationConfig::Describe() const {
     s << "stage " << name << ":";
     for (const auto& f : st.free) s << f << ";";
     for (double v : st.sigma3_kpa) s << v << "kPa;";
+    // Only when set, so journals of configurations without it stay valid.
+    if (!st.packing_seeds.empty()) {
+      s << "packings=";
+      for (auto v : st.packing_seeds) s << v << ";";
+    }
     s << o.global << "," << o.global_evaluations << "," << o.population << "," << o.local << ","
       << o.local_evaluations << "," << o.ceres_iterations << "," << o.derivative_step << ","
       << o.function_tolerance << "," << o.seed << "," << o.target_objective << "\n";
@@ -285,9 +308,11 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
       }
     }
   }
+  std::vector<std::string> given;  // parameters the file sets
   if (const toml::table* ps = t["parameters"].as_table()) {
     for (const auto& [k, v] : *ps) {
       const std::string name(k.str()), w = source + ": [parameters.\"" + name + "\"]";
+      given.push_back(name);
       CalibrationParameter* p = c.space.Find(name);
       if (!p)
         throw std::invalid_argument(w +
@@ -311,15 +336,33 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
       }
     }
   }
+  // Other ribs: the aperture must stay a whole multiple of their diameter,
+  // and the grid's bond start values follow them (same rib force and
+  // stiffness) unless the file sets them.
+  if (const CalibrationParameter* rib = c.space.Find(kGridRibRadiusParameter);
+      rib->value != GeogridOptions{}.particle_radius) {
+    GeogridOptions g;
+    g.particle_radius = rib->value;
+    std::string err;
+    if (!g.IsValid(&err))
+      throw std::invalid_argument(source + ": [parameters.\"" + kGridRibRadiusParameter +
+                                  "\"]: " + err + " (20 mm apertures: 1, 1.25, 2, 2.5 mm ...)");
+    const MicroParameters m = DefaultGeogridParameters(rib->value);
+    for (const char* key : {"bond_tensile_strength", "bond_cohesion", "bond_effective_modulus"}) {
+      const std::string name = std::string("geogrid.") + key;
+      if (std::find(given.begin(), given.end(), name) == given.end())
+        c.space.Find(name)->value = m.*(FindMicroParameter(key)->field);
+    }
+  }
   if (const toml::table* ss = t["stages"].as_table()) {
     for (const auto& [k, v] : *ss) {
       const std::string name(k.str()), w = source + ": [stages." + name + "]";
       const toml::table* stt = v.as_table();
       if (!stt) throw std::invalid_argument(w + " must be a table");
       CheckKeys(*stt,
-                {"kind", "free", "sigma3", "global", "global_evaluations", "population", "local",
-                 "local_evaluations", "ceres_iterations", "derivative_step", "function_tolerance",
-                 "seed", "target_objective"},
+                {"kind", "free", "sigma3", "packing_seeds", "global", "global_evaluations",
+                 "population", "local", "local_evaluations", "ceres_iterations", "derivative_step",
+                 "function_tolerance", "seed", "target_objective"},
                 w);
       // A new stage starts from the settings of the built-in stage its kind
       // names (tests, optimiser, free list); a built-in stage keeps its kind.
@@ -359,6 +402,14 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
                                           "interface.grid_soil_friction");
         }
         if (key == "sigma3") st.sigma3_kpa = Numbers(sv, what);
+        if (key == "packing_seeds") {
+          st.packing_seeds.clear();
+          for (double d : Numbers(sv, what)) {
+            if (!(d >= 0) || d != std::floor(d))
+              throw std::invalid_argument(what + " must list whole, non-negative seeds");
+            st.packing_seeds.push_back(static_cast<uint64_t>(d));
+          }
+        }
         if (key == "global") o.global = str();
         if (key == "local") o.local = str();
         if (key == "global_evaluations") o.global_evaluations = static_cast<int>(Number(sv, what));

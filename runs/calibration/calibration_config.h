@@ -28,6 +28,11 @@ struct StageConfig {
   // Confining pressures of the stage's tests; empty = all recorded ones.
   std::vector<double> sigma3_kpa;
   OptimizerOptions optimizer;
+  // Packings this stage's curves are averaged over; empty = the
+  // calibration's packing_seeds. A stage that fits few tests can afford
+  // more packings, so its parameters follow the packings' mean instead of
+  // one packing's luck.
+  std::vector<uint64_t> packing_seeds;
 };
 
 struct CalibrationConfig {

@@ -17,7 +17,9 @@ ParamsFile ParamsFromSpace(const ParameterSpace& space) {
   for (const auto& c : space.parameters()) {
     const size_t dot = c.name.find('.');
     const std::string section = c.name.substr(0, dot), key = c.name.substr(dot + 1);
-    if (section == "clay" || section == "geogrid") {
+    if (c.name == kGridRibRadiusParameter) {
+      p.grid_rib_radius = c.value;
+    } else if (section == "clay" || section == "geogrid") {
       MicroParameters& m = section == "clay" ? p.clay : p.geogrid;
       m.*(FindMicroParameter(key)->field) = c.value;
     } else if (c.name == "interface.grid_soil_friction") {
@@ -46,7 +48,9 @@ void SpaceFromParams(const ParamsFile& params, ParameterSpace* space) {
   for (auto& c : space->mutable_parameters()) {
     const size_t dot = c.name.find('.');
     const std::string section = c.name.substr(0, dot), key = c.name.substr(dot + 1);
-    if (section == "clay" || section == "geogrid") {
+    if (c.name == kGridRibRadiusParameter) {
+      c.value = params.grid_rib_radius;
+    } else if (section == "clay" || section == "geogrid") {
       const MicroParameters& m = section == "clay" ? params.clay : params.geogrid;
       c.value = m.*(FindMicroParameter(key)->field);
     } else if (c.name == "interface.grid_soil_friction") {
@@ -161,6 +165,8 @@ class Calibration {
     if (!space_.IsValid(&err)) throw std::invalid_argument("stage " + st.name + ": " + err);
     const bool tensile = st.kind == StageKind::kGeogrid;
     const LabData tests = tensile ? LabData{} : Subset(lab_, st);
+    const std::vector<uint64_t>& seeds =
+        st.packing_seeds.empty() ? config_.packing_seeds : st.packing_seeds;
     const int expected = ExpectedEvaluations(st.optimizer, space_.FreeCount());
     int stage_evals = 0;
     double dem_time = 0;
@@ -180,8 +186,7 @@ class Calibration {
           r.params = p;
           rq.push_back(r);
         } else {
-          for (auto& r : Requests(probe, tests, config_.packing_seeds, config_.scale))
-            rq.push_back(r);
+          for (auto& r : Requests(probe, tests, seeds, config_.scale)) rq.push_back(r);
         }
       }
       const size_t ran_before = runner_->stats().dem_runs;
@@ -194,7 +199,7 @@ class Calibration {
       std::vector<PointEvaluation> out(pts.size());
       for (size_t i = 0; i < pts.size(); ++i) {
         PointEvaluation& pe = out[i];
-        const size_t n = tensile ? 1 : tests.tests.size() * config_.packing_seeds.size();
+        const size_t n = tensile ? 1 : tests.tests.size() * seeds.size();
         std::vector<DemResult> mine(runs.begin() + first[i], runs.begin() + first[i] + n);
         pe.error = FirstRunError(mine.begin(), mine.end());
         pe.ok = pe.error.empty();
@@ -205,8 +210,7 @@ class Calibration {
             AddTensileTerms(tensile_, {mine[0].peak, mine[0].strain_at_peak},
                             config_.objective.weights, &obj);
           } else {
-            obj = CompareCurves(tests, MeanCurves(tests, mine, config_.packing_seeds.size()),
-                                config_.objective);
+            obj = CompareCurves(tests, MeanCurves(tests, mine, seeds.size()), config_.objective);
           }
           pe.residuals = obj.residuals;
           pe.objective = obj.value;
@@ -284,12 +288,11 @@ class Calibration {
       ss.tensile = true;
       ss.tensile_run = runner_->Run({r})[0];
     } else {
-      const auto runs = runner_->Run(Requests(space_, tests, config_.packing_seeds, config_.scale));
+      const auto runs = runner_->Run(Requests(space_, tests, seeds, config_.scale));
       for (const auto& r : runs)
         if (!r.ok) throw std::runtime_error("stage " + st.name + ": " + r.error);
-      ss.fits = CompareCurves(tests, MeanCurves(tests, runs, config_.packing_seeds.size()),
-                              config_.objective)
-                    .tests;
+      ss.fits =
+          CompareCurves(tests, MeanCurves(tests, runs, seeds.size()), config_.objective).tests;
       if (st.kind == StageKind::kValidation) {
         summary_.validation = ss.fits;
         summary_.peak_order_kept = PeakOrderKept(ss.fits);

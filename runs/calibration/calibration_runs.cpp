@@ -124,8 +124,11 @@ std::string DemRequest::Key() const {
   std::ostringstream s;
   s.precision(17);
   s << (kind == DemRunKind::kTensile ? "tensile" : "triaxial") << "\n";
+  // Only when not the default, so keys of runs without it are as before.
+  const bool ribs = params.grid_rib_radius != kDefaultGridRibRadius;
   if (kind == DemRunKind::kTensile) {
     Describe(s, "geogrid", params.geogrid);
+    if (ribs) s << "rib_radius=" << params.grid_rib_radius << "\n";
   } else {
     s << sigma3_kpa << "," << layers << "," << seed << "," << scale << "," << strain << ","
       << inertial_number << "\n";
@@ -137,6 +140,7 @@ std::string DemRequest::Key() const {
     if (layers > 0) {
       Describe(s, "geogrid", params.geogrid);
       s << "grid_soil_friction=" << params.grid_soil_friction << "\n";
+      if (ribs) s << "rib_radius=" << params.grid_rib_radius << "\n";
     }
     // A plain test runs without the geogrid-only effects (RunDemRequest), so
     // they are not part of its key: the diagnosis's fingerprint of such an
@@ -160,6 +164,7 @@ DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int 
     if (!rq.params.geogrid.IsValid(&err)) throw std::invalid_argument("[geogrid] " + err);
     if (rq.kind == DemRunKind::kTensile) {
       TensileOptions o;
+      o.grid = GridFor(rq.params);
       o.system.threads = threads;
       const TensileResult r = RunTensileTest(rq.params.geogrid, o);
       std::vector<double> e, t;

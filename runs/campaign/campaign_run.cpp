@@ -85,6 +85,7 @@ RunOutcome RunCampaignRun(const CampaignSpec& spec, const ParamsFile& base, cons
       const Applied a = Apply(spec, base, in);
       if (spec.test == CampaignTest::kTensile) {
         TensileOptions o;
+        o.grid = GridFor(a.params);
         o.system.threads = spec.threads_per_run;
         const TensileResult r = RunTensileTest(a.params.geogrid, o);
         named = {{"ultimate_tension_kN_per_m", r.ultimate_tension_kn_per_m},
