@@ -340,7 +340,7 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
   // and the grid's bond start values follow them (same rib force and
   // stiffness) unless the file sets them.
   if (const CalibrationParameter* rib = c.space.Find(kGridRibRadiusParameter);
-      rib->value != GeogridOptions{}.particle_radius) {
+      std::find(given.begin(), given.end(), kGridRibRadiusParameter) != given.end()) {
     GeogridOptions g;
     g.particle_radius = rib->value;
     std::string err;
