@@ -28,7 +28,7 @@ MicroParameters DefaultGeogridParameters(double rib_radius) {
   m.density = 800;               // Table 5
   m.effective_modulus = 2.45e9;  // contact stiffness of touching rib particles
   m.stiffness_ratio = 1.5;
-  // sigma_c = F_rib / (pi R^2) = 1 kN / (pi 1 mm^2); E-bar = sigma_c / 0.13
+  // sigma_c = F_rib / (pi R^2) (1 kN / (pi 1 mm^2) for 1 mm ribs); E-bar = sigma_c / 0.13
   // (a chain of bonds of length 2R in series: F = E-bar pi R^2 strain).
   m.bond_tensile_strength = 1000.0 / (M_PI * rib_radius * rib_radius);
   m.bond_effective_modulus = m.bond_tensile_strength / 0.13;
