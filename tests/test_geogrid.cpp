@@ -72,6 +72,15 @@ TEST_CASE("layers sit at equal spacing", "[geogrid]") {
   CHECK_FALSE(bad.IsValid(nullptr));
 }
 
+namespace {
+// The first recorded point at or beyond `strain` (nullptr if none).
+const TensilePoint* FirstPointAtStrain(const TensileResult& r, double strain) {
+  for (const auto& q : r.curve)
+    if (q.strain >= strain) return &q;
+  return nullptr;
+}
+}  // namespace
+
 TEST_CASE("tensile strip: elastic slope of the rib chains and failure at the bond strength",
           "[geogrid][tensile]") {
   const MicroParameters g = DefaultGeogridParameters();
@@ -83,12 +92,7 @@ TEST_CASE("tensile strip: elastic slope of the rib chains and failure at the bon
   // Chain of bonds in series: T/w = E-bar A-bar eps / aperture.
   const double area = M_PI * 1e-6;
   const double slope = g.bond_effective_modulus * area / o.grid.aperture;  // N/m per strain
-  const TensilePoint* p = nullptr;
-  for (const auto& q : r.curve)
-    if (q.strain >= 0.05) {
-      p = &q;
-      break;
-    }
+  const TensilePoint* p = FirstPointAtStrain(r, 0.05);
   REQUIRE(p != nullptr);
   CHECK(p->tension_kn_per_m * 1e3 / p->strain == Approx(slope).epsilon(0.01));
   // Failure where the rib force reaches sigma_c A: 50 kN/m at 13%.
@@ -119,12 +123,7 @@ TEST_CASE("wider ribs: the default bonds scale as 1 / R^2 and the strip keeps 50
   const TensileResult r = RunTensileTest(g2, o);
   const double area = M_PI * 4e-6;
   const double slope = g2.bond_effective_modulus * area / o.grid.aperture;  // N/m per strain
-  const TensilePoint* p = nullptr;
-  for (const auto& q : r.curve)
-    if (q.strain >= 0.05) {
-      p = &q;
-      break;
-    }
+  const TensilePoint* p = FirstPointAtStrain(r, 0.05);
   REQUIRE(p != nullptr);
   CHECK(p->tension_kn_per_m * 1e3 / p->strain == Approx(slope).epsilon(0.01));
   CHECK(r.ultimate_tension_kn_per_m == Approx(50).margin(2.5));
