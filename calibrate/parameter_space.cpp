@@ -153,7 +153,7 @@ bool LookupParameter(const std::string& name, CalibrationParameter* out) {
     // multiple of the rib particles' diameter, which no continuous search
     // keeps (CalibrationConfig::IsValid refuses to free it).
     p.unit = "m";
-    p.value = 1e-3;
+    p.value = GeogridOptions{}.particle_radius;
     p.lower = 0.5e-3;
     p.upper = 5e-3;
     p.description = "geogrid: radius of the spheres the ribs are chained from (rib width / 2)";

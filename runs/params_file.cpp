@@ -30,6 +30,14 @@ void ReadSection(const toml::table& section, const std::string& name, const std:
 }
 }  // namespace
 
+void CheckGridRibRadius(double rib_radius, const std::string& where) {
+  GeogridOptions g;
+  g.particle_radius = rib_radius;
+  std::string err;
+  if (!g.IsValid(&err))
+    throw std::invalid_argument(where + ": " + err + " (20 mm apertures: 1, 1.25, 2, 2.5 mm ...)");
+}
+
 ParamsFile ParseParamsToml(const std::string& text, const std::string& source) {
   const toml::table tbl = ParseTomlOrThrow(text, source);
   ParamsFile out;
@@ -42,12 +50,7 @@ ParamsFile ParseParamsToml(const std::string& text, const std::string& source) {
       toml::table micro = *node.as_table();
       if (const toml::node* r = micro.get("rib_radius")) {
         out.grid_rib_radius = TomlQuantity(*r, "m", source + ": [geogrid] rib_radius");
-        GeogridOptions g;
-        g.particle_radius = out.grid_rib_radius;
-        std::string err;
-        if (!g.IsValid(&err))
-          throw std::invalid_argument(source + ": [geogrid] rib_radius: " + err +
-                                      " (20 mm apertures: 1, 1.25, 2, 2.5 mm ...)");
+        CheckGridRibRadius(out.grid_rib_radius, source + ": [geogrid] rib_radius");
         micro.erase("rib_radius");
         // Values the section does not give follow the rib geometry.
         out.geogrid = DefaultGeogridParameters(out.grid_rib_radius);

@@ -12,7 +12,11 @@
 
 namespace demcal {
 
-inline constexpr double kDefaultGridRibRadius = 1e-3;  // GeogridOptions' default [m]
+inline constexpr double kDefaultGridRibRadius = GeogridOptions{}.particle_radius;  // [m]
+
+// Throws, naming `where`, when the geogrid's aperture is not a whole multiple
+// of the rib spheres' diameter 2 * rib_radius.
+void CheckGridRibRadius(double rib_radius, const std::string& where);
 
 struct ParamsFile {
   MicroParameters clay;

@@ -61,6 +61,29 @@ LabData SmallPlainLab(const std::vector<double>& sigma3_kpa, double strain,
   so.cache_dir = cache_dir;
   return ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
 }
+
+// A fresh folder with those recordings at 50 and 200 kPa to 5% strain, the
+// seed's tensile target, and quiet calibrations on the folder's cache.
+struct SmallPlainCase {
+  explicit SmallPlainCase(const std::string& name)
+      : dir(Fresh(name)),
+        lab(SmallPlainLab({50, 200}, 0.05, (dir / "cache").string())),
+        target(ParseTensileCsv(SeedTensileCsv(), "t.csv")) {}
+  // Calibrates with `config`, writing to dir / out.
+  CalibrationSummary Run(const CalibrationConfig& config, const std::string& out) const {
+    CalibrationRunOptions o;
+    o.quiet = true;
+    o.cache_dir = (dir / "cache").string();
+    o.out_dir = (dir / out).string();
+    return RunCalibration(config, lab, target, o);
+  }
+  CalibrationSummary Run(const std::string& toml, const std::string& out) const {
+    return Run(ParseCalibrationToml(toml, out + ".toml"), out);
+  }
+  fs::path dir;
+  LabData lab;
+  TensileTarget target;
+};
 }  // namespace
 
 TEST_CASE("calibration config: errors name the key and what to do", "[calibration][inputs]") {
@@ -286,23 +309,14 @@ TEST_CASE("known answers are fitted back, and a killed calibration resumes to th
 TEST_CASE("the robustness reruns give the fit of the packing-mean curves", "[calibration]") {
   // The packing mean over the calibration seed and robustness seed 2 must be
   // exactly the validation of a calibration that averages seeds 1 and 2.
-  const fs::path dir = Fresh("calibration_packing_mean");
-  const std::string cache = (dir / "cache").string();
-  const LabData lab = SmallPlainLab({50, 200}, 0.05, cache);
-  const TensileTarget target = ParseTensileCsv(SeedTensileCsv(), "t.csv");
+  const SmallPlainCase c("calibration_packing_mean");
+  const fs::path& dir = c.dir;
   const std::string base =
       "[calibration]\nscale = 4\nstrain = 0.05\nnoise_probes = 0\nstages = [\"validation\"]\n";
-  CalibrationRunOptions o;
-  o.quiet = true;
-  o.cache_dir = cache;
-  o.out_dir = (dir / "robust").string();
-  const CalibrationSummary r = RunCalibration(
-      ParseCalibrationToml(base + "packing_seeds = [1]\nrobustness_seeds = [2]\n", "r.toml"), lab,
-      target, o);
-  o.out_dir = (dir / "mean").string();
-  const CalibrationSummary m = RunCalibration(
-      ParseCalibrationToml(base + "packing_seeds = [1, 2]\nrobustness_seeds = []\n", "m.toml"), lab,
-      target, o);
+  const CalibrationSummary r =
+      c.Run(base + "packing_seeds = [1]\nrobustness_seeds = [2]\n", "robust");
+  const CalibrationSummary m =
+      c.Run(base + "packing_seeds = [1, 2]\nrobustness_seeds = []\n", "mean");
   REQUIRE(r.packing_mean.size() == 2);
   CHECK(r.packing_mean_seeds == 2);
   REQUIRE(m.validation.size() == 2);
@@ -325,30 +339,19 @@ TEST_CASE("a stage's own packing_seeds average its curves over those packings, a
   // The clay stage on seeds 1 and 2 must fit exactly the curves a
   // calibration averaging seeds 1 and 2 throughout fits, while the
   // validation after it stays on the calibration's one packing.
-  const fs::path dir = Fresh("calibration_stage_packings");
-  const std::string cache = (dir / "cache").string();
-  const LabData lab = SmallPlainLab({50, 200}, 0.05, cache);
-  const TensileTarget target = ParseTensileCsv(SeedTensileCsv(), "t.csv");
+  const SmallPlainCase c("calibration_stage_packings");
   const std::string base =
       "[calibration]\nscale = 4\nstrain = 0.05\nnoise_probes = 0\nrobustness_seeds = []\n"
       "stages = [\"clay\", \"validation\"]\n";
   const std::string clay =
       "[stages.clay]\nfree = [\"clay.friction\"]\nglobal = \"none\"\nlocal = \"none\"\n";
-  CalibrationRunOptions o;
-  o.quiet = true;
-  o.cache_dir = cache;
-  o.out_dir = (dir / "stage").string();
   const CalibrationConfig staged = ParseCalibrationToml(
       base + "packing_seeds = [1]\n" + clay + "packing_seeds = [1, 2]\n", "s.toml");
   CHECK(staged.stage.at("clay").packing_seeds == std::vector<uint64_t>{1, 2});
   CHECK(staged.stage.at("validation").packing_seeds.empty());
-  const CalibrationSummary s = RunCalibration(staged, lab, target, o);
-  o.out_dir = (dir / "all").string();
-  const CalibrationSummary a = RunCalibration(
-      ParseCalibrationToml(base + "packing_seeds = [1, 2]\n" + clay, "a.toml"), lab, target, o);
-  o.out_dir = (dir / "one").string();
-  const CalibrationSummary one = RunCalibration(
-      ParseCalibrationToml(base + "packing_seeds = [1]\n" + clay, "o.toml"), lab, target, o);
+  const CalibrationSummary s = c.Run(staged, "stage");
+  const CalibrationSummary a = c.Run(base + "packing_seeds = [1, 2]\n" + clay, "all");
+  const CalibrationSummary one = c.Run(base + "packing_seeds = [1]\n" + clay, "one");
   REQUIRE(s.stages.size() == 2);
   REQUIRE(a.stages.size() == 2);
   REQUIRE(one.stages.size() == 2);

@@ -73,33 +73,39 @@ TEST_CASE("layers sit at equal spacing", "[geogrid]") {
 }
 
 namespace {
-// The first recorded point at or beyond `strain` (nullptr if none).
-const TensilePoint* FirstPointAtStrain(const TensileResult& r, double strain) {
+// A 3-rib, 6-aperture strip of ribs of spheres of `rib_radius`, pulled to
+// failure; checks the chain's elastic slope (bonds in series: T/w = E-bar
+// A-bar eps / aperture, at 5% strain) and the 50 kN/m at 13% target.
+TensileResult CheckedStrip(const MicroParameters& g, double rib_radius) {
+  TensileOptions o;
+  o.grid.particle_radius = rib_radius;
+  o.ribs = 3;
+  o.apertures = 6;
+  o.system.threads = 2;
+  REQUIRE(o.IsValid(nullptr));
+  const TensileResult r = RunTensileTest(g, o);
+  const double area = M_PI * rib_radius * rib_radius;
+  const double slope = g.bond_effective_modulus * area / o.grid.aperture;  // N/m per strain
+  const TensilePoint* p = nullptr;
   for (const auto& q : r.curve)
-    if (q.strain >= strain) return &q;
-  return nullptr;
+    if (q.strain >= 0.05) {
+      p = &q;
+      break;
+    }
+  REQUIRE(p != nullptr);
+  CHECK(p->tension_kn_per_m * 1e3 / p->strain == Approx(slope).epsilon(0.01));
+  // Failure where the rib force reaches sigma_c A.
+  CHECK(r.ultimate_tension_kn_per_m ==
+        Approx(g.bond_tensile_strength * area / o.grid.aperture / 1e3).epsilon(0.02));
+  CHECK(r.ultimate_tension_kn_per_m == Approx(50).margin(2.5));
+  CHECK(r.strain_at_ultimate == Approx(0.13).margin(0.02));
+  return r;
 }
 }  // namespace
 
 TEST_CASE("tensile strip: elastic slope of the rib chains and failure at the bond strength",
           "[geogrid][tensile]") {
-  const MicroParameters g = DefaultGeogridParameters();
-  TensileOptions o;
-  o.ribs = 3;
-  o.apertures = 6;
-  o.system.threads = 2;
-  const TensileResult r = RunTensileTest(g, o);
-  // Chain of bonds in series: T/w = E-bar A-bar eps / aperture.
-  const double area = M_PI * 1e-6;
-  const double slope = g.bond_effective_modulus * area / o.grid.aperture;  // N/m per strain
-  const TensilePoint* p = FirstPointAtStrain(r, 0.05);
-  REQUIRE(p != nullptr);
-  CHECK(p->tension_kn_per_m * 1e3 / p->strain == Approx(slope).epsilon(0.01));
-  // Failure where the rib force reaches sigma_c A: 50 kN/m at 13%.
-  CHECK(r.ultimate_tension_kn_per_m ==
-        Approx(g.bond_tensile_strength * area / o.grid.aperture / 1e3).epsilon(0.02));
-  CHECK(r.ultimate_tension_kn_per_m == Approx(50).margin(2.5));
-  CHECK(r.strain_at_ultimate == Approx(0.13).margin(0.02));
+  const TensileResult r = CheckedStrip(DefaultGeogridParameters(), 1e-3);
   CHECK(!r.breaks.empty());
   CHECK(r.breaks[0].mode == BondFailure::kTensile);
   CHECK(r.curve.back().tension_kn_per_m < 0.2 * r.ultimate_tension_kn_per_m);
@@ -114,20 +120,7 @@ TEST_CASE("wider ribs: the default bonds scale as 1 / R^2 and the strip keeps 50
   CHECK(g2.bond_tensile_strength == Approx(g1.bond_tensile_strength / 4).epsilon(1e-12));
   CHECK(g2.bond_effective_modulus == Approx(g1.bond_effective_modulus / 4).epsilon(1e-12));
   CHECK(g2.bond_cohesion == Approx(g1.bond_cohesion / 4).epsilon(1e-12));
-  TensileOptions o;
-  o.grid.particle_radius = 2e-3;
-  o.ribs = 3;
-  o.apertures = 6;
-  o.system.threads = 2;
-  REQUIRE(o.IsValid(nullptr));
-  const TensileResult r = RunTensileTest(g2, o);
-  const double area = M_PI * 4e-6;
-  const double slope = g2.bond_effective_modulus * area / o.grid.aperture;  // N/m per strain
-  const TensilePoint* p = FirstPointAtStrain(r, 0.05);
-  REQUIRE(p != nullptr);
-  CHECK(p->tension_kn_per_m * 1e3 / p->strain == Approx(slope).epsilon(0.01));
-  CHECK(r.ultimate_tension_kn_per_m == Approx(50).margin(2.5));
-  CHECK(r.strain_at_ultimate == Approx(0.13).margin(0.02));
+  CheckedStrip(g2, 2e-3);
   // A radius the aperture is no whole multiple of is refused, by name.
   GeogridOptions bad;
   bad.particle_radius = 1.5e-3;

@@ -7,6 +7,7 @@
 
 #include "kernel/geogrid.h"
 #include "kernel/micro_parameters.h"
+#include "runs/params_file.h"
 #include "runs/toml_input.h"
 
 namespace demcal {
@@ -341,12 +342,7 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
   // stiffness) unless the file sets them.
   if (const CalibrationParameter* rib = c.space.Find(kGridRibRadiusParameter);
       std::find(given.begin(), given.end(), kGridRibRadiusParameter) != given.end()) {
-    GeogridOptions g;
-    g.particle_radius = rib->value;
-    std::string err;
-    if (!g.IsValid(&err))
-      throw std::invalid_argument(source + ": [parameters.\"" + kGridRibRadiusParameter +
-                                  "\"]: " + err + " (20 mm apertures: 1, 1.25, 2, 2.5 mm ...)");
+    CheckGridRibRadius(rib->value, source + ": [parameters.\"" + kGridRibRadiusParameter + "\"]");
     const MicroParameters m = DefaultGeogridParameters(rib->value);
     for (const char* key : {"bond_tensile_strength", "bond_cohesion", "bond_effective_modulus"}) {
       const std::string name = std::string("geogrid.") + key;
