@@ -195,6 +195,9 @@ bool TriaxialOptions::IsValid(std::string* error) const {
     s << "strain rate " << strain_rate << " 1/s must be >= 0 (0 = automatic)";
   else if (!(target_inertial_number > 0 && target_inertial_number < 0.1))
     s << "target inertial number must be in (0, 0.1)";
+  else if (!(loading_ramp_strain >= 0 && loading_ramp_strain < 0.5 * axial_strain))
+    s << "loading ramp strain " << loading_ramp_strain << " must be in [0, half the axial strain "
+      << 0.5 * axial_strain << "); give it as a fraction (0.002 = 0.2%)";
   else if (!(density > 0))
     s << "density must be positive";
   else if (!(bond_gap_ratio >= 0))
@@ -416,6 +419,15 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   std::sort(snaps.begin(), snaps.end());
   size_t next_snap = 0;
   const double t_start = sys.time();
+  // Linear speed ramp over time T: the strain reached at T is rate * T / 2.
+  const double ramp_time = 2 * o.loading_ramp_strain / res.strain_rate;
+  res.loading_ramp_strain = o.loading_ramp_strain;
+  auto set_platen_speed = [&]() {
+    const double t = sys.time() - t_start;
+    const double v = ramp_time > 0 && t < ramp_time ? vplaten * (t / ramp_time) : vplaten;
+    c.bottom.velocity = v;
+    c.top.velocity = -v;
+  };
   auto record = [&](double strain) {
     CurvePoint pt;
     pt.axial_strain = strain;
@@ -465,6 +477,7 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   while (strain < o.axial_strain) {
     if (boundary_effects)
       c.side.target_stress = std::max(0.0, o.sigma3 + membrane() - pore_pressure());
+    if (ramp_time > 0) set_platen_speed();
     sys.Step();
     ++k;
     strain = (h0 - c.Height()) / h0;

@@ -22,6 +22,11 @@ struct TriaxialOptions {
   // Rate-independence measured at scale 3 (docs/performance.md): curves at
   // I = 2.5e-4, 5e-4 and 8e-4 agree within 1% of the peak.
   double target_inertial_number = 8e-4;
+  // The platens' speed rises linearly from rest over this much axial strain
+  // (0 = full speed at once). An abrupt start sends a stress wave of about
+  // rho c v through the specimen; at the study's scale (v ~3x that of scale 3)
+  // it shows as a spike of ~90 kPa in the first 0.02% of strain at 200 kPa.
+  double loading_ramp_strain = 0;
   double density = 2650;                  // particle density [kg/m^3]
   double bond_gap_ratio = 0.05;           // bond pairs with gap <= ratio * min R
   double consolidation_tolerance = 0.01;  // |sigma/sigma3 - 1|
@@ -121,6 +126,7 @@ struct TriaxialResult {
   double particle_steps_per_s = 0;  // over consolidation + loading
   double max_inertial_number = 0;
   double strain_rate = 0;
+  double loading_ramp_strain = 0;  // as run [-]
   size_t bonds_installed = 0;
   double specimen_height = 0, specimen_diameter = 0;  // after consolidation
   double specimen_z_bottom = 0;                       // bottom platen after consolidation [m]

@@ -41,6 +41,7 @@ struct SpecimenArgs {
   double strain = 0.15;
   double rate = 0;
   double inertial = 8e-4;
+  double ramp = 0;
   std::string params;
   std::vector<std::string> effects;
   uint64_t seed = 1;
@@ -70,6 +71,10 @@ struct SpecimenArgs {
     app->add_option("--inertial-number", inertial,
                     "inertial number I = rate d / sqrt(sigma3/rho) that sets the default rate "
                     "(quasi-static below 1e-3)")
+        ->capture_default_str();
+    app->add_option("--loading-ramp", ramp,
+                    "axial strain over which the platens' speed rises from rest [-, fraction]; "
+                    "0 = full speed at once (a stress wave of ~rho c v at fine scales)")
         ->capture_default_str();
     app->add_option("--params", params,
                     "TOML file of micro-parameters ([clay] section, SI units or unit strings)");
@@ -129,6 +134,7 @@ struct SpecimenArgs {
     o.axial_strain = strain;
     o.strain_rate = rate;
     o.target_inertial_number = inertial;
+    o.loading_ramp_strain = ramp;
     o.density = clay.density;
     o.snapshot_strains = snapshots;
     for (double& s : o.snapshot_strains) s = std::min(s, strain);

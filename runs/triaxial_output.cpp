@@ -73,6 +73,7 @@ nlohmann::json SummaryJson(const TriaxialResult& r) {
   j["threads"] = r.threads;
   j["max_inertial_number"] = r.max_inertial_number;
   j["strain_rate_per_s"] = r.strain_rate;
+  j["loading_ramp_strain"] = r.loading_ramp_strain;
   j["specimen_height_m"] = r.specimen_height;
   j["specimen_diameter_m"] = r.specimen_diameter;
   j["porosity_consolidated"] = r.porosity_consolidated;

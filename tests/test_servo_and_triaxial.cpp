@@ -188,3 +188,70 @@ TEST_CASE("undrained_pore_pressure: u = (K_w/n) eps_v lowers the side wall to si
   CHECK(last.confining_stress ==
         Approx(std::max(0.0, 100e3 - last.pore_pressure)).epsilon(0.03).margin(1e3));
 }
+
+TEST_CASE("a loading ramp starts the platens from rest and removes the start-up stress wave",
+          "[triaxial]") {
+  // Three times the default inertial number: the platen speed of the study's
+  // scale on this small packing, where an abrupt start sends a wave of about
+  // rho c v through the specimen ahead of the quasi-static response.
+  const Packing& pk = SmallPacking(3);
+  MicroParameters stiff;  // the calibrated clay's contact modulus: a fast wave
+  stiff.effective_modulus = 1e8;
+  const PhysicsModel model = SingleMaterialModel(stiff);
+  TriaxialOptions abrupt = ShortTest(2, 0.01);
+  abrupt.target_inertial_number = 2.4e-3;
+  TriaxialOptions ramped = abrupt;
+  ramped.loading_ramp_strain = 0.002;
+  const TriaxialResult a = RunTriaxial(pk, model, abrupt);
+  const TriaxialResult b = RunTriaxial(pk, model, ramped);
+  CHECK(a.loading_ramp_strain == 0);
+  CHECK(b.loading_ramp_strain == 0.002);
+  REQUIRE(a.strain_rate == b.strain_rate);
+
+  // Kinematics of a linear speed ramp over T = 2 eps_r / rate: strain
+  // rate t^2 / (2T) during it, eps_r + rate (t - T) after it.
+  const double rate = b.strain_rate, T = 2 * 0.002 / rate;
+  int during = 0, after = 0;
+  for (const CurvePoint& p : b.curve) {
+    const double expected =
+        p.time < T ? rate * p.time * p.time / (2 * T) : 0.002 + rate * (p.time - T);
+    CHECK(p.axial_strain == Approx(expected).epsilon(0.01).margin(2 * rate * b.timestep));
+    (p.time < T ? during : after) += 1;
+  }
+  CHECK(during > 10);
+  CHECK(after > 10);
+  // Without the ramp the strain grows linearly from the first step.
+  for (const CurvePoint& p : a.curve)
+    CHECK(p.axial_strain == Approx(rate * p.time).epsilon(0.01).margin(2 * rate * a.timestep));
+
+  auto q_at = [](const TriaxialResult& r, double strain) {
+    for (size_t k = 1; k < r.curve.size(); ++k)
+      if (r.curve[k].axial_strain >= strain) {
+        const CurvePoint &p = r.curve[k - 1], &n = r.curve[k];
+        return p.deviator_stress + (strain - p.axial_strain) / (n.axial_strain - p.axial_strain) *
+                                       (n.deviator_stress - p.deviator_stress);
+      }
+    return r.curve.back().deviator_stress;
+  };
+  double abrupt_early_max = 0;
+  for (const CurvePoint& p : a.curve)
+    if (p.axial_strain <= 0.0005) abrupt_early_max = std::max(abrupt_early_max, p.deviator_stress);
+  // Abrupt: a spike in the first 0.05% (measured 69 kPa), falling by 0.2%
+  // (36 kPa) while the specimen hardens: a wave, not the material.
+  CHECK(abrupt_early_max > 2 * q_at(b, 0.0005));
+  CHECK(q_at(a, 0.002) < 0.8 * abrupt_early_max);
+  // Ramped: rising from rest (7, 17, 33 kPa at 0.01, 0.05, 0.2%).
+  CHECK(q_at(b, 0.0001) < q_at(b, 0.0005));
+  CHECK(q_at(b, 0.0005) < q_at(b, 0.002));
+  // Long after the ramp both are the specimen's quasi-static response.
+  CHECK(q_at(b, 0.01) == Approx(q_at(a, 0.01)).epsilon(0.10));
+
+  // A ramp that is negative or takes half the test is refused by name.
+  for (double bad : {-0.001, 0.005}) {
+    TriaxialOptions o = ramped;
+    o.loading_ramp_strain = bad;
+    std::string error;
+    CHECK_FALSE(o.IsValid(&error));
+    CHECK(error.find("loading ramp strain") != std::string::npos);
+  }
+}
