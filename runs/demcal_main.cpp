@@ -787,6 +787,10 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     c->add_option("--alpha", o.alpha, "significance of the score test")->capture_default_str();
     c->add_option("--max-effects", o.max_effects, "effects added at most")->capture_default_str();
+    c->add_option("--refit-candidates", o.refit_candidates,
+                  "significant candidates refitted at each model step, best-ranked first; the "
+                  "step takes the lowest BIC (1 = the best-ranked only)")
+        ->capture_default_str();
     c->add_option("--ceres-iterations", o.ceres_iterations, "LM iterations of each refit")
         ->capture_default_str();
     c->add_option("--min-signal-to-chaos", o.min_signal_to_chaos,

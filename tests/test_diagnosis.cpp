@@ -1,5 +1,6 @@
 // The diagnosis's statistics against known answers (linear models with
 // known noise), and the diagnosis pipeline on a small concealed effect.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
@@ -406,6 +407,63 @@ TEST_CASE("diagnose: a candidate is judged against the same refit without it", "
     INFO(c.effect);
     CHECK(c.step == Approx(std::min(q.upper, q.neutral + q.typical)).epsilon(1e-12));
   }
+}
+
+TEST_CASE("diagnose: refit_candidates refits every significant candidate and takes the lowest BIC",
+          "[diagnosis]") {
+  // The set-up of the test above with three candidates that all strengthen
+  // the specimen, as the friction 50% too high does: refitted one by one on
+  // one journal, first the best-ranked only, then every significant one.
+  const fs::path dir = Fresh("diagnose_refit_candidates");
+  DiagnosisOptions d = SmallFrictionDiagnosis(dir);
+  d.effects = {"undrained_pore_pressure", "rolling_resistance", "suction_cohesion"};
+  d.alpha = 0.49;
+  d.min_signal_to_chaos = 0;
+  d.ceres_iterations = 2;
+  const SyntheticLabOptions so = SmallPlainLab(d.cache_dir);
+  const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
+  ParamsFile start;
+  start.clay.friction = 0.45;  // truth 0.3
+  const DiagnosisSummary s = RunDiagnosis(lab, start, d);
+  REQUIRE(s.steps.size() == 1);
+  const ModelStep& st = s.steps[0];
+  CHECK(st.alternatives.empty());
+  // Every significant candidate refitted, on the same journal: the null
+  // refit and the best-ranked candidate's refit are the ones above, bit for
+  // bit, and the step takes the lowest BIC of the refits.
+  d.resume = true;
+  d.refit_candidates = 3;
+  const DiagnosisSummary m = RunDiagnosis(lab, start, d);
+  std::vector<std::string> significant;
+  for (const auto& c : m.ranking)
+    if (c.admissible && c.p_value < d.alpha && significant.size() < 3)
+      significant.push_back(c.effect);
+  REQUIRE(significant.size() >= 2);
+  REQUIRE(m.steps.size() == 1);
+  const ModelStep& mt = m.steps[0];
+  CHECK(mt.bic_null == st.bic_null);
+  CHECK(mt.bic_before == st.bic_before);
+  std::vector<std::string> tried = {mt.effect};
+  double bic_of_best_ranked = mt.effect == significant[0] ? mt.bic_after : NAN;
+  for (const auto& a : mt.alternatives) {
+    tried.push_back(a.effect);
+    CHECK(mt.bic_after <= a.bic_after);
+    if (a.effect == significant[0]) bic_of_best_ranked = a.bic_after;
+  }
+  std::sort(tried.begin(), tried.end());
+  std::sort(significant.begin(), significant.end());
+  CHECK(tried == significant);
+  CHECK(bic_of_best_ranked == st.bic_after);
+  CHECK(mt.kept ==
+        (mt.bic_after <= std::min(mt.bic_before, mt.bic_null) - d.min_bic_drop && mt.value > 0));
+  CHECK(!mt.kept);  // still nothing in the recordings
+  const nlohmann::json jm = nlohmann::json::parse(Slurp(dir / "diagnose" / "diagnosis.json"));
+  CHECK(jm["steps"][0]["alternatives"].size() == mt.alternatives.size());
+  // Out of range: refused by name.
+  d.refit_candidates = 0;
+  std::string error;
+  CHECK_FALSE(d.IsValid(&error));
+  CHECK(error.find("refit_candidates") != std::string::npos);
 }
 
 TEST_CASE("demcal effects --json lists every effect, its parameters and geogrid_only",

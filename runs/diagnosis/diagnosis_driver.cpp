@@ -56,6 +56,9 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (!(free_step > 0 && free_step <= 0.25)) return fail("free_step must be in (0, 0.25]");
   if (!(alpha > 0 && alpha < 0.5)) return fail("alpha must be in (0, 0.5)");
   if (max_effects < 0 || max_effects > 4) return fail("max_effects must be 0 to 4");
+  if (refit_candidates < 1 || refit_candidates > 8)
+    return fail("refit_candidates = " + std::to_string(refit_candidates) +
+                " must be 1 (the best-ranked candidate only) to 8");
   if (ceres_iterations < 1) return fail("ceres_iterations must be at least 1");
   if (!(min_signal_to_chaos >= 0)) return fail("min_signal_to_chaos must be 0 (no screen) or more");
   if (!(prescreen_signal_to_chaos >= 0))
@@ -887,55 +890,85 @@ class Diagnosis {
     s_.bic_after = bic;
     s_.params_after = s_.params_before;
     for (int step = 0; step < o_.max_effects; ++step) {
-      const CandidateScore* best = nullptr;
+      // The significant candidates refitted at this step, best-ranked first.
+      std::vector<const CandidateScore*> contenders;
       for (const auto& c : ranking)
-        if (c.admissible && c.p_value < o_.alpha) {
-          best = &c;
-          break;
-        }
-      if (!best) break;
-      const size_t ci = CandidateIndex(best->effect);
+        if (c.admissible && c.p_value < o_.alpha &&
+            static_cast<int>(contenders.size()) < o_.refit_candidates)
+          contenders.push_back(&c);
+      if (contenders.empty()) break;
       std::vector<const EffectDefinition*> effects;
       for (size_t k : on) effects.push_back(candidates_[k]);
-      ModelStep st;
-      st.effect = best->effect;
-      st.parameter = best->parameter;
-      st.unit = best->unit;
-      st.bic_before = bic;
       const int k_null = static_cast<int>(free_.size() + on.size());
+      // One null refit for all contenders: it does not depend on them.
+      double bic_null = bic;
+      int null_evaluations = 0;
+      std::vector<TestFit> fits_null;
       if (o_.null_refit) {
         const ParameterSpace ns = ModelSpace(at, effects);
+        std::string names;
+        for (const CandidateScore* c : contenders) names += (names.empty() ? "" : ", ") + c->effect;
         Log("model: null refit of " + std::to_string(ns.FreeCount()) + " parameters without " +
-            best->effect + " (Ceres)");
+            names + " (Ceres)");
         const Refitted null_fit = Refit(ns);
-        st.null_evaluations = null_fit.summary.evaluations;
-        st.bic_null = Bic(null_fit.best.r, k_null);
-        st.fits_null = null_fit.best.fits;
-        Log("model: null refit BIC " + G(st.bic_before) + " -> " + G(st.bic_null));
-      } else {
-        st.bic_null = st.bic_before;
+        null_evaluations = null_fit.summary.evaluations;
+        bic_null = Bic(null_fit.best.r, k_null);
+        fits_null = null_fit.best.fits;
+        Log("model: null refit BIC " + G(bic) + " -> " + G(bic_null));
       }
-      effects.push_back(candidates_[ci]);
-      const ParameterSpace ms = ModelSpace(at, effects);
-      Log("model: " + best->effect + " switched on, refitting " + std::to_string(ms.FreeCount()) +
-          " parameters (Ceres)");
-      const Refitted with = Refit(ms);
-      st.evaluations = with.summary.evaluations;
-      st.optimizer_message = with.summary.local_message;
+      // Each contender's refit; the step takes the one with the lowest BIC
+      // (the score test is linear at the start, the refit is not: two
+      // candidates with near-parallel fingerprints rank by luck of the
+      // noise, their refits by what they explain).
+      ModelStep st;
+      Refitted with;
+      size_t ci = 0;
+      std::vector<ModelStep::Alternative> tried;
+      for (const CandidateScore* c : contenders) {
+        const size_t cc = CandidateIndex(c->effect);
+        std::vector<const EffectDefinition*> e = effects;
+        e.push_back(candidates_[cc]);
+        const ParameterSpace ms = ModelSpace(at, e);
+        Log("model: " + c->effect + " switched on, refitting " + std::to_string(ms.FreeCount()) +
+            " parameters (Ceres)");
+        Refitted w = Refit(ms);
+        const EffectParameter& q = candidates_[cc]->parameters.front();
+        const double value = w.fit.Find("effect." + c->effect + "." + q.name)->value;
+        const double bic_w = Bic(w.best.r, k_null + 1);
+        Log("model: " + c->effect + " refitted: " + q.name + " = " + G(value) + " " + q.unit +
+            ", BIC " + G(bic_w));
+        tried.push_back({c->effect, value, bic_w, w.summary.evaluations});
+        if (tried.size() == 1 || bic_w < st.bic_after) {
+          st = ModelStep{};
+          st.effect = c->effect;
+          st.parameter = c->parameter;
+          st.unit = c->unit;
+          st.value = value;
+          st.se = c->estimate_se;
+          st.bic_after = bic_w;
+          st.evaluations = w.summary.evaluations;
+          st.optimizer_message = w.summary.local_message;
+          st.fits = w.best.fits;
+          ci = cc;
+          with = std::move(w);
+        }
+      }
+      st.bic_before = bic;
+      st.bic_null = bic_null;
+      st.null_evaluations = null_evaluations;
+      st.fits_null = fits_null;
+      for (const auto& t : tried)
+        if (t.effect != st.effect) st.alternatives.push_back(t);
       const ParameterSpace& fit = with.fit;
       const Evaluated& best_eval = with.best;
       const EffectParameter& q = candidates_[ci]->parameters.front();
-      st.value = fit.Find("effect." + best->effect + "." + q.name)->value;
-      st.se = best->estimate_se;
-      st.fits = best_eval.fits;
-      st.bic_after = Bic(best_eval.r, k_null + 1);
       // Kept on positive evidence (Kass & Raftery: a BIC drop of 2 or more)
       // against both the start and the null refit, not on any drop: a refit
       // that only trades one test's misfit for another's moves BIC by a
       // fraction of a unit.
       st.kept = st.bic_after <= std::min(st.bic_before, st.bic_null) - o_.min_bic_drop &&
                 st.value > q.neutral;
-      Log("model: " + best->effect + " " + q.name + " = " + G(st.value) + " " + q.unit + ", BIC " +
+      Log("model: " + st.effect + " " + q.name + " = " + G(st.value) + " " + q.unit + ", BIC " +
           G(st.bic_before) + " (null refit " + G(st.bic_null) + ") -> " + G(st.bic_after) +
           (st.kept ? " (kept)" : " (not kept)"));
       s_.steps.push_back(st);

@@ -40,10 +40,14 @@ struct DiagnosisOptions {
   // Specimens behind each recorded curve (1 for lab tests; the self-test's
   // recordings may average several packings): scales the noise floor.
   int recording_replicates = 1;
-  int grid_points = 31;      // residual points per test
-  double free_step = 0.1;    // finite-difference step of the free parameters (unit coordinates)
-  double alpha = 0.01;       // significance of the score test
-  int max_effects = 2;       // effects added at most
+  int grid_points = 31;    // residual points per test
+  double free_step = 0.1;  // finite-difference step of the free parameters (unit coordinates)
+  double alpha = 0.01;     // significance of the score test
+  int max_effects = 2;     // effects added at most
+  // Significant candidates refitted at each model step, best-ranked first;
+  // the step takes the one whose refit has the lowest BIC. 1 = the
+  // best-ranked only.
+  int refit_candidates = 1;
   int ceres_iterations = 3;  // model step (frozen Jacobian: one batch each)
   double min_bic_drop = 2;   // an effect is kept when BIC falls by this much
   // Compare each candidate's refit with the same refit without it (doubles
@@ -139,6 +143,14 @@ struct ModelStep {
   int evaluations = 0;
   std::vector<TestFit> fits;  // at the refitted point
   std::string optimizer_message;
+  // The other contenders refitted at this step (refit_candidates > 1), whose
+  // BIC was higher than this effect's.
+  struct Alternative {
+    std::string effect;
+    double value = 0, bic_after = 0;
+    int evaluations = 0;
+  };
+  std::vector<Alternative> alternatives;
 };
 
 struct DiagnosisSummary {

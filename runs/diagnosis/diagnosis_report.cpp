@@ -24,6 +24,17 @@ std::string TestName(double s3, int layers) {
                                  : fmt::format("{} layer{}", layers, layers > 1 ? "s" : ""));
 }
 
+// The other contenders a model step refitted (refit_candidates > 1).
+nlohmann::json Alternatives(const ModelStep& st) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& x : st.alternatives)
+    a.push_back({{"effect", x.effect},
+                 {"value", x.value},
+                 {"bic_after", x.bic_after},
+                 {"evaluations", x.evaluations}});
+  return a;
+}
+
 nlohmann::json RmseList(const std::vector<TestFit>& fits) {
   nlohmann::json a = nlohmann::json::array();
   for (const auto& f : fits)
@@ -95,7 +106,8 @@ void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::
                           {"kept", st.kept},
                           {"evaluations", st.evaluations},
                           {"optimizer", st.optimizer_message},
-                          {"rmse_kPa", RmseList(st.fits)}});
+                          {"rmse_kPa", RmseList(st.fits)},
+                          {"alternatives", Alternatives(st)}});
   j["rmse_before_kPa"] = RmseList(s.before);
   j["rmse_after_kPa"] = RmseList(s.after);
   j["bic_before"] = s.bic_before;
@@ -273,6 +285,12 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
     std::fprintf(f, "| %s | %s = %.4g %s | %.2g | %.2f | %.2f | %.2f | %s |\n", st.effect.c_str(),
                  st.parameter.c_str(), st.value, st.unit.c_str(), st.se, st.bic_before, st.bic_null,
                  st.bic_after, st.kept ? "yes" : "no");
+  for (const auto& st : s.steps)
+    for (const auto& a : st.alternatives)
+      std::fprintf(f,
+                   "\nAlso refitted at the step of %s: %s (value %.4g, BIC %.2f), not taken: "
+                   "its BIC is higher.\n",
+                   st.effect.c_str(), a.effect.c_str(), a.value, a.bic_after);
   if (!s.steps.empty())
     std::fprintf(f,
                  "\nAn effect is kept when its refit lowers BIC by %.3g or more below both the "
