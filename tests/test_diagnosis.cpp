@@ -94,6 +94,24 @@ DiagnosisOptions SmallFrictionDiagnosis(const fs::path& dir) {
   d.out_dir = (dir / "diagnose").string();
   return d;
 }
+// The model-step tests' case: those recordings (no effect in them), a
+// friction 50% too high at the start (truth 0.3), every candidate let
+// through (alpha 0.49, the largest allowed; no chaos screen: these tests are
+// about the refit, not the screen), two LM iterations per refit.
+struct WrongFrictionCase {
+  fs::path dir;
+  DiagnosisOptions d;
+  LabData lab;
+  ParamsFile start;
+  explicit WrongFrictionCase(const fs::path& folder)
+      : dir(folder), d(SmallFrictionDiagnosis(folder)) {
+    d.alpha = 0.49;
+    d.min_signal_to_chaos = 0;
+    d.ceres_iterations = 2;
+    lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, SmallPlainLab(d.cache_dir)).csv, "synthetic");
+    start.clay.friction = 0.45;
+  }
+};
 }  // namespace
 
 TEST_CASE("omitted-effect score test: a concealed effect is found and its strength recovered",
@@ -376,16 +394,10 @@ TEST_CASE("diagnose: a candidate is judged against the same refit without it", "
   // the best candidate let through (alpha 0.49): the model step must refit the
   // friction alone first (the null refit) and keep the candidate only if it
   // beats that refit by the BIC margin, not merely the poor start.
-  const fs::path dir = Fresh("diagnose_null_refit");
-  DiagnosisOptions d = SmallFrictionDiagnosis(dir);
-  d.alpha = 0.49;             // the largest allowed: let the best candidate through
-  d.min_signal_to_chaos = 0;  // this test is about the refit, not the screen
-  d.ceres_iterations = 2;
-  const SyntheticLabOptions so = SmallPlainLab(d.cache_dir);
-  const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
-  ParamsFile start;
-  start.clay.friction = 0.45;  // truth 0.3
-  const DiagnosisSummary s = RunDiagnosis(lab, start, d);
+  WrongFrictionCase w(Fresh("diagnose_null_refit"));
+  const fs::path dir = w.dir;
+  DiagnosisOptions& d = w.d;
+  const DiagnosisSummary s = RunDiagnosis(w.lab, w.start, d);
   REQUIRE(s.steps.size() == 1);
   const ModelStep& st = s.steps[0];
   CHECK(st.null_evaluations >= 1);
@@ -414,17 +426,11 @@ TEST_CASE("diagnose: refit_candidates refits every significant candidate and tak
   // The set-up of the test above with three candidates that all strengthen
   // the specimen, as the friction 50% too high does: refitted one by one on
   // one journal, first the best-ranked only, then every significant one.
-  const fs::path dir = Fresh("diagnose_refit_candidates");
-  DiagnosisOptions d = SmallFrictionDiagnosis(dir);
+  WrongFrictionCase w(Fresh("diagnose_refit_candidates"));
+  const fs::path dir = w.dir;
+  DiagnosisOptions& d = w.d;
   d.effects = {"undrained_pore_pressure", "rolling_resistance", "suction_cohesion"};
-  d.alpha = 0.49;
-  d.min_signal_to_chaos = 0;
-  d.ceres_iterations = 2;
-  const SyntheticLabOptions so = SmallPlainLab(d.cache_dir);
-  const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
-  ParamsFile start;
-  start.clay.friction = 0.45;  // truth 0.3
-  const DiagnosisSummary s = RunDiagnosis(lab, start, d);
+  const DiagnosisSummary s = RunDiagnosis(w.lab, w.start, d);
   REQUIRE(s.steps.size() == 1);
   const ModelStep& st = s.steps[0];
   CHECK(st.alternatives.empty());
@@ -433,7 +439,7 @@ TEST_CASE("diagnose: refit_candidates refits every significant candidate and tak
   // bit, and the step takes the lowest BIC of the refits.
   d.resume = true;
   d.refit_candidates = 3;
-  const DiagnosisSummary m = RunDiagnosis(lab, start, d);
+  const DiagnosisSummary m = RunDiagnosis(w.lab, w.start, d);
   std::vector<std::string> significant;
   for (const auto& c : m.ranking)
     if (c.admissible && c.p_value < d.alpha && significant.size() < 3)
