@@ -231,6 +231,41 @@ TEST_CASE("a run's key leaves out geogrid-only effects on a plain test, and only
   CHECK(reinforced_with.Key() != reinforced.Key());
 }
 
+TEST_CASE("a run's loading ramp reaches the DEM and its key, only when set (the fullscale stage's)",
+          "[calibration][journal]") {
+  DemRequest abrupt;
+  abrupt.scale = 4;
+  abrupt.strain = 0.01;
+  abrupt.inertial_number = 2.4e-3;  // a fast platen, as at full scale
+  abrupt.params.clay.effective_modulus = 1e8;
+  DemRequest ramped = abrupt;
+  ramped.loading_ramp_strain = 0.002;
+  CHECK(ramped.Key() != abrupt.Key());
+  DemRequest zero = abrupt;
+  zero.loading_ramp_strain = 0.0;
+  CHECK(zero.Key() == abrupt.Key());  // earlier journals' keys are unchanged
+  const std::string cache = Fresh("run_loading_ramp").string();
+  const DemResult a = RunDemRequest(abrupt, cache, 1), b = RunDemRequest(ramped, cache, 1);
+  REQUIRE(a.ok);
+  REQUIRE(b.ok);
+  REQUIRE(a.strain.size() == b.strain.size());
+  size_t k = 1;
+  while (k < a.strain.size() && a.strain[k] < 2e-4) ++k;
+  // The abrupt start's stress wave against the ramp's start from rest; the
+  // same specimen response at the end.
+  CHECK(a.value[k] > 2 * b.value[k]);
+  CHECK(b.value.back() == Approx(a.value.back()).epsilon(0.10));
+  // The fullscale stage's setting: parsed, 0.2% by default, range-checked.
+  CHECK(DefaultCalibrationConfig().full_scale_loading_ramp == 0.002);
+  CHECK(ParseCalibrationToml("[calibration]\nfull_scale_loading_ramp = 0.001\n", "c.toml")
+            .full_scale_loading_ramp == 0.001);
+  CalibrationConfig bad = DefaultCalibrationConfig();
+  bad.full_scale_loading_ramp = 0.1;  // half of the default 15% test or more
+  std::string error;
+  CHECK_FALSE(bad.IsValid(&error));
+  CHECK(error.find("full_scale_loading_ramp") != std::string::npos);
+}
+
 TEST_CASE("a stage without its tests in the lab file is an error before any run",
           "[calibration][inputs]") {
   const fs::path dir = Fresh("calibration_noplain");

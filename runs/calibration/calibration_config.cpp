@@ -152,6 +152,8 @@ bool CalibrationConfig::IsValid(std::string* error) const {
   if (!(scale >= 1 && scale <= 6))
     return fail("scale must be in [1, 6] (1 = the study's 26,000 particles, 3 = ~1,000)");
   if (!(full_scale >= 1 && full_scale <= 6)) return fail("full_scale must be in [1, 6]");
+  if (!(full_scale_loading_ramp >= 0 && full_scale_loading_ramp < 0.5 * strain))
+    return fail("full_scale_loading_ramp must be in [0, half of strain); a fraction, 0.002 = 0.2%");
   if (!(strain > 0 && strain <= 0.3)) return fail("strain must be in (0, 0.3] (a fraction)");
   if (!(inertial_number > 0 && inertial_number <= 1e-2))
     return fail("inertial_number must be in (0, 0.01]; quasi-static tests need < 1e-3");
@@ -273,11 +275,12 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
   CheckKeys(t, {"calibration", "parameters", "stages"}, source);
   if (const toml::table* cal = t["calibration"].as_table()) {
     const std::string w = source + ": [calibration]";
-    CheckKeys(*cal,
-              {"scale", "strain", "inertial_number", "packing_seeds", "threads_per_run",
-               "noise_probes", "robustness_seeds", "robustness_sigma3", "full_scale",
-               "full_scale_layers", "full_scale_sigma3", "stages", "grid_points", "drainage"},
-              w);
+    CheckKeys(
+        *cal,
+        {"scale", "strain", "inertial_number", "packing_seeds", "threads_per_run", "noise_probes",
+         "robustness_seeds", "robustness_sigma3", "full_scale", "full_scale_layers",
+         "full_scale_sigma3", "full_scale_loading_ramp", "stages", "grid_points", "drainage"},
+        w);
     for (const auto& [k, v] : *cal) {
       const std::string key(k.str()), what = w + " " + key;
       if (key == "scale") c.scale = Number(v, what);
@@ -291,6 +294,7 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
       if (key == "noise_probes") c.noise_probes = static_cast<int>(Number(v, what));
       if (key == "full_scale") c.full_scale = Number(v, what);
       if (key == "full_scale_sigma3") c.full_scale_sigma3_kpa = TomlQuantity(v, "kPa", what);
+      if (key == "full_scale_loading_ramp") c.full_scale_loading_ramp = Number(v, what);
       if (key == "grid_points") c.objective.grid_points = static_cast<int>(Number(v, what));
       if (key == "drainage") {
         auto d = v.value<std::string>();

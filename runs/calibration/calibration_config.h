@@ -59,6 +59,10 @@ struct CalibrationConfig {
   double full_scale = 1.0;
   std::vector<int> full_scale_layers = {0, 3};
   double full_scale_sigma3_kpa = 100;
+  // The full-scale runs start their platens from rest over this much axial
+  // strain: at scale 1 an abrupt start sends a stress wave through the
+  // specimen (docs/performance.md, "Start-up of the loading").
+  double full_scale_loading_ramp = 0.002;
   // Stages run by default, in order, and the settings of every stage.
   std::vector<std::string> stages = {"geogrid", "clay", "cohesion", "interface", "validation"};
   std::map<std::string, StageConfig> stage;

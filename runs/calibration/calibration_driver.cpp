@@ -393,8 +393,10 @@ class Calibration {
                    tests.tests.size(), config_.full_scale);
     const auto ts = std::chrono::steady_clock::now();
     const RunnerStats before = runner_->stats();
-    const auto runs =
-        runner_->Run(Requests(space_, tests, {config_.packing_seeds[0]}, config_.full_scale));
+    std::vector<DemRequest> rq =
+        Requests(space_, tests, {config_.packing_seeds[0]}, config_.full_scale);
+    for (DemRequest& r : rq) r.loading_ramp_strain = config_.full_scale_loading_ramp;
+    const auto runs = runner_->Run(rq);
     for (const auto& r : runs)
       if (!r.ok) throw std::runtime_error("stage fullscale: " + r.error);
     summary_.full_scale = CompareCurves(tests, MeanCurves(tests, runs, 1), config_.objective).tests;

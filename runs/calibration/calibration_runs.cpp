@@ -132,6 +132,7 @@ std::string DemRequest::Key() const {
   } else {
     s << sigma3_kpa << "," << layers << "," << seed << "," << scale << "," << strain << ","
       << inertial_number << "\n";
+    if (loading_ramp_strain != 0) s << "loading_ramp=" << loading_ramp_strain << "\n";
     Describe(s, "clay", params.clay);
     // What the packing depends on (its own key: porosity and density of
     // packing_clay, not its stiffness or friction), so runs on the same
@@ -181,6 +182,7 @@ DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int 
       const Packing packing = LoadOrGeneratePacking(po, cache_dir, {}, nullptr);
       TriaxialOptions o = CurveTestOptions(rq.params, rq.sigma3_kpa, rq.strain, rq.layers, threads);
       o.target_inertial_number = rq.inertial_number;
+      o.loading_ramp_strain = rq.loading_ramp_strain;
       const TriaxialResult r = RunTriaxial(
           packing, ModelFor(rq.params, EffectsActingOn(rq.effects, rq.layers)), o, progress);
       std::vector<double> e, q, ev;

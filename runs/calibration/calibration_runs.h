@@ -29,6 +29,7 @@ struct DemRequest {
   int layers = 0;
   uint64_t seed = 1;
   double scale = 3, strain = 0.15, inertial_number = 8e-4;
+  double loading_ramp_strain = 0;  // TriaxialOptions::loading_ramp_strain
   ParamsFile params;
   // Packings come from these clay parameters (common random numbers: the
   // calibration's start values, not the values being tried).
