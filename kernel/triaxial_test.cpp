@@ -408,9 +408,7 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   }
   const double vplaten = 0.5 * res.strain_rate * h0;
   c.bottom.mode = WallMode::kVelocity;
-  c.bottom.velocity = vplaten;
   c.top.mode = WallMode::kVelocity;
-  c.top.velocity = -vplaten;
   c.servo.max_speed = std::max(c.servo.max_speed, 4 * vplaten);
   const double duration = o.axial_strain / res.strain_rate;
   const uint64_t est_steps = static_cast<uint64_t>(duration / sys.timestep()) + 1;
@@ -419,15 +417,18 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   std::sort(snaps.begin(), snaps.end());
   size_t next_snap = 0;
   const double t_start = sys.time();
-  // Linear speed ramp over time T: the strain reached at T is rate * T / 2.
+  // Platen speed at loading time t, rising linearly over T (0: full speed at
+  // once; the strain reached at T is rate * T / 2). False once at full speed,
+  // so the time-step loop stops calling it.
   const double ramp_time = 2 * o.loading_ramp_strain / res.strain_rate;
   res.loading_ramp_strain = o.loading_ramp_strain;
-  auto set_platen_speed = [&]() {
-    const double t = sys.time() - t_start;
-    const double v = ramp_time > 0 && t < ramp_time ? vplaten * (t / ramp_time) : vplaten;
+  auto set_platen_speed = [&](double t) {
+    const double v = t < ramp_time ? vplaten * (t / ramp_time) : vplaten;
     c.bottom.velocity = v;
     c.top.velocity = -v;
+    return t < ramp_time;
   };
+  bool ramping = set_platen_speed(0.0);
   auto record = [&](double strain) {
     CurvePoint pt;
     pt.axial_strain = strain;
@@ -477,7 +478,7 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   while (strain < o.axial_strain) {
     if (boundary_effects)
       c.side.target_stress = std::max(0.0, o.sigma3 + membrane() - pore_pressure());
-    if (ramp_time > 0) set_platen_speed();
+    if (ramping) ramping = set_platen_speed(sys.time() - t_start);
     sys.Step();
     ++k;
     strain = (h0 - c.Height()) / h0;

@@ -152,9 +152,9 @@ bool CalibrationConfig::IsValid(std::string* error) const {
   if (!(scale >= 1 && scale <= 6))
     return fail("scale must be in [1, 6] (1 = the study's 26,000 particles, 3 = ~1,000)");
   if (!(full_scale >= 1 && full_scale <= 6)) return fail("full_scale must be in [1, 6]");
+  if (!(strain > 0 && strain <= 0.3)) return fail("strain must be in (0, 0.3] (a fraction)");
   if (!(full_scale_loading_ramp >= 0 && full_scale_loading_ramp < 0.5 * strain))
     return fail("full_scale_loading_ramp must be in [0, half of strain); a fraction, 0.002 = 0.2%");
-  if (!(strain > 0 && strain <= 0.3)) return fail("strain must be in (0, 0.3] (a fraction)");
   if (!(inertial_number > 0 && inertial_number <= 1e-2))
     return fail("inertial_number must be in (0, 0.01]; quasi-static tests need < 1e-3");
   if (threads_per_run < 1) return fail("threads_per_run must be at least 1");
