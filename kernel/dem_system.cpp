@@ -125,7 +125,8 @@ void DemSystem::ComputeTimestep() {
       *kbend += ks * rr * rr;
     }
     if (bonded || pp.bond_modulus > 0) {
-      const BondGeometry g = MakeBondGeometry(ri, rj, pp.bond_radius_multiplier);
+      const BondGeometry g =
+          MakeBondGeometry(ri, rj, pp.bond_radius_multiplier, pp.bond_bending_factor);
       const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
       const double ksb = knb * pp.bond_inv_stiffness_ratio;
       *kt += knb * g.area;
@@ -281,7 +282,8 @@ void DemSystem::ComputePairForces() {
         fl &= ~(kTouching | kSliding);
       }
       if (fl & kBonded) {
-        const BondGeometry g = MakeBondGeometry(ri, rj, pp.bond_radius_multiplier);
+        const BondGeometry g =
+            MakeBondGeometry(ri, rj, pp.bond_radius_multiplier, pp.bond_bending_factor);
         const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
         const Vec3 wrel = wj - wi;
         const double wn = Dot(wrel, nrm);
@@ -637,7 +639,8 @@ double DemSystem::StrainEnergy() const {
       if (fl & kTouching) e += 0.5 * Dot(st.fs, st.fs) / (kn * pp.inv_stiffness_ratio);
     }
     if (fl & kBonded) {
-      const BondGeometry g = MakeBondGeometry(ri, rj, pp.bond_radius_multiplier);
+      const BondGeometry g =
+          MakeBondGeometry(ri, rj, pp.bond_radius_multiplier, pp.bond_bending_factor);
       const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
       const double ksb = knb * pp.bond_inv_stiffness_ratio;
       e += 0.5 * st.bond.fn * st.bond.fn / (knb * g.area);

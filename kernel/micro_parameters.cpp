@@ -28,6 +28,10 @@ const std::vector<ParameterInfo>& MicroParameterTable() {
        "parallel-bond friction angle phi-bar", &M::bond_friction_angle},
       {"moment_contribution", "-", 0.0, 1.0, false, false,
        "moment-contribution factor beta-bar in the bond stresses", &M::moment_contribution},
+      {"bond_bending_factor", "-", 0.0, 1.0, true, true,
+       "fraction of the bond's solid-section bending and twisting stiffness (I-bar, J-bar); "
+       "below 1 a bond that bends more easily than it stretches (a woven geogrid rib)",
+       &M::bond_bending_factor, /*only_when_set=*/true},
       {"density", "kg/m^3", 0.0, 1e5, true, false, "particle density", &M::density},
       {"damping", "-", 0.0, 1.0, false, false, "local non-viscous damping coefficient",
        &M::damping},

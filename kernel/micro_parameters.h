@@ -19,9 +19,14 @@ struct MicroParameters {
   double bond_cohesion = 15e3;           // c-bar [Pa]
   double bond_friction_angle = 0.0;      // phi-bar [deg]
   double moment_contribution = 1.0;      // beta-bar [-]
-  double density = 2650.0;               // particle density [kg/m^3]
-  double damping = 0.7;                  // local non-viscous damping [-]
-  double porosity = 0.45;                // packing porosity [-]
+  // Fraction of the solid section's bending and twisting stiffness
+  // (I-bar = f pi R-bar^4 / 4, J-bar = 2 I-bar) [-]. 1 (PFC's) unless set;
+  // written and keyed only when set, so earlier files and runs are as they
+  // were.
+  double bond_bending_factor = 1.0;
+  double density = 2650.0;  // particle density [kg/m^3]
+  double damping = 0.7;     // local non-viscous damping [-]
+  double porosity = 0.45;   // packing porosity [-]
 
   // Returns true when every value is inside its admissible bounds; otherwise
   // fills *error with the first offending parameter and what to do.
@@ -37,6 +42,9 @@ struct ParameterInfo {
   bool log_scale;  // natural scale for a calibration search
   const char* description;
   double MicroParameters::*field;
+  // Written to params files and run keys only when it differs from
+  // MicroParameters{}'s value (parameters added after journals existed).
+  bool only_when_set = false;
 };
 
 // The descriptor table for MicroParameters, in declaration order.

@@ -16,11 +16,15 @@ struct BondGeometry {
   double polar = 0;    // J-bar = 2 I-bar
 };
 
-inline BondGeometry MakeBondGeometry(double ri, double rj, double lambda) {
+// bending_factor scales I-bar and J-bar (not A-bar): 1 is PFC's solid
+// section; below 1 a bond that bends and twists more easily than it
+// stretches (a woven rib, not a rod). At 1 the values are exactly PFC's.
+inline BondGeometry MakeBondGeometry(double ri, double rj, double lambda,
+                                     double bending_factor = 1.0) {
   BondGeometry g;
   g.radius = lambda * std::min(ri, rj);
   g.area = M_PI * g.radius * g.radius;
-  g.inertia = 0.25 * M_PI * g.radius * g.radius * g.radius * g.radius;
+  g.inertia = 0.25 * M_PI * g.radius * g.radius * g.radius * g.radius * bending_factor;
   g.polar = 2.0 * g.inertia;
   return g;
 }

@@ -17,6 +17,7 @@ struct PairParams {
   double bond_modulus = 0;         // E-bar* [Pa]
   double bond_inv_stiffness_ratio = 1;
   double bond_radius_multiplier = 1;
+  double bond_bending_factor = 1;  // scales the bond's I-bar and J-bar
   BondStrength strength;
   double rolling_friction = 0;      // effect rolling_resistance; 0 = off
   double bond_weibull_modulus = 0;  // effect bond_strength_scatter; 0 = equal bonds
@@ -59,6 +60,7 @@ inline PairParams PairParamsFrom(const MicroParameters& m) {
   p.bond_modulus = m.bond_effective_modulus;
   p.bond_inv_stiffness_ratio = 1.0 / m.bond_stiffness_ratio;
   p.bond_radius_multiplier = m.bond_radius_multiplier;
+  p.bond_bending_factor = m.bond_bending_factor;
   p.strength.tensile = m.bond_tensile_strength;
   p.strength.cohesion = m.bond_cohesion;
   p.strength.tan_friction = std::tan(m.bond_friction_angle * M_PI / 180.0);

@@ -115,11 +115,15 @@ std::string FormatParamsToml(const ParamsFile& params) {
   std::ostringstream s;
   s.precision(17);
   s << "# demcal micro-parameters, SI units\n[clay]\n";
-  for (const auto& p : MicroParameterTable())
-    s << p.name << " = " << params.clay.*(p.field) << "  # " << p.unit << "\n";
+  const MicroParameters defaults;
+  auto write = [&](const MicroParameters& m) {
+    for (const auto& p : MicroParameterTable())
+      if (!p.only_when_set || m.*(p.field) != defaults.*(p.field))
+        s << p.name << " = " << m.*(p.field) << "  # " << p.unit << "\n";
+  };
+  write(params.clay);
   s << "\n[geogrid]\n";
-  for (const auto& p : MicroParameterTable())
-    s << p.name << " = " << params.geogrid.*(p.field) << "  # " << p.unit << "\n";
+  write(params.geogrid);
   if (params.grid_rib_radius != kDefaultGridRibRadius)
     s << "rib_radius = " << params.grid_rib_radius << "  # m\n";
   s << "\n[interface]\ngrid_soil_friction = " << params.grid_soil_friction << "  # -\n";

@@ -158,6 +158,17 @@ TEST_CASE("calibration config: errors name the key and what to do", "[calibratio
   CHECK(one.Key() != two.Key());
   two.params.grid_rib_radius = 1e-3;
   CHECK(one.Key() == two.Key());
+  // The ribs' bending factor: a micro-parameter added after journals
+  // existed, keyed and described only when set.
+  two.params.geogrid.bond_bending_factor = 0.01;
+  CHECK(one.Key() != two.Key());
+  two.params.geogrid.bond_bending_factor = 1.0;
+  CHECK(one.Key() == two.Key());
+  CHECK(DefaultCalibrationConfig().Describe().find("bending") == std::string::npos);
+  const CalibrationConfig flexible = ParseCalibrationToml(
+      "[parameters.\"geogrid.bond_bending_factor\"]\nvalue = 0.01\n", "c.toml");
+  CHECK(flexible.Describe() != DefaultCalibrationConfig().Describe());
+  CHECK(ParamsFromSpace(flexible.space).geogrid.bond_bending_factor == 0.01);
 }
 
 TEST_CASE("drainage = from_lab: undrained recordings free the pore-fluid modulus",

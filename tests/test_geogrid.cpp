@@ -129,6 +129,20 @@ TEST_CASE("wider ribs: the default bonds scale as 1 / R^2 and the strip keeps 50
   CHECK(err.find("whole multiple") != std::string::npos);
 }
 
+TEST_CASE("flexible ribs (bond_bending_factor 0.01) keep the strip's 50 kN/m at 13%",
+          "[geogrid][tensile]") {
+  // A straight strip in tension does not bend: the factor leaves the
+  // geogrid stage's target where it was. Ribs of 2 mm spheres: the strip of
+  // 1 mm ones takes a minute per run.
+  MicroParameters g = DefaultGeogridParameters(2e-3);
+  const TensileResult stiff = CheckedStrip(g, 2e-3);
+  g.bond_bending_factor = 0.01;
+  const TensileResult flexible = CheckedStrip(g, 2e-3);
+  CHECK(flexible.ultimate_tension_kn_per_m ==
+        Approx(stiff.ultimate_tension_kn_per_m).epsilon(0.01));
+  CHECK(flexible.strain_at_ultimate == Approx(stiff.strain_at_ultimate).epsilon(0.02));
+}
+
 namespace {
 const Packing& Scale3Packing() {
   static const Packing p = [] {

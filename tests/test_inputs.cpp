@@ -68,6 +68,22 @@ TEST_CASE("params TOML: [geogrid] rib_radius sets the ribs' width; the grid's de
                     Contains("rib_radius"));
 }
 
+TEST_CASE("params TOML: bond_bending_factor is read, written only when set, range-checked",
+          "[inputs][geogrid]") {
+  const ParamsFile p = ParseParamsToml("[geogrid]\nbond_bending_factor = 0.01\n", "b.toml");
+  CHECK(p.geogrid.bond_bending_factor == 0.01);
+  CHECK(p.clay.bond_bending_factor == 1.0);
+  const std::string text = FormatParamsToml(p);
+  CHECK(text.find("bond_bending_factor = 0.01") != std::string::npos);
+  CHECK(ParseParamsToml(text, "round.toml").geogrid.bond_bending_factor == 0.01);
+  // At its default it is not written, so files and run keys stay as they were.
+  CHECK(FormatParamsToml(ParamsFile{}).find("bond_bending_factor") == std::string::npos);
+  CHECK_THROWS_WITH(ParseParamsToml("[geogrid]\nbond_bending_factor = 0\n", "b.toml"),
+                    Contains("bond_bending_factor"));
+  CHECK_THROWS_WITH(ParseParamsToml("[clay]\nbond_bending_factor = 2\n", "b.toml"),
+                    Contains("bond_bending_factor"));
+}
+
 TEST_CASE("params TOML: [effects.NAME] switches effects on, checked like --effect", "[inputs]") {
   const ParamsFile p = ParseParamsToml(
       "[clay]\nfriction = 0.4\n[effects.undrained_pore_pressure]\n"

@@ -20,8 +20,10 @@ struct BondedPair {
   BondGeometry g;
 };
 
-BondedPair MakeBondedPair(double bond_modulus, double tensile, double cohesion) {
+BondedPair MakeBondedPair(double bond_modulus, double tensile, double cohesion,
+                          double bending_factor = 1.0) {
   MicroParameters m = Material(1e6, 0.5);
+  m.bond_bending_factor = bending_factor;
   m.bond_effective_modulus = bond_modulus;
   m.bond_tensile_strength = tensile;
   m.bond_cohesion = cohesion;
@@ -29,7 +31,7 @@ BondedPair MakeBondedPair(double bond_modulus, double tensile, double cohesion) 
   DemSystem s = TwoSpheres(kR, kR, 2 * kR + kGap, SingleMaterialModel(m), false, kDt);
   REQUIRE(s.InstallBonds(0.01) == 1);
   const double knb = bond_modulus / (2 * kR);
-  BondedPair b{std::move(s), 0, 0, knb, knb / 2.0, MakeBondGeometry(kR, kR, 1.0)};
+  BondedPair b{std::move(s), 0, 0, knb, knb / 2.0, MakeBondGeometry(kR, kR, 1.0, bending_factor)};
   b.i = IndexOf(b.sys, 0);
   b.j = IndexOf(b.sys, 1);
   return b;
@@ -91,6 +93,48 @@ TEST_CASE("bond in bending: M = kn_bar I theta, in twist: M = ks_bar J theta", "
     const double theta = 2 * w * 10 * kDt;
     CHECK(b.sys.particles().tx[b.j] == Approx(-b.ksb * b.g.polar * theta).epsilon(1e-9));
   }
+}
+
+TEST_CASE("bond_bending_factor f: M = f kn_bar I theta, twist f ks_bar J theta, axial unchanged",
+          "[bond]") {
+  // A woven rib bends more easily than a solid rod of the same axial
+  // stiffness: f scales I-bar and J-bar only.
+  const double f = 0.1, w = 0.5, v = 1e-3;
+  const BondGeometry solid = MakeBondGeometry(kR, kR, 1.0);
+  const BondGeometry soft = MakeBondGeometry(kR, kR, 1.0, f);
+  CHECK(soft.area == solid.area);
+  CHECK(soft.inertia == Approx(f * solid.inertia).epsilon(1e-15));
+  CHECK(soft.polar == Approx(f * solid.polar).epsilon(1e-15));
+  CHECK(MakeBondGeometry(kR, kR, 1.0, 1.0).inertia == solid.inertia);  // exactly PFC's at 1
+  const double theta = 2 * w * 10 * kDt;
+  {
+    BondedPair b = MakeBondedPair(1e6, 1e12, 1e12, f);
+    b.sys.particles().wz[b.i] = -w;
+    b.sys.particles().wz[b.j] = w;
+    for (int k = 0; k < 10; ++k) b.sys.Step();
+    CHECK(b.sys.particles().tz[b.j] == Approx(-f * b.knb * solid.inertia * theta).epsilon(1e-6));
+  }
+  {
+    BondedPair b = MakeBondedPair(1e6, 1e12, 1e12, f);
+    b.sys.particles().wx[b.i] = -w;
+    b.sys.particles().wx[b.j] = w;
+    for (int k = 0; k < 10; ++k) b.sys.Step();
+    CHECK(b.sys.particles().tx[b.j] == Approx(-f * b.ksb * solid.polar * theta).epsilon(1e-9));
+  }
+  {
+    BondedPair b = MakeBondedPair(1e6, 1e12, 1e12, f);
+    b.sys.particles().vx[b.j] = v;
+    for (int k = 0; k < 10; ++k) b.sys.Step();
+    CHECK(b.sys.particles().fx[b.j] == Approx(-b.knb * solid.area * 10 * v * kDt).epsilon(1e-9));
+  }
+  // Out of (0, 1]: refused by name.
+  MicroParameters m;
+  std::string err;
+  m.bond_bending_factor = 0;
+  CHECK(!m.IsValid(&err));
+  CHECK(err.find("bond_bending_factor") != std::string::npos);
+  m.bond_bending_factor = 1.5;
+  CHECK(!m.IsValid(&err));
 }
 
 TEST_CASE("bond breaks in tension at sigma_c and the pair reverts to linear", "[bond]") {
@@ -168,9 +212,11 @@ TEST_CASE("bond_strength_scatter: a bond breaks in tension at its factor x sigma
   BondedPair b = MakeBondedPair(e, sc, 1e12);
   PhysicsModel model = b.sys.model();
   const double g1 = std::tgamma(1 + 1 / m), g2 = std::tgamma(1 + 2 / m);
-  ApplyEffects({{"bond_strength_scatter", {{"coefficient_of_variation", std::sqrt(g2 / (g1 * g1) - 1)}}}},
-               model);
-  CHECK(model.pair[static_cast<int>(Group::kSoil)][static_cast<int>(Group::kSoil)].bond_weibull_modulus == Approx(m).epsilon(1e-9));
+  ApplyEffects(
+      {{"bond_strength_scatter", {{"coefficient_of_variation", std::sqrt(g2 / (g1 * g1) - 1)}}}},
+      model);
+  CHECK(model.pair[static_cast<int>(Group::kSoil)][static_cast<int>(Group::kSoil)]
+            .bond_weibull_modulus == Approx(m).epsilon(1e-9));
   b.sys.SetModel(model);
   const double f = BondStrengthFactor(0, 1, m);
   const double v = 1e-3;

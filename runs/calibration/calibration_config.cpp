@@ -183,6 +183,19 @@ bool CalibrationConfig::IsValid(std::string* error) const {
   return true;
 }
 
+namespace {
+// "clay.X" or "geogrid.X" for a micro-parameter added after journals
+// existed (ParameterInfo::only_when_set).
+bool OnlyWhenSetMicroParameter(const std::string& name) {
+  const size_t dot = name.find('.');
+  if (dot == std::string::npos) return false;
+  const std::string section = name.substr(0, dot);
+  if (section != "clay" && section != "geogrid") return false;
+  const ParameterInfo* info = FindMicroParameter(name.substr(dot + 1));
+  return info && info->only_when_set;
+}
+}  // namespace
+
 std::string CalibrationConfig::Describe() const {
   std::ostringstream s;
   s.precision(17);
@@ -206,7 +219,8 @@ std::string CalibrationConfig::Describe() const {
     // (bit-identity), so it stays out: adding effects to the table must not
     // invalidate existing journals.
     CalibrationParameter neutral;
-    if ((p.name.rfind("effect.", 0) == 0 || p.name == kGridRibRadiusParameter) &&
+    if ((p.name.rfind("effect.", 0) == 0 || p.name == kGridRibRadiusParameter ||
+         OnlyWhenSetMicroParameter(p.name)) &&
         LookupParameter(p.name, &neutral) && p.value == neutral.value && p.lower == neutral.lower &&
         p.upper == neutral.upper && std::find(freed.begin(), freed.end(), p.name) == freed.end())
       continue;

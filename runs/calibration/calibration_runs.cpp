@@ -29,8 +29,10 @@ const char* kHeader =
     "radius_m,volumetric_points,volumetric...,error";
 
 void Describe(std::ostringstream& s, const char* section, const MicroParameters& m) {
+  const MicroParameters defaults;
   for (const auto& p : MicroParameterTable())
-    s << section << "." << p.name << "=" << m.*p.field << "\n";
+    if (!p.only_when_set || m.*p.field != defaults.*p.field)
+      s << section << "." << p.name << "=" << m.*p.field << "\n";
 }
 
 // Resamples (x, y) at n points evenly over [x0, xn].
