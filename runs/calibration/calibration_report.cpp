@@ -309,8 +309,11 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
       double red = NAN;
       for (const auto& v : fits)
         if (v.sigma3_kpa == t.sigma3_kpa && v.layers == t.layers) red = v.peak_sim_kpa;
-      std::fprintf(f, "| %g | %d | %.1f%% | %.1f | %.1f | %.1f |\n", t.sigma3_kpa, t.layers,
-                   100 * t.rmse_relative, t.peak_lab_kpa, t.peak_sim_kpa, red);
+      // A fullscale stage run on its own has no calibration-scale curve.
+      char reduced[32] = "– (not in this run)";
+      if (!std::isnan(red)) std::snprintf(reduced, sizeof reduced, "%.1f", red);
+      std::fprintf(f, "| %g | %d | %.1f%% | %.1f | %.1f | %s |\n", t.sigma3_kpa, t.layers,
+                   100 * t.rmse_relative, t.peak_lab_kpa, t.peak_sim_kpa, reduced);
     }
     std::fprintf(f, "\n![full scale](fullscale.png)\n");
   }
