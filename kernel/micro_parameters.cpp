@@ -41,6 +41,10 @@ const std::vector<ParameterInfo>& MicroParameterTable() {
   return table;
 }
 
+bool ParameterInfo::WrittenFor(const MicroParameters& m) const {
+  return !only_when_set || m.*field != MicroParameters{}.*field;
+}
+
 const ParameterInfo* FindMicroParameter(const std::string& name) {
   for (const auto& p : MicroParameterTable())
     if (name == p.name) return &p;

@@ -45,6 +45,9 @@ struct ParameterInfo {
   // Written to params files and run keys only when it differs from
   // MicroParameters{}'s value (parameters added after journals existed).
   bool only_when_set = false;
+
+  // Whether a params file or a run key shows this parameter of m.
+  bool WrittenFor(const MicroParameters& m) const;
 };
 
 // The descriptor table for MicroParameters, in declaration order.

@@ -115,11 +115,9 @@ std::string FormatParamsToml(const ParamsFile& params) {
   std::ostringstream s;
   s.precision(17);
   s << "# demcal micro-parameters, SI units\n[clay]\n";
-  const MicroParameters defaults;
   auto write = [&](const MicroParameters& m) {
     for (const auto& p : MicroParameterTable())
-      if (!p.only_when_set || m.*(p.field) != defaults.*(p.field))
-        s << p.name << " = " << m.*(p.field) << "  # " << p.unit << "\n";
+      if (p.WrittenFor(m)) s << p.name << " = " << m.*(p.field) << "  # " << p.unit << "\n";
   };
   write(params.clay);
   s << "\n[geogrid]\n";

@@ -29,10 +29,8 @@ const char* kHeader =
     "radius_m,volumetric_points,volumetric...,error";
 
 void Describe(std::ostringstream& s, const char* section, const MicroParameters& m) {
-  const MicroParameters defaults;
   for (const auto& p : MicroParameterTable())
-    if (!p.only_when_set || m.*p.field != defaults.*p.field)
-      s << section << "." << p.name << "=" << m.*p.field << "\n";
+    if (p.WrittenFor(m)) s << section << "." << p.name << "=" << m.*p.field << "\n";
 }
 
 // Resamples (x, y) at n points evenly over [x0, xn].
