@@ -28,6 +28,48 @@ double GaussianBic(double rss, int n, int k) {
   return n * std::log(std::max(rss, floor) / n) + k * std::log(static_cast<double>(n));
 }
 
+namespace {
+// Variance of a'e for noise e: the realisations' mean square along a (the
+// estimated part) and the white part a' diag(w) a (known).
+struct VarianceAlong {
+  double estimated = 0, known = 0;
+};
+VarianceAlong NoiseVarianceAlong(const Eigen::VectorXd& a,
+                                 const std::vector<Eigen::VectorXd>& noise,
+                                 const Eigen::VectorXd& white_variance, const char* who) {
+  const Eigen::Index n = a.size();
+  if (white_variance.size() != 0 && white_variance.size() != n)
+    throw std::invalid_argument(std::string(who) + ": white_variance has the wrong length");
+  VarianceAlong v;
+  for (const auto& d : noise) {
+    if (d.size() != n) throw std::invalid_argument(std::string(who) + ": noise of wrong length");
+    const double p = a.dot(d);
+    v.estimated += p * p / noise.size();
+  }
+  if (white_variance.size() == n) v.known = a.cwiseProduct(a).dot(white_variance);
+  return v;
+}
+}  // namespace
+
+double MarginalStandardError(const Eigen::MatrixXd& J, Eigen::Index k,
+                             const std::vector<Eigen::VectorXd>& noise,
+                             const Eigen::VectorXd& white_variance) {
+  if (k < 0 || k >= J.cols())
+    throw std::invalid_argument("MarginalStandardError: column " + std::to_string(k) +
+                                " of a Jacobian with " + std::to_string(J.cols()));
+  if (noise.empty() && white_variance.size() == 0)
+    throw std::invalid_argument("MarginalStandardError: no noise realisations or white part");
+  Eigen::MatrixXd others(J.rows(), J.cols() - 1);
+  for (Eigen::Index j = 0, c = 0; j < J.cols(); ++j)
+    if (j != k) others.col(c++) = J.col(j);
+  const Eigen::VectorXd a = ProjectOut(others, J.col(k));
+  const double aa = a.squaredNorm();
+  // Reproduced to rounding (1e-10 of its length): no information on it.
+  if (!(aa > 1e-20 * J.col(k).squaredNorm())) return HUGE_VAL;
+  const VarianceAlong v = NoiseVarianceAlong(a, noise, white_variance, "MarginalStandardError");
+  return std::sqrt(v.estimated + v.known) / aa;
+}
+
 OmittedEffectTest TestOmittedEffect(const Eigen::VectorXd& r, const Eigen::MatrixXd& Jp,
                                     const Eigen::VectorXd& je,
                                     const std::vector<Eigen::VectorXd>& noise,
@@ -38,7 +80,7 @@ OmittedEffectTest TestOmittedEffect(const Eigen::VectorXd& r, const Eigen::Matri
                                 "), Jacobian and fingerprint differ in length");
   if (noise.empty())
     throw std::invalid_argument("TestOmittedEffect: no noise realisations (rerun seeds)");
-  if (white_variance.size() != 0 && white_variance.size() != n)
+  if (white_variance.size() != 0 && white_variance.size() != n)  // also when not identifiable
     throw std::invalid_argument("TestOmittedEffect: white_variance has the wrong length");
   OmittedEffectTest t;
   t.noise_dof = static_cast<int>(noise.size());
@@ -53,14 +95,9 @@ OmittedEffectTest TestOmittedEffect(const Eigen::VectorXd& r, const Eigen::Matri
     return t;
   }
   const double z = a.dot(r);
-  double estimated = 0;
-  for (const auto& d : noise) {
-    if (d.size() != n) throw std::invalid_argument("TestOmittedEffect: noise of wrong length");
-    const double p = a.dot(d);
-    estimated += p * p / noise.size();
-  }
-  const double known = white_variance.size() == n ? a.cwiseProduct(a).dot(white_variance) : 0.0;
-  double var = estimated + known;
+  const VarianceAlong v = NoiseVarianceAlong(a, noise, white_variance, "TestOmittedEffect");
+  const double estimated = v.estimated;
+  double var = estimated + v.known;
   if (!(var > 0)) var = 1e-300;
   // Welch-Satterthwaite: K degrees of freedom for the estimated part, the
   // known white part exact; F(1, K) alone would be far too conservative

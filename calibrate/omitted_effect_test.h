@@ -48,6 +48,18 @@ OmittedEffectTest TestOmittedEffect(const Eigen::VectorXd& r, const Eigen::Matri
                                     const std::vector<Eigen::VectorXd>& noise,
                                     const Eigen::VectorXd& white_variance);
 
+// The standard error of column k's coefficient in the linear model r = J x
+// + noise with every other column free (marginal, not conditional on them):
+// sqrt(var(a'noise)) / a'a with a = column k with the others' span removed,
+// the variance measured as in TestOmittedEffect (realisations plus the known
+// white part). A fit's own Jacobian at its point gives the fitted
+// parameter's error; a column the others nearly reproduce gets a large one
+// (infinite when they reproduce it exactly). Throws std::invalid_argument on
+// a wrong k, mismatched sizes or neither realisations nor a white part.
+double MarginalStandardError(const Eigen::MatrixXd& J, Eigen::Index k,
+                             const std::vector<Eigen::VectorXd>& noise,
+                             const Eigen::VectorXd& white_variance);
+
 // The residual with Jp's span removed: M r.
 Eigen::VectorXd ProjectOut(const Eigen::MatrixXd& Jp, const Eigen::VectorXd& r);
 

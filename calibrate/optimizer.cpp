@@ -182,6 +182,8 @@ class BatchCost : public ceres::CostFunction {
         last_jacobian_[i * n_ + j] = (r[j].residuals[i] - r0[0].residuals[i]) / step[j];
     }
     accepted_objective_ = r0[0].objective;
+    rec_->summary.jacobian = last_jacobian_;
+    rec_->summary.jacobian_unit = x;
     std::copy(last_jacobian_.begin(), last_jacobian_.end(), jacobians[0]);
     return true;
   }

@@ -77,6 +77,12 @@ struct OptimizerSummary {
   std::vector<OptimizerTrace> history;
   std::string global_message, local_message;
   std::vector<double> best_residuals;
+  // The last finite-difference Jacobian of the Ceres phase (row-major,
+  // residuals x free parameters, per unit coordinate, of the evaluator's
+  // weighted residuals) and the point it was taken at: the fit's own
+  // linearisation, for standard errors. Empty with a frozen Jacobian or
+  // without a Ceres phase.
+  std::vector<double> jacobian, jacobian_unit;
 };
 
 // `on_point` sees every evaluated point with the best objective so far.

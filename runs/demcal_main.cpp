@@ -793,6 +793,10 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     c->add_option("--ceres-iterations", o.ceres_iterations, "LM iterations of each refit")
         ->capture_default_str();
+    c->add_option("--refit-polish", o.polish_iterations,
+                  "LM iterations with finite-difference Jacobians at the refit's own point "
+                  "after each refit (n + 1 batches each; 0 = none)")
+        ->capture_default_str();
     c->add_option("--min-signal-to-chaos", o.min_signal_to_chaos,
                   "a candidate is tested only if its fingerprint is this many times the "
                   "divergence of a 1e-9 move (rms); 0 = no screen")

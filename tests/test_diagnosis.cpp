@@ -135,6 +135,51 @@ TEST_CASE("omitted-effect score test: a concealed effect is found and its streng
   CHECK(o.statistic < t.statistic);
 }
 
+TEST_CASE("marginal standard error: the least-squares formula, growing along a valley",
+          "[diagnosis]") {
+  LinearCase c;
+  Eigen::MatrixXd J(c.n, 3);
+  J << c.Jp, c.je;
+  // White noise of known variance only: exactly sigma sqrt([(J'J)^-1]_kk).
+  const double sigma = 0.02;
+  const Eigen::VectorXd white = Eigen::VectorXd::Constant(c.n, sigma * sigma);
+  const Eigen::MatrixXd inv = (J.transpose() * J).inverse();
+  const std::vector<Eigen::VectorXd> none = {Eigen::VectorXd::Zero(c.n)};
+  for (Eigen::Index k = 0; k < 3; ++k)
+    CHECK(MarginalStandardError(J, k, none, white) ==
+          Approx(sigma * std::sqrt(inv(k, k))).epsilon(1e-9));
+  // Marginal, not conditional: larger than with the others held fixed.
+  CHECK(MarginalStandardError(J, 2, none, white) > sigma / J.col(2).norm() * 1.5);
+  // A column the others nearly reproduce (a valley): the error grows as
+  // 1 / sin of its angle to their span, and is infinite on it.
+  Eigen::MatrixXd V = J;
+  V.col(2) = c.Jp.col(1) + 1e-3 * c.je;
+  const double se_valley = MarginalStandardError(V, 2, none, white);
+  CHECK(se_valley > 100 * MarginalStandardError(J, 2, none, white));
+  V.col(2) = 2.0 * c.Jp.col(1);
+  CHECK(std::isinf(MarginalStandardError(V, 2, none, white)));
+  // With curve-wide noise measured from realisations: the estimate's scatter
+  // over repeated fits matches the error (8 realisations per fit).
+  const int reps = 1500;
+  double sum = 0, sum2 = 0, se_mean = 0;
+  const Eigen::VectorXd truth = (Eigen::VectorXd(3) << 0.5, -1.0, 2.0).finished();
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(J);
+  for (int k = 0; k < reps; ++k) {
+    const Eigen::VectorXd y = J * truth + c.Noise() + c.White();
+    const double x2 = qr.solve(y)[2];
+    sum += x2;
+    sum2 += x2 * x2;
+    std::vector<Eigen::VectorXd> noise;
+    for (int s = 0; s < 8; ++s) noise.push_back(c.Noise());
+    se_mean += MarginalStandardError(J, 2, noise, white) / reps;
+  }
+  const double mean = sum / reps, sd = std::sqrt(sum2 / reps - mean * mean);
+  CHECK(mean == Approx(2.0).margin(3 * sd / std::sqrt(reps)));
+  CHECK(se_mean == Approx(sd).epsilon(0.1));
+  CHECK_THROWS_AS(MarginalStandardError(J, 3, none, white), std::invalid_argument);
+  CHECK_THROWS_AS(MarginalStandardError(J, 0, {}, Eigen::VectorXd()), std::invalid_argument);
+}
+
 TEST_CASE("omitted-effect score test: under the null the rejection rate is alpha", "[diagnosis]") {
   LinearCase c;
   const Eigen::VectorXd white = Eigen::VectorXd::Constant(c.n, 0.02 * 0.02);
@@ -470,6 +515,40 @@ TEST_CASE("diagnose: refit_candidates refits every significant candidate and tak
   std::string error;
   CHECK_FALSE(d.IsValid(&error));
   CHECK(error.find("refit_candidates") != std::string::npos);
+}
+
+TEST_CASE("diagnose: a polished refit runs differences at its point and reports their error",
+          "[diagnosis]") {
+  // The set-up of the tests above; first without a polish, then the same
+  // journal with one finite-difference iteration after each refit.
+  WrongFrictionCase w(Fresh("diagnose_polish"));
+  DiagnosisOptions& d = w.d;
+  const DiagnosisSummary s = RunDiagnosis(w.lab, w.start, d);
+  REQUIRE(s.steps.size() == 1);
+  const ModelStep& st = s.steps[0];
+  CHECK(st.se_method == "linearised at the start");
+  CHECK(st.se == s.ranking.front().estimate_se);
+  d.resume = true;
+  d.polish_iterations = 1;
+  const DiagnosisSummary p = RunDiagnosis(w.lab, w.start, d);
+  REQUIRE(p.steps.size() == 1);
+  const ModelStep& pt = p.steps[0];
+  CHECK(pt.effect == st.effect);
+  CHECK(pt.bic_before == st.bic_before);  // the journal's runs, bit for bit
+  // The polish adds at least the differences of its Jacobian (two free
+  // parameters: friction and the effect) to each refit.
+  CHECK(pt.evaluations >= st.evaluations + 2);
+  CHECK(pt.null_evaluations >= st.null_evaluations + 1);
+  CHECK(pt.se_method == "refit Jacobian");
+  CHECK(std::isfinite(pt.se));
+  CHECK(pt.se > 0);
+  const nlohmann::json j = nlohmann::json::parse(Slurp(w.dir / "diagnose" / "diagnosis.json"));
+  CHECK(j["steps"][0]["standard_error_method"] == "refit Jacobian");
+  CHECK(j["steps"][0]["standard_error"].get<double>() == pt.se);
+  d.polish_iterations = -1;
+  std::string error;
+  CHECK_FALSE(d.IsValid(&error));
+  CHECK(error.find("polish_iterations") != std::string::npos);
 }
 
 TEST_CASE("demcal effects --json lists every effect, its parameters and geogrid_only",

@@ -118,6 +118,18 @@ TEST_CASE("Ceres LM finds the least-squares minimum with batched Jacobians", "[c
   CHECK(b == Approx(3.0).epsilon(1e-3));
   CHECK(s.best_objective < 1e-10);
   CHECK(s.best_objective < s.start_objective);
+  // The summary's Jacobian is the fit's own, at the point it was taken:
+  // dr_i/du = -3.5 e^(-b t) and 3.5 a t e^(-b t) x 5.5 (forward
+  // differences of step 1e-4).
+  REQUIRE(s.jacobian.size() == 20u * 2u);
+  REQUIRE(s.jacobian_unit.size() == 2u);
+  const double ja = 0.5 + 3.5 * s.jacobian_unit[0], jb = 0.5 + 5.5 * s.jacobian_unit[1];
+  CHECK(ja == Approx(2.0).epsilon(1e-2));
+  for (int i = 0; i < 20; ++i) {
+    const double t = i / 19.0;
+    CHECK(s.jacobian[i * 2] == Approx(-3.5 * std::exp(-jb * t)).margin(1e-3));
+    CHECK(s.jacobian[i * 2 + 1] == Approx(5.5 * ja * t * std::exp(-jb * t)).margin(2e-3));
+  }
   // The Jacobian's two columns arrive as one batch (run in parallel).
   CHECK(std::count(batch_sizes.begin(), batch_sizes.end(), 2u) >= 1);
   CHECK(s.evaluations == static_cast<int>(s.history.size()));
@@ -233,6 +245,7 @@ TEST_CASE("Ceres with a frozen Jacobian: one evaluation per iteration, exact on 
   CHECK(s.best_unit[1] == Approx(0.7).margin(1e-4));
   // The start and one point per iteration: no finite differences.
   CHECK(distinct.size() <= 1 + 8);
+  CHECK(s.jacobian.empty());  // the caller's own, not the fit's
   o.frozen_jacobian.pop_back();
   CHECK_THROWS_AS(Minimize(ev, {0.5, 0.5}, o), std::invalid_argument);
 }

@@ -60,6 +60,7 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
     return fail("refit_candidates = " + std::to_string(refit_candidates) +
                 " must be 1 (the best-ranked candidate only) to 8");
   if (ceres_iterations < 1) return fail("ceres_iterations must be at least 1");
+  if (polish_iterations < 0) return fail("polish_iterations must be 0 (no polish) or more");
   if (!(min_signal_to_chaos >= 0)) return fail("min_signal_to_chaos must be 0 (no screen) or more");
   if (!(prescreen_signal_to_chaos >= 0))
     return fail("prescreen_signal_to_chaos must be 0 (no pre-screen) or more");
@@ -685,6 +686,16 @@ class Diagnosis {
 
   // Score tests of the candidates not in `on` at residual r (kPa); the
   // effects already on join the free parameters' Jacobian.
+  // The noise realisations, whitened. The fingerprint seed's own is not
+  // independent of the fingerprints: the variance comes from the other
+  // noise seeds.
+  std::vector<Eigen::VectorXd> WhitenedNoise() const {
+    std::vector<Eigen::VectorXd> nw;
+    for (size_t k = 1; k < noise_kpa_.size(); ++k)
+      nw.push_back(noise_kpa_[k].cwiseProduct(weight_));
+    return nw;
+  }
+
   std::vector<CandidateScore> Score(const Eigen::VectorXd& r, const std::vector<size_t>& on) const {
     const Eigen::VectorXd w = weight_;
     Eigen::MatrixXd J(jp_.rows(), jp_.cols() + static_cast<Eigen::Index>(on.size()));
@@ -692,10 +703,7 @@ class Diagnosis {
     for (size_t k = 0; k < on.size(); ++k) J.col(jp_.cols() + k) = fingerprints_[on[k]];
     const Eigen::MatrixXd Jw = w.asDiagonal() * J;
     const Eigen::VectorXd rw = r.cwiseProduct(w);
-    // The fingerprint seed's own realisation is not independent of the
-    // fingerprints: the variance comes from the other noise seeds.
-    std::vector<Eigen::VectorXd> nw;
-    for (size_t k = 1; k < noise_kpa_.size(); ++k) nw.push_back(noise_kpa_[k].cwiseProduct(w));
+    const std::vector<Eigen::VectorXd> nw = WhitenedNoise();
     const Eigen::VectorXd white = white_kpa2_.cwiseProduct(w).cwiseProduct(w);
     std::vector<CandidateScore> out;
     for (size_t c = 0; c < candidates_.size(); ++c) {
@@ -806,6 +814,10 @@ class Diagnosis {
     OptimizerSummary summary;
     ParameterSpace fit;
     Evaluated best;
+    // The polish's finite-difference Jacobian at `best` (whitened, per unit
+    // coordinate); empty without a polish or when its last one was taken
+    // elsewhere.
+    Eigen::MatrixXd jacobian;
   };
   Refitted Refit(const ParameterSpace& ms) {
     OptimizerOptions oo;
@@ -865,12 +877,84 @@ class Diagnosis {
       }
       return out;
     };
-    Refitted out{Minimize(evaluate, UnitStart(ms), oo), ms, {}};
+    Refitted out{Minimize(evaluate, UnitStart(ms), oo), ms, {}, {}};
+    if (o_.polish_iterations > 0) {
+      OptimizerOptions po = oo;
+      po.frozen_jacobian.clear();
+      po.ceres_iterations = o_.polish_iterations;
+      po.initial_trust_region_radius = 1.0;  // differences of a chaotic response
+      const OptimizerSummary p = Minimize(evaluate, out.summary.best_unit, po);
+      Log("model: polish (" + std::to_string(p.evaluations) + " points, " + p.local_message +
+          "): objective " + G(out.summary.best_objective) + " -> " + G(p.best_objective));
+      out.summary.evaluations += p.evaluations;
+      out.summary.local_message += "; polish: " + p.local_message;
+      if (p.best_objective < out.summary.best_objective) {
+        out.summary.best_unit = p.best_unit;
+        out.summary.best_objective = p.best_objective;
+        out.summary.best_residuals = p.best_residuals;
+      }
+      const auto& x = out.summary.best_unit;
+      const auto n = static_cast<Eigen::Index>(x.size());
+      if (!p.jacobian.empty() && p.jacobian_unit == x) {
+        out.jacobian = Eigen::Map<
+            const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+            p.jacobian.data(), static_cast<Eigen::Index>(p.jacobian.size()) / n, n);
+      } else {
+        // The best point was one of the differences' (or the polish found
+        // nothing better than where its last Jacobian was not): one more
+        // batch of forward differences there, as the polish takes them.
+        std::vector<std::vector<double>> pts;
+        std::vector<double> step(x.size(), po.derivative_step);
+        for (size_t j = 0; j < x.size(); ++j) {
+          std::vector<double> q = x;
+          if (q[j] + step[j] > 1.0) step[j] = -step[j];
+          q[j] += step[j];
+          pts.push_back(q);
+        }
+        const auto ev = evaluate(pts);
+        const auto m = static_cast<Eigen::Index>(out.summary.best_residuals.size());
+        const Eigen::Map<const Eigen::VectorXd> r0(out.summary.best_residuals.data(), m);
+        Eigen::MatrixXd J(m, n);
+        bool ok = true;
+        for (Eigen::Index j = 0; j < n && ok; ++j) {
+          ok = ev[j].ok && static_cast<Eigen::Index>(ev[j].residuals.size()) == m;
+          if (ok)
+            J.col(j) =
+                (Eigen::Map<const Eigen::VectorXd>(ev[j].residuals.data(), m) - r0) / step[j];
+        }
+        out.summary.evaluations += static_cast<int>(pts.size());
+        if (ok) out.jacobian = J;
+      }
+    }
     out.fit.SetFreeValues(out.fit.FromUnit(out.summary.best_unit));
     std::string key;
     for (double v : out.summary.best_unit) key += ExactNumber(v) + ",";
     out.best = seen.at(key);
     return out;
+  }
+
+  // The standard error of free parameter `name` at a polished refit, from
+  // the refit's own Jacobian there (marginal over the other free
+  // parameters, the noise realisations' variance), converted from the unit
+  // coordinate to the parameter's unit. Along a valley the effect shares
+  // with the free parameters the projection leaves little of its column and
+  // the error is large, as it should be; the linearised one at the start
+  // does not see a response that saturates (docs/diagnosis_selftest.md,
+  // "Session 16").
+  double RefitStandardError(const Refitted& w, const std::string& name) const {
+    const auto names = w.fit.FreeNames();
+    const auto k =
+        static_cast<Eigen::Index>(std::find(names.begin(), names.end(), name) - names.begin());
+    if (k >= w.jacobian.cols()) throw std::logic_error("no free parameter " + name);
+    const Eigen::VectorXd white = white_kpa2_.cwiseProduct(weight_).cwiseProduct(weight_);
+    const double se_unit = MarginalStandardError(w.jacobian, k, WhitenedNoise(), white);
+    // d(value)/d(unit) at the point, by a central difference of the map.
+    std::vector<double> lo = w.summary.best_unit, hi = lo;
+    const double h = 1e-6;
+    lo[k] -= h;
+    hi[k] += h;
+    const double dvdu = (w.fit.FromUnit(hi)[k] - w.fit.FromUnit(lo)[k]) / (2 * h);
+    return se_unit * std::fabs(dvdu);
   }
 
   // 3. Switch on the best significant candidate, refit, keep if BIC falls;
@@ -945,6 +1029,11 @@ class Diagnosis {
           st.unit = c->unit;
           st.value = value;
           st.se = c->estimate_se;
+          st.se_method = "linearised at the start";
+          if (w.jacobian.size() > 0) {
+            st.se = RefitStandardError(w, "effect." + c->effect + "." + q.name);
+            st.se_method = "refit Jacobian";
+          }
           st.bic_after = bic_w;
           st.evaluations = w.summary.evaluations;
           st.optimizer_message = w.summary.local_message;

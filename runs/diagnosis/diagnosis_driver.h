@@ -49,7 +49,14 @@ struct DiagnosisOptions {
   // best-ranked only.
   int refit_candidates = 1;
   int ceres_iterations = 3;  // model step (frozen Jacobian: one batch each)
-  double min_bic_drop = 2;   // an effect is kept when BIC falls by this much
+  // LM iterations with finite-difference Jacobians at the refit's own point
+  // (n + 1 batches each), after the frozen-Jacobian refit; the null refit
+  // gets the same. The frozen columns are the response at the neutral value
+  // and the calibrated point; a saturating effect's refit then stops short
+  // in the valley it shares with the free parameters
+  // (docs/diagnosis_selftest.md, "Session 16"). 0 = none.
+  int polish_iterations = 0;
+  double min_bic_drop = 2;  // an effect is kept when BIC falls by this much
   // Compare each candidate's refit with the same refit without it (doubles
   // the model step's cost); false = against the starting point only.
   bool null_refit = true;
@@ -133,6 +140,9 @@ struct CandidateScore {
 struct ModelStep {
   std::string effect, parameter, unit;
   double value = 0, se = 0;
+  // "refit Jacobian" (a polished refit's own linearisation at its point) or
+  // "linearised at the start" (the score test's estimate at the neutral value).
+  std::string se_method;
   double bic_before = 0, bic_after = 0;
   // The same refit without this effect (the free parameters and the effects
   // already kept): the effect is kept only if it beats this too.

@@ -97,6 +97,7 @@ void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::
                           {"parameter", st.parameter},
                           {"value", st.value},
                           {"standard_error", st.se},
+                          {"standard_error_method", st.se_method},
                           {"bic_before", st.bic_before},
                           {"bic_after", st.bic_after},
                           {"bic_null_refit", st.null_evaluations > 0 ? nlohmann::json(st.bic_null)
@@ -278,13 +279,15 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
   if (s.steps.empty())
     std::fprintf(f, "No candidate was significant; nothing refitted.\n");
   else
-    std::fprintf(f,
-                 "| effect | fitted value | s.e. | BIC before | BIC of the null refit (without "
-                 "it) | BIC after | kept |\n|---|---|---|---|---|---|---|\n");
+    std::fprintf(
+        f,
+        "| effect | fitted value | s.e. (how) | BIC before | BIC of the null refit (without "
+        "it) | BIC after | kept |\n|---|---|---|---|---|---|---|\n");
   for (const auto& st : s.steps)
-    std::fprintf(f, "| %s | %s = %.4g %s | %.2g | %.2f | %.2f | %.2f | %s |\n", st.effect.c_str(),
-                 st.parameter.c_str(), st.value, st.unit.c_str(), st.se, st.bic_before, st.bic_null,
-                 st.bic_after, st.kept ? "yes" : "no");
+    std::fprintf(f, "| %s | %s = %.4g %s | %.2g (%s) | %.2f | %.2f | %.2f | %s |\n",
+                 st.effect.c_str(), st.parameter.c_str(), st.value, st.unit.c_str(), st.se,
+                 st.se_method.c_str(), st.bic_before, st.bic_null, st.bic_after,
+                 st.kept ? "yes" : "no");
   for (const auto& st : s.steps)
     for (const auto& a : st.alternatives)
       std::fprintf(f,

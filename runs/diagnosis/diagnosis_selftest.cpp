@@ -10,6 +10,7 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <stdexcept>
 
 #include "objectives/lab_data.h"
@@ -108,6 +109,10 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
          {"truth_value", c.truth_value},
          {"named", c.named.empty() ? nullptr : nlohmann::json(c.named)},
          {"recovered", c.recovered},
+         {"recovered_se",
+          c.named.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.recovered_se)},
+         {"se_method", c.named.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.se_method)},
+         {"truth_within_2se", c.truth_within_2se},
          {"rmse_before_kPa", c.rmse_before_kpa},
          {"rmse_after_kPa", c.rmse_after_kpa},
          {"named_right", c.named_right},
@@ -171,21 +176,33 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
     for (const auto& col : cols) std::fprintf(f, " %s |", col == c.named ? "1" : "");
     std::fprintf(f, "\n");
   }
-  std::fprintf(f,
-               "\n## Recovery\n\n| concealed | parameter | true | recovered | error | RMSE before "
-               "(kPa) | RMSE after (kPa) | top-ranked (LM, p) | named | halved | within 25%% | "
-               "pass |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  std::fprintf(
+      f,
+      "\n## Recovery\n\n| concealed | parameter | true | recovered ± s.e. | error | truth "
+      "within 2 s.e. | RMSE before (kPa) | RMSE after (kPa) | top-ranked (LM, p) | named | "
+      "halved | within 25%% | pass |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& c : s.cases) {
-    const std::string err = c.concealed.empty() || c.named != c.concealed
-                                ? "–"
-                                : fmt::format("{:+.0f}%", 100 * (c.recovered / c.truth_value - 1));
+    const bool right = !c.concealed.empty() && c.named == c.concealed;
+    const std::string err =
+        right ? fmt::format("{:+.0f}%", 100 * (c.recovered / c.truth_value - 1)) : "–";
+    const std::string rec =
+        c.named.empty() ? "–" : fmt::format("{:.4g} ± {:.2g}", c.recovered, c.recovered_se);
     std::fprintf(
-        f, "| %s | %s | %.4g | %.4g | %s | %.2f | %.2f | %s (%.3g, %.2g) | %s | %s | %s | %s |\n",
-        label(c.concealed).c_str(), c.parameter.c_str(), c.truth_value, c.recovered, err.c_str(),
-        c.rmse_before_kpa, c.rmse_after_kpa, c.top_ranked.c_str(), c.top_statistic, c.top_p,
-        c.named_right ? "yes" : "no", c.concealed.empty() ? "–" : (c.rmse_halved ? "yes" : "no"),
+        f,
+        "| %s | %s | %.4g | %s | %s | %s | %.2f | %.2f | %s (%.3g, %.2g) | %s | %s | %s | "
+        "%s |\n",
+        label(c.concealed).c_str(), c.parameter.c_str(), c.truth_value, rec.c_str(), err.c_str(),
+        right ? (c.truth_within_2se ? "yes" : "no") : "–", c.rmse_before_kpa, c.rmse_after_kpa,
+        c.top_ranked.c_str(), c.top_statistic, c.top_p, c.named_right ? "yes" : "no",
+        c.concealed.empty() ? "–" : (c.rmse_halved ? "yes" : "no"),
         c.concealed.empty() ? "–" : (c.recovered_ok ? "yes" : "no"), c.passed ? "**yes**" : "no");
   }
+  std::set<std::string> methods;
+  for (const auto& c : s.cases)
+    if (!c.se_method.empty()) methods.insert(c.se_method);
+  if (!methods.empty())
+    std::fprintf(f, "\nStandard errors: %s.\n",
+                 fmt::format("{}", fmt::join(methods, "; ")).c_str());
   std::fclose(f);
 }
 
@@ -256,7 +273,17 @@ SelftestSummary RunDiagnosisSelftest(const SelftestOptions& o) {
       c.top_statistic = ds.ranking.front().statistic;
       c.top_p = ds.ranking.front().p_value;
     }
-    if (!c.named.empty()) c.recovered = ds.verdict.front().values.begin()->second;
+    if (!c.named.empty()) {
+      c.recovered = ds.verdict.front().values.begin()->second;
+      for (const auto& st : ds.steps)
+        if (st.kept && st.effect == c.named) {
+          c.recovered_se = st.se;
+          c.se_method = st.se_method;
+          break;
+        }
+      c.truth_within_2se =
+          c.named == c.concealed && std::fabs(c.recovered - c.truth_value) <= 2 * c.recovered_se;
+    }
     c.named_right = c.named == c.concealed;
     c.rmse_halved = c.rmse_after_kpa <= 0.5 * c.rmse_before_kpa;
     c.recovered_ok = !name.empty() && c.named_right &&

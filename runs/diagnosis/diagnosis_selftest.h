@@ -52,6 +52,12 @@ struct SelftestCase {
   double truth_value = 0;
   std::string named;  // the verdict's first effect, "" = nothing missing
   double recovered = 0;
+  // The refit's standard error of `recovered` (DiagnosisOptions'
+  // se_method says how it was taken) and whether the truth lies within two
+  // of them: a recovery outside 25% that the data do not resolve says so.
+  double recovered_se = 0;
+  std::string se_method;
+  bool truth_within_2se = false;
   double rmse_before_kpa = 0, rmse_after_kpa = 0;  // over all points of all tests
   bool named_right = false, rmse_halved = false, recovered_ok = false, passed = false;
   std::string top_ranked;
