@@ -855,6 +855,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   stc->add_option("--truth-seeds", st.truth_seeds, "packing seeds of the recordings")
       ->capture_default_str();
+  stc->add_flag("--common-packings", st.o.common_packings,
+                "recordings on the model's own packing seeds (--truth-seeds = --packing-seeds): "
+                "no packing noise between them, a probe of what the curves determine, not the "
+                "self-test's protocol");
   stc->add_option("--calibration-iterations", st.o.calibration_iterations,
                   "Ceres iterations of the calibration without the effect")
       ->capture_default_str();

@@ -378,6 +378,21 @@ TEST_CASE("diagnose: bad input is refused before any run, naming the problem",
   CHECK_THAT(Slurp(dir / "log"), Contains("[geogrid]") && Contains("does not match"));
 }
 
+TEST_CASE("diagnose-selftest: recordings on the model's packings only when asked for",
+          "[diagnosis][inputs]") {
+  SelftestOptions o;
+  o.truth_seeds = {1};
+  o.diagnosis.packing_seeds = {1};
+  std::string error;
+  CHECK_FALSE(o.IsValid(&error));
+  CHECK_THAT(error, Contains("must differ") && Contains("--common-packings"));
+  o.common_packings = true;
+  CHECK(o.IsValid(&error));
+  o.truth_seeds = {1, 2};  // common, but not the same seeds
+  CHECK_FALSE(o.IsValid(&error));
+  CHECK_THAT(error, Contains("must be the model's packing seeds"));
+}
+
 TEST_CASE("diagnose on recordings without a concealed effect reports nothing missing, and resumes",
           "[diagnosis]") {
   // Small and quick: ~400 particles, 10% strain, two plain tests, recordings

@@ -32,7 +32,12 @@ bool SelftestOptions::IsValid(std::string* error) const {
   if (sigma3_kpa.empty() || layers.empty()) return fail("give confining pressures and layers");
   for (uint64_t s : truth_seeds)
     for (uint64_t p : diagnosis.packing_seeds)
-      if (s == p) return fail("the recordings' seeds must differ from the model's packing seeds");
+      if (s == p && !common_packings)
+        return fail(
+            "the recordings' seeds must differ from the model's packing seeds (or give "
+            "--common-packings for recordings on the model's own packings)");
+  if (common_packings && truth_seeds != diagnosis.packing_seeds)
+    return fail("with common_packings the recordings' seeds must be the model's packing seeds");
   if (calibration_iterations < 1) return fail("calibration_iterations must be at least 1");
   for (const auto& e : EffectTable()) {
     if (!effects.empty() && std::find(effects.begin(), effects.end(), e.name) == effects.end())
@@ -136,6 +141,7 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
                    {"noise_volumetric",
                     o.volumetric ? nlohmann::json(o.noise_volumetric) : nlohmann::json(nullptr)},
                    {"truth_seeds", o.truth_seeds},
+                   {"common_packings", o.common_packings},
                    {"packing_seeds", o.diagnosis.packing_seeds},
                    {"noise_seeds", o.diagnosis.noise_seeds},
                    {"calibrate", o.calibrate}};
@@ -146,11 +152,15 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
   std::FILE* f = OpenForWriting(o.out_dir + "/selftest.md");
   std::fprintf(f,
                "# Diagnosis self-test\n\nRecordings by demcal at scale %g (tests: sigma3 %s kPa "
-               "x layers %s; packing seed(s) of the recordings differ from the model's), noise "
+               "x layers %s; packing seed(s) of the recordings %s), noise "
                "s.d. %g kPa%s, each concealed effect at %g x its typical value; %s; then "
                "`demcal diagnose`. %d of %zu cases pass (%.0f s).\n\n",
                o.diagnosis.scale, fmt::format("{}", fmt::join(o.sigma3_kpa, ", ")).c_str(),
-               fmt::format("{}", fmt::join(o.layers, ", ")).c_str(), o.noise_kpa,
+               fmt::format("{}", fmt::join(o.layers, ", ")).c_str(),
+               o.common_packings ? "are the model's own (--common-packings: no packing noise "
+                                   "between them)"
+                                 : "differ from the model's",
+               o.noise_kpa,
                o.volumetric ? fmt::format("; volumetric strain recorded too (noise s.d. {:g})",
                                           o.noise_volumetric)
                                   .c_str()

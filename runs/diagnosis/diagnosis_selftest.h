@@ -24,6 +24,11 @@ struct SelftestOptions {
   bool null_case = true;             // also a case with no effect
   double strength = 1.0;             // concealed value = strength x the effect's typical value
   std::vector<uint64_t> truth_seeds = {101};
+  // Recordings on the model's own packing seeds (no packing noise between
+  // recordings and model, only the added noise): not the protocol
+  // but a probe of what the curves determine when the packings do not
+  // differ (docs/diagnosis_selftest.md, "Session 16").
+  bool common_packings = false;
   double noise_kpa = 1.0;  // s.d. of the recordings' noise
   // Recordings with the volumetric strain too (and its noise s.d. [-]).
   bool volumetric = false;
