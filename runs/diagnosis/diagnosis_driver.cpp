@@ -1021,19 +1021,19 @@ class Diagnosis {
         const double bic_w = Bic(w.best.r, k_null + 1);
         Log("model: " + c->effect + " refitted: " + q.name + " = " + G(value) + " " + q.unit +
             ", BIC " + G(bic_w));
-        tried.push_back({c->effect, value, bic_w, w.summary.evaluations});
+        const bool own = w.jacobian.size() > 0;
+        const double se =
+            own ? RefitStandardError(w, "effect." + c->effect + "." + q.name) : c->estimate_se;
+        const std::string se_method = own ? "refit Jacobian" : "linearised at the start";
+        tried.push_back({c->effect, value, bic_w, w.summary.evaluations, se, se_method});
         if (tried.size() == 1 || bic_w < st.bic_after) {
           st = ModelStep{};
           st.effect = c->effect;
           st.parameter = c->parameter;
           st.unit = c->unit;
           st.value = value;
-          st.se = c->estimate_se;
-          st.se_method = "linearised at the start";
-          if (w.jacobian.size() > 0) {
-            st.se = RefitStandardError(w, "effect." + c->effect + "." + q.name);
-            st.se_method = "refit Jacobian";
-          }
+          st.se = se;
+          st.se_method = se_method;
           st.bic_after = bic_w;
           st.evaluations = w.summary.evaluations;
           st.optimizer_message = w.summary.local_message;

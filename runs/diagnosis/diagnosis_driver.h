@@ -159,6 +159,8 @@ struct ModelStep {
     std::string effect;
     double value = 0, bic_after = 0;
     int evaluations = 0;
+    double se = 0;  // as ModelStep's
+    std::string se_method;
   };
   std::vector<Alternative> alternatives;
 };

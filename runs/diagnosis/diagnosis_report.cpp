@@ -31,6 +31,8 @@ nlohmann::json Alternatives(const ModelStep& st) {
     a.push_back({{"effect", x.effect},
                  {"value", x.value},
                  {"bic_after", x.bic_after},
+                 {"standard_error", x.se},
+                 {"standard_error_method", x.se_method},
                  {"evaluations", x.evaluations}});
   return a;
 }
@@ -291,9 +293,10 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
   for (const auto& st : s.steps)
     for (const auto& a : st.alternatives)
       std::fprintf(f,
-                   "\nAlso refitted at the step of %s: %s (value %.4g, BIC %.2f), not taken: "
-                   "its BIC is higher.\n",
-                   st.effect.c_str(), a.effect.c_str(), a.value, a.bic_after);
+                   "\nAlso refitted at the step of %s: %s (value %.4g, s.e. %.2g (%s), BIC "
+                   "%.2f), not taken: its BIC is higher.\n",
+                   st.effect.c_str(), a.effect.c_str(), a.value, a.se, a.se_method.c_str(),
+                   a.bic_after);
   if (!s.steps.empty())
     std::fprintf(f,
                  "\nAn effect is kept when its refit lowers BIC by %.3g or more below both the "

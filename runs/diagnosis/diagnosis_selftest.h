@@ -40,11 +40,15 @@ struct SelftestOptions {
   // iterations per refit, not diagnose's 3 (kept there for the seed
   // diagnosis's 30 min): at scale 4 an iteration costs seconds, and a
   // concealed pore pressure's K_w/n was 4.13, 4.54 and 4.79 MPa (truth 6)
-  // after 3, 6 and 10 (docs/diagnosis_selftest.md, session 10).
+  // after 3, 6 and 10 (docs/diagnosis_selftest.md, session 10). Two polish
+  // iterations, so that the recovery table's standard error is the refit's
+  // own, not the linearised one at the neutral value, which was 7x too small
+  // on the rolling case (session 16).
   DiagnosisOptions diagnosis = [] {
     DiagnosisOptions d;
     d.scale = 4;
     d.ceres_iterations = 10;
+    d.polish_iterations = 2;
     return d;
   }();
   std::string out_dir = "results/diagnose-selftest";
