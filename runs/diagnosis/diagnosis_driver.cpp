@@ -684,8 +684,6 @@ class Diagnosis {
     }
   }
 
-  // Score tests of the candidates not in `on` at residual r (kPa); the
-  // effects already on join the free parameters' Jacobian.
   // The noise realisations, whitened. The fingerprint seed's own is not
   // independent of the fingerprints: the variance comes from the other
   // noise seeds.
@@ -696,6 +694,8 @@ class Diagnosis {
     return nw;
   }
 
+  // Score tests of the candidates not in `on` at residual r (kPa); the
+  // effects already on join the free parameters' Jacobian.
   std::vector<CandidateScore> Score(const Eigen::VectorXd& r, const std::vector<size_t>& on) const {
     const Eigen::VectorXd w = weight_;
     Eigen::MatrixXd J(jp_.rows(), jp_.cols() + static_cast<Eigen::Index>(on.size()));
@@ -809,6 +809,31 @@ class Diagnosis {
     return it->second;
   }
 
+  // Forward differences of the evaluator's residuals (r0 at x) with step h
+  // in unit coordinates (backward at the upper bound), one batch; empty if
+  // a point failed.
+  static Eigen::MatrixXd DifferencesAt(const BatchEvaluator& evaluate, const std::vector<double>& x,
+                                       const std::vector<double>& r0, double h) {
+    std::vector<std::vector<double>> pts;
+    std::vector<double> step(x.size(), h);
+    for (size_t j = 0; j < x.size(); ++j) {
+      std::vector<double> q = x;
+      if (q[j] + step[j] > 1.0) step[j] = -step[j];
+      q[j] += step[j];
+      pts.push_back(q);
+    }
+    const auto ev = evaluate(pts);
+    const auto m = static_cast<Eigen::Index>(r0.size());
+    const Eigen::Map<const Eigen::VectorXd> base(r0.data(), m);
+    Eigen::MatrixXd J(m, static_cast<Eigen::Index>(x.size()));
+    for (size_t j = 0; j < x.size(); ++j) {
+      if (!ev[j].ok || static_cast<Eigen::Index>(ev[j].residuals.size()) != m) return {};
+      J.col(static_cast<Eigen::Index>(j)) =
+          (Eigen::Map<const Eigen::VectorXd>(ev[j].residuals.data(), m) - base) / step[j];
+    }
+    return J;
+  }
+
   // One Ceres refit of `ms`'s free parameters from the current point.
   struct Refitted {
     OptimizerSummary summary;
@@ -900,30 +925,11 @@ class Diagnosis {
             const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
             p.jacobian.data(), static_cast<Eigen::Index>(p.jacobian.size()) / n, n);
       } else {
-        // The best point was one of the differences' (or the polish found
-        // nothing better than where its last Jacobian was not): one more
-        // batch of forward differences there, as the polish takes them.
-        std::vector<std::vector<double>> pts;
-        std::vector<double> step(x.size(), po.derivative_step);
-        for (size_t j = 0; j < x.size(); ++j) {
-          std::vector<double> q = x;
-          if (q[j] + step[j] > 1.0) step[j] = -step[j];
-          q[j] += step[j];
-          pts.push_back(q);
-        }
-        const auto ev = evaluate(pts);
-        const auto m = static_cast<Eigen::Index>(out.summary.best_residuals.size());
-        const Eigen::Map<const Eigen::VectorXd> r0(out.summary.best_residuals.data(), m);
-        Eigen::MatrixXd J(m, n);
-        bool ok = true;
-        for (Eigen::Index j = 0; j < n && ok; ++j) {
-          ok = ev[j].ok && static_cast<Eigen::Index>(ev[j].residuals.size()) == m;
-          if (ok)
-            J.col(j) =
-                (Eigen::Map<const Eigen::VectorXd>(ev[j].residuals.data(), m) - r0) / step[j];
-        }
-        out.summary.evaluations += static_cast<int>(pts.size());
-        if (ok) out.jacobian = J;
+        // The polish's last Jacobian is not at the best point (that was one
+        // of its difference points, or it took none): one batch of forward
+        // differences there, as the polish takes them.
+        out.jacobian = DifferencesAt(evaluate, x, out.summary.best_residuals, po.derivative_step);
+        out.summary.evaluations += static_cast<int>(n);
       }
     }
     out.fit.SetFreeValues(out.fit.FromUnit(out.summary.best_unit));
