@@ -166,21 +166,12 @@ class BatchCost : public ceres::CostFunction {
       std::copy(last_jacobian_.begin(), last_jacobian_.end(), jacobians[0]);
       return true;
     }
-    std::vector<std::vector<double>> pts;
-    std::vector<double> step(n_, h_);
-    for (int j = 0; j < n_; ++j) {
-      std::vector<double> p = x;
-      if (p[j] + h_ > 1.0) step[j] = -h_;  // backward at the upper bound
-      p[j] += step[j];
-      pts.push_back(p);
-    }
-    const auto r = rec_->Evaluate(pts, "jacobian");
-    last_jacobian_.assign(static_cast<size_t>(m) * n_, 0.0);
-    for (int j = 0; j < n_; ++j) {
-      if (!r[j].ok || static_cast<int>(r[j].residuals.size()) != m) return false;
-      for (int i = 0; i < m; ++i)
-        last_jacobian_[i * n_ + j] = (r[j].residuals[i] - r0[0].residuals[i]) / step[j];
-    }
+    last_jacobian_ = ForwardDifferenceJacobian(
+        [this](const std::vector<std::vector<double>>& pts) {
+          return rec_->Evaluate(pts, "jacobian");
+        },
+        x, r0[0].residuals, h_);
+    if (last_jacobian_.empty()) return false;
     accepted_objective_ = r0[0].objective;
     rec_->summary.jacobian = last_jacobian_;
     rec_->summary.jacobian_unit = x;
@@ -265,6 +256,27 @@ std::string CeresPhase(Recorder* rec, const OptimizerOptions& o) {
 }
 
 }  // namespace
+
+std::vector<double> ForwardDifferenceJacobian(const BatchEvaluator& evaluate,
+                                              const std::vector<double>& x,
+                                              const std::vector<double>& r0, double h) {
+  const size_t n = x.size(), m = r0.size();
+  std::vector<std::vector<double>> pts;
+  std::vector<double> step(n, h);
+  for (size_t j = 0; j < n; ++j) {
+    std::vector<double> p = x;
+    if (p[j] + h > 1.0) step[j] = -h;  // backward at the upper bound
+    p[j] += step[j];
+    pts.push_back(p);
+  }
+  const auto r = evaluate(pts);
+  std::vector<double> jac(m * n, 0.0);
+  for (size_t j = 0; j < n; ++j) {
+    if (!r[j].ok || r[j].residuals.size() != m) return {};
+    for (size_t i = 0; i < m; ++i) jac[i * n + j] = (r[j].residuals[i] - r0[i]) / step[j];
+  }
+  return jac;
+}
 
 OptimizerSummary Minimize(const BatchEvaluator& evaluate, const std::vector<double>& start,
                           const OptimizerOptions& o,

@@ -85,6 +85,15 @@ struct OptimizerSummary {
   std::vector<double> jacobian, jacobian_unit;
 };
 
+// Forward-difference Jacobian of the evaluator's residuals at x (whose
+// residuals are r0), step h in unit coordinates (backward where x + h passes
+// the upper bound 1), as one batch: row-major, residuals x coordinates.
+// Empty if a point failed or returned another number of residuals. The
+// Ceres phase takes its Jacobians this way.
+std::vector<double> ForwardDifferenceJacobian(const BatchEvaluator& evaluate,
+                                              const std::vector<double>& x,
+                                              const std::vector<double>& r0, double h);
+
 // `on_point` sees every evaluated point with the best objective so far.
 OptimizerSummary Minimize(const BatchEvaluator& evaluate, const std::vector<double>& start_unit,
                           const OptimizerOptions& options,

@@ -809,31 +809,6 @@ class Diagnosis {
     return it->second;
   }
 
-  // Forward differences of the evaluator's residuals (r0 at x) with step h
-  // in unit coordinates (backward at the upper bound), one batch; empty if
-  // a point failed.
-  static Eigen::MatrixXd DifferencesAt(const BatchEvaluator& evaluate, const std::vector<double>& x,
-                                       const std::vector<double>& r0, double h) {
-    std::vector<std::vector<double>> pts;
-    std::vector<double> step(x.size(), h);
-    for (size_t j = 0; j < x.size(); ++j) {
-      std::vector<double> q = x;
-      if (q[j] + step[j] > 1.0) step[j] = -step[j];
-      q[j] += step[j];
-      pts.push_back(q);
-    }
-    const auto ev = evaluate(pts);
-    const auto m = static_cast<Eigen::Index>(r0.size());
-    const Eigen::Map<const Eigen::VectorXd> base(r0.data(), m);
-    Eigen::MatrixXd J(m, static_cast<Eigen::Index>(x.size()));
-    for (size_t j = 0; j < x.size(); ++j) {
-      if (!ev[j].ok || static_cast<Eigen::Index>(ev[j].residuals.size()) != m) return {};
-      J.col(static_cast<Eigen::Index>(j)) =
-          (Eigen::Map<const Eigen::VectorXd>(ev[j].residuals.data(), m) - base) / step[j];
-    }
-    return J;
-  }
-
   // One Ceres refit of `ms`'s free parameters from the current point.
   struct Refitted {
     OptimizerSummary summary;
@@ -919,17 +894,20 @@ class Diagnosis {
         out.summary.best_residuals = p.best_residuals;
       }
       const auto& x = out.summary.best_unit;
-      const auto n = static_cast<Eigen::Index>(x.size());
-      if (!p.jacobian.empty() && p.jacobian_unit == x) {
-        out.jacobian = Eigen::Map<
-            const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-            p.jacobian.data(), static_cast<Eigen::Index>(p.jacobian.size()) / n, n);
-      } else {
+      std::vector<double> jac = p.jacobian;
+      if (jac.empty() || p.jacobian_unit != x) {
         // The polish's last Jacobian is not at the best point (that was one
         // of its difference points, or it took none): one batch of forward
         // differences there, as the polish takes them.
-        out.jacobian = DifferencesAt(evaluate, x, out.summary.best_residuals, po.derivative_step);
-        out.summary.evaluations += static_cast<int>(n);
+        jac =
+            ForwardDifferenceJacobian(evaluate, x, out.summary.best_residuals, po.derivative_step);
+        out.summary.evaluations += static_cast<int>(x.size());
+      }
+      if (!jac.empty()) {
+        const auto n = static_cast<Eigen::Index>(x.size());
+        out.jacobian = Eigen::Map<
+            const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+            jac.data(), static_cast<Eigen::Index>(jac.size()) / n, n);
       }
     }
     out.fit.SetFreeValues(out.fit.FromUnit(out.summary.best_unit));
