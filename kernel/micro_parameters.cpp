@@ -35,7 +35,13 @@ const std::vector<ParameterInfo>& MicroParameterTable() {
       {"density", "kg/m^3", 0.0, 1e5, true, false, "particle density", &M::density},
       {"damping", "-", 0.0, 1.0, false, false, "local non-viscous damping coefficient",
        &M::damping},
-      {"porosity", "-", 0.0, 1.0, true, false, "packing porosity before consolidation",
+      // The packing seats at about 0.36-0.41 whatever is asked (measured at
+      // scale 4: docs/lab_data.md, "Specimens"); the porosity sets the count,
+      // and outside this range the specimen would not keep its size.
+      {"porosity", "-", kPorosityMin, kPorosityMax, false, false,
+       "packing porosity before consolidation: it sets the particle count, and the "
+       "packing seats at about 0.36-0.41 whatever is asked, so outside this range the "
+       "specimen would not keep its size",
        &M::porosity},
   };
   return table;
@@ -55,7 +61,7 @@ bool MicroParameters::IsValid(std::string* error) const {
   for (const auto& p : MicroParameterTable()) {
     const double v = this->*p.field;
     const bool low_ok = p.lower_open ? v > p.lower : v >= p.lower;
-    const bool high_ok = p.name == std::string("porosity") ? v < p.upper : v <= p.upper;
+    const bool high_ok = v <= p.upper;
     if (!(low_ok && high_ok)) {  // also catches NaN
       if (error) {
         std::ostringstream s;

@@ -8,6 +8,10 @@
 
 namespace demcal {
 
+// The packing porosities the generator turns into a specimen of the asked
+// size (GeneratePacking; measured at scale 4, docs/lab_data.md "Specimens").
+inline constexpr double kPorosityMin = 0.30, kPorosityMax = 0.55;
+
 struct MicroParameters {
   double friction = 0.3;                 // Coulomb coefficient mu [-]
   double effective_modulus = 4.4e6;      // E* of the linear contact [Pa]

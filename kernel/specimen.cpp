@@ -20,13 +20,17 @@ bool SpecimenGeometry::IsValid(std::string* error) const {
       << radius_max << " m)";
   else if (!(scale > 0))
     s << "scale = " << scale << " must be positive";
-  else if (radius_max * scale * 4 > diameter)
-    s << "scale = " << scale << " makes the largest particle (" << radius_max * scale
-      << " m) too big for a " << diameter << " m specimen; use a smaller --scale";
+  else if (DiameterRatio() < kMinDiameterRatio)
+    s << "scale = " << scale << " puts only " << DiameterRatio()
+      << " of the largest particles (diameter " << 2 * radius_max * scale << " m) across the "
+      << diameter << " m specimen, below the limit " << kMinDiameterRatio
+      << " (a wall of single grains, not a specimen); use a smaller --scale";
   if (s.str().empty()) return true;
   if (error) *error = s.str();
   return false;
 }
+
+double SpecimenGeometry::DiameterRatio() const { return diameter / (2 * radius_max * scale); }
 
 double SpecimenGeometry::ExpectedParticles(double porosity) const {
   const double a = radius_min * scale, b = radius_max * scale;
@@ -39,8 +43,14 @@ double SpecimenGeometry::ExpectedParticles(double porosity) const {
 bool PackingOptions::IsValid(std::string* error) const {
   if (!geometry.IsValid(error)) return false;
   std::ostringstream s;
-  if (!(porosity > 0 && porosity < 1))
-    s << "porosity = " << porosity << " must be in (0, 1)";
+  if (!(porosity >= kPorosityMin && porosity <= kPorosityMax))
+    s << "porosity = " << porosity << " is outside what the packing generator reaches, ["
+      << kPorosityMin << ", " << kPorosityMax
+      << "]: it seats at about 0.36-0.41 whatever is asked, and the porosity only sets the "
+         "particle count, so the specimen would be "
+      << (porosity > kPorosityMax ? "far smaller than" : "forced larger than") << " "
+      << geometry.diameter * 1e3 << " x " << geometry.height * 1e3
+      << " mm; give a porosity inside the range";
   else if (!(density > 0))
     s << "density = " << density << " kg/m^3 must be positive";
   else if (!(effective_modulus > 0))
@@ -51,15 +61,39 @@ bool PackingOptions::IsValid(std::string* error) const {
     s << "packing friction must be >= 0";
   else if (growth_steps < 1)
     s << "growth_steps must be at least 1";
-  else if (geometry.ExpectedParticles(porosity) < 20)
-    s << "only " << geometry.ExpectedParticles(porosity)
-      << " particles would fit; use a smaller --scale";
+  else if (geometry.ExpectedParticles(porosity) < kMinParticles)
+    s << "only " << geometry.ExpectedParticles(porosity) << " particles would fit, below the "
+      << kMinParticles << " a specimen needs; use a smaller --scale";
   else if (geometry.ExpectedParticles(porosity) > 5e6)
     s << geometry.ExpectedParticles(porosity)
       << " particles is more than demcal handles on one machine; use a larger --scale";
   if (s.str().empty()) return true;
   if (error) *error = s.str();
   return false;
+}
+
+std::vector<std::string> PackingOptions::Warnings() const {
+  std::vector<std::string> w;
+  std::ostringstream s;
+  const double ratio = geometry.DiameterRatio();
+  if (ratio < kAstmDiameterRatio) {
+    s << std::setprecision(3) << "the specimen is " << ratio
+      << " largest-particle diameters across (scale " << geometry.scale << "), below the "
+      << kAstmDiameterRatio
+      << " the triaxial standards ask of a lab specimen (ASTM D4767: largest particle under 1/6 "
+         "of the diameter); boundary layers are a large share of it";
+    w.push_back(s.str());
+    s.str("");
+  }
+  if (porosity > kLoosePorosity) {
+    const double shrink = (1 - porosity) / (1 - kSeatedPorosity);
+    s << std::setprecision(3) << "porosity = " << porosity
+      << " gives fewer particles than the packing needs to fill the cell: it seats at about "
+      << kSeatedPorosity << ", so the specimen shrinks to about " << 100 * shrink
+      << "% of its volume";
+    w.push_back(s.str());
+  }
+  return w;
 }
 
 std::string PackingOptions::Key() const {

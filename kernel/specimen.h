@@ -11,6 +11,16 @@
 
 namespace demcal {
 
+// Limits of a specimen (SpecimenGeometry, PackingOptions): refused below
+// kMinDiameterRatio largest particles across or kMinParticles particles;
+// warned below the triaxial standards' ratio (ASTM D4767, D7181: the largest
+// particle under 1/6 of the diameter) and above kLoosePorosity (the packing
+// seats at about kSeatedPorosity, measured at scale 4, so fewer particles
+// make a smaller specimen).
+inline constexpr double kMinDiameterRatio = 3, kAstmDiameterRatio = 6;
+inline constexpr double kMinParticles = 100;
+inline constexpr double kSeatedPorosity = 0.38, kLoosePorosity = 0.48;
+
 struct SpecimenGeometry {
   double diameter = 61.8e-3;   // [m]
   double height = 125e-3;      // [m]
@@ -20,6 +30,8 @@ struct SpecimenGeometry {
   double scale = 1.0;
 
   bool IsValid(std::string* error) const;
+  // Specimen diameter over the largest particle's diameter.
+  double DiameterRatio() const;
   // Particles expected for a given porosity (uniform radius distribution).
   double ExpectedParticles(double porosity) const;
 };
@@ -40,6 +52,8 @@ struct PackingOptions {
   int threads = 1;
 
   bool IsValid(std::string* error) const;
+  // What is admissible but unlike the study's specimen (one line each).
+  std::vector<std::string> Warnings() const;
   // A text that identifies the packing this produces (for caching).
   std::string Key() const;
 };

@@ -210,6 +210,8 @@ bool TriaxialOptions::IsValid(std::string* error) const {
     s << "invalid geogrid options (aperture must be a multiple of the particle diameter)";
   else if (!(grid_density > 0))
     s << "grid density must be positive";
+  else if (!(max_particle_steps >= 0))
+    s << "max_particle_steps must be >= 0 (0 = no limit)";
   else if (grid_refill_steps < 0)
     s << "grid_refill_steps = " << grid_refill_steps << " must be >= 0 (0 = remove, no refill)";
   else if (!(grid_refill_min_fraction > 0 && grid_refill_min_fraction <= 1))
@@ -326,6 +328,7 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   }
   const double dmean = dsum / res.soil_particles;
   res.layers = o.layers;
+  res.sigma3 = o.sigma3;
   DemSystem sys(std::move(particles), model, cell, o.system);
   const double rho_eff = o.density * o.system.mass_scale;
   res.particles = sys.particles().size();
@@ -367,6 +370,28 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   // Effect grid_interface_adhesion: soil-grid bonds on the same rule.
   if (o.layers > 0 && GridInterfaceBonded(model))
     res.bonds_installed += sys.InstallBonds(o.bond_gap_ratio, Group::kSoil, Group::kGrid);
+
+  // A test that would take days (a tiny time step, a very slow rate) is
+  // refused before it runs, and one of hours is warned of.
+  {
+    const double loading_steps = o.axial_strain / (res.strain_rate * sys.timestep());
+    const double work = loading_steps * static_cast<double>(res.particles);
+    const int threads = std::max(1, o.system.threads);
+    const double hours = work / (kNominalParticleStepsPerS * threads) / 3600;
+    std::ostringstream w;
+    w.precision(3);
+    w << "the loading takes " << loading_steps << " steps of dt = " << sys.timestep()
+      << " s (strain " << o.axial_strain << " at " << res.strain_rate << " 1/s) for "
+      << res.particles << " particles: " << work << " particle-steps, about " << hours << " h on "
+      << threads << " thread(s) at " << kNominalParticleStepsPerS << " particle-steps/s each";
+    if (o.max_particle_steps > 0 && work > o.max_particle_steps) {
+      w << ", over the limit of " << o.max_particle_steps
+        << " particle-steps; raise the time step (--timestep, --mass-scale), the rate (--rate, "
+           "--inertial-number) or the limit (--max-particle-steps; 0 = none)";
+      throw std::invalid_argument(w.str());
+    }
+    if (hours > 1) res.warnings.push_back(w.str());
+  }
 
   // Isotropic consolidation.
   const uint64_t steps_consolidation =

@@ -15,6 +15,10 @@
 
 namespace demcal {
 
+// Shear-phase throughput of one thread with bonds on, measured at 3,000 and
+// 26,000 particles (docs/performance.md): for estimates only.
+inline constexpr double kNominalParticleStepsPerS = 3.4e6;
+
 struct TriaxialOptions {
   double sigma3 = 100e3;       // confining stress [Pa]
   double axial_strain = 0.15;  // end of loading [-]
@@ -57,6 +61,10 @@ struct TriaxialOptions {
   double grid_placement_friction = PackingOptions{}.friction;
   // Measuring spheres sampled at every curve point (porosity, coordination).
   std::vector<MeasuringSphereSpec> measuring_spheres = DefaultMeasuringSpheres();
+  // A test whose loading needs more particle-steps than this is refused
+  // before it runs (0 = no limit): 1e11 is about 8 h on one thread at the
+  // measured kNominalParticleStepsPerS; one over an hour is warned of.
+  double max_particle_steps = 1e11;
   SystemOptions system;
   // max_speed <= 0: the walls may move as fast as the loading strain rate
   // times the specimen height, so consolidation takes no more strain-time
@@ -134,6 +142,7 @@ struct TriaxialResult {
   int threads = 1;
   std::vector<std::string> warnings;
   // Geogrid.
+  double sigma3 = 0;  // the test's confining stress target [Pa]
   int layers = 0;
   size_t soil_particles = 0, grid_particles = 0, soil_removed = 0;
   size_t soil_shrunk = 0;  // shrunk for the grid and regrown (grid refill)

@@ -9,7 +9,9 @@ configure_file(seed_data_embedded.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/seed_data_e
 
 add_library(demcal_objectives
   curve_metrics.cpp
+  csv_table.cpp
   lab_data.cpp
+  lab_import.cpp
   seed_study.cpp
   duncan_chang.cpp
   duncan_chang_ode.cpp
@@ -18,4 +20,5 @@ add_library(demcal_objectives
   ${CMAKE_CURRENT_BINARY_DIR}/seed_data_embedded.cpp
 )
 target_include_directories(demcal_objectives PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(demcal_objectives PUBLIC SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared)
+target_link_libraries(demcal_objectives PUBLIC SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
+                      PRIVATE fmt::fmt)

@@ -3,9 +3,19 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <sstream>
 #include <stdexcept>
+#include <string>
 
 namespace demcal {
+
+namespace {
+std::string FormatNumber(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+}  // namespace
 
 LinearFit FitLine(const std::vector<double>& x, const std::vector<double>& y) {
   const size_t n = x.size();
@@ -31,7 +41,16 @@ LinearFit FitLine(const std::vector<double>& x, const std::vector<double>& y) {
   return f;
 }
 
-std::vector<DuncanChangFit> FitDuncanChang(const LabData& lab, double pa) {
+std::vector<DuncanChangFit> FitDuncanChang(const LabData& lab, double pa,
+                                           std::vector<std::string>* skipped) {
+  auto skip = [&](const std::string& why) {
+    if (!skipped) throw std::invalid_argument(why);
+    skipped->push_back(why);
+  };
+  auto name = [](const TriaxialRecord& t) {
+    return "the test at sigma3 = " + FormatNumber(t.sigma3_kpa) + " kPa, " +
+           std::to_string(t.layers) + " layers";
+  };
   std::set<int> layer_set;
   for (const auto& t : lab.tests) layer_set.insert(t.layers);
   std::vector<DuncanChangFit> out;
@@ -47,9 +66,10 @@ std::vector<DuncanChangFit> FitDuncanChang(const LabData& lab, double pa) {
           e.push_back(ep);
           r.push_back(ep / t.deviator_stress_kpa[i]);
         }
-      if (e.size() < 2)
-        throw std::invalid_argument("the test at sigma3 = " + std::to_string(t.sigma3_kpa) +
-                                    " kPa has too few points with q > 0 for a Duncan-Chang fit");
+      if (e.size() < 2 || e.front() == e.back()) {
+        skip("Duncan-Chang: " + name(t) + " has too few points with q > 0 for a fit");
+        continue;
+      }
       const LinearFit lf = FitLine(e, r);
       DuncanChangTest dt;
       dt.sigma3_kpa = t.sigma3_kpa;
@@ -61,6 +81,7 @@ std::vector<DuncanChangFit> FitDuncanChang(const LabData& lab, double pa) {
       dt.rf = dt.b * dt.qf;
       fit.tests.push_back(dt);
     }
+    if (fit.tests.empty()) continue;
     std::sort(fit.tests.begin(), fit.tests.end(),
               [](const DuncanChangTest& x, const DuncanChangTest& y) {
                 return x.sigma3_kpa < y.sigma3_kpa;
@@ -71,16 +92,18 @@ std::vector<DuncanChangFit> FitDuncanChang(const LabData& lab, double pa) {
     fit.a = ref->a;
     fit.b = ref->b;
     for (const auto& t : fit.tests) fit.rf += t.rf / fit.tests.size();
-    if (fit.tests.size() >= 2) {
-      std::vector<double> lx, ly;
-      for (const auto& t : fit.tests) {
-        if (t.ei <= 0)
-          throw std::invalid_argument(
-              "E_i <= 0 in the test at sigma3 = " + std::to_string(t.sigma3_kpa) +
-              " kPa: its e/q line has a negative intercept");
-        lx.push_back(std::log10(t.sigma3_kpa / pa));
-        ly.push_back(std::log10(t.ei / pa));
+    std::vector<double> lx, ly;
+    for (const auto& t : fit.tests) {
+      if (t.ei <= 0) {
+        skip("Duncan-Chang K, n: E_i <= 0 in the test at sigma3 = " + FormatNumber(t.sigma3_kpa) +
+             " kPa, " + std::to_string(layers) +
+             " layers (its e/q line has a negative intercept); left out of the K, n fit");
+        continue;
       }
+      lx.push_back(std::log10(t.sigma3_kpa / pa));
+      ly.push_back(std::log10(t.ei / pa));
+    }
+    if (lx.size() >= 2) {
       const LinearFit lf = FitLine(lx, ly);
       fit.k = std::pow(10.0, lf.intercept);
       fit.n = lf.slope;
@@ -88,6 +111,10 @@ std::vector<DuncanChangFit> FitDuncanChang(const LabData& lab, double pa) {
     } else {
       fit.k = NAN;
       fit.n = NAN;
+      if (skipped)
+        skipped->push_back("Duncan-Chang K, n of the " + std::to_string(layers) +
+                           "-layer tests: need two or more confining pressures, the data have " +
+                           std::to_string(lx.size()));
     }
     out.push_back(fit);
   }

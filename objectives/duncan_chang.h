@@ -2,6 +2,7 @@
 // (its Eqs. 4-6). Strain in percent inside this model, as in the study's
 // Table 4; stresses in kPa.
 #pragma once
+#include <string>
 #include <vector>
 
 #include "objectives/lab_data.h"
@@ -32,8 +33,13 @@ struct DuncanChangFit {  // one layer count
 };
 
 // One fit per layer count present in `lab`, ascending. Points with q <= 0 are
-// left out of the e/q regression (e/q is undefined at the origin).
-std::vector<DuncanChangFit> FitDuncanChang(const LabData& lab, double pa_kpa = 101.4);
+// left out of the e/q regression (e/q is undefined at the origin). K and n
+// need two or more tests of a layer count (NaN with one). A test the model
+// cannot fit (fewer than two points with q > 0; E_i <= 0, left out of K and
+// n) throws std::invalid_argument, or, when `skipped` is given, is noted
+// there and left out.
+std::vector<DuncanChangFit> FitDuncanChang(const LabData& lab, double pa_kpa = 101.4,
+                                           std::vector<std::string>* skipped = nullptr);
 
 // Eq. 6: q(e) for given parameters; q_f is the failure deviator.
 double DuncanChangDeviator(double strain_percent, double sigma3_kpa, double k, double n, double rf,

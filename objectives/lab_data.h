@@ -9,6 +9,9 @@
 //
 // Tensile CSV: header ultimate_tension_kN_per_m,strain_at_ultimate and one
 // row (a fraction, 0.13 = 13%).
+//
+// ParseLabCsv (objectives/lab_import.h) reads this format and the exports of
+// real rigs and other codes.
 #pragma once
 #include <map>
 #include <string>
@@ -24,12 +27,15 @@ struct TriaxialRecord {
   std::vector<double> volumetric_strain;    // empty when not recorded
   std::vector<double> pore_pressure_kpa;    // empty when not recorded
   int first_line = 0;                       // where the test starts in its file
+  std::string source;                       // its file
 };
 
 struct LabData {
   std::map<std::string, std::string> metadata;  // from '# key: value' lines
   std::vector<TriaxialRecord> tests;
   std::string source;
+  // What the import changed or assumed, one line each ("FILE: ...").
+  std::vector<std::string> warnings;
 
   // The test at (sigma3, layers), or nullptr.
   const TriaxialRecord* Find(double sigma3_kpa, int layers) const;
@@ -40,9 +46,8 @@ struct TensileTarget {
   double strain_at_ultimate = 0;  // fraction
 };
 
-// Parse CSV text; `source` names it in errors ("FILE:LINE: problem; what to
-// do"). Throws std::invalid_argument.
-LabData ParseLabCsv(const std::string& text, const std::string& source);
+// Parse a tensile target's CSV text; `source` names it in errors
+// ("FILE:LINE: problem; what to do"). Throws std::invalid_argument.
 TensileTarget ParseTensileCsv(const std::string& text, const std::string& source);
 
 // The embedded default: the seed study's 12 curves and its geogrid target.

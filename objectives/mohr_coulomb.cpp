@@ -15,7 +15,7 @@ double Peak(const TriaxialRecord& t) {
 }
 }  // namespace
 
-std::vector<MohrCoulombFit> FitMohrCoulomb(const LabData& lab) {
+std::vector<MohrCoulombFit> FitMohrCoulomb(const LabData& lab, std::vector<std::string>* skipped) {
   std::set<int> layer_set;
   for (const auto& t : lab.tests) layer_set.insert(t.layers);
   std::vector<MohrCoulombFit> out;
@@ -34,14 +34,23 @@ std::vector<MohrCoulombFit> FitMohrCoulomb(const LabData& lab) {
               [](const MohrCircle& a, const MohrCircle& b) { return a.sigma3_kpa < b.sigma3_kpa; });
     if (s.size() >= 2) {
       const LinearFit lf = FitLine(s, t);
-      if (!(lf.slope > 0 && lf.slope < 1))
-        throw std::invalid_argument("the peak circles of " + std::to_string(layers) +
-                                    "-layer tests give sin(phi) = " + std::to_string(lf.slope) +
-                                    ", outside (0, 1); check the recorded peaks");
-      const double phi = std::asin(lf.slope);
-      f.phi_deg = phi * 180.0 / M_PI;
-      f.c_kpa = lf.intercept / std::cos(phi);
+      if (!(lf.slope > 0 && lf.slope < 1)) {
+        const std::string why = "the peak circles of " + std::to_string(layers) +
+                                "-layer tests give sin(phi) = " + std::to_string(lf.slope) +
+                                ", outside (0, 1); check the recorded peaks";
+        if (!skipped) throw std::invalid_argument(why);
+        skipped->push_back("Mohr-Coulomb: " + why);
+        f.phi_deg = NAN;
+        f.c_kpa = NAN;
+      } else {
+        const double phi = std::asin(lf.slope);
+        f.phi_deg = phi * 180.0 / M_PI;
+        f.c_kpa = lf.intercept / std::cos(phi);
+      }
     } else {
+      if (skipped)
+        skipped->push_back("Mohr-Coulomb envelope of the " + std::to_string(layers) +
+                           "-layer tests: needs two or more confining pressures, the data have 1");
       f.phi_deg = NAN;
       f.c_kpa = NAN;
     }
@@ -52,22 +61,31 @@ std::vector<MohrCoulombFit> FitMohrCoulomb(const LabData& lab) {
 
 std::vector<ReinforcementRow> ReinforcementEffect(const LabData& lab,
                                                   const std::vector<MohrCoulombFit>& mc,
-                                                  double height) {
+                                                  double height,
+                                                  std::vector<std::string>* skipped) {
+  auto note = [&](const std::string& why) {
+    if (!skipped) throw std::invalid_argument(lab.source + ": " + why);
+    skipped->push_back(why);
+  };
   const MohrCoulombFit* plain = nullptr;
   for (const auto& f : mc)
     if (f.layers == 0) plain = &f;
-  if (!plain || !std::isfinite(plain->phi_deg))
-    throw std::invalid_argument(lab.source +
-                                ": the reinforcement coefficient needs plain-soil tests "
-                                "(layers = 0) at two or more confining pressures");
-  const double kp = std::pow(std::tan(M_PI / 4 + 0.5 * plain->phi_deg * M_PI / 180.0), 2);
+  const bool envelope = plain && std::isfinite(plain->phi_deg);
+  if (!envelope)
+    note(
+        "equivalent confinement (delta sigma3, T_s): needs the plain-soil envelope, from "
+        "plain tests (layers = 0) at two or more confining pressures");
+  const double kp =
+      envelope ? std::pow(std::tan(M_PI / 4 + 0.5 * plain->phi_deg * M_PI / 180.0), 2) : NAN;
   std::vector<ReinforcementRow> out;
   for (const auto& rec : lab.tests) {
     const TriaxialRecord* base = lab.Find(rec.sigma3_kpa, 0);
-    if (!base)
-      throw std::invalid_argument(
-          lab.source + ": no plain-soil test at sigma3 = " + std::to_string(rec.sigma3_kpa) +
-          " kPa to compare the reinforced test with");
+    if (!base) {
+      note("reinforcement R of the " + std::to_string(rec.layers) +
+           "-layer test at sigma3 = " + std::to_string(rec.sigma3_kpa) +
+           " kPa: no plain-soil test at that sigma3 to compare it with");
+      continue;
+    }
     ReinforcementRow row;
     row.layers = rec.layers;
     row.sigma3_kpa = rec.sigma3_kpa;

@@ -2,6 +2,7 @@
 // count, the reinforcement coefficient R (the seed study's Eq. 3), and the
 // equivalent confining pressure of the reinforcement (its Eqs. 1-2).
 #pragma once
+#include <string>
 #include <vector>
 
 #include "objectives/lab_data.h"
@@ -22,8 +23,12 @@ struct MohrCoulombFit {
 
 // Least-squares envelope: the radius t = (s1 - s3)/2 regressed on the centre
 // s = (s1 + s3)/2 gives t = c cos(phi) + s sin(phi); with two or more
-// circles. The peak of each test is its largest deviator.
-std::vector<MohrCoulombFit> FitMohrCoulomb(const LabData& lab);
+// circles (c and phi NaN with one). The peak of each test is its largest
+// deviator. Circles that give sin(phi) outside (0, 1) throw
+// std::invalid_argument, or, when `skipped` is given, leave c and phi NaN
+// with a note there.
+std::vector<MohrCoulombFit> FitMohrCoulomb(const LabData& lab,
+                                           std::vector<std::string>* skipped = nullptr);
 
 struct ReinforcementRow {
   int layers = 0;
@@ -38,10 +43,15 @@ struct ReinforcementRow {
   double tension_kn_per_m = 0;
 };
 
-// Needs the plain-soil tests (layers 0) at the same sigma3 values; throws
-// std::invalid_argument naming the missing test.
+// R for each test with a plain-soil test (layers 0) at its sigma3 (plain
+// tests give R = 1); the equivalent confinement also needs the plain
+// envelope (phi from two or more plain tests), NaN without it. A test
+// without its plain partner, or a missing envelope, throws
+// std::invalid_argument naming it, or, when `skipped` is given, is noted
+// there (the test left out, or its delta_sigma3 and T_s NaN).
 std::vector<ReinforcementRow> ReinforcementEffect(const LabData& lab,
                                                   const std::vector<MohrCoulombFit>& mc,
-                                                  double specimen_height_m = 0.125);
+                                                  double specimen_height_m = 0.125,
+                                                  std::vector<std::string>* skipped = nullptr);
 
 }  // namespace demcal

@@ -49,6 +49,7 @@ struct SpecimenArgs {
   double mass_scale = 1;
   double timestep = 0;
   double safety = 0.8;
+  double max_particle_steps = TriaxialOptions{}.max_particle_steps;
   double seating_kpa = 10;
   double diameter_mm = 61.8, height_mm = 125, rmin_mm = 0.4, rmax_mm = 1.8;
   std::string cache = DefaultCacheDir();
@@ -98,6 +99,10 @@ struct SpecimenArgs {
         ->capture_default_str();
     app->add_option("--timestep", timestep, "fixed time step [s]; 0 = automatic")
         ->capture_default_str();
+    app->add_option("--max-particle-steps", max_particle_steps,
+                    "refuse a test whose loading needs more particle-steps than this (1e11 is "
+                    "about 8 h on one thread); 0 = no limit")
+        ->capture_default_str();
     app->add_option("--timestep-safety", safety, "dt = safety * critical dt, in (0, 1]")
         ->capture_default_str();
     app->add_option("--seating", seating_kpa,
@@ -144,6 +149,7 @@ struct SpecimenArgs {
     o.system.mass_scale = mass_scale;
     o.system.timestep = timestep;
     o.system.timestep_safety = safety;
+    o.max_particle_steps = max_particle_steps;
     return o;
   }
 
@@ -169,13 +175,19 @@ TriaxialResult RunSpecimen(const SpecimenArgs& a, const ParamsFile& params, doub
   to.record_points = record_points;
   std::string err;
   if (!po.IsValid(&err) || !to.IsValid(&err)) throw std::invalid_argument(err);
+  const std::vector<std::string> specimen_warnings = po.Warnings();
+  if (!a.quiet)
+    for (const auto& w : specimen_warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   const auto t0 = std::chrono::steady_clock::now();
   const Packing packing = LoadOrGeneratePacking(po, a.cache, progress, cached);
   *pack_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!a.quiet)
     std::fprintf(stderr, "packing: %zu particles, %s (%.1f s)\n", packing.size(),
                  *cached ? "from cache" : "generated", *pack_time);
-  return RunTriaxial(packing, model, to, progress);
+  TriaxialResult r = RunTriaxial(packing, model, to, progress);
+  for (const auto& w : r.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  r.warnings.insert(r.warnings.begin(), specimen_warnings.begin(), specimen_warnings.end());
+  return r;
 }
 
 int CmdTriaxial(const SpecimenArgs& a, const std::string& out) {
@@ -200,7 +212,6 @@ int CmdTriaxial(const SpecimenArgs& a, const std::string& out) {
     WriteTriaxialPlots(out, r,
                        fmt::format("Triaxial test, σ3 = {:g} kPa, {} particles, seed {}",
                                    a.sigma3_kpa, r.particles, a.seed));
-  for (const auto& w : r.warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   std::printf(
       "triaxial: sigma3 %.0f kPa, %zu particles, peak q %.1f kPa at %.2f%% strain, "
       "%.2e particle-steps/s on %d threads, %.1f s (+%.1f s packing)\n",
@@ -261,20 +272,94 @@ int CmdBench(SpecimenArgs a, double particles, bool json, const std::string& exp
   return 0;
 }
 
-int CmdAnalyzeLab(const std::string& lab_path, const std::string& out, bool plots) {
-  const LabData lab = LoadLabData(lab_path);
+std::vector<double> NumberList(const std::string& text, const std::string& what) {
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || *end != '\0')
+      throw std::invalid_argument(what + ": '" + item + "' is not a number (give e.g. 50,100,200)");
+    out.push_back(v);
+  }
+  return out;
+}
+
+// The lab-file options of calibrate, diagnose and analyze-lab: one reader for
+// all three (objectives/lab_import.h).
+struct LabArgs {
+  std::vector<std::string> paths;
+  std::string sigma3, layers, columns, q_offset = "keep";
+  double q_tolerance = 0;
+
+  void Add(CLI::App* app) {
+    app->add_option("--lab", paths,
+                    "lab CSV (repeatable: the files' tests are merged; default: the embedded "
+                    "seed-study curves)");
+    app->add_option("--sigma3", sigma3,
+                    "confining pressure of --lab files without a sigma3_kPa column [kPa]: one "
+                    "for all files, or a comma list, one per file");
+    app->add_option("--layers", layers,
+                    "geogrid layers of --lab files without a layers column (default 0): one, "
+                    "or one per file");
+    app->add_option("--columns", columns,
+                    "map the file's headers: \"axial_strain=Axial strain (%),"
+                    "deviator_stress_kPa=Deviator (kPa)\" (units from the header's brackets)");
+    app->add_option("--q-tolerance", q_tolerance,
+                    "q below zero read as a load-cell offset up to this much [kPa]; 0 = the "
+                    "largest of 2% of the test's peak, 5% of sigma3 and 3 x its noise s.d.")
+        ->capture_default_str();
+    app->add_option("--q-offset", q_offset,
+                    "keep: q as recorded; subtract: minus the first reading's q")
+        ->check(CLI::IsMember({"keep", "subtract"}))
+        ->capture_default_str();
+  }
+
+  LabFiles Files() const {
+    LabFiles f;
+    f.paths = paths;
+    if (!sigma3.empty()) f.sigma3_kpa = NumberList(sigma3, "--sigma3");
+    if (!layers.empty())
+      for (double v : NumberList(layers, "--layers")) {
+        if (v != std::floor(v)) throw std::invalid_argument("--layers: whole numbers of layers");
+        f.layers.push_back(static_cast<int>(v));
+      }
+    if (!columns.empty()) f.import.columns = ParseColumnMap(columns);
+    f.import.negative_q_tolerance_kpa = q_tolerance;
+    f.import.q_offset = q_offset == "subtract" ? QOffset::kSubtract : QOffset::kKeep;
+    return f;
+  }
+};
+
+// Loads the recordings and says on stderr what the import changed.
+LabData LoadLab(const LabFiles& files, bool quiet) {
+  LabData lab = LoadLabData(files);
+  if (!quiet)
+    for (const auto& w : lab.warnings) std::fprintf(stderr, "lab data: %s\n", w.c_str());
+  return lab;
+}
+
+int CmdAnalyzeLab(const LabArgs& lab_args, const std::string& out, bool plots) {
+  const LabData lab = LoadLab(lab_args.Files(), false);
   const nlohmann::json j = AnalyzeLab(lab, out, plots);
+  // NaN is null in JSON: a figure the data do not give.
+  auto num = [](const nlohmann::json& v) { return v.is_number() ? v.get<double>() : NAN; };
   std::printf("analyze-lab: %zu tests from %s\n", lab.tests.size(), lab.source.c_str());
   std::printf("%-7s %9s %9s %7s %7s %7s %9s %9s\n", "layers", "a", "b", "R_f", "K", "n", "c_kPa",
               "phi_deg");
-  for (size_t k = 0; k < j["duncan_chang"].size(); ++k) {
-    const auto& d = j["duncan_chang"][k];
-    const auto& m = j["mohr_coulomb"][k];
-    std::printf("%-7d %9.5f %9.5f %7.3f %7.3f %7.3f %9.2f %9.2f\n", d["layers"].get<int>(),
-                d["a"].get<double>(), d["b"].get<double>(), d["R_f"].get<double>(),
-                d["K"].get<double>(), d["n"].get<double>(), m["c_kPa"].get<double>(),
-                m["phi_deg"].get<double>());
+  for (const auto& m : j.value("mohr_coulomb", nlohmann::json::array())) {
+    const int layers = m["layers"].get<int>();
+    nlohmann::json d = {
+        {"a", nullptr}, {"b", nullptr}, {"R_f", nullptr}, {"K", nullptr}, {"n", nullptr}};
+    for (const auto& x : j.value("duncan_chang", nlohmann::json::array()))
+      if (x["layers"].get<int>() == layers) d = x;
+    std::printf("%-7d %9.5f %9.5f %7.3f %7.3f %7.3f %9.2f %9.2f\n", layers, num(d["a"]),
+                num(d["b"]), num(d["R_f"]), num(d["K"]), num(d["n"]), num(m["c_kPa"]),
+                num(m["phi_deg"]));
   }
+  for (const auto& w : j["skipped"])
+    std::printf("not computed: %s\n", w.get<std::string>().c_str());
   std::printf(
       "results: %s/duncan_chang.csv, mohr_coulomb.csv, reinforcement_R.csv, "
       "equivalent_confinement.csv, summary.json%s\n",
@@ -358,7 +443,8 @@ int CmdTensile(const TensileArgs& a) {
 }
 
 struct CalibrateArgs {
-  std::string lab, tensile, config, params, stages;
+  LabArgs lab;
+  std::string tensile, config, params, stages;
   double scale = 0;  // 0 = the configuration's
   CalibrationRunOptions run;
   bool no_plots = false;
@@ -382,10 +468,11 @@ int CmdCalibrate(CalibrateArgs a) {
   std::string err;
   if (!config.IsValid(&err))
     throw std::invalid_argument((a.params.empty() ? config.source : a.params) + ": " + err);
-  const LabData lab = LoadLabData(a.lab);
+  const LabFiles files = a.lab.Files();
+  const LabData lab = LoadLab(files, a.run.quiet);
   const TensileTarget target = LoadTensileTarget(a.tensile);
   a.run.data_identity =
-      (a.lab.empty() ? SeedLabCsv() : ReadTextFile(a.lab, "lab file")) + "\n" +
+      LabDataIdentity(files) + "\n" +
       (a.tensile.empty() ? SeedTensileCsv() : ReadTextFile(a.tensile, "tensile target file"));
   a.run.report = !a.no_plots;
   const CalibrationSummary s = RunCalibration(config, lab, target, a.run);
@@ -411,20 +498,6 @@ struct SyntheticArgs {
   std::vector<std::string> effects;
   SyntheticLabOptions o;
 };
-
-std::vector<double> NumberList(const std::string& text, const std::string& what) {
-  std::vector<double> out;
-  std::stringstream ss(text);
-  std::string item;
-  while (std::getline(ss, item, ',')) {
-    char* end = nullptr;
-    const double v = std::strtod(item.c_str(), &end);
-    if (item.empty() || *end != '\0')
-      throw std::invalid_argument(what + ": '" + item + "' is not a number (give e.g. 50,100,200)");
-    out.push_back(v);
-  }
-  return out;
-}
 
 int CmdSyntheticLab(SyntheticArgs a) {
   const ParamsFile truth = a.params.empty() ? ParamsFile{} : ReadParamsFile(a.params);
@@ -473,7 +546,8 @@ std::vector<uint64_t> SeedList(const std::string& text, const std::string& what)
 }
 
 struct DiagnoseArgs {
-  std::string lab, params, effects, free, packing_seeds = "1", noise_seeds = "2,3,4,5";
+  LabArgs lab;
+  std::string params, effects, free, packing_seeds = "1", noise_seeds = "2,3,4,5";
   bool no_plots = false;
   std::vector<std::string> reuse_runs;
   bool no_reuse_runs = false;
@@ -494,7 +568,8 @@ int CmdDiagnose(DiagnoseArgs a) {
         "diagnose needs --params: the calibrated micro-parameters (calibrated.toml from "
         "demcal calibrate)");
   ApplyDiagnoseLists(a, &a.o);
-  const LabData lab = LoadLabData(a.lab);
+  const LabFiles files = a.lab.Files();
+  const LabData lab = LoadLab(files, a.o.quiet);
   const std::string params_text = ReadTextFile(a.params, "params file");
   const ParamsFile params = ParseParamsToml(params_text, a.params);
   // A params file must describe what the recordings contain: reinforced
@@ -512,8 +587,7 @@ int CmdDiagnose(DiagnoseArgs a) {
         ": the lab data has reinforced tests but the params file has no [geogrid] "
         "and [interface] sections; it does not match these recordings (calibrate "
         "with the reinforced tests, or drop them from the lab file)");
-  a.o.data_identity =
-      (a.lab.empty() ? SeedLabCsv() : ReadTextFile(a.lab, "lab file")) + "\n" + params_text;
+  a.o.data_identity = LabDataIdentity(files) + "\n" + params_text;
   // By default the journal beside calibrated.toml (the calibration's) is
   // offered: its validation and robustness runs are the base and noise-seed
   // runs here (the diagnosis pins the file's values, so the keys match:
@@ -678,7 +752,7 @@ int main(int argc, char** argv) {
       "calibrate",
       "calibrate the micro-parameters to the lab curves and the geogrid target (the main job; "
       "no options = the embedded seed data)");
-  ca->add_option("--lab", cal.lab, "lab CSV (default: the embedded seed-study curves)");
+  cal.lab.Add(ca);
   ca->add_option("--tensile", cal.tensile, "geogrid target CSV (default: PET50-50, 50 kN/m)");
   ca->add_option("--config", cal.config, "calibration TOML (stages, bounds, optimisers)");
   ca->add_option("--params", cal.params, "start values: a TOML micro-parameter file");
@@ -823,7 +897,7 @@ int main(int argc, char** argv) {
     c->add_flag("--quiet", o.quiet, "no progress on stderr");
     c->add_flag("--no-plots", no_plots, "JSON and Markdown only, no figures");
   };
-  dgc->add_option("--lab", dg.lab, "lab CSV (default: the embedded seed-study curves)");
+  dg.lab.Add(dgc);
   dgc->add_option("--params", dg.params, "calibrated micro-parameters (calibrated.toml)");
   diag_common(dgc, dg.o, dg.effects, dg.free, dg.packing_seeds, dg.noise_seeds, dg.no_plots);
   dgc->add_option("--reuse-runs", dg.reuse_runs,
@@ -872,11 +946,12 @@ int main(int argc, char** argv) {
   CLI::App* e = app.add_subcommand("effects", "list the optional physics effects");
   e->add_flag("--json", effects_json, "as JSON");
 
-  std::string lab_path, lab_out = "results/lab";
+  LabArgs lab_args;
+  std::string lab_out = "results/lab";
   bool no_plots = false;
   CLI::App* al = app.add_subcommand(
       "analyze-lab", "Duncan-Chang and Mohr-Coulomb analysis of triaxial recordings");
-  al->add_option("--lab", lab_path, "lab CSV (default: the embedded seed-study curves)");
+  lab_args.Add(al);
   al->add_option("--out", lab_out, "output folder")->capture_default_str();
   al->add_flag("--no-plots", no_plots, "tables only, no PNG/SVG figures");
 
@@ -911,7 +986,7 @@ int main(int argc, char** argv) {
       camp.report = !camp_no_report;
       return CmdCampaign(campaign_file, camp);
     }
-    if (al->parsed()) return CmdAnalyzeLab(lab_path, lab_out, !no_plots);
+    if (al->parsed()) return CmdAnalyzeLab(lab_args, lab_out, !no_plots);
     if (ms->parsed()) return CmdMakeSeedData(seed_out, seed_tensile_out);
   } catch (const std::exception& ex) {
     std::fprintf(stderr, "demcal: error: %s\n", ex.what());

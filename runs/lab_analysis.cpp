@@ -210,12 +210,20 @@ void MohrPlots(const std::vector<MohrCoulombFit>& mc, const std::string& dir) {
 
 nlohmann::json AnalyzeLab(const LabData& lab, const std::string& dir, bool plots) {
   std::filesystem::create_directories(dir);
-  const std::vector<DuncanChangFit> dc = FitDuncanChang(lab);
-  const std::vector<MohrCoulombFit> mc = FitMohrCoulomb(lab);
-  bool have_plain = false;
-  for (const auto& f : mc) have_plain = have_plain || f.layers == 0;
+  // What the data allow: every analysis that has its tests, and a note for
+  // each that has not.
+  std::vector<std::string> skipped;
+  const std::vector<DuncanChangFit> dc = FitDuncanChang(lab, 101.4, &skipped);
+  const std::vector<MohrCoulombFit> mc = FitMohrCoulomb(lab, &skipped);
+  bool have_plain = false, have_reinforced = false;
+  for (const auto& t : lab.tests) (t.layers == 0 ? have_plain : have_reinforced) = true;
   std::vector<ReinforcementRow> rr;
-  if (have_plain) rr = ReinforcementEffect(lab, mc);
+  if (have_plain && have_reinforced)
+    rr = ReinforcementEffect(lab, mc, 0.125, &skipped);
+  else
+    skipped.push_back(std::string("reinforcement R and equivalent confinement: need plain (layers "
+                                  "= 0) and reinforced tests at a common sigma3; the data have ") +
+                      (have_plain ? "plain tests only" : "reinforced tests only"));
 
   std::FILE* f = OpenForWriting(dir + "/duncan_chang.csv");
   fmt::print(f, "layers,a,b,R_f,K,n\n");
@@ -258,6 +266,8 @@ nlohmann::json AnalyzeLab(const LabData& lab, const std::string& dir, bool plots
                                   {"R", r.r},
                                   {"delta_sigma3_kPa", r.delta_sigma3_kpa},
                                   {"T_s_kN_per_m", r.tension_kn_per_m}});
+  j["skipped"] = skipped;
+  j["import_warnings"] = lab.warnings;
   std::ofstream(dir + "/summary.json") << j.dump(2) << "\n";
   if (plots) {
     CurvePlots(lab, dc, dir);

@@ -18,15 +18,16 @@ void WriteCurveCsv(const std::string& path, const TriaxialResult& r) {
   fmt::print(f,
              "axial_strain,deviator_stress_kPa,volumetric_strain,confining_stress_kPa,"
              "coordination_number,intact_bonds,broken_bonds,axial_stress_kPa,porosity,"
-             "inertial_number,time_s,step,grid_max_tension_kN_per_m,grid_mean_tension_kN_per_m\n");
+             "inertial_number,time_s,step,grid_max_tension_kN_per_m,grid_mean_tension_kN_per_m,"
+             "sigma3_kPa,layers\n");
   for (const CurvePoint& p : r.curve)
     fmt::print(f,
                "{:.8g},{:.8g},{:.8g},{:.8g},{:.6g},{},{},{:.8g},{:.6g},{:.4g},{:.8g},{},{:.6g},"
-               "{:.6g}\n",
+               "{:.6g},{:g},{}\n",
                p.axial_strain, p.deviator_stress / 1e3, p.volumetric_strain,
                p.confining_stress / 1e3, p.coordination_number, p.intact_bonds, p.broken_bonds,
                p.axial_stress / 1e3, p.porosity, p.inertial_number, p.time, p.step,
-               p.grid_max_tension / 1e3, p.grid_mean_tension / 1e3);
+               p.grid_max_tension / 1e3, p.grid_mean_tension / 1e3, r.sigma3 / 1e3, r.layers);
   std::fclose(f);
 }
 

@@ -7,6 +7,7 @@ add_executable(demcal_tests
   test_inputs.cpp
   test_triaxial_regression.cpp
   test_lab_data.cpp
+  test_lab_import.cpp
   test_lab_analysis.cpp
   test_geogrid.cpp
   test_sensitivity.cpp
@@ -19,6 +20,7 @@ add_executable(demcal_tests
 target_link_libraries(demcal_tests PRIVATE demcal_runs Catch2::Catch2)
 # The runner tests start the real program (kill/resume, mpirun).
 add_dependencies(demcal_tests demcal)
-target_compile_definitions(demcal_tests PRIVATE DEMCAL_BINARY="$<TARGET_FILE:demcal>")
+target_compile_definitions(demcal_tests PRIVATE DEMCAL_BINARY="$<TARGET_FILE:demcal>"
+                                               DEMCAL_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 include(Catch)
 catch_discover_tests(demcal_tests)

@@ -13,6 +13,7 @@
 
 #include "kernel/geogrid.h"
 #include "objectives/lab_data.h"
+#include "objectives/lab_import.h"
 #include "runs/calibration/calibration_config.h"
 #include "runs/calibration/calibration_driver.h"
 #include "runs/calibration/calibration_runs.h"

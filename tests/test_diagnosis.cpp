@@ -11,6 +11,7 @@
 #include "calibrate/omitted_effect_test.h"
 #include "kernel/effects/membrane_restraint.h"
 #include "objectives/lab_data.h"
+#include "objectives/lab_import.h"
 #include "runs/calibration/calibration_config.h"
 #include "runs/calibration/calibration_driver.h"
 #include "runs/calibration/calibration_runs.h"
@@ -414,7 +415,8 @@ TEST_CASE("diagnose on recordings without a concealed effect reports nothing mis
   o.diagnosis.report = false;
   o.diagnosis.cache_dir = (dir / "cache").string();
   const SyntheticLabOptions so = SmallPlainLab(o.diagnosis.cache_dir);
-  const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
+  const std::string csv = MakeSyntheticLab(ParamsFile{}, so).csv;
+  const LabData lab = ParseLabCsv(csv, "synthetic");
   DiagnosisOptions d = o.diagnosis;
   d.out_dir = (dir / "diagnose").string();
   const DiagnosisSummary s = RunDiagnosis(lab, ParamsFile{}, d);
@@ -438,10 +440,20 @@ TEST_CASE("diagnose on recordings without a concealed effect reports nothing mis
                           "bic_before", "bic_after"})
     CHECK(j.contains(key));
   CHECK(j["verdict"]["effect"].is_null());
-  // Resumed: every run from the journal, the same statistics.
+  // Resumed: every run from the journal, the same statistics; the same
+  // recordings with Windows line endings, and the report says so.
   d.resume = true;
-  const DiagnosisSummary r = RunDiagnosis(lab, ParamsFile{}, d);
+  d.report = true;
+  std::string crlf;
+  for (char ch : csv) crlf += ch == '\n' ? std::string("\r\n") : std::string(1, ch);
+  const LabData windows = ParseLabCsv(crlf, "synthetic-crlf.csv");
+  REQUIRE(windows.warnings.size() == 1);
+  const DiagnosisSummary r = RunDiagnosis(windows, ParamsFile{}, d);
   CHECK(r.dem_runs == 0);
+  CHECK_THAT(Slurp(dir / "diagnose" / "report.md"),
+             Contains("synthetic-crlf.csv: Windows line endings (CRLF)"));
+  CHECK(nlohmann::json::parse(Slurp(dir / "diagnose" / "diagnosis.json"))["lab_warnings"][0] ==
+        windows.warnings[0]);
   REQUIRE(r.ranking.size() == s.ranking.size());
   for (size_t k = 0; k < r.ranking.size(); ++k) {
     CHECK(r.ranking[k].effect == s.ranking[k].effect);

@@ -7,6 +7,7 @@
 #include "objectives/duncan_chang.h"
 #include "objectives/duncan_chang_ode.h"
 #include "objectives/lab_data.h"
+#include "objectives/lab_import.h"
 #include "objectives/mohr_coulomb.h"
 #include "objectives/seed_study.h"
 
@@ -39,20 +40,14 @@ TEST_CASE("lab CSV: a valid file with metadata and optional columns", "[lab]") {
 
 TEST_CASE("lab CSV: each kind of bad input is a clear error with file and line", "[lab][inputs]") {
   CHECK_THROWS_WITH(ParseLabCsv("sigma3_kPa,layers,axial_strain\n100,0,0\n", "a.csv"),
-                    Contains("a.csv") && Contains("missing column 'deviator_stress_kPa'"));
-  CHECK_THROWS_WITH(
-      ParseLabCsv("sigma3_kPa,layers,axial_strain,deviator_stress_kPa,temp\n", "a.csv"),
-      Contains("unknown column 'temp'"));
+                    Contains("a.csv") && Contains("missing column 'deviator_stress_kPa'") &&
+                        Contains("--columns"));
   CHECK_THROWS_WITH(ParseLabCsv(std::string(kHeader) + "100,0,0,abc\n", "a.csv"),
                     Contains("a.csv:2") && Contains("not a number"));
+  // q never positive: a sign error, refused with the test's first line.
   CHECK_THROWS_WITH(
-      ParseLabCsv(std::string(kHeader) + "100,0,0,0\n100,0,0.02,5\n100,0,0.01,6\n", "a.csv"),
-      Contains("a.csv:4") && Contains("does not increase"));
-  CHECK_THROWS_WITH(
-      ParseLabCsv(std::string(kHeader) + "100,0,0,0\n100,0,5,50\n100,0,15,80\n", "a.csv"),
-      Contains("percent"));
-  CHECK_THROWS_WITH(ParseLabCsv(std::string(kHeader) + "100,0,0,0\n100,0,0.01,-5\n", "a.csv"),
-                    Contains("a.csv:3") && Contains("negative"));
+      ParseLabCsv(std::string(kHeader) + "100,0,0,0\n100,0,0.01,-5\n100,0,0.02,-6\n", "a.csv"),
+      Contains("a.csv:2") && Contains("never positive"));
   CHECK_THROWS_WITH(ParseLabCsv(std::string(kHeader) + "-100,0,0,0\n", "a.csv"),
                     Contains("positive"));
   CHECK_THROWS_WITH(
@@ -60,6 +55,11 @@ TEST_CASE("lab CSV: each kind of bad input is a clear error with file and line",
       Contains("appears twice"));
   CHECK_THROWS_WITH(ParseLabCsv(std::string(kHeader) + "100,0.5,0,0\n", "a.csv"),
                     Contains("whole number"));
+  CHECK_THROWS_WITH(ParseLabCsv(std::string(kHeader) + "100,0,0,0\n100,0,0.01,5\n", "a.csv"),
+                    Contains("fewer than 3 points"));
+  CHECK_THROWS_WITH(
+      ParseLabCsv(std::string(kHeader) + "100,0,0,0,7\n", "a.csv"),
+      Contains("a.csv:2") && Contains("5 cells, the header has 4") && Contains("decimal commas"));
 }
 
 TEST_CASE("tensile target CSV and its errors", "[lab][inputs]") {

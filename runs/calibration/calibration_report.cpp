@@ -10,6 +10,7 @@
 #include <set>
 
 #include "runs/gnuplot_figure.h"
+#include "runs/lab_files.h"
 #include "runs/output_file.h"
 
 namespace demcal {
@@ -193,6 +194,7 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
                lab.source.c_str(), lab.tests.size(), config.scale,
                config.scale == 3 ? "about 1,000 particles" : "reduced", 100 * config.strain,
                config.inertial_number, Seeds(config.packing_seeds).c_str());
+  WriteLabImportNotes(lab, f);
   std::fprintf(f, "%d evaluations, %zu DEM runs, %.0f s wall time", s.evaluations, s.dem_runs,
                s.wall_time_s);
   if (s.resumed_dem_runs > 0)
@@ -404,6 +406,7 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
   nlohmann::json full = nlohmann::json::array();
   for (const auto& f : s.full_scale) full.push_back(FitJson(f));
   j["full_scale"] = full;
+  j["lab_warnings"] = lab.warnings;
   {
     std::FILE* f = OpenForWriting(dir + "/summary.json");
     std::fprintf(f, "%s\n", j.dump(2).c_str());

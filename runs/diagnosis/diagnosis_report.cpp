@@ -10,6 +10,7 @@
 #include <set>
 
 #include "runs/gnuplot_figure.h"
+#include "runs/lab_files.h"
 #include "runs/output_file.h"
 #include "runs/params_file.h"
 
@@ -50,8 +51,10 @@ nlohmann::json RmseList(const std::vector<TestFit>& fits) {
   return a;
 }
 
-void WriteJson(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::string& dir) {
+void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSummary& s,
+               const std::string& dir) {
   nlohmann::json j;
+  j["lab_warnings"] = lab.warnings;
   j["located"] = nlohmann::json::array();
   j["windows"] = nlohmann::json::array();
   for (const auto& w : s.windows) {
@@ -199,10 +202,12 @@ void Figures(const DiagnosisSummary& s, const std::string& dir) {
   }
 }
 
-void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const std::string& dir,
-                   bool figures) {
+void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSummary& s,
+                   const std::string& dir, bool figures) {
   std::FILE* f = OpenForWriting(dir + "/report.md");
   std::fprintf(f, "# Mismatch diagnosis\n\n%s\n\n", s.plain_words.c_str());
+  std::fprintf(f, "Recordings: %s (%zu tests).\n\n", lab.source.c_str(), lab.tests.size());
+  WriteLabImportNotes(lab, f);
   std::fprintf(f,
                "Model: scale %g, packing seed(s) %zu, noise floor from %zu other packing seeds "
                "and the recordings' scatter; %d evaluations, %zu DEM runs (%zu from the "
@@ -331,16 +336,16 @@ void WriteMarkdown(const DiagnosisOptions& o, const DiagnosisSummary& s, const s
 }
 }  // namespace
 
-void WriteDiagnosisReport(const LabData&, const DiagnosisOptions& o, const DiagnosisSummary& s,
+void WriteDiagnosisReport(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSummary& s,
                           const std::string& dir, bool figures) {
-  WriteJson(o, s, dir);
+  WriteJson(lab, o, s, dir);
   {
     std::ofstream p(dir + "/params_after.toml");
     p << FormatParamsToml(s.params_after);
     if (!p) throw std::runtime_error("cannot write " + dir + "/params_after.toml");
   }
   if (figures) Figures(s, dir);
-  WriteMarkdown(o, s, dir, figures);
+  WriteMarkdown(lab, o, s, dir, figures);
 }
 
 }  // namespace demcal

@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "objectives/lab_data.h"
+#include "objectives/lab_import.h"
 #include "runs/calibration/calibration_config.h"
 #include "runs/calibration/calibration_driver.h"
 #include "runs/calibration/synthetic_lab.h"
