@@ -10,6 +10,18 @@ endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 add_compile_options(-Wall -Wextra)
+# CI's gates (runs/ci_gates.sh): a build whose warnings are errors, and one
+# with AddressSanitizer and UndefinedBehaviorSanitizer.
+option(DEMCAL_WERROR "treat compiler warnings as errors" OFF)
+option(DEMCAL_SANITIZE "build with -fsanitize=address,undefined" OFF)
+if(DEMCAL_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(DEMCAL_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Every dependency is a Debian package (see runs/debian-packages.txt).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

@@ -23,4 +23,7 @@ add_dependencies(demcal_tests demcal)
 target_compile_definitions(demcal_tests PRIVATE DEMCAL_BINARY="$<TARGET_FILE:demcal>"
                                                DEMCAL_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 include(Catch)
-catch_discover_tests(demcal_tests)
+# Labels: "slow" for the end-to-end runs tagged [slow] in Catch (seconds to
+# minutes each), "fast" for the rest (ctest -L fast; the sanitizer gate).
+catch_discover_tests(demcal_tests TEST_SPEC "~[slow]" PROPERTIES LABELS fast)
+catch_discover_tests(demcal_tests TEST_SPEC "[slow]" PROPERTIES LABELS slow)

@@ -297,41 +297,57 @@ TEST_CASE("a stage without its tests in the lab file is an error before any run"
   CHECK(std::count(j.begin(), j.end(), '\n') == 3);
 }
 
-TEST_CASE("known answers are fitted back, and a killed calibration resumes to the same result",
-          "[calibration][known-answer][resume]") {
-  const fs::path dir = Fresh("calibration_known");
-  // The truth: stiffer and more frictional than the start (Table 5).
+namespace {
+// Recordings by demcal of plain tests at 50/100/200 kPa to 5% strain with a
+// truth stiffer and more frictional than the start (Table 5), on `seeds`,
+// written to dir/lab.csv with kKnownAnswerConfig beside it.
+std::string KnownAnswerLab(const fs::path& dir, const std::vector<uint64_t>& seeds) {
   ParamsFile truth;
   truth.clay.friction = 0.45;
   truth.clay.effective_modulus = 20e6;
   SyntheticLabOptions so;
   so.sigma3_kpa = {50, 100, 200};
   so.layers = {0};
-  so.seeds = {101, 102, 103, 104};  // not the calibration's packings
+  so.seeds = seeds;
   so.scale = 4;
   so.strain = 0.05;
   so.tensile = false;
   so.quiet = true;
   std::ofstream(dir / "lab.csv") << MakeSyntheticLab(truth, so).csv;
   std::ofstream(dir / "cal.toml") << kKnownAnswerConfig;
-  const std::string bin = DEMCAL_BINARY;
-  const std::string args = " calibrate --quiet --no-plots --lab " + (dir / "lab.csv").string() +
-                           " --config " + (dir / "cal.toml").string() + " --out ";
-  REQUIRE(Shell(bin + args + (dir / "ref").string() + " > /dev/null") == 0);
+  std::ofstream(dir / "truth.toml") << FormatParamsToml(truth);
+  return std::string(DEMCAL_BINARY) + " calibrate --quiet --no-plots --lab " +
+         (dir / "lab.csv").string() + " --config " + (dir / "cal.toml").string();
+}
+}  // namespace
+
+TEST_CASE("known answers are fitted back, and a killed calibration resumes to the same result",
+          "[calibration][known-answer][resume][slow]") {
+  // Recordings on the calibration's own packings (1-4): the truth is an
+  // exact minimum, so what is recovered is the optimiser's and the
+  // pipeline's doing, not the packings' (measured: mu +0.5%, E* -2.2%, RMSE
+  // <= 0.5% of the peaks; docs/calibration.md "Known answers").
+  const fs::path dir = Fresh("calibration_known");
+  const std::string cal = KnownAnswerLab(dir, {1, 2, 3, 4}), args = cal + " --out ";
+  REQUIRE(Shell(args + (dir / "ref").string() + " > /dev/null") == 0);
   const auto j = nlohmann::json::parse(Slurp(dir / "ref" / "summary.json"));
   const double mu = j["parameters"]["clay.friction"], e = j["parameters"]["clay.effective_modulus"];
   INFO("friction " << mu << ", E* " << e);
-  CHECK(mu == Approx(0.45).epsilon(0.15));
-  CHECK(e == Approx(20e6).epsilon(0.15));
-  for (const auto& t : j["tests"]) CHECK(t["rmse_relative"].get<double>() < 0.03);
+  CHECK(mu == Approx(0.45).epsilon(0.05));
+  CHECK(e == Approx(20e6).epsilon(0.05));
+  for (const auto& t : j["tests"]) CHECK(t["rmse_relative"].get<double>() < 0.01);
   // Killed twice at random moments, then resumed: the same parameters and
   // history, and no run in the journal twice.
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> when(2.0, 15.0);
-  for (int k = 0; k < 2; ++k)
-    Shell("timeout -s KILL " + std::to_string(when(rng)) + " " + bin + args +
-          (dir / "killed").string() + " --resume > /dev/null 2>&1");
-  REQUIRE(Shell(bin + args + (dir / "killed").string() + " --resume > /dev/null") == 0);
+  int kills = 0;
+  for (int k = 0; k < 2; ++k) {
+    const int rc = Shell("timeout -s KILL " + std::to_string(when(rng)) + " " + args +
+                         (dir / "killed").string() + " --resume > /dev/null 2>&1");
+    if (WIFEXITED(rc) && WEXITSTATUS(rc) == 137) ++kills;  // timeout's code for SIGKILL
+  }
+  CHECK(kills == 2);  // each cut a calibration of minutes short
+  REQUIRE(Shell(args + (dir / "killed").string() + " --resume > /dev/null") == 0);
   CHECK(Slurp(dir / "killed" / "calibrated.toml") == Slurp(dir / "ref" / "calibrated.toml"));
   CHECK(Slurp(dir / "killed" / "history.csv") == Slurp(dir / "ref" / "history.csv"));
   const std::string jr = Slurp(dir / "ref" / "journal.csv"),
@@ -346,14 +362,45 @@ TEST_CASE("known answers are fitted back, and a killed calibration resumes to th
   // Resuming with another configuration is refused.
   std::ofstream(dir / "other.toml")
       << std::string(kKnownAnswerConfig) + "function_tolerance = 1e-4\n";
-  const int rc = Shell(bin + " calibrate --quiet --no-plots --lab " + (dir / "lab.csv").string() +
-                       " --config " + (dir / "other.toml").string() + " --resume --out " +
-                       (dir / "ref").string() + " > " + (dir / "err.txt").string() + " 2>&1");
+  const int rc = Shell(std::string(DEMCAL_BINARY) + " calibrate --quiet --no-plots --lab " +
+                       (dir / "lab.csv").string() + " --config " + (dir / "other.toml").string() +
+                       " --resume --out " + (dir / "ref").string() + " > " +
+                       (dir / "err.txt").string() + " 2>&1");
   CHECK(WEXITSTATUS(rc) == 2);
   CHECK_THAT(Slurp(dir / "err.txt"), Contains("different calibration configuration"));
 }
 
-TEST_CASE("the robustness reruns give the fit of the packing-mean curves", "[calibration]") {
+TEST_CASE("known answers on other packings: the fit is at least as good as the truth's",
+          "[calibration][known-answer][slow]") {
+  // Recordings on packings 101-104, calibrated on 1-4: at ~400 particles the
+  // two sets differ by a few percent of the peaks, and the calibration
+  // compensates (measured on two builds: mu +8.3% / +4.6%, E* -14.5% /
+  // -19.3%). What it must do is fit the recordings at least as well as the
+  // truth does on its packings.
+  const fs::path dir = Fresh("calibration_known_other");
+  const std::string cal = KnownAnswerLab(dir, {101, 102, 103, 104});
+  REQUIRE(Shell(cal + " --out " + (dir / "fit").string() + " > /dev/null") == 0);
+  REQUIRE(Shell(cal + " --params " + (dir / "truth.toml").string() + " --stages validation --out " +
+                (dir / "truth").string() + " > /dev/null") == 0);
+  const auto fit = nlohmann::json::parse(Slurp(dir / "fit" / "summary.json"));
+  const auto truth = nlohmann::json::parse(Slurp(dir / "truth" / "summary.json"));
+  auto validation = [](const nlohmann::json& j) -> double {
+    for (const auto& st : j["stages"])
+      if (st["name"] == "validation") return st["objective"].get<double>();
+    return NAN;
+  };
+  INFO("objective at the fit " << validation(fit) << ", at the truth " << validation(truth));
+  CHECK(validation(fit) <= validation(truth));
+  // The packings' noise floor: the truth itself fits its worst test to
+  // 3.9% of the peak (measured), the fit its worst to 4.0%.
+  double worst = 0;
+  for (const auto& t : truth["tests"]) worst = std::max(worst, t["rmse_relative"].get<double>());
+  INFO("the truth's worst RMSE/peak " << worst);
+  CHECK(worst > 0.005);  // the two packing sets do differ
+  for (const auto& t : fit["tests"]) CHECK(t["rmse_relative"].get<double>() < 0.05);
+}
+
+TEST_CASE("the robustness reruns give the fit of the packing-mean curves", "[calibration][slow]") {
   // The packing mean over the calibration seed and robustness seed 2 must be
   // exactly the validation of a calibration that averages seeds 1 and 2.
   const SmallPlainCase c("calibration_packing_mean");
@@ -382,7 +429,7 @@ TEST_CASE("the robustness reruns give the fit of the packing-mean curves", "[cal
 }
 
 TEST_CASE("a stage's own packing_seeds average its curves over those packings, and only its",
-          "[calibration]") {
+          "[calibration][slow]") {
   // The clay stage on seeds 1 and 2 must fit exactly the curves a
   // calibration averaging seeds 1 and 2 throughout fits, while the
   // validation after it stays on the calibration's one packing.

@@ -87,13 +87,17 @@ TEST_CASE("local pool, one rank and three MPI ranks give identical result tables
                 (dir / "pool").string()) == 0);
   REQUIRE(Shell(bin + " campaign " + spec + " --quiet --no-report --workers 1 --out " +
                 (dir / "one").string()) == 0);
-  const std::string mpirun = "mpirun --allow-run-as-root --oversubscribe -np 3 ";
-  REQUIRE(Shell(mpirun + bin + " campaign " + spec + " --quiet --no-report --out " +
-                (dir / "mpi3").string() + " > " + (dir / "mpi.log").string() + " 2>&1") == 0);
   const std::string a = Slurp(dir / "pool" / "results.csv");
   CHECK(a.size() > 1000);
   CHECK(a == Slurp(dir / "one" / "results.csv"));
+#ifdef DEMCAL_WITH_MPI
+  const std::string mpirun = "mpirun --allow-run-as-root --oversubscribe -np 3 ";
+  REQUIRE(Shell(mpirun + bin + " campaign " + spec + " --quiet --no-report --out " +
+                (dir / "mpi3").string() + " > " + (dir / "mpi.log").string() + " 2>&1") == 0);
   CHECK(a == Slurp(dir / "mpi3" / "results.csv"));
+#else
+  WARN("demcal is built without MPI (optional): the three-rank run is not made");
+#endif
 }
 
 TEST_CASE("a campaign killed with SIGKILL at random moments resumes to the same table",

@@ -395,7 +395,7 @@ TEST_CASE("diagnose-selftest: recordings on the model's packings only when asked
 }
 
 TEST_CASE("diagnose on recordings without a concealed effect reports nothing missing, and resumes",
-          "[diagnosis]") {
+          "[diagnosis][slow]") {
   // Small and quick: ~400 particles, 10% strain, two plain tests, recordings
   // by demcal on another packing with 1 kPa noise, diagnosed at the true
   // parameters with three candidates.
@@ -461,7 +461,7 @@ TEST_CASE("diagnose on recordings without a concealed effect reports nothing mis
   }
 }
 
-TEST_CASE("diagnose: a candidate is judged against the same refit without it", "[diagnosis]") {
+TEST_CASE("diagnose: a candidate is judged against the same refit without it", "[diagnosis][slow]") {
   // Recordings without any effect, diagnosed from a friction 50% too high,
   // the best candidate let through (alpha 0.49): the model step must refit the
   // friction alone first (the null refit) and keep the candidate only if it
@@ -494,7 +494,7 @@ TEST_CASE("diagnose: a candidate is judged against the same refit without it", "
 }
 
 TEST_CASE("diagnose: refit_candidates refits every significant candidate and takes the lowest BIC",
-          "[diagnosis]") {
+          "[diagnosis][slow]") {
   // The set-up of the test above with three candidates that all strengthen
   // the specimen, as the friction 50% too high does: refitted one by one on
   // one journal, first the best-ranked only, then every significant one.
@@ -545,7 +545,7 @@ TEST_CASE("diagnose: refit_candidates refits every significant candidate and tak
 }
 
 TEST_CASE("diagnose: a polished refit runs differences at its point and reports their error",
-          "[diagnosis]") {
+          "[diagnosis][slow]") {
   // The set-up of the tests above; first without a polish, then the same
   // journal with one finite-difference iteration after each refit.
   WrongFrictionCase w(Fresh("diagnose_polish"));
@@ -598,7 +598,7 @@ TEST_CASE("demcal effects --json lists every effect, its parameters and geogrid_
 }
 
 TEST_CASE("diagnose's pre-screen stops a candidate on the middle sigma3's tests, nothing else",
-          "[diagnosis]") {
+          "[diagnosis][slow]") {
   // No model step: the fingerprints and the score tests only. Run with no
   // pre-screen, with one that stops every finite-difference candidate, and
   // with the default (platen friction's response is well above the chaos).
@@ -651,7 +651,7 @@ TEST_CASE("diagnose's pre-screen stops a candidate on the middle sigma3's tests,
   CHECK(err.find("prescreen_signal_to_chaos") != std::string::npos);
 }
 
-TEST_CASE("diagnose compares the volumetric strain where the recordings have it", "[diagnosis]") {
+TEST_CASE("diagnose compares the volumetric strain where the recordings have it", "[diagnosis][slow]") {
   // Recordings with a volume gauge (synthetic, drained): the located
   // windows come for q and for eps_v, the boundary effects' fingerprints are
   // finite differences (their linearisation knows q only), and with the
@@ -695,7 +695,7 @@ TEST_CASE("diagnose compares the volumetric strain where the recordings have it"
 TEST_CASE(
     "diagnose names a concealed pore pressure from the volume change, keeps it, and "
     "params_after reruns the refitted model",
-    "[diagnosis]") {
+    "[diagnosis][slow]") {
   // The suite's lighter self-test: recordings with the undrained pore
   // pressure on at twice its typical strength and a volume gauge, diagnosed
   // from the true clay parameters without it (friction free). On q alone the
@@ -730,7 +730,7 @@ TEST_CASE(
 }
 
 TEST_CASE("diagnose serves its base and noise runs from the calibration's journal, bit for bit",
-          "[diagnosis][resume]") {
+          "[diagnosis][resume][slow]") {
   // A calibration's validation (packing 1) and robustness reruns (2-4) at
   // a bond strength the log unit map moves by an ulp; then a diagnosis of
   // its calibrated.toml at packings 1 and 2-4, offered that journal.

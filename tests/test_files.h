@@ -1,6 +1,8 @@
 // Scratch folders, file contents and shell commands for the tests that run
 // the real program (campaign and calibration runners).
 #pragma once
+#include <unistd.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -9,9 +11,13 @@
 
 namespace demcal::testing {
 
-// An empty folder under the system's temporary directory.
+// An empty folder under the system's temporary directory, its name unique to
+// this process, so that tests run at once (ctest -j, two checkouts) do not
+// share one.
 inline std::filesystem::path Fresh(const std::string& name) {
-  const std::filesystem::path p = std::filesystem::temp_directory_path() / ("demcal_test_" + name);
+  const std::filesystem::path p =
+      std::filesystem::temp_directory_path() /
+      ("demcal_test_" + name + "_" + std::to_string(static_cast<long>(::getpid())));
   std::filesystem::remove_all(p);
   std::filesystem::create_directories(p);
   return p;

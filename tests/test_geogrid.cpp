@@ -182,7 +182,7 @@ TEST_CASE("a reinforced specimen keeps its grid in place through consolidation",
 }
 
 TEST_CASE("the grid refill keeps the soil round the ribs as dense as the plain specimen",
-          "[geogrid]") {
+          "[geogrid][slow]") {
   // Removing every soil particle a rib overlaps takes ~12% of the soil out
   // of a scale-3 specimen with 3 layers and leaves loose layers round the
   // grid; shrinking them to clear the ribs and regrowing them keeps them.

@@ -6,13 +6,12 @@
 
 #include "runs/lab_analysis.h"
 #include "runs/lab_files.h"
+#include "test_files.h"
 
 using namespace demcal;
 
 TEST_CASE("analyze-lab on the embedded data writes tables and PNG/SVG figures", "[lab][output]") {
-  const std::string dir =
-      (std::filesystem::temp_directory_path() / "demcal_test_analyze_lab").string();
-  std::filesystem::remove_all(dir);
+  const std::string dir = demcal::testing::Fresh("analyze_lab").string();
   const LabData lab = LoadLabData("");
   const auto j = AnalyzeLab(lab, dir, true);
   CHECK(j["tests"] == 12);

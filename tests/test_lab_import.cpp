@@ -268,7 +268,7 @@ TEST_CASE("analyze-lab does what one test allows and says what it skipped", "[la
 TEST_CASE(
     "round trip: every curve demcal triaxial and synthetic-lab write is accepted by "
     "calibrate --lab, and fitted back",
-    "[lab][calibration]") {
+    "[lab][calibration][slow]") {
   // 12 specimens (3 sigma3 x 0-3 layers) at ~400 particles to 1% strain; the
   // calibration's validation reruns them on the same packing (seed 1), so
   // the fit is the sampling of the curve only.

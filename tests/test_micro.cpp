@@ -10,6 +10,7 @@
 #include "kernel/measuring_sphere.h"
 #include "kernel/specimen.h"
 #include "runs/micro_study.h"
+#include "test_files.h"
 #include "test_helpers.h"
 
 using namespace demcal;
@@ -82,8 +83,7 @@ TEST_CASE("coordination number of a hand-built cluster", "[micro]") {
 TEST_CASE("demcal micro writes force-chain pictures, sphere series and valid VTK",
           "[micro][output]") {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::temp_directory_path() / "demcal_test_micro";
-  fs::remove_all(dir);
+  const fs::path dir = demcal::testing::Fresh("micro");
   MicroOptions o;
   o.out_dir = dir.string();
   o.scale = 4;

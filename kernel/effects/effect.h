@@ -45,8 +45,7 @@ struct EffectRequest {
 
 // `requests` without the geogrid-only effects when the specimen has no
 // geogrid (layers == 0); unchanged otherwise.
-std::vector<EffectRequest> EffectsActingOn(const std::vector<EffectRequest>& requests,
-                                           int layers);
+std::vector<EffectRequest> EffectsActingOn(const std::vector<EffectRequest>& requests, int layers);
 
 const std::vector<EffectDefinition>& EffectTable();
 const EffectDefinition* FindEffect(const std::string& name);

@@ -33,8 +33,7 @@ const EffectDefinition* FindEffect(const std::string& name) {
   return nullptr;
 }
 
-std::vector<EffectRequest> EffectsActingOn(const std::vector<EffectRequest>& requests,
-                                           int layers) {
+std::vector<EffectRequest> EffectsActingOn(const std::vector<EffectRequest>& requests, int layers) {
   if (layers > 0) return requests;
   std::vector<EffectRequest> out;
   for (const auto& r : requests) {

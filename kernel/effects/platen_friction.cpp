@@ -6,8 +6,7 @@ EffectDefinition PlatenFrictionDefinition() {
   return {"platen_friction",
           "friction between the specimen ends and the loading platens (end "
           "restraint that barrels the specimen)",
-          {{"friction", "-", 0.0, 0.0, 2.0, "platen friction coefficient mu_p",
-            0.3}},
+          {{"friction", "-", 0.0, 0.0, 2.0, "platen friction coefficient mu_p", 0.3}},
           [](const std::vector<double>& v, PhysicsModel& model) { model.platen_friction = v[0]; }};
 }
 

@@ -6,8 +6,7 @@ EffectDefinition RollingResistanceDefinition() {
   return {"rolling_resistance",
           "rolling moment resisting relative rotation of touching particles "
           "(PFC rrlinear, kr = ks R^2, |Mr| <= mu_r R Fn)",
-          {{"friction", "-", 0.0, 0.0, 1.0, "rolling friction coefficient mu_r",
-            0.1}},
+          {{"friction", "-", 0.0, 0.0, 1.0, "rolling friction coefficient mu_r", 0.1}},
           [](const std::vector<double>& v, PhysicsModel& model) {
             for (auto& row : model.pair)
               for (auto& p : row) p.rolling_friction = v[0];

@@ -3,15 +3,15 @@
 namespace demcal {
 
 EffectDefinition SuctionCohesionDefinition() {
-  return {"suction_cohesion",
-          "capillary attraction between near soil particles of moist clay: F = s pi min(R)^2 "
-          "up to a gap of 0.05 min(R)",
-          {{"suction", "Pa", 0.0, 0.0, 1e6, "matric suction s acting over the meniscus; 0 = dry",
-            2e4}},
-          [](const std::vector<double>& v, PhysicsModel& model) {
-            const int s = static_cast<int>(Group::kSoil);
-            model.pair[s][s].suction = v[0];
-          }};
+  return {
+      "suction_cohesion",
+      "capillary attraction between near soil particles of moist clay: F = s pi min(R)^2 "
+      "up to a gap of 0.05 min(R)",
+      {{"suction", "Pa", 0.0, 0.0, 1e6, "matric suction s acting over the meniscus; 0 = dry", 2e4}},
+      [](const std::vector<double>& v, PhysicsModel& model) {
+        const int s = static_cast<int>(Group::kSoil);
+        model.pair[s][s].suction = v[0];
+      }};
 }
 
 }  // namespace demcal

@@ -10,7 +10,7 @@ EffectDefinition UndrainedPorePressureDefinition() {
       {{"fluid_modulus_over_porosity", "Pa", 0.0, 0.0, 1e9,
         "K_w / n of the pore fluid (partly saturated clay: far below water's 2.2 GPa / n); "
         "0 = drained",
-            3e6}},
+        3e6}},
       [](const std::vector<double>& v, PhysicsModel& model) { model.pore_fluid_modulus = v[0]; }};
 }
 

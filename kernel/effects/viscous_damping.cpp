@@ -7,8 +7,7 @@ EffectDefinition ViscousDampingDefinition() {
           "normal dashpot on every contact, c = 2 beta sqrt(m_eff kn): rate-dependent contact "
           "forces (restitution exp(-pi beta / sqrt(1 - beta^2)))",
           {{"critical_ratio", "-", 0.0, 0.0, 0.9,
-            "fraction beta of critical damping of the normal contact; 0 = none",
-            0.3}},
+            "fraction beta of critical damping of the normal contact; 0 = none", 0.3}},
           [](const std::vector<double>& v, PhysicsModel& model) {
             for (auto& row : model.pair)
               for (auto& p : row) p.viscous_ratio = v[0];
