@@ -1,19 +1,20 @@
 #!/usr/bin/env bash
-# CI's gates besides the test suite (.ci/run): the sources are clang-formatted,
-# and a build with warnings as errors and AddressSanitizer +
-# UndefinedBehaviorSanitizer passes the fast tests (ctest label "fast").
-# Run from anywhere; builds in ./build-gates.
+# CI's gates besides the test suite (.ci/run, which builds ./build with
+# -Werror): the sources are clang-formatted, and a build with AddressSanitizer
+# + UndefinedBehaviorSanitizer (./build-sanitize) passes the fast tests (ctest
+# label "fast").
 set -euo pipefail
 cd "$(dirname "$0")/.."
 echo "gates: clang-format" >&2
 mapfile -t sources < <(git ls-files '*.cpp' '*.h')
 clang-format --dry-run --Werror "${sources[@]}"
-echo "gates: -Werror + ASan/UBSan build" >&2
-cmake -S . -B build-gates -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g" \
-  -DDEMCAL_WERROR=ON -DDEMCAL_SANITIZE=ON >/dev/null
-cmake --build build-gates -j"$(nproc)"
-echo "gates: fast tests under the sanitizers" >&2
+# No -Werror here: GCC 12's -Wmaybe-uninitialized reports false positives in
+# libstdc++'s <regex> (Catch2) once the sanitizers instrument it.
+echo "gates: ASan + UBSan build, fast tests" >&2
+cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g" -DDEMCAL_SANITIZE=ON >/dev/null
+cmake --build build-sanitize -j"$(nproc)"
 # Leaks are not checked: OpenMP's and Open MPI's runtimes keep allocations
 # to the end of the process by design.
-ASAN_OPTIONS=detect_leaks=0:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build-gates -L fast --output-on-failure
+ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ctest --test-dir build-sanitize -L fast --output-on-failure

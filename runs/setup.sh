@@ -12,5 +12,7 @@ if [ ${#missing[@]} -gt 0 ]; then
   apt-get update -qq
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+# DEMCAL_CMAKE_ARGS: extra configure options (CI sets -DDEMCAL_WERROR=ON).
+read -r -a extra <<< "${DEMCAL_CMAKE_ARGS:-}"
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release "${extra[@]}" >/dev/null
 cmake --build build -j"$(nproc)"

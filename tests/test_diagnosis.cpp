@@ -461,7 +461,8 @@ TEST_CASE("diagnose on recordings without a concealed effect reports nothing mis
   }
 }
 
-TEST_CASE("diagnose: a candidate is judged against the same refit without it", "[diagnosis][slow]") {
+TEST_CASE("diagnose: a candidate is judged against the same refit without it",
+          "[diagnosis][slow]") {
   // Recordings without any effect, diagnosed from a friction 50% too high,
   // the best candidate let through (alpha 0.49): the model step must refit the
   // friction alone first (the null refit) and keep the candidate only if it
@@ -651,7 +652,8 @@ TEST_CASE("diagnose's pre-screen stops a candidate on the middle sigma3's tests,
   CHECK(err.find("prescreen_signal_to_chaos") != std::string::npos);
 }
 
-TEST_CASE("diagnose compares the volumetric strain where the recordings have it", "[diagnosis][slow]") {
+TEST_CASE("diagnose compares the volumetric strain where the recordings have it",
+          "[diagnosis][slow]") {
   // Recordings with a volume gauge (synthetic, drained): the located
   // windows come for q and for eps_v, the boundary effects' fingerprints are
   // finite differences (their linearisation knows q only), and with the

@@ -1,6 +1,8 @@
 // A small plain-clay triaxial test (scale 3, ~1,000 particles, seed 1, 100 kPa,
-// the seed study's Table 5 clay parameters) must stay within a stated band of
-// the curve recorded when the kernel was first verified.
+// the seed study's Table 5 clay parameters) must stay within the trajectory
+// chaos of its reference curve: the kernel is bit-deterministic on one build,
+// but any change of the floating-point path (another libm, a reordered sum)
+// moves the curve as a 1e-12 change of a parameter does.
 #include <catch2/catch.hpp>
 
 #include "kernel/specimen.h"
@@ -20,7 +22,7 @@ double At(const std::vector<CurvePoint>& c, double strain, double CurvePoint::*f
 }
 }  // namespace
 
-TEST_CASE("scale-3 plain-clay triaxial at 100 kPa stays within +-10% of its reference",
+TEST_CASE("scale-3 plain-clay triaxial at 100 kPa stays within the chaos of its reference",
           "[regression][triaxial]") {
   PackingOptions po;
   po.geometry.scale = 3;
@@ -31,12 +33,19 @@ TEST_CASE("scale-3 plain-clay triaxial at 100 kPa stays within +-10% of its refe
   o.snapshot_strains = {};
   o.system.threads = 2;
   const TriaxialResult r = RunTriaxial(pk, SingleMaterialModel(MicroParameters{}), o);
-  // Reference (kPa), recorded 2026-12-13 with this configuration.
-  const double q5 = 59.7e3, q10 = 96.7e3, q15 = 99.6e3, peak = 106.9e3;
-  CHECK(At(r.curve, 0.05, &CurvePoint::deviator_stress) == Approx(q5).epsilon(0.10));
-  CHECK(At(r.curve, 0.10, &CurvePoint::deviator_stress) == Approx(q10).epsilon(0.10));
-  CHECK(At(r.curve, 0.15, &CurvePoint::deviator_stress) == Approx(q15).epsilon(0.10));
-  CHECK(r.peak_deviator == Approx(peak).epsilon(0.10));
+  // Reference [Pa], recorded at commit 4c182bc. The chaos, measured as the
+  // s.d. over six runs with the friction moved by k x 1e-12 (k = 0..5):
+  // 0.08% of q at 5% and 10% strain, 0.5% at 15% and of the peak. The bands
+  // are about six and four of those.
+  const double q5 = 57.277e3, q10 = 90.248e3, q15 = 104.657e3, peak = 104.658e3;
+  const double r5 = At(r.curve, 0.05, &CurvePoint::deviator_stress);
+  const double r10 = At(r.curve, 0.10, &CurvePoint::deviator_stress);
+  const double r15 = At(r.curve, 0.15, &CurvePoint::deviator_stress);
+  INFO("q at 5/10/15%: " << r5 << " " << r10 << " " << r15 << " Pa, peak " << r.peak_deviator);
+  CHECK(r5 == Approx(q5).epsilon(0.005));
+  CHECK(r10 == Approx(q10).epsilon(0.005));
+  CHECK(r15 == Approx(q15).epsilon(0.02));
+  CHECK(r.peak_deviator == Approx(peak).epsilon(0.02));
   // Contractive, as the consolidated clay should be; sigma3 held within 1%.
   CHECK(At(r.curve, 0.15, &CurvePoint::volumetric_strain) > 0.02);
   for (const CurvePoint& p : r.curve) CHECK(std::fabs(p.confining_stress / 100e3 - 1) < 0.01);
