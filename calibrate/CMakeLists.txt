@@ -4,7 +4,7 @@
 add_library(demcal_calibrate
   parameter_space.cpp
   optimizer.cpp
-  omitted_effect_test.cpp
+  omitted_effect_score.cpp
 )
 target_include_directories(demcal_calibrate PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(demcal_calibrate PUBLIC demcal_kernel demcal_objectives

@@ -5,9 +5,9 @@ add_library(demcal_kernel
   servo_wall.cpp
   dem_system.cpp
   specimen.cpp
-  triaxial_test.cpp
+  triaxial_protocol.cpp
   geogrid.cpp
-  tensile_test.cpp
+  tensile_protocol.cpp
   measuring_sphere.cpp
   effects/effect_registry.cpp
   effects/rolling_resistance.cpp

@@ -1,6 +1,6 @@
 // One DEM system: particles, their candidate pairs with history, the rigid
 // cylinder cell, and the time-step loop. It knows no stages or files; the
-// triaxial driver (triaxial_test.h) and the tests drive it through Step().
+// triaxial driver (triaxial_protocol.h) and the tests drive it through Step().
 #pragma once
 #include <cmath>
 #include <cstdint>

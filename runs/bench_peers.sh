@@ -34,8 +34,10 @@ python3 runs/peers/make_peer_inputs.py "$work/packing.txt" "$work" "$STEPS" "$MO
 particles=$(($(wc -l < "$work/packing.txt") - 1))
 lig() {  # $1 = processes
   local log="$work/liggghts$1.log"
-  if [ "$1" = 1 ]; then liggghts -in "$work/in.liggghts" -log none > "$log" 2>&1 || true
-  else mpirun --allow-run-as-root --oversubscribe -np "$1" liggghts -in "$work/in.liggghts" -log none > "$log" 2>&1 || true; fi
+  # From $work: LIGGGHTS opens log.liggghts in its working folder before it
+  # reads "-log none".
+  if [ "$1" = 1 ]; then (cd "$work" && liggghts -in in.liggghts -log none) > "$log" 2>&1 || true
+  else (cd "$work" && mpirun --allow-run-as-root --oversubscribe -np "$1" liggghts -in in.liggghts -log none) > "$log" 2>&1 || true; fi
   local t
   t=$(grep -m1 "Loop time of" "$log" | awk '{print $4}')
   if [ -z "$t" ]; then echo "LIGGGHTS failed, see:" >&2; tail -5 "$log" >&2; echo 0; return; fi

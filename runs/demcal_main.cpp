@@ -10,8 +10,8 @@
 #include <thread>
 
 #include "kernel/effects/effect.h"
-#include "kernel/tensile_test.h"
-#include "kernel/triaxial_test.h"
+#include "kernel/tensile_protocol.h"
+#include "kernel/triaxial_protocol.h"
 #include "objectives/seed_study.h"
 #include "runs/calibration/calibration_driver.h"
 #include "runs/calibration/synthetic_lab.h"

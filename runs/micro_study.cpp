@@ -12,7 +12,7 @@
 #include <thread>
 #include <unordered_map>
 
-#include "kernel/triaxial_test.h"
+#include "kernel/triaxial_protocol.h"
 #include "runs/gnuplot_figure.h"
 #include "runs/packing_cache.h"
 #include "runs/progress.h"

@@ -3,7 +3,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "kernel/triaxial_test.h"
+#include "kernel/triaxial_protocol.h"
 
 namespace demcal {
 

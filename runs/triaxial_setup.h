@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "kernel/effects/effect.h"
-#include "kernel/triaxial_test.h"
+#include "kernel/triaxial_protocol.h"
 #include "runs/params_file.h"
 
 namespace demcal {

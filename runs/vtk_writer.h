@@ -4,7 +4,7 @@
 #pragma once
 #include <string>
 
-#include "kernel/triaxial_test.h"
+#include "kernel/triaxial_protocol.h"
 
 namespace demcal {
 

@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
-#include "calibrate/omitted_effect_test.h"
+#include "calibrate/omitted_effect_score.h"
 #include "kernel/effects/membrane_restraint.h"
 #include "objectives/lab_data.h"
 #include "objectives/lab_import.h"
@@ -125,14 +125,14 @@ TEST_CASE("omitted-effect score test: a concealed effect is found and its streng
   std::vector<Eigen::VectorXd> noise;
   for (int k = 0; k < 8; ++k) noise.push_back(c.Noise());
   const Eigen::VectorXd white = Eigen::VectorXd::Constant(c.n, 0.02 * 0.02);
-  const OmittedEffectTest t = TestOmittedEffect(r, c.Jp, c.je, noise, white);
+  const OmittedEffectScore t = ScoreOmittedEffect(r, c.Jp, c.je, noise, white);
   CHECK(t.identifiable);
   CHECK(t.p_value < 1e-3);
   CHECK(t.strength == Approx(theta).margin(3 * t.strength_se));
   CHECK(t.strength_se < 0.5);
   CHECK(t.explained_fraction > 0.2);
   // A different shape explains less.
-  const OmittedEffectTest o = TestOmittedEffect(r, c.Jp, c.je_other, noise, white);
+  const OmittedEffectScore o = ScoreOmittedEffect(r, c.Jp, c.je_other, noise, white);
   CHECK(o.statistic < t.statistic);
 }
 
@@ -190,7 +190,7 @@ TEST_CASE("omitted-effect score test: under the null the rejection rate is alpha
     Eigen::VectorXd r = 0.5 * c.Jp.col(1) + c.Noise() + c.White();
     std::vector<Eigen::VectorXd> noise;
     for (int s = 0; s < 4; ++s) noise.push_back(c.Noise());
-    if (TestOmittedEffect(r, c.Jp, c.je, noise, white).p_value < 0.05) ++rejected;
+    if (ScoreOmittedEffect(r, c.Jp, c.je, noise, white).p_value < 0.05) ++rejected;
   }
   // F(1, 4) with the smooth variance estimated along the fingerprint and the
   // white part known: close to the nominal 5% (slightly below, as part of
@@ -206,14 +206,14 @@ TEST_CASE(
   LinearCase c;
   const Eigen::VectorXd je = 2.0 * c.Jp.col(0) - c.Jp.col(1);
   const Eigen::VectorXd r = c.Noise();
-  const OmittedEffectTest t = TestOmittedEffect(r, c.Jp, je, {c.Noise(), c.Noise()}, {});
+  const OmittedEffectScore t = ScoreOmittedEffect(r, c.Jp, je, {c.Noise(), c.Noise()}, {});
   CHECK_FALSE(t.identifiable);
   CHECK(t.statistic == 0);
   // M r is orthogonal to the columns of Jp.
   const Eigen::VectorXd m = ProjectOut(c.Jp, r);
   CHECK(std::fabs(c.Jp.col(0).dot(m)) < 1e-10);
   CHECK(std::fabs(c.Jp.col(1).dot(m)) < 1e-10);
-  CHECK_THROWS_AS(TestOmittedEffect(r, c.Jp, je, {}, {}), std::invalid_argument);
+  CHECK_THROWS_AS(ScoreOmittedEffect(r, c.Jp, je, {}, {}), std::invalid_argument);
 }
 
 TEST_CASE("linearised boundary fingerprints: dq = (dq/dsigma3 + 1) sigma_m and -(dq/dsigma3) u",

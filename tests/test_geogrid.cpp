@@ -10,8 +10,8 @@
 #include "kernel/geogrid.h"
 #include "kernel/linear_contact.h"
 #include "kernel/specimen.h"
-#include "kernel/tensile_test.h"
-#include "kernel/triaxial_test.h"
+#include "kernel/tensile_protocol.h"
+#include "kernel/triaxial_protocol.h"
 #include "test_helpers.h"
 
 using namespace demcal;

@@ -4,7 +4,7 @@
 #include "kernel/effects/effect.h"
 #include "kernel/geogrid.h"
 #include "kernel/specimen.h"
-#include "kernel/triaxial_test.h"
+#include "kernel/triaxial_protocol.h"
 #include "runs/effect_spec.h"
 #include "runs/params_file.h"
 #include "runs/units.h"

@@ -9,7 +9,7 @@
 
 #include "kernel/micro_parameters.h"
 #include "kernel/specimen.h"
-#include "kernel/triaxial_test.h"
+#include "kernel/triaxial_protocol.h"
 #include "objectives/lab_import.h"
 #include "objectives/mohr_coulomb.h"
 #include "runs/lab_files.h"

@@ -7,7 +7,7 @@
 #include "kernel/effects/membrane_restraint.h"
 #include "kernel/effects/undrained_pore_pressure.h"
 #include "kernel/specimen.h"
-#include "kernel/triaxial_test.h"
+#include "kernel/triaxial_protocol.h"
 
 using namespace demcal;
 

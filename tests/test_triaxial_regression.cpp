@@ -6,7 +6,7 @@
 #include <catch2/catch.hpp>
 
 #include "kernel/specimen.h"
-#include "kernel/triaxial_test.h"
+#include "kernel/triaxial_protocol.h"
 
 using namespace demcal;
 

@@ -12,8 +12,8 @@
 #include <stdexcept>
 #include <thread>
 
-#include "kernel/tensile_test.h"
-#include "kernel/triaxial_test.h"
+#include "kernel/tensile_protocol.h"
+#include "kernel/triaxial_protocol.h"
 #include "runs/campaign/append_journal.h"
 #include "runs/campaign/run_pool.h"
 #include "runs/packing_cache.h"

@@ -9,8 +9,8 @@
 #include <thread>
 
 #include "kernel/effects/effect.h"
-#include "kernel/tensile_test.h"
-#include "kernel/triaxial_test.h"
+#include "kernel/tensile_protocol.h"
+#include "kernel/triaxial_protocol.h"
 #include "objectives/curve_metrics.h"
 #include "runs/packing_cache.h"
 #include "runs/triaxial_setup.h"

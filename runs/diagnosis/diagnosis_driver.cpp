@@ -14,7 +14,7 @@
 #include <stdexcept>
 
 #include "boundary_fingerprint.h"
-#include "calibrate/omitted_effect_test.h"
+#include "calibrate/omitted_effect_score.h"
 #include "calibrate/optimizer.h"
 #include "objectives/curve_metrics.h"
 #include "runs/calibration/calibration_driver.h"
@@ -733,8 +733,8 @@ class Diagnosis {
         continue;
       }
       cs.fingerprint_rms_kpa = std::sqrt(fingerprints_[c].squaredNorm() / fingerprints_[c].size());
-      const OmittedEffectTest t =
-          TestOmittedEffect(rw, Jw, fingerprints_[c].cwiseProduct(w), nw, white);
+      const OmittedEffectScore t =
+          ScoreOmittedEffect(rw, Jw, fingerprints_[c].cwiseProduct(w), nw, white);
       cs.statistic = t.statistic;
       cs.p_value = t.p_value;
       cs.explained_fraction = t.explained_fraction;

@@ -4,7 +4,7 @@
 //      (reruns on other packing seeds + the recordings' own scatter);
 //   2. name:   each candidate effect's fingerprint (finite difference from
 //      its neutral value, common random numbers) and the score test for the
-//      omitted term (calibrate/omitted_effect_test.h), ranked;
+//      omitted term (calibrate/omitted_effect_score.h), ranked;
 //   3. model:  the best significant candidate switched on and refitted with
 //      the free parameters (Ceres), kept only if BIC improves; then a second;
 //   4. show:   before/after fits, BIC, the fitted parameter with its standard

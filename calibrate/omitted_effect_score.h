@@ -22,7 +22,7 @@
 
 namespace demcal {
 
-struct OmittedEffectTest {
+struct OmittedEffectScore {
   double statistic = 0;           // LM
   double p_value = 1;             // upper tail of F(1, effective_dof)
   int noise_dof = 0;              // realisations behind the estimated variance
@@ -43,15 +43,15 @@ struct OmittedEffectTest {
 // per-point variance of the white part (whitened units), may be empty.
 // Jp may have zero columns (nothing free). Throws std::invalid_argument on
 // mismatched sizes or no noise realisations.
-OmittedEffectTest TestOmittedEffect(const Eigen::VectorXd& r, const Eigen::MatrixXd& Jp,
-                                    const Eigen::VectorXd& je,
-                                    const std::vector<Eigen::VectorXd>& noise,
-                                    const Eigen::VectorXd& white_variance);
+OmittedEffectScore ScoreOmittedEffect(const Eigen::VectorXd& r, const Eigen::MatrixXd& Jp,
+                                      const Eigen::VectorXd& je,
+                                      const std::vector<Eigen::VectorXd>& noise,
+                                      const Eigen::VectorXd& white_variance);
 
 // The standard error of column k's coefficient in the linear model r = J x
 // + noise with every other column free (marginal, not conditional on them):
 // sqrt(var(a'noise)) / a'a with a = column k with the others' span removed,
-// the variance measured as in TestOmittedEffect (realisations plus the known
+// the variance measured as in ScoreOmittedEffect (realisations plus the known
 // white part). A fit's own Jacobian at its point gives the fitted
 // parameter's error; a column the others nearly reproduce gets a large one
 // (infinite when they reproduce it exactly). Throws std::invalid_argument on

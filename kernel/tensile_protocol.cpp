@@ -1,4 +1,4 @@
-#include "tensile_test.h"
+#include "tensile_protocol.h"
 
 #include <algorithm>
 #include <chrono>

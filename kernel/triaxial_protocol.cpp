@@ -1,4 +1,4 @@
-#include "triaxial_test.h"
+#include "triaxial_protocol.h"
 
 #include <algorithm>
 #include <chrono>

@@ -1,4 +1,4 @@
-#include "omitted_effect_test.h"
+#include "omitted_effect_score.h"
 
 #include <gsl/gsl_cdf.h>
 
@@ -70,19 +70,19 @@ double MarginalStandardError(const Eigen::MatrixXd& J, Eigen::Index k,
   return std::sqrt(v.estimated + v.known) / aa;
 }
 
-OmittedEffectTest TestOmittedEffect(const Eigen::VectorXd& r, const Eigen::MatrixXd& Jp,
-                                    const Eigen::VectorXd& je,
-                                    const std::vector<Eigen::VectorXd>& noise,
-                                    const Eigen::VectorXd& white_variance) {
+OmittedEffectScore ScoreOmittedEffect(const Eigen::VectorXd& r, const Eigen::MatrixXd& Jp,
+                                      const Eigen::VectorXd& je,
+                                      const std::vector<Eigen::VectorXd>& noise,
+                                      const Eigen::VectorXd& white_variance) {
   const Eigen::Index n = r.size();
   if (je.size() != n || (Jp.cols() > 0 && Jp.rows() != n))
-    throw std::invalid_argument("TestOmittedEffect: residuals (" + std::to_string(n) +
+    throw std::invalid_argument("ScoreOmittedEffect: residuals (" + std::to_string(n) +
                                 "), Jacobian and fingerprint differ in length");
   if (noise.empty())
-    throw std::invalid_argument("TestOmittedEffect: no noise realisations (rerun seeds)");
+    throw std::invalid_argument("ScoreOmittedEffect: no noise realisations (rerun seeds)");
   if (white_variance.size() != 0 && white_variance.size() != n)  // also when not identifiable
-    throw std::invalid_argument("TestOmittedEffect: white_variance has the wrong length");
-  OmittedEffectTest t;
+    throw std::invalid_argument("ScoreOmittedEffect: white_variance has the wrong length");
+  OmittedEffectScore t;
   t.noise_dof = static_cast<int>(noise.size());
   t.projected_residual = ProjectOut(Jp, r);
   t.removed = Eigen::VectorXd::Zero(n);
@@ -95,7 +95,7 @@ OmittedEffectTest TestOmittedEffect(const Eigen::VectorXd& r, const Eigen::Matri
     return t;
   }
   const double z = a.dot(r);
-  const VarianceAlong v = NoiseVarianceAlong(a, noise, white_variance, "TestOmittedEffect");
+  const VarianceAlong v = NoiseVarianceAlong(a, noise, white_variance, "ScoreOmittedEffect");
   const double estimated = v.estimated;
   double var = estimated + v.known;
   if (!(var > 0)) var = 1e-300;
