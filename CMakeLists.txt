@@ -37,6 +37,17 @@ find_package(nlohmann_json REQUIRED)
 find_package(fmt REQUIRED)
 find_package(GSL REQUIRED)
 
+# Each library's include root holds only a link to its own folder, so that
+# `#include "runs/..."` resolves in a library only if it links demcal_runs:
+# a wrong-way include (kernel/ including runs/) fails to build.
+# kernel <- objectives (none) ; calibrate -> kernel, objectives ; runs -> all.
+function(demcal_include_root target folder)
+  set(root ${CMAKE_BINARY_DIR}/include_roots/${folder})
+  file(MAKE_DIRECTORY ${root})
+  file(CREATE_LINK ${CMAKE_SOURCE_DIR}/${folder} ${root}/${folder} SYMBOLIC)
+  target_include_directories(${target} PUBLIC ${root})
+endfunction()
+
 add_subdirectory(kernel)
 add_subdirectory(objectives)
 add_subdirectory(calibrate)

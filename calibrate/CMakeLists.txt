@@ -6,6 +6,6 @@ add_library(demcal_calibrate
   optimizer.cpp
   omitted_effect_score.cpp
 )
-target_include_directories(demcal_calibrate PUBLIC ${CMAKE_SOURCE_DIR})
+demcal_include_root(demcal_calibrate calibrate)
 target_link_libraries(demcal_calibrate PUBLIC demcal_kernel demcal_objectives
                       NLopt::nlopt Ceres::ceres Eigen3::Eigen GSL::gsl)

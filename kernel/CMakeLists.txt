@@ -20,5 +20,5 @@ add_library(demcal_kernel
   effects/suction_cohesion.cpp
   effects/grid_interface_suction.cpp
 )
-target_include_directories(demcal_kernel PUBLIC ${CMAKE_SOURCE_DIR})
+demcal_include_root(demcal_kernel kernel)
 target_link_libraries(demcal_kernel PUBLIC OpenMP::OpenMP_CXX)

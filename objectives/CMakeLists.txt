@@ -19,6 +19,6 @@ add_library(demcal_objectives
   curve_objective.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/seed_data_embedded.cpp
 )
-target_include_directories(demcal_objectives PUBLIC ${CMAKE_SOURCE_DIR})
+demcal_include_root(demcal_objectives objectives)
 target_link_libraries(demcal_objectives PUBLIC SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared
                       PRIVATE fmt::fmt)

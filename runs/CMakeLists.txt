@@ -31,7 +31,8 @@ add_library(demcal_runs
   diagnosis/diagnosis_report.cpp
   diagnosis/diagnosis_selftest.cpp
 )
-target_include_directories(demcal_runs PUBLIC ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
+demcal_include_root(demcal_runs runs)
+target_include_directories(demcal_runs PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(demcal_runs PUBLIC demcal_kernel demcal_objectives demcal_calibrate ${HDF5_C_LIBRARIES}
                       tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json fmt::fmt GSL::gsl)
 
