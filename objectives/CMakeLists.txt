@@ -9,6 +9,7 @@ configure_file(seed_data_embedded.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/seed_data_e
 
 add_library(demcal_objectives
   curve_metrics.cpp
+  number_text.cpp
   csv_table.cpp
   lab_data.cpp
   lab_import.cpp

@@ -1,35 +1,37 @@
-# File I/O, campaigns and the command line. Only this folder reads files.
+# The application around the libraries: the executor (run pool, journal,
+# packing cache), campaigns and MPI, file formats, the jobs that join a
+# library to the executor and the files, and the command line. Only this
+# folder reads or writes files.
 add_library(demcal_runs
-  units.cpp
-  params_file.cpp
-  effect_spec.cpp
-  h5_file.cpp
-  packing_cache.cpp
-  triaxial_output.cpp
-  gnuplot_figure.cpp
-  lab_files.cpp
-  lab_analysis.cpp
-  vtk_writer.cpp
-  micro_study.cpp
+  executor/append_journal.cpp
+  executor/run_pool.cpp
+  executor/packing_cache.cpp
+  executor/dem_runner.cpp
+  files/units.cpp
+  files/params_file.cpp
+  files/calibration_file.cpp
+  files/effect_spec.cpp
+  files/h5_file.cpp
+  files/triaxial_output.cpp
+  files/gnuplot_figure.cpp
+  files/lab_files.cpp
+  files/vtk_writer.cpp
+  files/calibration_report.cpp
+  files/diagnosis_report.cpp
   campaign/experiment_design.cpp
   campaign/sensitivity.cpp
   campaign/campaign_spec.cpp
   campaign/campaign_run.cpp
-  campaign/append_journal.cpp
   campaign/campaign_journal.cpp
-  campaign/run_pool.cpp
   campaign/campaign_runner.cpp
   campaign/campaign_results.cpp
   campaign/campaign_mpi.cpp
-  calibration/calibration_config.cpp
-  calibration/calibration_runs.cpp
-  calibration/calibration_driver.cpp
-  calibration/calibration_report.cpp
-  calibration/synthetic_lab.cpp
-  diagnosis/boundary_fingerprint.cpp
-  diagnosis/diagnosis_driver.cpp
-  diagnosis/diagnosis_report.cpp
-  diagnosis/diagnosis_selftest.cpp
+  jobs/lab_analysis.cpp
+  jobs/micro_study.cpp
+  jobs/calibration_job.cpp
+  jobs/synthetic_lab.cpp
+  jobs/diagnosis_job.cpp
+  jobs/diagnosis_selftest.cpp
 )
 demcal_include_root(demcal_runs runs)
 target_include_directories(demcal_runs PUBLIC ${HDF5_INCLUDE_DIRS})
@@ -42,6 +44,24 @@ if(MPI_C_FOUND)
   target_link_libraries(demcal_runs PUBLIC MPI::MPI_C)
 endif()
 
-add_executable(demcal demcal_main.cpp)
+# The command line: a short main and one file per subcommand (cli/subcommand.h).
+add_executable(demcal
+  cli/cli_args.cpp
+  cli/cmd_analyze_lab.cpp
+  cli/cmd_bench.cpp
+  cli/cmd_calibrate.cpp
+  cli/cmd_campaign.cpp
+  cli/cmd_diagnose.cpp
+  cli/cmd_diagnose_selftest.cpp
+  cli/cmd_effects.cpp
+  cli/cmd_make_seed_data.cpp
+  cli/cmd_micro.cpp
+  cli/cmd_synthetic_lab.cpp
+  cli/cmd_tensile.cpp
+  cli/cmd_triaxial.cpp
+  cli/demcal_main.cpp
+  cli/diagnosis_args.cpp
+  cli/specimen_args.cpp
+)
 target_link_libraries(demcal PRIVATE demcal_runs CLI11::CLI11)
 set_target_properties(demcal PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

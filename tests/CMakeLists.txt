@@ -16,6 +16,8 @@ add_executable(demcal_tests
   test_optimizer.cpp
   test_calibration.cpp
   test_diagnosis.cpp
+  test_calibration_stages.cpp
+  test_diagnosis_steps.cpp
 )
 target_link_libraries(demcal_tests PRIVATE demcal_runs Catch2::Catch2)
 # The runner tests start the real program (kill/resume, mpirun).

@@ -11,14 +11,15 @@
 #include <random>
 #include <sstream>
 
+#include "calibrate/calibration/calibration_config.h"
 #include "kernel/geogrid.h"
 #include "objectives/lab_data.h"
 #include "objectives/lab_import.h"
-#include "runs/calibration/calibration_config.h"
-#include "runs/calibration/calibration_driver.h"
-#include "runs/calibration/calibration_runs.h"
-#include "runs/calibration/synthetic_lab.h"
-#include "runs/params_file.h"
+#include "runs/executor/dem_runner.h"
+#include "runs/files/calibration_file.h"
+#include "runs/files/params_file.h"
+#include "runs/jobs/calibration_job.h"
+#include "runs/jobs/synthetic_lab.h"
 #include "test_files.h"
 
 using namespace demcal;
@@ -60,7 +61,7 @@ LabData SmallPlainLab(const std::vector<double>& sigma3_kpa, double strain,
   so.tensile = false;
   so.quiet = true;
   so.cache_dir = cache_dir;
-  return ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
+  return ParseLabCsv(MakeSyntheticLab(ModelParameters{}, so).csv, "synthetic");
 }
 
 // A fresh folder with those recordings at 50 and 200 kPa to 5% strain, the
@@ -156,15 +157,15 @@ TEST_CASE("calibration config: errors name the key and what to do", "[calibratio
   DemRequest one, two;
   two.params.grid_rib_radius = 2e-3;
   one.layers = two.layers = 1;
-  CHECK(one.Key() != two.Key());
+  CHECK(RunKey(one) != RunKey(two));
   two.params.grid_rib_radius = 1e-3;
-  CHECK(one.Key() == two.Key());
+  CHECK(RunKey(one) == RunKey(two));
   // The ribs' bending factor: a micro-parameter added after journals
   // existed, keyed and described only when set.
   two.params.geogrid.bond_bending_factor = 0.01;
-  CHECK(one.Key() != two.Key());
+  CHECK(RunKey(one) != RunKey(two));
   two.params.geogrid.bond_bending_factor = 1.0;
-  CHECK(one.Key() == two.Key());
+  CHECK(RunKey(one) == RunKey(two));
   CHECK(DefaultCalibrationConfig().Describe().find("bending") == std::string::npos);
   const CalibrationConfig flexible = ParseCalibrationToml(
       "[parameters.\"geogrid.bond_bending_factor\"]\nvalue = 0.01\n", "c.toml");
@@ -234,13 +235,13 @@ TEST_CASE("a run's key leaves out geogrid-only effects on a plain test, and only
   plain.layers = 0;
   DemRequest with = plain;
   with.effects = {{"grid_interface_suction", {{"suction", 5e4}}}};
-  CHECK(with.Key() == plain.Key());  // the plain test runs without it: same run
+  CHECK(RunKey(with) == RunKey(plain));  // the plain test runs without it: same run
   with.effects.push_back({"platen_friction", {{"friction", 0.2}}});
-  CHECK(with.Key() != plain.Key());
+  CHECK(RunKey(with) != RunKey(plain));
   DemRequest reinforced = plain, reinforced_with = plain;
   reinforced.layers = reinforced_with.layers = 1;
   reinforced_with.effects = {{"grid_interface_adhesion", {{"strength_ratio", 3.0}}}};
-  CHECK(reinforced_with.Key() != reinforced.Key());
+  CHECK(RunKey(reinforced_with) != RunKey(reinforced));
 }
 
 TEST_CASE("a run's loading ramp reaches the DEM and its key, only when set (the fullscale stage's)",
@@ -252,10 +253,10 @@ TEST_CASE("a run's loading ramp reaches the DEM and its key, only when set (the 
   abrupt.params.clay.effective_modulus = 1e8;
   DemRequest ramped = abrupt;
   ramped.loading_ramp_strain = 0.002;
-  CHECK(ramped.Key() != abrupt.Key());
+  CHECK(RunKey(ramped) != RunKey(abrupt));
   DemRequest zero = abrupt;
   zero.loading_ramp_strain = 0.0;
-  CHECK(zero.Key() == abrupt.Key());  // earlier journals' keys are unchanged
+  CHECK(RunKey(zero) == RunKey(abrupt));  // earlier journals' keys are unchanged
   const std::string cache = Fresh("run_loading_ramp").string();
   const DemResult a = RunDemRequest(abrupt, cache, 1), b = RunDemRequest(ramped, cache, 1);
   REQUIRE(a.ok);
@@ -302,7 +303,7 @@ namespace {
 // truth stiffer and more frictional than the start (Table 5), on `seeds`,
 // written to dir/lab.csv with kKnownAnswerConfig beside it.
 std::string KnownAnswerLab(const fs::path& dir, const std::vector<uint64_t>& seeds) {
-  ParamsFile truth;
+  ModelParameters truth;
   truth.clay.friction = 0.45;
   truth.clay.effective_modulus = 20e6;
   SyntheticLabOptions so;
@@ -532,14 +533,14 @@ TEST_CASE("a runner serves another journal's finished runs by key and copies the
   const std::string jb = (dir / "b" / "journal.csv").string();
   std::vector<DemResult> made;
   {
-    CalibrationRunner a(ja, "calibration config", false, cache, 1, 1);
+    DemRunner a(ja, "calibration config", false, cache, 1, 1);
     made = a.Run({request(100)});
     REQUIRE(made[0].ok);
     CHECK(a.stats().dem_runs == 1);
   }
   {
     // Another configuration (hash) may reuse them: a key stands for itself.
-    CalibrationRunner b(jb, "diagnosis config", false, cache, 1, 1);
+    DemRunner b(jb, "diagnosis config", false, cache, 1, 1);
     CHECK(b.ImportRuns(ja) == 1);
     // The diagnosis's requests take their packing from the calibrated clay,
     // the calibration's from its start values: the packing depends only on
@@ -547,10 +548,10 @@ TEST_CASE("a runner serves another journal's finished runs by key and copies the
     DemRequest calibrated = request(100);
     calibrated.packing_clay.friction = 0.61;
     calibrated.packing_clay.effective_modulus = 1.05e8;
-    REQUIRE(calibrated.Key() == request(100).Key());
+    REQUIRE(RunKey(calibrated) == RunKey(request(100)));
     DemRequest other_porosity = request(100);
     other_porosity.packing_clay.porosity = 0.40;
-    CHECK(other_porosity.Key() != request(100).Key());
+    CHECK(RunKey(other_porosity) != RunKey(request(100)));
     const std::vector<DemResult> got = b.Run({calibrated, request(50), request(100)});
     CHECK(b.stats().dem_runs == 1);  // only the 50 kPa run is made
     CHECK(b.stats().journal_hits == 2);
@@ -563,7 +564,7 @@ TEST_CASE("a runner serves another journal's finished runs by key and copies the
   }
   {
     // The imported run is now in b's own journal: resuming b needs no import.
-    CalibrationRunner b(jb, "diagnosis config", true, cache, 1, 1);
+    DemRunner b(jb, "diagnosis config", true, cache, 1, 1);
     const std::vector<DemResult> got = b.Run({request(100), request(50)});
     CHECK(b.stats().dem_runs == 0);
     CHECK(got[0].value == made[0].value);
@@ -576,7 +577,7 @@ TEST_CASE("a runner serves another journal's finished runs by key and copies the
   const fs::path other = dir / "other.csv";
   std::ofstream(other) << "sigma3_kPa,layers\n100,0\n";
   {
-    CalibrationRunner c((dir / "c.csv").string(), "x", false, cache, 1, 1);
+    DemRunner c((dir / "c.csv").string(), "x", false, cache, 1, 1);
     CHECK(c.ImportRuns(failed.string()) == 0);
     CHECK_THROWS_WITH(c.ImportRuns(other.string()), Contains("not a demcal run journal"));
     CHECK_THROWS_WITH(c.ImportRuns((dir / "missing.csv").string()), Contains("cannot read"));

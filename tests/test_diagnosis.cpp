@@ -8,18 +8,19 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
+#include "calibrate/calibration/calibration_config.h"
+#include "calibrate/diagnosis/boundary_fingerprint.h"
 #include "calibrate/omitted_effect_score.h"
 #include "kernel/effects/membrane_restraint.h"
 #include "objectives/lab_data.h"
 #include "objectives/lab_import.h"
-#include "runs/calibration/calibration_config.h"
-#include "runs/calibration/calibration_driver.h"
-#include "runs/calibration/calibration_runs.h"
-#include "runs/calibration/synthetic_lab.h"
-#include "runs/diagnosis/boundary_fingerprint.h"
-#include "runs/diagnosis/diagnosis_driver.h"
-#include "runs/diagnosis/diagnosis_selftest.h"
-#include "runs/params_file.h"
+#include "runs/executor/dem_runner.h"
+#include "runs/files/calibration_file.h"
+#include "runs/files/params_file.h"
+#include "runs/jobs/calibration_job.h"
+#include "runs/jobs/diagnosis_job.h"
+#include "runs/jobs/diagnosis_selftest.h"
+#include "runs/jobs/synthetic_lab.h"
 #include "test_files.h"
 
 using namespace demcal;
@@ -82,8 +83,8 @@ SyntheticLabOptions SmallPlainLab(const std::string& cache_dir) {
 
 // The small diagnosis of those recordings: friction free, three candidates,
 // one model step.
-DiagnosisOptions SmallFrictionDiagnosis(const fs::path& dir) {
-  DiagnosisOptions d;
+DiagnosisJobOptions SmallFrictionDiagnosis(const fs::path& dir) {
+  DiagnosisJobOptions d;
   d.scale = 4;
   d.strain = 0.10;
   d.noise_seeds = {2, 3, 4};
@@ -101,15 +102,16 @@ DiagnosisOptions SmallFrictionDiagnosis(const fs::path& dir) {
 // about the refit, not the screen), two LM iterations per refit.
 struct WrongFrictionCase {
   fs::path dir;
-  DiagnosisOptions d;
+  DiagnosisJobOptions d;
   LabData lab;
-  ParamsFile start;
+  ModelParameters start;
   explicit WrongFrictionCase(const fs::path& folder)
       : dir(folder), d(SmallFrictionDiagnosis(folder)) {
     d.alpha = 0.49;
     d.min_signal_to_chaos = 0;
     d.ceres_iterations = 2;
-    lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, SmallPlainLab(d.cache_dir)).csv, "synthetic");
+    lab = ParseLabCsv(MakeSyntheticLab(ModelParameters{}, SmallPlainLab(d.cache_dir)).csv,
+                      "synthetic");
     start.clay.friction = 0.45;
   }
 };
@@ -330,37 +332,38 @@ TEST_CASE("diagnose: bad input is refused before any run, naming the problem",
           "[diagnosis][inputs]") {
   const fs::path dir = Fresh("diagnose_inputs");
   const LabData lab = ParseLabCsv(kLab, "lab.csv");
-  DiagnosisOptions o;
+  DiagnosisJobOptions o;
   o.out_dir = (dir / "out").string();
   o.quiet = true;
   o.effects = {"membrane_restrain"};
   CHECK_THROWS_WITH(
-      RunDiagnosis(lab, ParamsFile{}, o),
+      RunDiagnosis(lab, ModelParameters{}, o),
       Contains("unknown effect 'membrane_restrain'") && Contains("membrane_restraint"));
   o.effects = {};
   o.free = {"clay.frction"};
-  CHECK_THROWS_WITH(RunDiagnosis(lab, ParamsFile{}, o),
+  CHECK_THROWS_WITH(RunDiagnosis(lab, ModelParameters{}, o),
                     Contains("unknown free parameter 'clay.frction'"));
   o.free = {};
   o.noise_seeds = {1, 2, 3};
-  CHECK_THROWS_WITH(RunDiagnosis(lab, ParamsFile{}, o), Contains("also a packing seed"));
+  CHECK_THROWS_WITH(RunDiagnosis(lab, ModelParameters{}, o), Contains("also a packing seed"));
   o.noise_seeds = {2, 3};
-  CHECK_THROWS_WITH(RunDiagnosis(lab, ParamsFile{}, o), Contains("at least three noise seeds"));
+  CHECK_THROWS_WITH(RunDiagnosis(lab, ModelParameters{}, o),
+                    Contains("at least three noise seeds"));
   o.noise_seeds = {2, 3, 4, 5};
   // A test the model cannot run.
   const LabData eleven = ParseLabCsv(
       "sigma3_kPa,layers,axial_strain,deviator_stress_kPa\n50,11,0,0\n50,11,0.05,40\n"
       "50,11,0.10,60\n50,11,0.15,70\n",
       "eleven.csv");
-  CHECK_THROWS_WITH(RunDiagnosis(eleven, ParamsFile{}, o), Contains("cannot run") &&
-                                                               Contains("0 to 10 geogrid layers") &&
-                                                               Contains("eleven.csv"));
+  CHECK_THROWS_WITH(
+      RunDiagnosis(eleven, ModelParameters{}, o),
+      Contains("cannot run") && Contains("0 to 10 geogrid layers") && Contains("eleven.csv"));
   // Parameters outside the calibration's bounds: the params do not match.
-  ParamsFile p;
+  ModelParameters p;
   p.clay.friction = 50;
   CHECK_THROWS_WITH(RunDiagnosis(lab, p, o), Contains("params file") && Contains("clay.friction"));
   // An effect the params file already switches on is part of the model.
-  ParamsFile with_effect;
+  ModelParameters with_effect;
   with_effect.effects = {{"platen_friction", {{"friction", 0.2}}}};
   o.effects = {"platen_friction"};
   CHECK_THROWS_WITH(RunDiagnosis(lab, with_effect, o),
@@ -415,11 +418,11 @@ TEST_CASE("diagnose on recordings without a concealed effect reports nothing mis
   o.diagnosis.report = false;
   o.diagnosis.cache_dir = (dir / "cache").string();
   const SyntheticLabOptions so = SmallPlainLab(o.diagnosis.cache_dir);
-  const std::string csv = MakeSyntheticLab(ParamsFile{}, so).csv;
+  const std::string csv = MakeSyntheticLab(ModelParameters{}, so).csv;
   const LabData lab = ParseLabCsv(csv, "synthetic");
-  DiagnosisOptions d = o.diagnosis;
+  DiagnosisJobOptions d = o.diagnosis;
   d.out_dir = (dir / "diagnose").string();
-  const DiagnosisSummary s = RunDiagnosis(lab, ParamsFile{}, d);
+  const DiagnosisSummary s = RunDiagnosis(lab, ModelParameters{}, d);
   CHECK(s.verdict.empty());
   CHECK(s.steps.empty());
   REQUIRE(s.ranking.size() == 3);
@@ -448,7 +451,7 @@ TEST_CASE("diagnose on recordings without a concealed effect reports nothing mis
   for (char ch : csv) crlf += ch == '\n' ? std::string("\r\n") : std::string(1, ch);
   const LabData windows = ParseLabCsv(crlf, "synthetic-crlf.csv");
   REQUIRE(windows.warnings.size() == 1);
-  const DiagnosisSummary r = RunDiagnosis(windows, ParamsFile{}, d);
+  const DiagnosisSummary r = RunDiagnosis(windows, ModelParameters{}, d);
   CHECK(r.dem_runs == 0);
   CHECK_THAT(Slurp(dir / "diagnose" / "report.md"),
              Contains("synthetic-crlf.csv: Windows line endings (CRLF)"));
@@ -469,7 +472,7 @@ TEST_CASE("diagnose: a candidate is judged against the same refit without it",
   // beats that refit by the BIC margin, not merely the poor start.
   WrongFrictionCase w(Fresh("diagnose_null_refit"));
   const fs::path dir = w.dir;
-  DiagnosisOptions& d = w.d;
+  DiagnosisJobOptions& d = w.d;
   const DiagnosisSummary s = RunDiagnosis(w.lab, w.start, d);
   REQUIRE(s.steps.size() == 1);
   const ModelStep& st = s.steps[0];
@@ -501,7 +504,7 @@ TEST_CASE("diagnose: refit_candidates refits every significant candidate and tak
   // one journal, first the best-ranked only, then every significant one.
   WrongFrictionCase w(Fresh("diagnose_refit_candidates"));
   const fs::path dir = w.dir;
-  DiagnosisOptions& d = w.d;
+  DiagnosisJobOptions& d = w.d;
   d.effects = {"undrained_pore_pressure", "rolling_resistance", "suction_cohesion"};
   const DiagnosisSummary s = RunDiagnosis(w.lab, w.start, d);
   REQUIRE(s.steps.size() == 1);
@@ -550,7 +553,7 @@ TEST_CASE("diagnose: a polished refit runs differences at its point and reports 
   // The set-up of the tests above; first without a polish, then the same
   // journal with one finite-difference iteration after each refit.
   WrongFrictionCase w(Fresh("diagnose_polish"));
-  DiagnosisOptions& d = w.d;
+  DiagnosisJobOptions& d = w.d;
   const DiagnosisSummary s = RunDiagnosis(w.lab, w.start, d);
   REQUIRE(s.steps.size() == 1);
   const ModelStep& st = s.steps[0];
@@ -604,16 +607,16 @@ TEST_CASE("diagnose's pre-screen stops a candidate on the middle sigma3's tests,
   // pre-screen, with one that stops every finite-difference candidate, and
   // with the default (platen friction's response is well above the chaos).
   const fs::path dir = Fresh("diagnose_prescreen");
-  DiagnosisOptions d = SmallFrictionDiagnosis(dir);
+  DiagnosisJobOptions d = SmallFrictionDiagnosis(dir);
   d.max_effects = 0;
   d.report = false;
   const LabData lab =
-      ParseLabCsv(MakeSyntheticLab(ParamsFile{}, SmallPlainLab(d.cache_dir)).csv, "synthetic");
+      ParseLabCsv(MakeSyntheticLab(ModelParameters{}, SmallPlainLab(d.cache_dir)).csv, "synthetic");
   auto run = [&](double prescreen, const char* out) {
-    DiagnosisOptions o = d;
+    DiagnosisJobOptions o = d;
     o.prescreen_signal_to_chaos = prescreen;
     o.out_dir = (dir / out).string();
-    return RunDiagnosis(lab, ParamsFile{}, o);
+    return RunDiagnosis(lab, ModelParameters{}, o);
   };
   auto find = [](const DiagnosisSummary& s, const std::string& e) {
     for (const auto& c : s.ranking)
@@ -622,7 +625,7 @@ TEST_CASE("diagnose's pre-screen stops a candidate on the middle sigma3's tests,
     return CandidateScore{};
   };
   const DiagnosisSummary none = run(0, "none"), all = run(1e6, "all"),
-                         dflt = run(DiagnosisOptions{}.prescreen_signal_to_chaos, "default");
+                         dflt = run(DiagnosisJobOptions{}.prescreen_signal_to_chaos, "default");
   // Two plain tests: the pre-screen's is the 200 kPa one (the upper middle).
   const CandidateScore pf_none = find(none, "platen_friction"),
                        pf_all = find(all, "platen_friction"),
@@ -645,7 +648,7 @@ TEST_CASE("diagnose's pre-screen stops a candidate on the middle sigma3's tests,
     CHECK(find(all, e).fingerprint_method == "linearised");
     CHECK(find(all, e).statistic == find(none, e).statistic);
   }
-  DiagnosisOptions bad = d;
+  DiagnosisJobOptions bad = d;
   bad.prescreen_signal_to_chaos = -1;
   std::string err;
   CHECK(!bad.IsValid(&err));
@@ -661,12 +664,12 @@ TEST_CASE("diagnose compares the volumetric strain where the recordings have it"
   const fs::path dir = Fresh("diagnose_volumetric");
   SyntheticLabOptions so = SmallPlainLab((dir / "cache").string());
   so.volumetric = true;
-  const std::string csv = MakeSyntheticLab(ParamsFile{}, so).csv;
+  const std::string csv = MakeSyntheticLab(ModelParameters{}, so).csv;
   CHECK_THAT(csv, Contains("volumetric_strain") && Contains("# noise_volumetric: 0.0001"));
   const LabData lab = ParseLabCsv(csv, "synthetic");
   REQUIRE(lab.tests.size() == 2);
   REQUIRE(lab.tests[0].volumetric_strain.size() == lab.tests[0].axial_strain.size());
-  DiagnosisOptions d;
+  DiagnosisJobOptions d;
   d.scale = 4;
   d.strain = 0.10;
   d.noise_seeds = {2, 3, 4};
@@ -676,7 +679,7 @@ TEST_CASE("diagnose compares the volumetric strain where the recordings have it"
   d.report = false;
   d.cache_dir = so.cache_dir;
   d.out_dir = (dir / "with").string();
-  const DiagnosisSummary s = RunDiagnosis(lab, ParamsFile{}, d);
+  const DiagnosisSummary s = RunDiagnosis(lab, ModelParameters{}, d);
   size_t q = 0, ev = 0;
   for (const auto& w : s.windows) (w.observable == "volumetric_strain" ? ev : q) += 1;
   CHECK(q >= 4);
@@ -689,7 +692,7 @@ TEST_CASE("diagnose compares the volumetric strain where the recordings have it"
   CHECK(seen);
   d.use_volumetric = false;
   d.out_dir = (dir / "without").string();
-  const DiagnosisSummary t = RunDiagnosis(lab, ParamsFile{}, d);
+  const DiagnosisSummary t = RunDiagnosis(lab, ModelParameters{}, d);
   for (const auto& w : t.windows) CHECK(w.observable == "deviator_stress");
   CHECK(t.windows.size() == q);
 }
@@ -708,9 +711,9 @@ TEST_CASE(
   so.volumetric = true;
   const double truth = 6e6;
   so.effects = {{"undrained_pore_pressure", {{"fluid_modulus_over_porosity", truth}}}};
-  const LabData lab = ParseLabCsv(MakeSyntheticLab(ParamsFile{}, so).csv, "synthetic");
-  const DiagnosisOptions d = SmallFrictionDiagnosis(dir);
-  const DiagnosisSummary s = RunDiagnosis(lab, ParamsFile{}, d);
+  const LabData lab = ParseLabCsv(MakeSyntheticLab(ModelParameters{}, so).csv, "synthetic");
+  const DiagnosisJobOptions d = SmallFrictionDiagnosis(dir);
+  const DiagnosisSummary s = RunDiagnosis(lab, ModelParameters{}, d);
   REQUIRE(!s.ranking.empty());
   CHECK(s.ranking.front().effect == "undrained_pore_pressure");
   CHECK(s.ranking.front().p_value < d.alpha);
@@ -723,7 +726,7 @@ TEST_CASE(
   REQUIRE(s.verdict.size() == 1);
   CHECK(st.value == Approx(truth).epsilon(0.25));
   // params_after.toml holds the kept effect at the refitted value.
-  const ParamsFile after =
+  const ModelParameters after =
       ParseParamsToml(Slurp(dir / "diagnose" / "params_after.toml"), "params_after.toml");
   REQUIRE(after.effects.size() == 1);
   CHECK(after.effects[0].name == "undrained_pore_pressure");
@@ -739,7 +742,7 @@ TEST_CASE("diagnose serves its base and noise runs from the calibration's journa
   const fs::path dir = Fresh("diagnose_reuse_calibration");
   const std::string cache = (dir / "cache").string();
   const LabData lab =
-      ParseLabCsv(MakeSyntheticLab(ParamsFile{}, SmallPlainLab(cache)).csv, "synthetic");
+      ParseLabCsv(MakeSyntheticLab(ModelParameters{}, SmallPlainLab(cache)).csv, "synthetic");
   const std::vector<std::string> free = {"clay.bond_tensile_strength"};
   ParameterSpace unit = DefaultParameterSpace();
   unit.SetFree(free);
@@ -753,7 +756,7 @@ TEST_CASE("diagnose serves its base and noise runs from the calibration's journa
       "[calibration]\nscale = 4\nstrain = 0.10\nnoise_probes = 0\n"
       "robustness_seeds = [2, 3, 4]\nstages = [\"validation\"]\n",
       "v.toml");
-  ParamsFile start;
+  ModelParameters start;
   start.clay.bond_tensile_strength = strength;
   SpaceFromParams(start, &c.space);
   CalibrationRunOptions co;
@@ -764,10 +767,10 @@ TEST_CASE("diagnose serves its base and noise runs from the calibration's journa
   const CalibrationSummary cal =
       RunCalibration(c, lab, ParseTensileCsv(SeedTensileCsv(), "t.csv"), co);
   REQUIRE(cal.validation.size() == 2);
-  const ParamsFile params = ReadParamsFile((dir / "calibrate" / "calibrated.toml").string());
+  const ModelParameters params = ReadParamsFile((dir / "calibrate" / "calibrated.toml").string());
   REQUIRE(params.clay.bond_tensile_strength == strength);
 
-  DiagnosisOptions d = SmallFrictionDiagnosis(dir);
+  DiagnosisJobOptions d = SmallFrictionDiagnosis(dir);
   d.cache_dir = cache;
   d.free = free;
   d.noise_seeds = {2, 3, 4};
@@ -780,7 +783,7 @@ TEST_CASE("diagnose serves its base and noise runs from the calibration's journa
   // strength's finite-difference step is run.
   CHECK(s.imported_runs == 8);
   // Served, not approximated: the same residuals as a diagnosis that runs them.
-  DiagnosisOptions own = d;
+  DiagnosisJobOptions own = d;
   own.reuse_journals.clear();
   own.out_dir = (dir / "own").string();
   const DiagnosisSummary r = RunDiagnosis(lab, params, own);

@@ -5,9 +5,9 @@
 #include "kernel/geogrid.h"
 #include "kernel/specimen.h"
 #include "kernel/triaxial_protocol.h"
-#include "runs/effect_spec.h"
-#include "runs/params_file.h"
-#include "runs/units.h"
+#include "runs/files/effect_spec.h"
+#include "runs/files/params_file.h"
+#include "runs/files/units.h"
 #include "test_helpers.h"
 
 using namespace demcal;
@@ -23,7 +23,7 @@ TEST_CASE("units: numbers are SI, strings convert, wrong kinds are refused", "[i
 }
 
 TEST_CASE("params TOML: values, unknown keys and sections, bad values", "[inputs]") {
-  const ParamsFile p = ParseParamsToml(
+  const ModelParameters p = ParseParamsToml(
       "[clay]\nfriction = 0.25\neffective_modulus = \"5 MPa\"\nbond_cohesion = 2e4\n", "t.toml");
   CHECK(p.clay.friction == 0.25);
   CHECK(p.clay.effective_modulus == Approx(5e6));
@@ -40,7 +40,7 @@ TEST_CASE("params TOML: values, unknown keys and sections, bad values", "[inputs
                     Contains("not a unit of Pa"));
   CHECK_THROWS_WITH(ParseParamsToml("[clay\n", "t.toml"), Contains("t.toml:1"));
   // Round trip.
-  const ParamsFile back = ParseParamsToml(FormatParamsToml(p), "round.toml");
+  const ModelParameters back = ParseParamsToml(FormatParamsToml(p), "round.toml");
   CHECK(back.clay.effective_modulus == p.clay.effective_modulus);
   CHECK(back.effects.empty());
   CHECK(FormatParamsToml(p).find("effects") == std::string::npos);
@@ -48,20 +48,20 @@ TEST_CASE("params TOML: values, unknown keys and sections, bad values", "[inputs
 
 TEST_CASE("params TOML: [geogrid] rib_radius sets the ribs' width; the grid's defaults follow it",
           "[inputs][geogrid]") {
-  const ParamsFile p = ParseParamsToml("[geogrid]\nrib_radius = \"2 mm\"\n", "r.toml");
+  const ModelParameters p = ParseParamsToml("[geogrid]\nrib_radius = \"2 mm\"\n", "r.toml");
   CHECK(p.grid_rib_radius == Approx(2e-3));
   CHECK(p.geogrid.bond_tensile_strength ==
         DefaultGeogridParameters(p.grid_rib_radius).bond_tensile_strength);
   // A value the section gives wins over the rib-scaled default.
-  const ParamsFile q =
+  const ModelParameters q =
       ParseParamsToml("[geogrid]\nbond_cohesion = 1e8\nrib_radius = 0.002\n", "r.toml");
   CHECK(q.geogrid.bond_cohesion == 1e8);
   CHECK(q.geogrid.bond_effective_modulus == DefaultGeogridParameters(2e-3).bond_effective_modulus);
-  const ParamsFile back = ParseParamsToml(FormatParamsToml(p), "round.toml");
+  const ModelParameters back = ParseParamsToml(FormatParamsToml(p), "round.toml");
   CHECK(back.grid_rib_radius == p.grid_rib_radius);
   CHECK(back.geogrid.bond_tensile_strength == p.geogrid.bond_tensile_strength);
   // The default is not written, so files and run keys without it stay as they were.
-  CHECK(FormatParamsToml(ParamsFile{}).find("rib_radius") == std::string::npos);
+  CHECK(FormatParamsToml(ModelParameters{}).find("rib_radius") == std::string::npos);
   CHECK_THROWS_WITH(ParseParamsToml("[geogrid]\nrib_radius = \"1.5 mm\"\n", "r.toml"),
                     Contains("rib_radius") && Contains("whole multiple"));
   CHECK_THROWS_WITH(ParseParamsToml("[geogrid]\nrib_radius = \"2 kPa\"\n", "r.toml"),
@@ -70,14 +70,14 @@ TEST_CASE("params TOML: [geogrid] rib_radius sets the ribs' width; the grid's de
 
 TEST_CASE("params TOML: bond_bending_factor is read, written only when set, range-checked",
           "[inputs][geogrid]") {
-  const ParamsFile p = ParseParamsToml("[geogrid]\nbond_bending_factor = 0.01\n", "b.toml");
+  const ModelParameters p = ParseParamsToml("[geogrid]\nbond_bending_factor = 0.01\n", "b.toml");
   CHECK(p.geogrid.bond_bending_factor == 0.01);
   CHECK(p.clay.bond_bending_factor == 1.0);
   const std::string text = FormatParamsToml(p);
   CHECK(text.find("bond_bending_factor = 0.01") != std::string::npos);
   CHECK(ParseParamsToml(text, "round.toml").geogrid.bond_bending_factor == 0.01);
   // At its default it is not written, so files and run keys stay as they were.
-  CHECK(FormatParamsToml(ParamsFile{}).find("bond_bending_factor") == std::string::npos);
+  CHECK(FormatParamsToml(ModelParameters{}).find("bond_bending_factor") == std::string::npos);
   CHECK_THROWS_WITH(ParseParamsToml("[geogrid]\nbond_bending_factor = 0\n", "b.toml"),
                     Contains("bond_bending_factor"));
   CHECK_THROWS_WITH(ParseParamsToml("[clay]\nbond_bending_factor = 2\n", "b.toml"),
@@ -85,14 +85,14 @@ TEST_CASE("params TOML: bond_bending_factor is read, written only when set, rang
 }
 
 TEST_CASE("params TOML: [effects.NAME] switches effects on, checked like --effect", "[inputs]") {
-  const ParamsFile p = ParseParamsToml(
+  const ModelParameters p = ParseParamsToml(
       "[clay]\nfriction = 0.4\n[effects.undrained_pore_pressure]\n"
       "fluid_modulus_over_porosity = \"1.5 MPa\"\n",
       "e.toml");
   REQUIRE(p.effects.size() == 1);
   CHECK(p.effects[0].name == "undrained_pore_pressure");
   CHECK(p.effects[0].values.at("fluid_modulus_over_porosity") == Approx(1.5e6));
-  const ParamsFile back = ParseParamsToml(FormatParamsToml(p), "round.toml");
+  const ModelParameters back = ParseParamsToml(FormatParamsToml(p), "round.toml");
   REQUIRE(back.effects.size() == 1);
   CHECK(back.effects[0].values == p.effects[0].values);
   CHECK_THROWS_WITH(

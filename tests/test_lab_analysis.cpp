@@ -4,8 +4,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "runs/lab_analysis.h"
-#include "runs/lab_files.h"
+#include "runs/files/lab_files.h"
+#include "runs/jobs/lab_analysis.h"
 #include "test_files.h"
 
 using namespace demcal;

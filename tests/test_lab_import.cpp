@@ -12,8 +12,8 @@
 #include "kernel/triaxial_protocol.h"
 #include "objectives/lab_import.h"
 #include "objectives/mohr_coulomb.h"
-#include "runs/lab_files.h"
-#include "runs/params_file.h"
+#include "runs/files/lab_files.h"
+#include "runs/files/params_file.h"
 #include "test_files.h"
 
 using namespace demcal;
@@ -351,7 +351,7 @@ TEST_CASE("the import's warnings are in the calibration report", "[lab][calibrat
 TEST_CASE("specimens that are not specimens are refused before they run", "[inputs][packing]") {
   std::string err;
   // Porosity 0.95 made a 37-particle "specimen" without a word.
-  ParamsFile p;
+  ModelParameters p;
   p.clay.porosity = 0.95;
   CHECK_FALSE(p.clay.IsValid(&err));
   CHECK_THAT(err, Contains("porosity") && Contains("0.55"));

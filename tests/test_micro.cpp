@@ -9,7 +9,7 @@
 
 #include "kernel/measuring_sphere.h"
 #include "kernel/specimen.h"
-#include "runs/micro_study.h"
+#include "runs/jobs/micro_study.h"
 #include "test_files.h"
 #include "test_helpers.h"
 
@@ -90,7 +90,7 @@ TEST_CASE("demcal micro writes force-chain pictures, sphere series and valid VTK
   o.threads = 2;
   o.quiet = true;
   o.cases = {{100, 0}, {100, 3}};
-  RunMicroStudy(ParamsFile{}, o);
+  RunMicroStudy(ModelParameters{}, o);
   for (const char* png : {"chains_100kPa_L0.png", "chains_100kPa_L3.png", "porosity_sphere1.png",
                           "coordination_sphere4.png", "displacement_100kPa_L3.png"}) {
     INFO(png);

@@ -2,7 +2,7 @@
 
 #include <cstdlib>
 
-#include "runs/campaign/append_journal.h"
+#include "runs/executor/append_journal.h"
 
 namespace demcal {
 

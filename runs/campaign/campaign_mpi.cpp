@@ -10,8 +10,8 @@
 
 #include "runs/campaign/campaign_journal.h"
 #include "runs/campaign/campaign_runner.h"
-#include "runs/packing_cache.h"
-#include "runs/params_file.h"
+#include "runs/executor/packing_cache.h"
+#include "runs/files/params_file.h"
 
 #ifdef DEMCAL_WITH_MPI
 // The C API only: the deprecated C++ bindings need a library we do not link.
@@ -86,8 +86,8 @@ CampaignSummary RunCampaignMpi(const CampaignSpec& spec, const CampaignOptions& 
     MPI_Finalize();
     return s;
   }
-  const ParamsFile base =
-      spec.base_params.empty() ? ParamsFile{} : ReadParamsFile(spec.base_params);
+  const ModelParameters base =
+      spec.base_params.empty() ? ModelParameters{} : ReadParamsFile(spec.base_params);
   const std::vector<RunInput> runs = ExpandCampaign(spec);
   const std::string cache = o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir;
   s.ranks = size;

@@ -11,9 +11,9 @@
 #include "runs/campaign/campaign_journal.h"
 #include "runs/campaign/campaign_runner.h"
 #include "runs/campaign/sensitivity.h"
-#include "runs/gnuplot_figure.h"
-#include "runs/h5_file.h"
-#include "runs/output_file.h"
+#include "runs/files/gnuplot_figure.h"
+#include "runs/files/h5_file.h"
+#include "runs/files/output_file.h"
 
 namespace demcal {
 

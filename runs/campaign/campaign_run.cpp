@@ -12,8 +12,8 @@
 #include "kernel/tensile_protocol.h"
 #include "kernel/triaxial_protocol.h"
 #include "objectives/curve_metrics.h"
-#include "runs/packing_cache.h"
-#include "runs/triaxial_setup.h"
+#include "runs/executor/packing_cache.h"
+#include "runs/executor/triaxial_setup.h"
 
 namespace demcal {
 
@@ -35,12 +35,12 @@ std::vector<RunInput> ExpandCampaign(const CampaignSpec& spec) {
 
 namespace {
 struct Applied {
-  ParamsFile params;
+  ModelParameters params;
   std::vector<EffectRequest> effects;
   bool packing_varies = false;  // porosity or density varied: a packing per run
 };
 
-Applied Apply(const CampaignSpec& spec, const ParamsFile& base, const RunInput& in) {
+Applied Apply(const CampaignSpec& spec, const ModelParameters& base, const RunInput& in) {
   Applied a{base, {}, false};
   for (size_t j = 0; j < spec.parameters.size(); ++j) {
     const std::string& name = spec.parameters[j].name;
@@ -70,7 +70,7 @@ double Ishigami(const std::vector<double>& x) {
 }
 }  // namespace
 
-RunOutcome RunCampaignRun(const CampaignSpec& spec, const ParamsFile& base, const RunInput& in,
+RunOutcome RunCampaignRun(const CampaignSpec& spec, const ModelParameters& base, const RunInput& in,
                           const std::string& cache_dir) {
   const auto t0 = std::chrono::steady_clock::now();
   RunOutcome out;

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "runs/campaign/campaign_spec.h"
-#include "runs/params_file.h"
+#include "runs/files/params_file.h"
 
 namespace demcal {
 
@@ -29,7 +29,7 @@ std::vector<RunInput> ExpandCampaign(const CampaignSpec& spec);
 
 // Runs one; never throws: failures (blow-ups, bad combinations) come back
 // with ok = false and the error text.
-RunOutcome RunCampaignRun(const CampaignSpec& spec, const ParamsFile& base, const RunInput& in,
+RunOutcome RunCampaignRun(const CampaignSpec& spec, const ModelParameters& base, const RunInput& in,
                           const std::string& cache_dir);
 
 }  // namespace demcal

@@ -7,10 +7,10 @@
 #include <vector>
 
 #include "runs/campaign/campaign_journal.h"
-#include "runs/campaign/run_pool.h"
-#include "runs/lab_files.h"
-#include "runs/packing_cache.h"
-#include "runs/params_file.h"
+#include "runs/executor/packing_cache.h"
+#include "runs/executor/run_pool.h"
+#include "runs/files/lab_files.h"
+#include "runs/files/params_file.h"
 
 namespace demcal {
 
@@ -36,8 +36,8 @@ void PrintCampaignProgress(size_t done, size_t total, size_t failed, size_t ran,
 CampaignSummary RunCampaignLocal(const CampaignSpec& spec, const CampaignOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   std::filesystem::create_directories(o.out_dir);
-  const ParamsFile base =
-      spec.base_params.empty() ? ParamsFile{} : ReadParamsFile(spec.base_params);
+  const ModelParameters base =
+      spec.base_params.empty() ? ModelParameters{} : ReadParamsFile(spec.base_params);
   const std::vector<RunInput> runs = ExpandCampaign(spec);
   CampaignJournal journal(o.out_dir + "/journal.csv", spec, o.resume);
   std::vector<size_t> pending;

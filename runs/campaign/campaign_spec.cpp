@@ -9,7 +9,7 @@
 #include "kernel/effects/effect.h"
 #include "kernel/micro_parameters.h"
 #include "runs/campaign/sensitivity.h"
-#include "runs/toml_input.h"
+#include "runs/files/toml_input.h"
 
 namespace demcal {
 

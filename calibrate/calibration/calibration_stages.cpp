@@ -1,0 +1,405 @@
+#include "calibration_stages.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <stdexcept>
+
+#include "calibrate/model_parameters.h"
+
+namespace demcal {
+
+namespace {
+
+double Since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void Say(const CalibrationLog& log, const std::string& m) {
+  if (log) log(m);
+}
+
+std::string Format(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+std::string Format(const char* fmt, ...) {
+  char buf[512];
+  va_list ap;
+  va_start(ap, fmt);
+  std::vsnprintf(buf, sizeof(buf), fmt, ap);
+  va_end(ap);
+  return buf;
+}
+
+int ExpectedEvaluations(const OptimizerOptions& o, size_t n) {
+  if (n == 0) return 1;
+  int e = 1 + (o.global != "none" ? o.global_evaluations : 0);
+  if (o.local == "ceres")
+    e += o.ceres_iterations * static_cast<int>(n + 1) + 1;
+  else if (o.local != "none")
+    e += o.local_evaluations;
+  return e;
+}
+
+// Runs of every test on every seed, test-major.
+std::vector<DemRequest> Requests(const CalibrationConfig& config, const ParameterSpace& space,
+                                 const MicroParameters& packing_clay, const LabData& tests,
+                                 const std::vector<uint64_t>& seeds, double scale) {
+  const TestRunSettings settings{scale, config.strain, config.inertial_number, packing_clay};
+  return TestRequests(tests, seeds, ParamsFromSpace(space), EffectsFromSpace(space), settings);
+}
+
+DemRequest TensileRequest(const ParameterSpace& space) {
+  DemRequest r;
+  r.kind = DemRunKind::kTensile;
+  r.params = ParamsFromSpace(space);
+  return r;
+}
+
+}  // namespace
+
+LabData StageTests(const LabData& lab, const StageConfig& st) {
+  const StageKind kind = st.kind;
+  const std::string& stage = st.name;
+  LabData s = lab;
+  s.tests.clear();
+  for (const auto& t : lab.tests) {
+    const bool pressure = st.sigma3_kpa.empty() ||
+                          std::any_of(st.sigma3_kpa.begin(), st.sigma3_kpa.end(),
+                                      [&](double v) { return std::fabs(v - t.sigma3_kpa) < 1e-9; });
+    if (pressure &&
+        (kind == StageKind::kValidation || (kind == StageKind::kClay && t.layers == 0) ||
+         (kind == StageKind::kInterface && t.layers > 0)))
+      s.tests.push_back(t);
+  }
+  if (s.tests.empty())
+    throw std::invalid_argument("the lab data " + lab.source + " has no " +
+                                (kind == StageKind::kClay
+                                     ? std::string("plain-soil tests (layers = 0)")
+                                     : std::string("reinforced tests (layers > 0)")) +
+                                ", which stage '" + stage +
+                                "' fits; add them to the file or leave the stage out with "
+                                "--stages");
+  return s;
+}
+
+bool PeakOrderKept(const std::vector<TestFit>& fits) {
+  for (const auto& a : fits)
+    for (const auto& b : fits)
+      if (a.sigma3_kpa == b.sigma3_kpa && a.layers < b.layers &&
+          (a.peak_lab_kpa < b.peak_lab_kpa) != (a.peak_sim_kpa < b.peak_sim_kpa))
+        return false;
+  return true;
+}
+
+FitStageOutput RunFitStage(const FitStageInput& in, ModelEvaluator& evaluator,
+                           const CalibrationLog& log) {
+  const CalibrationConfig& config = *in.config;
+  const StageConfig& st = *in.stage;
+  const auto ts = std::chrono::steady_clock::now();
+  const RunnerStats before = evaluator.stats();
+  FitStageOutput out;
+  CalibrationStageSummary& ss = out.summary;
+  ss.name = st.name;
+  ss.free = st.free;
+  ParameterSpace space = in.space;
+  space.SetFree(st.free);
+  std::string err;
+  if (!space.IsValid(&err)) throw std::invalid_argument("stage " + st.name + ": " + err);
+  const bool tensile = st.kind == StageKind::kGeogrid;
+  const LabData tests = tensile ? LabData{} : StageTests(*in.lab, st);
+  const std::vector<uint64_t>& seeds =
+      st.packing_seeds.empty() ? config.packing_seeds : st.packing_seeds;
+  const int expected = ExpectedEvaluations(st.optimizer, space.FreeCount());
+  int stage_evals = 0;
+  double dem_time = 0;
+  int dem_evals = 0;
+
+  ParameterSpace probe = space;
+  auto evaluate = [&](const std::vector<std::vector<double>>& pts) {
+    std::vector<DemRequest> rq;
+    std::vector<size_t> first;
+    for (const auto& u : pts) {
+      probe.SetFreeValues(probe.FromUnit(u));
+      first.push_back(rq.size());
+      if (tensile) {
+        rq.push_back(TensileRequest(probe));
+      } else {
+        for (auto& r : Requests(config, probe, in.packing_clay, tests, seeds, config.scale))
+          rq.push_back(r);
+      }
+    }
+    const size_t ran_before = evaluator.stats().dem_runs;
+    const auto tb = std::chrono::steady_clock::now();
+    const std::vector<DemResult> runs = evaluator.Run(rq);
+    if (evaluator.stats().dem_runs > ran_before) {
+      dem_time += Since(tb);
+      dem_evals += static_cast<int>(pts.size());
+    }
+    std::vector<PointEvaluation> pe_out(pts.size());
+    for (size_t i = 0; i < pts.size(); ++i) {
+      PointEvaluation& pe = pe_out[i];
+      const size_t n = tensile ? 1 : tests.tests.size() * seeds.size();
+      std::vector<DemResult> mine(runs.begin() + first[i], runs.begin() + first[i] + n);
+      pe.error = FirstRunError(mine.begin(), mine.end());
+      pe.ok = pe.error.empty();
+      if (!pe.ok) continue;
+      try {
+        ObjectiveResult obj;
+        if (tensile) {
+          AddTensileTerms(*in.tensile, {mine[0].peak, mine[0].strain_at_peak},
+                          config.objective.weights, &obj);
+        } else {
+          obj = CompareCurves(tests, MeanCurves(tests, mine, seeds.size()), config.objective);
+        }
+        pe.residuals = obj.residuals;
+        pe.objective = obj.value;
+      } catch (const std::exception& e) {
+        pe.ok = false;
+        pe.error = e.what();
+      }
+    }
+    return pe_out;
+  };
+  auto on_point = [&](const OptimizerTrace& t, double best) {
+    ++stage_evals;
+    HistoryRow h;
+    h.stage = st.name;
+    h.phase = t.phase;
+    h.evaluation = in.history_offset + static_cast<int>(out.history.size()) + 1;
+    ParameterSpace s = space;
+    s.SetFreeValues(s.FromUnit(t.unit));
+    for (const auto& p : s.parameters()) h.values.push_back(p.value);
+    h.objective = t.objective;
+    h.best = best;
+    h.ok = t.ok;
+    out.history.push_back(h);
+    const double per = dem_evals > 0 ? dem_time / dem_evals : 0;
+    const double left = per * std::max(0, expected - stage_evals);
+    Say(log, Format("stage %-10s evaluation %3d/~%d (%s) objective %.5g, best %.5g, "
+                    "%.1f s/evaluation, ~%.0f s left in stage",
+                    st.name.c_str(), stage_evals, expected, t.phase.c_str(), t.objective, best, per,
+                    left));
+  };
+  Say(log, Format("stage %s: %zu free parameter(s), %s", st.name.c_str(), space.FreeCount(),
+                  tensile ? "geogrid tensile target"
+                          : (std::to_string(tests.tests.size()) + " recorded test(s)").c_str()));
+  const OptimizerSummary os =
+      Minimize(evaluate, space.ToUnit(space.FreeValues()), st.optimizer, on_point);
+  if (os.best_unit.empty() && space.FreeCount() > 0)
+    throw std::runtime_error("stage " + st.name + ": no evaluation succeeded");
+  if (space.FreeCount() > 0) space.SetFreeValues(space.FromUnit(os.best_unit));
+  if (std::isnan(os.start_objective) && os.best_unit.empty())
+    throw std::runtime_error("stage " + st.name + ": the DEM runs failed");
+  // Noise probe: the objective at the best point moved by 1e-9 of every
+  // range. Under common random numbers such a change only perturbs the
+  // trajectory (DEM is chaotic), so the spread is the objective's noise
+  // floor, the scale below which the optimiser cannot tell points apart.
+  if (space.FreeCount() > 0 && config.noise_probes > 0 && !tensile) {
+    std::vector<std::vector<double>> probes;
+    for (int k = 0; k < config.noise_probes; ++k) {
+      std::vector<double> u = os.best_unit;
+      for (double& v : u) v = std::clamp(v + ((k % 2) ? -1 : 1) * 1e-9 * (1 + k / 2), 0.0, 1.0);
+      probes.push_back(u);
+    }
+    const auto pe = evaluate(probes);
+    std::vector<double> f = {os.best_objective};
+    for (const auto& e : pe)
+      if (e.ok) f.push_back(e.objective);
+    double mean = 0, var = 0;
+    for (double v : f) mean += v / f.size();
+    for (double v : f) var += (v - mean) * (v - mean) / std::max<size_t>(1, f.size() - 1);
+    ss.noise_objectives = f;
+    ss.objective_noise_sd = std::sqrt(var);
+    Say(log, Format("stage %s: objective noise s.d. %.3g (%zu probes)", st.name.c_str(),
+                    ss.objective_noise_sd, f.size() - 1));
+  }
+  // The stage's fits at its best point (served from the journal).
+  if (tensile) {
+    ss.tensile = true;
+    ss.tensile_run = evaluator.Run({TensileRequest(space)})[0];
+  } else {
+    const auto runs =
+        evaluator.Run(Requests(config, space, in.packing_clay, tests, seeds, config.scale));
+    for (const auto& r : runs)
+      if (!r.ok) throw std::runtime_error("stage " + st.name + ": " + r.error);
+    ss.fits = CompareCurves(tests, MeanCurves(tests, runs, seeds.size()), config.objective).tests;
+    if (st.kind == StageKind::kValidation) {
+      out.validation = ss.fits;
+      out.peak_order_kept = PeakOrderKept(ss.fits);
+    }
+  }
+  ss.evaluations = os.evaluations;
+  ss.objective_start = os.start_objective;
+  ss.objective = os.best_unit.empty() ? os.start_objective : os.best_objective;
+  ss.global_message = os.global_message;
+  ss.local_message = os.local_message;
+  ss.dem_runs = evaluator.stats().dem_runs - before.dem_runs;
+  ss.journal_hits = evaluator.stats().journal_hits - before.journal_hits;
+  ss.wall_time_s = Since(ts);
+  space.SetFree({});
+  out.space = space;
+  Say(log, Format("stage %s done: objective %.5g -> %.5g in %d evaluations, %zu DEM "
+                  "runs (%zu from the journal), %.0f s",
+                  st.name.c_str(), ss.objective_start, ss.objective, ss.evaluations, ss.dem_runs,
+                  ss.journal_hits, ss.wall_time_s));
+  return out;
+}
+
+RobustnessOutput RunRobustness(const CalibrationConfig& config, const LabData& lab,
+                               const ParameterSpace& space, const MicroParameters& packing_clay,
+                               ModelEvaluator& evaluator, const CalibrationLog& log) {
+  RobustnessOutput out;
+  if (config.robustness_seeds.empty()) return out;
+  LabData tests = lab;
+  tests.tests.clear();
+  for (const auto& t : lab.tests)
+    if (config.robustness_sigma3_kpa.empty() ||
+        std::any_of(config.robustness_sigma3_kpa.begin(), config.robustness_sigma3_kpa.end(),
+                    [&](double s) { return std::fabs(s - t.sigma3_kpa) < 1e-9; }))
+      tests.tests.push_back(t);
+  if (tests.tests.empty()) return out;
+  std::vector<uint64_t> seeds = {config.packing_seeds[0]};
+  for (uint64_t s : config.robustness_seeds) seeds.push_back(s);
+  const std::vector<DemRequest> rq =
+      Requests(config, space, packing_clay, tests, seeds, config.scale);
+  Say(log, Format("robustness: %zu tests on %zu other packing seeds", tests.tests.size(),
+                  config.robustness_seeds.size()));
+  const auto runs = evaluator.Run(rq);
+  const size_t n = tests.tests.size();
+  for (size_t i = 0; i < n; ++i) {
+    RobustnessRow row;
+    row.sigma3_kpa = tests.tests[i].sigma3_kpa;
+    row.layers = tests.tests[i].layers;
+    for (size_t s = 0; s < seeds.size(); ++s)
+      if (runs[i * seeds.size() + s].ok) row.peaks_kpa.push_back(runs[i * seeds.size() + s].peak);
+    if (row.peaks_kpa.empty()) continue;
+    double sum = 0, sum2 = 0;
+    for (double v : row.peaks_kpa) sum += v;
+    row.mean = sum / row.peaks_kpa.size();
+    for (double v : row.peaks_kpa) sum2 += (v - row.mean) * (v - row.mean);
+    row.sd = row.peaks_kpa.size() > 1 ? std::sqrt(sum2 / (row.peaks_kpa.size() - 1)) : 0;
+    row.min = *std::min_element(row.peaks_kpa.begin(), row.peaks_kpa.end());
+    row.max = *std::max_element(row.peaks_kpa.begin(), row.peaks_kpa.end());
+    out.rows.push_back(row);
+  }
+  const std::string failed = FirstRunError(runs.begin(), runs.end());
+  if (!failed.empty()) {
+    // The peaks of the runs that went through are still reported above.
+    // Said even when the caller asked for quiet (it is a result).
+    std::fprintf(stderr, "robustness: a run failed (%s); no packing-mean fit\n", failed.c_str());
+    return out;
+  }
+  out.packing_mean =
+      CompareCurves(tests, MeanCurves(tests, runs, seeds.size()), config.objective).tests;
+  out.packing_mean_seeds = seeds.size();
+  out.packing_mean_order_kept = PeakOrderKept(out.packing_mean);
+  return out;
+}
+
+FullScaleOutput RunFullScale(const CalibrationConfig& config, const LabData& lab,
+                             const ParameterSpace& space, const MicroParameters& packing_clay,
+                             ModelEvaluator& evaluator, const CalibrationLog& log) {
+  LabData tests = lab;
+  tests.tests.clear();
+  for (const auto& t : lab.tests)
+    if (std::fabs(t.sigma3_kpa - config.full_scale_sigma3_kpa) < 1e-9 &&
+        std::find(config.full_scale_layers.begin(), config.full_scale_layers.end(), t.layers) !=
+            config.full_scale_layers.end())
+      tests.tests.push_back(t);
+  if (tests.tests.empty())
+    throw std::invalid_argument("stage fullscale: the lab data has no test at sigma3 = " +
+                                std::to_string(config.full_scale_sigma3_kpa) +
+                                " kPa with the layer counts of full_scale_layers");
+  Say(log,
+      Format("stage fullscale: %zu test(s) at scale %g", tests.tests.size(), config.full_scale));
+  const auto ts = std::chrono::steady_clock::now();
+  const RunnerStats before = evaluator.stats();
+  std::vector<DemRequest> rq =
+      Requests(config, space, packing_clay, tests, {config.packing_seeds[0]}, config.full_scale);
+  for (DemRequest& r : rq) r.loading_ramp_strain = config.full_scale_loading_ramp;
+  const auto runs = evaluator.Run(rq);
+  for (const auto& r : runs)
+    if (!r.ok) throw std::runtime_error("stage fullscale: " + r.error);
+  FullScaleOutput out;
+  const ObjectiveResult obj = CompareCurves(tests, MeanCurves(tests, runs, 1), config.objective);
+  out.fits = obj.tests;
+  out.particles = runs[0].particles;
+  CalibrationStageSummary& ss = out.summary;
+  ss.name = "fullscale";
+  ss.evaluations = 1;
+  ss.fits = out.fits;
+  ss.dem_runs = evaluator.stats().dem_runs - before.dem_runs;
+  ss.journal_hits = evaluator.stats().journal_hits - before.journal_hits;
+  ss.wall_time_s = Since(ts);
+  ss.objective_start = ss.objective = obj.value;
+  return out;
+}
+
+CalibrationSummary Calibrate(const CalibrationConfig& config, const LabData& lab,
+                             const TensileTarget& tensile,
+                             const std::vector<std::string>& stage_list, ModelEvaluator& evaluator,
+                             const CalibrationLog& log,
+                             const std::function<void(const CalibrationSummary&)>& stage_done) {
+  std::string err;
+  if (!config.IsValid(&err)) throw std::invalid_argument(config.source + ": " + err);
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<std::string>& stages = stage_list.empty() ? config.stages : stage_list;
+  // Check every stage before the first run: a bad stage late in the list
+  // must not waste the ones before it.
+  for (const auto& name : stages) {
+    CheckStageName(config, name);
+    const StageConfig& st = config.stage.at(name);
+    if (st.kind == StageKind::kClay || st.kind == StageKind::kInterface) StageTests(lab, st);
+  }
+  CalibrationSummary summary;
+  summary.start = config.space;
+  // Packings come from the start's clay (common random numbers).
+  const MicroParameters packing_clay = ParamsFromSpace(config.space).clay;
+  ParameterSpace space = config.space;
+  for (const auto& name : stages) {
+    const StageConfig& st = config.stage.at(name);
+    if (st.kind == StageKind::kFullScale) {
+      FullScaleOutput f = RunFullScale(config, lab, space, packing_clay, evaluator, log);
+      summary.full_scale = f.fits;
+      summary.full_scale_particles = f.particles;
+      summary.stages.push_back(f.summary);
+    } else {
+      FitStageInput in;
+      in.config = &config;
+      in.stage = &st;
+      in.lab = &lab;
+      in.tensile = &tensile;
+      in.space = space;
+      in.packing_clay = packing_clay;
+      in.history_offset = static_cast<int>(summary.history.size());
+      FitStageOutput f = RunFitStage(in, evaluator, log);
+      space = f.space;
+      summary.history.insert(summary.history.end(), f.history.begin(), f.history.end());
+      summary.evaluations += f.summary.evaluations;
+      summary.stages.push_back(f.summary);
+      if (st.kind == StageKind::kValidation) {
+        summary.validation = f.validation;
+        summary.peak_order_kept = f.peak_order_kept;
+        RobustnessOutput r = RunRobustness(config, lab, space, packing_clay, evaluator, log);
+        if (!config.robustness_seeds.empty()) {
+          summary.robustness = r.rows;
+          if (!r.packing_mean.empty()) {
+            summary.packing_mean = r.packing_mean;
+            summary.packing_mean_seeds = r.packing_mean_seeds;
+            summary.packing_mean_order_kept = r.packing_mean_order_kept;
+          }
+        }
+      }
+    }
+    summary.calibrated = space;
+    summary.wall_time_s = Since(t0);
+    summary.dem_runs = evaluator.stats().dem_runs;
+    summary.resumed_dem_runs = evaluator.stats().resumed_runs;
+    summary.resumed_run_time_s = evaluator.stats().resumed_run_time_s;
+    if (stage_done) stage_done(summary);
+  }
+  return summary;
+}
+
+}  // namespace demcal

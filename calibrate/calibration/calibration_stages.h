@@ -1,0 +1,142 @@
+// The calibration as library code: its stages (fit, robustness, full
+// scale) as functions with explicit inputs and outputs, and Calibrate(),
+// which runs a configuration's stages in order. Every model run goes
+// through a ModelEvaluator (calibrate/model_evaluator.h); files, journals
+// and progress printing are the caller's (runs/jobs/calibration_job.h).
+#pragma once
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "calibrate/calibration/calibration_config.h"
+#include "calibrate/model_evaluator.h"
+#include "calibrate/optimizer.h"
+#include "objectives/curve_objective.h"
+#include "objectives/lab_data.h"
+
+namespace demcal {
+
+struct CalibrationStageSummary {
+  std::string name;
+  std::vector<std::string> free;
+  int evaluations = 0;
+  size_t dem_runs = 0, journal_hits = 0;
+  double wall_time_s = 0;
+  double objective_start = 0, objective = 0;
+  // Objective at the best point and at probes 1e-9 away (the noise floor).
+  std::vector<double> noise_objectives;
+  double objective_noise_sd = 0;
+  std::string global_message, local_message;
+  std::vector<TestFit> fits;  // the stage's tests at its best point
+  bool tensile = false;
+  DemResult tensile_run;
+};
+
+struct RobustnessRow {
+  double sigma3_kpa = 0;
+  int layers = 0;
+  std::vector<double> peaks_kpa;  // calibration seed first, then the others
+  double mean = 0, sd = 0, min = 0, max = 0;
+};
+
+struct HistoryRow {
+  std::string stage, phase;
+  int evaluation = 0;          // over the whole calibration
+  std::vector<double> values;  // every parameter of the space, SI
+  double objective = 0, best = 0;
+  bool ok = false;
+};
+
+struct CalibrationSummary {
+  ParameterSpace start, calibrated;
+  std::vector<CalibrationStageSummary> stages;
+  std::vector<HistoryRow> history;
+  int evaluations = 0;
+  size_t dem_runs = 0;
+  double wall_time_s = 0;
+  // Runs an earlier process made and this one took from the journal
+  // (--resume), and their summed wall time (core-s / threads per run).
+  size_t resumed_dem_runs = 0;
+  double resumed_run_time_s = 0;
+  // Validation: every recorded test at the calibrated values.
+  std::vector<TestFit> validation;
+  bool peak_order_kept = true;
+  std::vector<RobustnessRow> robustness;
+  // The tests of the robustness check fitted by their curve averaged over
+  // the calibration packing and the robustness packings: the model's
+  // prediction without one packing's luck (the calibration packing alone
+  // is what the optimiser tuned to, so it flatters the fit).
+  std::vector<TestFit> packing_mean;
+  size_t packing_mean_seeds = 0;
+  bool packing_mean_order_kept = true;
+  std::vector<TestFit> full_scale;
+  size_t full_scale_particles = 0;
+};
+
+// Progress lines (no trailing newline); empty = silent.
+using CalibrationLog = std::function<void(const std::string&)>;
+
+// The recorded tests a stage fits (its kind's layer counts at its
+// pressures); throws, naming the stage and the fix, when there are none.
+LabData StageTests(const LabData& lab, const StageConfig& stage);
+
+// For every sigma3, the simulated peaks rank the layer counts as the
+// recorded peaks do.
+bool PeakOrderKept(const std::vector<TestFit>& fits);
+
+// One fitting stage (geogrid, clay, interface, validation): frees the
+// stage's parameters of `space`, minimises the stage's objective from their
+// current values, probes the noise floor, and fits the stage's tests at
+// the best point.
+struct FitStageInput {
+  const CalibrationConfig* config = nullptr;
+  const StageConfig* stage = nullptr;
+  const LabData* lab = nullptr;
+  const TensileTarget* tensile = nullptr;
+  ParameterSpace space;          // the current point (nothing free)
+  MicroParameters packing_clay;  // packings of every run (the start's clay)
+  int history_offset = 0;        // evaluations of the stages before
+};
+struct FitStageOutput {
+  ParameterSpace space;  // at the stage's best point, nothing free
+  CalibrationStageSummary summary;
+  std::vector<HistoryRow> history;  // every evaluation of the stage
+  std::vector<TestFit> validation;  // kValidation: the fits (else empty)
+  bool peak_order_kept = true;
+};
+FitStageOutput RunFitStage(const FitStageInput& in, ModelEvaluator& evaluator,
+                           const CalibrationLog& log);
+
+// The validation's reruns on other packings: peak spread per test and the
+// fit of the packing-mean curves.
+struct RobustnessOutput {
+  std::vector<RobustnessRow> rows;
+  std::vector<TestFit> packing_mean;  // empty when a run failed
+  size_t packing_mean_seeds = 0;
+  bool packing_mean_order_kept = true;
+};
+RobustnessOutput RunRobustness(const CalibrationConfig& config, const LabData& lab,
+                               const ParameterSpace& space, const MicroParameters& packing_clay,
+                               ModelEvaluator& evaluator, const CalibrationLog& log);
+
+// The calibrated point at full scale on the configured tests.
+struct FullScaleOutput {
+  std::vector<TestFit> fits;
+  size_t particles = 0;
+  CalibrationStageSummary summary;
+};
+FullScaleOutput RunFullScale(const CalibrationConfig& config, const LabData& lab,
+                             const ParameterSpace& space, const MicroParameters& packing_clay,
+                             ModelEvaluator& evaluator, const CalibrationLog& log);
+
+// Runs `stages` (empty = the configuration's list) in order, after checking
+// every stage against the recordings. `stage_done` sees the summary after
+// every stage (a caller writes its outputs there, so a partial calibration
+// is visible too).
+CalibrationSummary Calibrate(const CalibrationConfig& config, const LabData& lab,
+                             const TensileTarget& tensile, const std::vector<std::string>& stages,
+                             ModelEvaluator& evaluator, const CalibrationLog& log,
+                             const std::function<void(const CalibrationSummary&)>& stage_done);
+
+}  // namespace demcal

@@ -1,0 +1,197 @@
+// `demcal diagnose`: where do simulation and recordings differ, which
+// physics left out of the model explains it, and does adding it help?
+//   1. locate: residuals per test and strain window against a noise floor
+//      (reruns on other packing seeds + the recordings' own scatter);
+//   2. name:   each candidate effect's fingerprint (finite difference from
+//      its neutral value, common random numbers) and the score test for the
+//      omitted term (calibrate/omitted_effect_score.h), ranked;
+//   3. model:  the best significant candidate switched on and refitted with
+//      the free parameters (Ceres), kept only if BIC improves; then a second;
+//   4. show:   before/after fits, BIC, the fitted parameter with its standard
+//      error (runs/files/diagnosis_report.h writes them).
+// The steps are functions with their own inputs and outputs
+// (diagnosis_steps.h); this header is the whole diagnosis and its options.
+// Every model run goes through a ModelEvaluator: the job in
+// runs/jobs/diagnosis_job.h gives it the journaled executor, so a killed
+// diagnosis resumes with --resume and repeated points cost nothing.
+#pragma once
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "calibrate/model_parameters.h"
+#include "calibrate/parameter_space.h"
+#include "kernel/effects/effect.h"
+#include "objectives/curve_objective.h"
+#include "objectives/lab_data.h"
+
+namespace demcal {
+
+struct DiagnosisOptions {
+  // DEM tests (as the calibration that made --params ran them).
+  double scale = 3.0, strain = 0.15, inertial_number = 8e-4;
+  std::vector<uint64_t> packing_seeds = {1};  // the model's curves (CRN)
+  // Other packings: the first carries the fingerprints (finite differences),
+  // all measure the noise floor, all but the first the score test's variance.
+  std::vector<uint64_t> noise_seeds = {2, 3, 4, 5};
+  // Candidate effects; empty = every effect in the table.
+  std::vector<std::string> effects;
+  // Parameters the calibration fitted (projected out of the score test and
+  // refitted in the model step); empty = the clay stage's five plus the
+  // grid-soil friction when reinforced tests are recorded.
+  std::vector<std::string> free;
+  // Specimens behind each recorded curve (1 for lab tests; the self-test's
+  // recordings may average several packings): scales the noise floor.
+  int recording_replicates = 1;
+  int grid_points = 31;    // residual points per test
+  double free_step = 0.1;  // finite-difference step of the free parameters (unit coordinates)
+  double alpha = 0.01;     // significance of the score test
+  int max_effects = 2;     // effects added at most
+  // Significant candidates refitted at each model step, best-ranked first;
+  // the step takes the one whose refit has the lowest BIC. 1 = the
+  // best-ranked only.
+  int refit_candidates = 1;
+  int ceres_iterations = 3;  // model step (frozen Jacobian: one batch each)
+  // LM iterations with finite-difference Jacobians at the refit's own point
+  // (n + 1 batches each), after the frozen-Jacobian refit; the null refit
+  // gets the same. The frozen columns are the response at the neutral value
+  // and the calibrated point; a saturating effect's refit then stops short
+  // in the valley it shares with the free parameters
+  // (docs/diagnosis_selftest.md, "Session 16"). 0 = none.
+  int polish_iterations = 0;
+  double min_bic_drop = 2;  // an effect is kept when BIC falls by this much
+  // Compare each candidate's refit with the same refit without it (doubles
+  // the model step's cost); false = against the starting point only.
+  bool null_refit = true;
+  // A candidate's fingerprint must be this many times the chaos probe's
+  // difference (rms) to be tested; 0 = no screen. A fingerprint is the
+  // effect's response s plus divergence c, rms sqrt(s^2 + c^2): sqrt(2) asks
+  // for a response at least as large as the divergence in it.
+  double min_signal_to_chaos = 1.4142135623730951;
+  // Pre-screen of the finite-difference fingerprints: each candidate runs
+  // first on the tests at one recorded sigma3 (the middle one, every layer
+  // count), where the chaos probe is measured too; one whose response there
+  // is under this many times the probe's is not run on the other tests and
+  // is reported as pre-screened (not tested). A fingerprint that is pure
+  // divergence has a ratio near 1 (two independent divergences); 1.2 lets
+  // through a response of 2/3 of the divergence (sqrt(1 + 0.66^2)), below
+  // the full screen's 1 (sqrt(2)), so a candidate near that is still run in
+  // full. Seed data: the four candidates the full screen rejects (0.86-1.09
+  // there) read 1.02-1.18 on the 100 kPa tests. 0 = every candidate on every
+  // test.
+  double prescreen_signal_to_chaos = 1.2;
+  // Fingerprints of the boundary effects (membrane_restraint,
+  // undrained_pore_pressure) linearised from the fingerprint seed's own run
+  // (boundary_fingerprint.h): no second run, no divergence, so no chaos
+  // screen. false = finite differences for them as for every other effect.
+  bool linearised_boundary = true;
+  // Residuals of the volumetric strain too (x 1e3, whitened by their own
+  // noise like q's), for every test whose recording has it: the membrane,
+  // the pore pressure and rolling resistance change the volume response in
+  // ways the clay parameters' q response does not mimic. false = q only.
+  bool use_volumetric = true;
+  double noise_floor_relative = 0.005;  // smallest point noise, x recorded peak
+  double locate_z = 2.0;                // a window "exceeds the noise" beyond this many s.d.
+  bool IsValid(std::string* error) const;
+};
+
+// One test's strain window.
+struct LocatedWindow {
+  double sigma3_kpa = 0;
+  int layers = 0;
+  std::string window;  // initial | pre-peak | peak | post-peak
+  // "deviator_stress" (residual in kPa) or "volumetric_strain" (in 1e-3).
+  std::string observable = "deviator_stress";
+  double strain_from = 0, strain_to = 0;
+  double mean_residual_kpa = 0;  // simulation - recording
+  double noise_kpa = 0;          // s.d. of that mean under the noise
+  bool exceeds = false;          // |mean| > locate_z x noise
+};
+
+struct CandidateScore {
+  std::string effect, parameter, unit, description;
+  double step = 0;  // fingerprint step (the parameter's value there)
+  bool ok = true;   // fingerprint runs succeeded
+  std::string error;
+  double statistic = 0, p_value = 1, explained_fraction = 0;
+  double estimate = 0, estimate_se = 0;         // linearised parameter value and s.e.
+  bool identifiable = true, admissible = true;  // admissible: estimate > neutral
+  double fingerprint_rms_kpa = 0;               // size of the response at the step
+  // Fingerprint rms over the chaos probe's; admissible only when at least
+  // DiagnosisOptions::min_signal_to_chaos.
+  double signal_to_chaos = 0;
+  bool above_chaos = true;
+  // "linearised" (from the base run, no chaos in it), "finite_difference",
+  // or "prescreened" (run only on the pre-screen's tests, where its response
+  // was under DiagnosisOptions::prescreen_signal_to_chaos times the chaos;
+  // fingerprint_rms_kpa and signal_to_chaos are then those tests').
+  std::string fingerprint_method = "finite_difference";
+  std::vector<std::string> explains;  // "sigma3 50 kPa, 0 layers, peak", ...
+};
+
+struct ModelStep {
+  std::string effect, parameter, unit;
+  double value = 0, se = 0;
+  // "refit Jacobian" (a polished refit's own linearisation at its point) or
+  // "linearised at the start" (the score test's estimate at the neutral value).
+  std::string se_method;
+  double bic_before = 0, bic_after = 0;
+  // The same refit without this effect (the free parameters and the effects
+  // already kept): the effect is kept only if it beats this too.
+  double bic_null = 0;
+  int null_evaluations = 0;
+  std::vector<TestFit> fits_null;
+  bool kept = false;
+  int evaluations = 0;
+  std::vector<TestFit> fits;  // at the refitted point
+  std::string optimizer_message;
+  // The other contenders refitted at this step (refit_candidates > 1), whose
+  // BIC was higher than this effect's.
+  struct Alternative {
+    std::string effect;
+    double value = 0, bic_after = 0;
+    int evaluations = 0;
+    double se = 0;  // as ModelStep's
+    std::string se_method;
+  };
+  std::vector<Alternative> alternatives;
+};
+
+struct DiagnosisSummary {
+  std::vector<std::string> free, candidates;
+  std::vector<std::string> model_effects;  // on in the params file, not candidates
+  std::vector<TestFit> before, after;
+  std::vector<LocatedWindow> windows;   // every window; `exceeds` marks the located ones
+  std::vector<CandidateScore> ranking;  // best first
+  std::vector<ModelStep> steps;
+  std::vector<EffectRequest> verdict;  // effects kept (empty: nothing missing)
+  ModelParameters params_before, params_after;
+  double bic_before = 0, bic_after = 0;
+  std::string plain_words;  // the verdict in a sentence or three
+  // The residual map: per test, grid strain and residual [kPa] before.
+  std::vector<std::vector<double>> residual_kpa;
+  std::vector<double> noise_sd_kpa;  // mean point noise per test
+  // Rms difference of a 1e-9 move of the free parameters from its base run
+  // on the fingerprint seed: the chaos in every fingerprint (0 = not measured).
+  double chaos_rms_kpa = 0;
+  size_t dem_runs = 0, journal_hits = 0;
+  size_t imported_runs = 0;  // of the journal hits, runs of the reused journals
+  int evaluations = 0;
+  double wall_time_s = 0;
+};
+
+class ModelEvaluator;
+using DiagnosisLog = std::function<void(const std::string&)>;
+
+// The four steps on `lab` from the calibrated `params`, every model run
+// through `evaluator`. Throws for options that are not valid, recordings
+// the model cannot run, and params outside the calibration's space.
+DiagnosisSummary Diagnose(const LabData& lab, const ModelParameters& params,
+                          const DiagnosisOptions& options, ModelEvaluator& evaluator,
+                          const DiagnosisLog& log);
+
+// The default free list for `lab` (see DiagnosisOptions::free).
+std::vector<std::string> DefaultDiagnosisFree(const LabData& lab);
+
+}  // namespace demcal

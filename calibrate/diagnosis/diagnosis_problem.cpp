@@ -1,0 +1,310 @@
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "calibrate/omitted_effect_score.h"
+#include "diagnosis_steps.h"
+#include "objectives/curve_metrics.h"
+#include "objectives/number_text.h"
+
+namespace demcal {
+
+bool DiagnosisOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (!(scale >= 1)) return fail("scale must be at least 1 (1 = the seed study's particle sizes)");
+  if (!(strain > 0 && strain <= 0.3)) return fail("strain must be in (0, 0.3]");
+  if (packing_seeds.empty()) return fail("give at least one packing seed");
+  if (noise_seeds.size() < 3)
+    return fail(
+        "give at least three noise seeds (other packings: the first carries the fingerprints, "
+        "the others measure the noise floor)");
+  for (uint64_t s : noise_seeds)
+    if (std::find(packing_seeds.begin(), packing_seeds.end(), s) != packing_seeds.end())
+      return fail("noise seed " + std::to_string(s) +
+                  " is also a packing seed; the noise floor needs other packings");
+  for (const auto& e : effects)
+    if (!FindEffect(e)) {
+      std::string known;
+      for (const auto& d : EffectTable()) known += (known.empty() ? "" : ", ") + d.name;
+      return fail("unknown effect '" + e + "'; known effects: " + known + " (demcal effects)");
+    }
+  for (const auto& f : free) {
+    CalibrationParameter c;
+    if (!LookupParameter(f, &c) || f.rfind("effect.", 0) == 0)
+      return fail("unknown free parameter '" + f +
+                  "'; use clay.*, geogrid.* or interface.grid_soil_friction names");
+  }
+  if (grid_points < 4) return fail("grid_points must be at least 4");
+  if (!(free_step > 0 && free_step <= 0.25)) return fail("free_step must be in (0, 0.25]");
+  if (!(alpha > 0 && alpha < 0.5)) return fail("alpha must be in (0, 0.5)");
+  if (max_effects < 0 || max_effects > 4) return fail("max_effects must be 0 to 4");
+  if (refit_candidates < 1 || refit_candidates > 8)
+    return fail("refit_candidates = " + std::to_string(refit_candidates) +
+                " must be 1 (the best-ranked candidate only) to 8");
+  if (ceres_iterations < 1) return fail("ceres_iterations must be at least 1");
+  if (polish_iterations < 0) return fail("polish_iterations must be 0 (no polish) or more");
+  if (!(min_signal_to_chaos >= 0)) return fail("min_signal_to_chaos must be 0 (no screen) or more");
+  if (!(prescreen_signal_to_chaos >= 0))
+    return fail("prescreen_signal_to_chaos must be 0 (no pre-screen) or more");
+  if (recording_replicates < 1) return fail("recording_replicates must be at least 1");
+  return true;
+}
+
+std::vector<std::string> DefaultDiagnosisFree(const LabData& lab) {
+  std::vector<std::string> f = {"clay.friction", "clay.effective_modulus",
+                                "clay.bond_effective_modulus", "clay.bond_tensile_strength",
+                                "clay.bond_cohesion"};
+  if (std::any_of(lab.tests.begin(), lab.tests.end(), [](const auto& t) { return t.layers > 0; }))
+    f.push_back("interface.grid_soil_friction");
+  return f;
+}
+
+std::vector<int> WindowOfPoints(const TestFit& f) {
+  const size_t kmax = std::max_element(f.lab.begin(), f.lab.end()) - f.lab.begin();
+  const double ep = std::max(f.grid[kmax], 1e-6);
+  std::vector<int> w;
+  for (double e : f.grid)
+    w.push_back(e <= 0.25 * ep ? 0 : e <= 0.8 * ep ? 1 : e <= 1.2 * ep ? 2 : 3);
+  return w;
+}
+
+// var(y[j+1] - 2 y[j] + y[j-1]) = 6 s^2 for white noise of s.d. s on a
+// smooth curve.
+double WhiteVariance(const std::vector<double>& y) {
+  if (y.size() < 5) return 0;
+  double sum = 0;
+  for (size_t j = 1; j + 1 < y.size(); ++j) {
+    const double d = y[j + 1] - 2 * y[j] + y[j - 1];
+    sum += d * d;
+  }
+  return sum / (y.size() - 2) / 6.0;
+}
+
+std::vector<double> NoiseModel::CellMeans(const Eigen::VectorXd& v) const {
+  std::vector<double> m(cells.size(), 0);
+  for (size_t c = 0; c < cells.size(); ++c) {
+    for (int k : cells[c].points) m[c] += v[k];
+    m[c] /= cells[c].points.size();
+  }
+  return m;
+}
+
+// On the whitened window means: the same weighting as the refit's
+// objective, with windows (not strongly correlated points) as the
+// observations.
+double NoiseModel::Bic(const Eigen::VectorXd& r, int k) const {
+  double rss = 0;
+  for (double m : CellMeans(r.cwiseProduct(weight))) rss += m * m;
+  return GaussianBic(rss, static_cast<int>(cells.size()), k);
+}
+
+std::vector<Eigen::VectorXd> NoiseModel::WhitenedIndependent() const {
+  std::vector<Eigen::VectorXd> nw;
+  for (size_t k = 1; k < realisations.size(); ++k)
+    nw.push_back(realisations[k].cwiseProduct(weight));
+  return nw;
+}
+
+Eigen::VectorXd NoiseModel::WhiteWhitened() const {
+  return white_kpa2.cwiseProduct(weight).cwiseProduct(weight);
+}
+
+namespace {
+
+void CheckRunnable(const LabData& lab) {
+  if (lab.tests.empty())
+    throw std::invalid_argument("the lab data " + lab.source + " has no tests");
+  for (const auto& t : lab.tests) {
+    const std::string where = lab.source + ":" + std::to_string(t.first_line) +
+                              " (sigma3 = " + ExactNumber(t.sigma3_kpa) +
+                              " kPa, layers = " + std::to_string(t.layers) + ")";
+    if (!(t.sigma3_kpa > 0))
+      throw std::invalid_argument("the model cannot run the test at " + where +
+                                  ": the confining pressure must be positive");
+    if (t.layers < 0 || t.layers > 10)
+      throw std::invalid_argument("the model cannot run the test at " + where +
+                                  ": the specimen holds 0 to 10 geogrid layers");
+    if (t.axial_strain.size() < 4 || t.axial_strain.back() < 0.01)
+      throw std::invalid_argument("the test at " + where +
+                                  " records too little of the curve (4 points and 1% axial "
+                                  "strain at least) to locate a mismatch");
+  }
+}
+
+// The pre-screen's tests: every test at the middle recorded sigma3 (the
+// upper middle of an even count, the cheaper runs). None when there is
+// only one sigma3 (the pre-screen would be the whole run) or no screen.
+void ChoosePrescreenTests(DiagnosisProblem* p) {
+  const DiagnosisOptions& o = p->options;
+  const LabData& lab = *p->lab;
+  if (!(o.prescreen_signal_to_chaos > 0) || !(o.min_signal_to_chaos > 0)) return;
+  std::vector<double> s3;
+  for (const auto& t : lab.tests) s3.push_back(t.sigma3_kpa);
+  std::sort(s3.begin(), s3.end());
+  s3.erase(std::unique(s3.begin(), s3.end()), s3.end());
+  if (s3.size() < 2) return;
+  const double mid = s3[s3.size() / 2];
+  p->screen_lab = lab;
+  p->screen_lab.tests.clear();
+  for (size_t t = 0; t < lab.tests.size(); ++t)
+    if (lab.tests[t].sigma3_kpa == mid) {
+      p->screen_tests.push_back(t);
+      p->screen_lab.tests.push_back(lab.tests[t]);
+    }
+}
+
+}  // namespace
+
+DiagnosisProblem PrepareDiagnosis(const LabData& lab, const ModelParameters& params,
+                                  const DiagnosisOptions& o) {
+  std::string err;
+  if (!o.IsValid(&err)) throw std::invalid_argument("diagnose: " + err);
+  CheckRunnable(lab);
+  DiagnosisProblem p;
+  p.lab = &lab;
+  p.options = o;
+  p.params = params;
+  if (o.use_volumetric)
+    for (size_t t = 0; t < lab.tests.size(); ++t)
+      if (!lab.tests[t].volumetric_strain.empty() &&
+          lab.tests[t].volumetric_strain.size() == lab.tests[t].axial_strain.size())
+        p.volumetric_tests.push_back(t);
+  p.space = DefaultParameterSpace();
+  SpaceFromParams(params, &p.space);
+  if (!p.space.IsValid(&err))
+    throw std::invalid_argument("the params file does not fit the calibration's space: " + err);
+  {
+    // Work in the optimiser's unit coordinates from the start: the model
+    // is evaluated at FromUnit(u0), so the model step's Ceres start point
+    // and its first Jacobian are the very runs made here (journal hits).
+    // Pinned, u0 maps back to the file's values exactly, not one ulp off:
+    // the locate step's runs are then the calibration's own runs, which
+    // its journal serves (--reuse-runs).
+    ParameterSpace fs = p.space;
+    fs.SetFree(o.free.empty() ? DefaultDiagnosisFree(lab) : o.free);
+    fs.PinFreeValues();
+    p.free = fs.FreeNames();
+    const std::vector<double> u0 = fs.ToUnit(fs.FreeValues());
+    fs.SetFreeValues(fs.FromUnit(u0));
+    fs.SetFree({});
+    p.space = fs;
+    for (size_t j = 0; j < p.free.size(); ++j) p.unit[p.free[j]] = u0[j];
+  }
+  // Effects the params file switches on are part of the model, not
+  // candidates (a fingerprint is a step from the neutral value).
+  for (const EffectRequest& r : params.effects) p.model_effects.push_back(r.name);
+  auto in_model = [&](const std::string& n) {
+    return std::find(p.model_effects.begin(), p.model_effects.end(), n) != p.model_effects.end();
+  };
+  for (const auto& n : o.effects)
+    if (in_model(n))
+      throw std::invalid_argument("diagnose: effect '" + n +
+                                  "' is already on in the params file ([effects." + n +
+                                  "]); drop it from --effects or from the file");
+  for (const auto& e : EffectTable())
+    if ((o.effects.empty() && !in_model(e.name)) ||
+        std::find(o.effects.begin(), o.effects.end(), e.name) != o.effects.end())
+      p.candidates.push_back(&e);
+  p.settings = {o.scale, o.strain, o.inertial_number, params.clay};
+  ChoosePrescreenTests(&p);
+  return p;
+}
+
+std::vector<Evaluated> ResidualEvaluator::Evaluate(const std::vector<ParameterSpace>& pts,
+                                                   const std::vector<uint64_t>& seeds) {
+  return EvaluateOn(pts, std::vector<const LabData*>(pts.size(), p_.lab), seeds);
+}
+
+std::vector<Evaluated> ResidualEvaluator::EvaluateOn(const std::vector<ParameterSpace>& pts,
+                                                     const std::vector<const LabData*>& labs,
+                                                     const std::vector<uint64_t>& seeds) {
+  const LabData& lab = *p_.lab;
+  std::vector<DemRequest> rq;
+  std::vector<size_t> first;  // point i's runs start at first[i]
+  for (size_t i = 0; i < pts.size(); ++i) {
+    first.push_back(rq.size());
+    for (auto& r : TestRequests(*labs[i], seeds, ParamsFromSpace(pts[i]), EffectsFromSpace(pts[i]),
+                                p_.settings))
+      rq.push_back(r);
+  }
+  first.push_back(rq.size());
+  const auto runs = model_.Run(rq);
+  std::vector<Evaluated> out(pts.size());
+  ObjectiveOptions oo;
+  oo.grid_points = p_.options.grid_points;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    std::vector<DemResult> mine(runs.begin() + first[i], runs.begin() + first[i + 1]);
+    Evaluated& e = out[i];
+    e.error = FirstRunError(mine.begin(), mine.end());
+    e.ok = e.error.empty();
+    if (!e.ok) continue;
+    try {
+      e.fits = CompareCurves(*labs[i], MeanCurves(*labs[i], mine, seeds.size()), oo).tests;
+    } catch (const std::exception& ex) {
+      e.ok = false;
+      e.error = ex.what();
+      continue;
+    }
+    if (labs[i] != &lab) continue;
+    std::vector<double> r;
+    for (const auto& f : e.fits)
+      for (size_t k = 0; k < f.grid.size(); ++k) r.push_back(f.sim[k] - f.lab[k]);
+    // Then the volumetric blocks, after all of q's (so q's offsets stay).
+    for (size_t t : p_.volumetric_tests) {
+      const TestFit& f = e.fits[t];
+      const TriaxialRecord& rec = lab.tests[t];
+      if (f.sim_volumetric.size() != f.grid.size()) {
+        e.ok = false;
+        e.error =
+            "a run has no volumetric strain (a journal of an older demcal?); choose "
+            "another --out";
+        break;
+      }
+      for (size_t k = 0; k < f.grid.size(); ++k)
+        r.push_back(kVolumetricUnit *
+                    (f.sim_volumetric[k] -
+                     Interpolate(rec.axial_strain, rec.volumetric_strain, f.grid[k])));
+    }
+    if (!e.ok) continue;
+    e.r = Eigen::Map<Eigen::VectorXd>(r.data(), r.size());
+  }
+  evaluations_ += static_cast<int>(pts.size());
+  return out;
+}
+
+// Each effect's range [neutral, min(upper, typical / free_step)], so that
+// a step of free_step from neutral is the fingerprint's point (typical)
+// unless the physical bound caps the range; the fingerprint's unit step is
+// then larger (Fingerprints::unit_step).
+ParameterSpace ModelSpace(const DiagnosisProblem& p, const ParameterSpace& at,
+                          const std::vector<const EffectDefinition*>& effects) {
+  ParameterSpace s = at;
+  std::vector<std::string> names = p.free;
+  for (const auto* e : effects) {
+    const EffectParameter& q = e->parameters.front();
+    CalibrationParameter* c = s.Find("effect." + e->name + "." + q.name);
+    c->lower = q.neutral;
+    c->upper = std::min(q.upper, q.neutral + q.typical / p.options.free_step);
+    c->log_scale = false;
+    c->value = std::clamp(c->value, c->lower, c->upper);
+    names.push_back(c->name);
+  }
+  s.SetFree(names);
+  return s;
+}
+
+std::vector<double> UnitStart(const ParameterSpace& s, const std::map<std::string, double>& unit) {
+  std::vector<double> u;
+  for (const auto& n : s.FreeNames()) {
+    const auto it = unit.find(n);
+    u.push_back(it != unit.end() ? it->second : 0.0);
+  }
+  return u;
+}
+
+}  // namespace demcal

@@ -1,0 +1,125 @@
+#include <fmt/format.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "calibrate/diagnosis/diagnosis_steps.h"
+
+namespace demcal {
+
+namespace {
+
+// Weights (point noise: the reruns' realisations plus the recording's white
+// scatter and a floor) and the strain-window cells of test t's block at
+// offset k0; returns the block's mean noise s.d.
+double AddBlock(const TestFit& f, size_t t, double white, double floor, Eigen::Index k0,
+                bool volumetric, NoiseModel* nm) {
+  double mean_sd = 0;
+  for (size_t k = 0; k < f.grid.size(); ++k) {
+    double var = white + floor * floor;
+    for (const auto& d : nm->realisations) var += d[k0 + k] * d[k0 + k] / nm->realisations.size();
+    // A recording without scatter and a noiseless model (identical reruns)
+    // would leave no variance: keep the point out then.
+    nm->weight[k0 + k] = var > 0 ? 1 / std::sqrt(var) : 0.0;
+    nm->white_kpa2[k0 + k] = white + floor * floor;
+    mean_sd += std::sqrt(var) / f.grid.size();
+  }
+  const std::vector<int> win = WindowOfPoints(f);
+  for (int w = 0; w < 4; ++w) {
+    ResidualCell c;
+    c.test = t;
+    c.window = w;
+    c.offset = k0;
+    c.volumetric = volumetric;
+    for (size_t k = 0; k < f.grid.size(); ++k)
+      if (win[k] == w) c.points.push_back(static_cast<int>(k0 + k));
+    if (!c.points.empty()) nm->cells.push_back(c);
+  }
+  return mean_sd;
+}
+
+}  // namespace
+
+LocateResult Locate(const DiagnosisProblem& p, ResidualEvaluator& ev, const DiagnosisLog& log) {
+  const DiagnosisOptions& o = p.options;
+  const LabData& lab = *p.lab;
+  auto say = [&](const std::string& m) {
+    if (log) log(m);
+  };
+  say("locate: " + std::to_string(lab.tests.size()) + " recorded tests, " +
+      std::to_string(o.packing_seeds.size()) + " packing seed(s) + " +
+      std::to_string(o.noise_seeds.size()) + " noise seeds");
+  LocateResult out;
+  const auto base = ev.Evaluate({p.space}, o.packing_seeds);
+  if (!base[0].ok)
+    throw std::runtime_error("the model at --params failed on a recorded test: " + base[0].error);
+  out.base = base[0];
+  NoiseModel& nm = out.noise;
+  // Noise realisations: each rerun seed's curves minus the model's mean.
+  for (uint64_t seed : o.noise_seeds) {
+    const auto e = ev.Evaluate({p.space}, {seed});
+    if (!e[0].ok) throw std::runtime_error("a noise rerun failed: " + e[0].error);
+    // One rerun minus the model's mean has variance s^2 (1 + 1/ns); the
+    // residual has s^2 (1/nrec + 1/ns) when each recorded curve is the mean
+    // of nrec specimens (1 for a lab test): rescale to the latter.
+    const double ns = static_cast<double>(o.packing_seeds.size());
+    const double f = std::sqrt((1.0 / o.recording_replicates + 1.0 / ns) / (1.0 + 1.0 / ns));
+    nm.realisations.push_back(f * (e[0].r - out.base.r));
+    if (seed == o.noise_seeds.front()) {
+      out.fingerprint_base_r = e[0].r;
+      out.fingerprint_base_fits = e[0].fits;
+    }
+  }
+  const Eigen::Index n = out.base.r.size();
+  nm.white_kpa2 = Eigen::VectorXd::Zero(n);
+  nm.weight = Eigen::VectorXd::Zero(n);
+  Eigen::Index k0 = 0;
+  for (size_t t = 0; t < out.base.fits.size(); ++t) {
+    const TestFit& f = out.base.fits[t];
+    const double floor = o.noise_floor_relative * f.peak_lab_kpa;
+    out.noise_sd_kpa.push_back(
+        AddBlock(f, t, WhiteVariance(lab.tests[t].deviator_stress_kpa), floor, k0, false, &nm));
+    std::vector<double> rt;
+    for (size_t k = 0; k < f.grid.size(); ++k) rt.push_back(out.base.r[k0 + k]);
+    out.residual_kpa.push_back(rt);
+    k0 += f.grid.size();
+  }
+  for (size_t t : p.volumetric_tests) {
+    const TestFit& f = out.base.fits[t];
+    std::vector<double> lab_ev;
+    for (double v : lab.tests[t].volumetric_strain) lab_ev.push_back(kVolumetricUnit * v);
+    double top = 0;
+    for (double v : lab_ev) top = std::max(top, std::fabs(v));
+    AddBlock(f, t, WhiteVariance(lab_ev), o.noise_floor_relative * top, k0, true, &nm);
+    k0 += f.grid.size();
+  }
+  const std::vector<double> m = nm.CellMeans(out.base.r);
+  std::vector<std::vector<double>> mn;
+  for (const auto& d : nm.realisations) mn.push_back(nm.CellMeans(d));
+  for (size_t c = 0; c < nm.cells.size(); ++c) {
+    const ResidualCell& cell = nm.cells[c];
+    const TestFit& f = out.base.fits[cell.test];
+    LocatedWindow lw;
+    lw.sigma3_kpa = f.sigma3_kpa;
+    lw.layers = f.layers;
+    lw.window = kDiagnosisWindows[cell.window];
+    if (cell.volumetric) lw.observable = "volumetric_strain";
+    const Eigen::Index first = cell.points.front(), last = cell.points.back();
+    lw.strain_from = f.grid[first - cell.offset];
+    lw.strain_to = f.grid[last - cell.offset];
+    lw.mean_residual_kpa = m[c];
+    double var = nm.white_kpa2[first] / cell.points.size();
+    for (const auto& v : mn) var += v[c] * v[c] / mn.size();
+    lw.noise_kpa = std::sqrt(var);
+    lw.exceeds = std::fabs(lw.mean_residual_kpa) > o.locate_z * lw.noise_kpa;
+    out.windows.push_back(lw);
+  }
+  out.bic_before = nm.Bic(out.base.r, static_cast<int>(p.free.size()));
+  int located = 0;
+  for (const auto& w : out.windows) located += w.exceeds;
+  say("locate: " + std::to_string(located) + " of " + std::to_string(out.windows.size()) +
+      " windows exceed the noise");
+  return out;
+}
+
+}  // namespace demcal

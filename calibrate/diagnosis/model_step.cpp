@@ -1,0 +1,358 @@
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <stdexcept>
+
+#include "calibrate/diagnosis/diagnosis_steps.h"
+#include "calibrate/omitted_effect_score.h"
+#include "calibrate/optimizer.h"
+#include "objectives/number_text.h"
+
+namespace demcal {
+
+namespace {
+
+std::string G(double v) { return fmt::format("{:.3g}", v); }
+
+// The model step's working state over its refits: the exact unit
+// coordinates of the current point and the finite-difference Jacobian
+// columns taken so far for linearised fingerprints.
+class ModelStepper {
+ public:
+  ModelStepper(const DiagnosisProblem& problem, const LocateResult& located_in,
+               const Fingerprints& fingerprints, ResidualEvaluator& evaluator,
+               const DiagnosisLog& log)
+      : pr(problem),
+        located(located_in),
+        fp(fingerprints),
+        o(problem.options),
+        evaluator_(evaluator),
+        log_(log) {
+    state.unit = problem.unit;
+  }
+
+  size_t CandidateIndex(const std::string& name) const {
+    for (size_t c = 0; c < pr.candidates.size(); ++c)
+      if (pr.candidates[c]->name == name) return c;
+    throw std::logic_error("unknown candidate " + name);
+  }
+
+  // The Jacobian column of candidate c in a refit: its fingerprint, except
+  // that a linearised one is replaced by a finite difference at the same
+  // step (one batch, on the fingerprint seed, the first time): the
+  // linearisation has the response's shape, which is all the score test
+  // needs, but not its size at a typical strength, where the confinement it
+  // changes feeds back into the dilation (docs/diagnosis.md).
+  Eigen::VectorXd RefitColumn(size_t c) {
+    if (fp.linearised.at(c).size() == 0) return fp.response.at(c);
+    auto it = state.refit_column.find(c);
+    if (it == state.refit_column.end()) {
+      const Evaluated e = evaluator_.Evaluate({fp.step_point.at(c)}, {o.noise_seeds.front()})[0];
+      Log("model: finite-difference Jacobian column of " + pr.candidates[c]->name +
+          (e.ok ? "" : " failed (" + e.error + "); using its linearised fingerprint"));
+      it =
+          state.refit_column
+              .emplace(c, e.ok ? Eigen::VectorXd(e.r - located.fingerprint_base_r) : fp.response[c])
+              .first;
+    }
+    return it->second;
+  }
+
+  // One Ceres refit of `ms`'s free parameters from the current point.
+  struct Refitted {
+    OptimizerSummary summary;
+    ParameterSpace fit;
+    Evaluated best;
+    // The polish's finite-difference Jacobian at `best` (whitened, per unit
+    // coordinate); empty without a polish or when its last one was taken
+    // elsewhere.
+    Eigen::MatrixXd jacobian;
+  };
+  Refitted Refit(const ParameterSpace& ms) {
+    OptimizerOptions oo;
+    oo.global = "none";
+    oo.local = "ceres";
+    oo.ceres_iterations = o.ceres_iterations;
+    oo.derivative_step = o.free_step;
+    // Start near the Gauss-Newton step: the Jacobian is the fingerprints
+    // the score test already relied on, and the default radius (half a step)
+    // left a concealed effect's refit at half its strength in three
+    // iterations (docs/diagnosis.md).
+    oo.initial_trust_region_radius = 1e3;
+    // The Jacobian is the one of step 2 (free parameters and fingerprints,
+    // per unit coordinate, whitened), frozen: one batch per iteration.
+    {
+      const auto names = ms.FreeNames();
+      Eigen::MatrixXd J(fp.free_jacobian.rows(), static_cast<Eigen::Index>(names.size()));
+      for (size_t j = 0; j < names.size(); ++j) {
+        const auto fit = std::find(pr.free.begin(), pr.free.end(), names[j]);
+        if (fit != pr.free.end()) {
+          J.col(j) = fp.free_jacobian.col(fit - pr.free.begin());
+        } else {
+          size_t c = 0;
+          while (c < pr.candidates.size() &&
+                 names[j] != "effect." + pr.candidates[c]->name + "." +
+                                 pr.candidates[c]->parameters.front().name)
+            ++c;
+          J.col(j) = RefitColumn(c) / fp.unit_step.at(c);  // per unit coordinate
+        }
+      }
+      const Eigen::MatrixXd Jw = located.noise.weight.asDiagonal() * J;
+      oo.frozen_jacobian.resize(Jw.size());
+      for (Eigen::Index i = 0; i < Jw.rows(); ++i)
+        for (Eigen::Index j = 0; j < Jw.cols(); ++j)
+          oo.frozen_jacobian[i * Jw.cols() + j] = Jw(i, j);
+    }
+    const Eigen::VectorXd w = located.noise.weight;
+    std::map<std::string, Evaluated> seen;
+    auto evaluate = [&](const std::vector<std::vector<double>>& us) {
+      std::vector<ParameterSpace> pts;
+      for (const auto& u : us) {
+        ParameterSpace p = ms;
+        p.SetFreeValues(p.FromUnit(u));
+        pts.push_back(p);
+      }
+      const auto ev = evaluator_.Evaluate(pts, o.packing_seeds);
+      std::vector<PointEvaluation> out(us.size());
+      for (size_t i = 0; i < us.size(); ++i) {
+        out[i].ok = ev[i].ok;
+        out[i].error = ev[i].error;
+        if (!ev[i].ok) continue;
+        const Eigen::VectorXd rw = ev[i].r.cwiseProduct(w);
+        out[i].residuals.assign(rw.data(), rw.data() + rw.size());
+        out[i].objective = rw.squaredNorm();
+        std::string key;
+        for (double v : us[i]) key += ExactNumber(v) + ",";
+        seen[key] = ev[i];
+      }
+      return out;
+    };
+    Refitted out{Minimize(evaluate, UnitStart(ms, state.unit), oo), ms, {}, {}};
+    if (o.polish_iterations > 0) {
+      OptimizerOptions po = oo;
+      po.frozen_jacobian.clear();
+      po.ceres_iterations = o.polish_iterations;
+      po.initial_trust_region_radius = 1.0;  // differences of a chaotic response
+      const OptimizerSummary p = Minimize(evaluate, out.summary.best_unit, po);
+      Log("model: polish (" + std::to_string(p.evaluations) + " points, " + p.local_message +
+          "): objective " + G(out.summary.best_objective) + " -> " + G(p.best_objective));
+      out.summary.evaluations += p.evaluations;
+      out.summary.local_message += "; polish: " + p.local_message;
+      if (p.best_objective < out.summary.best_objective) {
+        out.summary.best_unit = p.best_unit;
+        out.summary.best_objective = p.best_objective;
+        out.summary.best_residuals = p.best_residuals;
+      }
+      const auto& x = out.summary.best_unit;
+      std::vector<double> jac = p.jacobian;
+      if (jac.empty() || p.jacobian_unit != x) {
+        // The polish's last Jacobian is not at the best point (that was one
+        // of its difference points, or it took none): one batch of forward
+        // differences there, as the polish takes them.
+        jac =
+            ForwardDifferenceJacobian(evaluate, x, out.summary.best_residuals, po.derivative_step);
+        out.summary.evaluations += static_cast<int>(x.size());
+      }
+      if (!jac.empty()) {
+        const auto n = static_cast<Eigen::Index>(x.size());
+        out.jacobian = Eigen::Map<
+            const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+            jac.data(), static_cast<Eigen::Index>(jac.size()) / n, n);
+      }
+    }
+    out.fit.SetFreeValues(out.fit.FromUnit(out.summary.best_unit));
+    std::string key;
+    for (double v : out.summary.best_unit) key += ExactNumber(v) + ",";
+    out.best = seen.at(key);
+    return out;
+  }
+
+  // The standard error of free parameter `name` at a polished refit, from
+  // the refit's own Jacobian there (marginal over the other free
+  // parameters, the noise realisations' variance), converted from the unit
+  // coordinate to the parameter's unit. Along a valley the effect shares
+  // with the free parameters the projection leaves little of its column and
+  // the error is large, as it should be; the linearised one at the start
+  // does not see a response that saturates (docs/diagnosis_selftest.md,
+  // "Session 16").
+  double RefitStandardError(const Refitted& w, const std::string& name) const {
+    const auto names = w.fit.FreeNames();
+    const auto k =
+        static_cast<Eigen::Index>(std::find(names.begin(), names.end(), name) - names.begin());
+    if (k >= w.jacobian.cols()) throw std::logic_error("no free parameter " + name);
+    const Eigen::VectorXd white = located.noise.white_kpa2.cwiseProduct(located.noise.weight)
+                                      .cwiseProduct(located.noise.weight);
+    const double se_unit =
+        MarginalStandardError(w.jacobian, k, located.noise.WhitenedIndependent(), white);
+    // d(value)/d(unit) at the point, by a central difference of the map.
+    std::vector<double> lo = w.summary.best_unit, hi = lo;
+    const double h = 1e-6;
+    lo[k] -= h;
+    hi[k] += h;
+    const double dvdu = (w.fit.FromUnit(hi)[k] - w.fit.FromUnit(lo)[k]) / (2 * h);
+    return se_unit * std::fabs(dvdu);
+  }
+
+  // 3. Switch on the best significant candidate, refit, keep if BIC falls;
+  // then the next. The comparison is against the same refit without the
+  // candidate (the null refit), not against the starting point: on a chaotic
+  // DEM objective any refit of the free parameters finds a luckier point, so
+  // a BIC drop from the start alone credits the candidate with what the
+  // refit of the others did (session 6: membrane_restraint "kept" at a
+  // value whose radial stress is under 0.5 kPa).
+  ModelResult Run(const std::vector<CandidateScore>& ranking_in) {
+    ParameterSpace at = pr.space;
+    Eigen::VectorXd r = located.base.r;
+    std::vector<size_t> on;
+    std::vector<CandidateScore> ranking = ranking_in;
+    double bic = located.bic_before;
+    ModelResult res;
+    res.after = located.base.fits;
+    res.bic_after = bic;
+    res.params_after = pr.params;
+    for (int step = 0; step < o.max_effects; ++step) {
+      // The significant candidates refitted at this step, best-ranked first.
+      std::vector<const CandidateScore*> contenders;
+      for (const auto& c : ranking)
+        if (c.admissible && c.p_value < o.alpha &&
+            static_cast<int>(contenders.size()) < o.refit_candidates)
+          contenders.push_back(&c);
+      if (contenders.empty()) break;
+      std::vector<const EffectDefinition*> effects;
+      for (size_t k : on) effects.push_back(pr.candidates[k]);
+      const int k_null = static_cast<int>(pr.free.size() + on.size());
+      // One null refit for all contenders: it does not depend on them.
+      double bic_null = bic;
+      int null_evaluations = 0;
+      std::vector<TestFit> fits_null;
+      if (o.null_refit) {
+        const ParameterSpace ns = ModelSpace(pr, at, effects);
+        std::string names;
+        for (const CandidateScore* c : contenders) names += (names.empty() ? "" : ", ") + c->effect;
+        Log("model: null refit of " + std::to_string(ns.FreeCount()) + " parameters without " +
+            names + " (Ceres)");
+        const Refitted null_fit = Refit(ns);
+        null_evaluations = null_fit.summary.evaluations;
+        bic_null = located.noise.Bic(null_fit.best.r, k_null);
+        fits_null = null_fit.best.fits;
+        Log("model: null refit BIC " + G(bic) + " -> " + G(bic_null));
+      }
+      // Each contender's refit; the step takes the one with the lowest BIC
+      // (the score test is linear at the start, the refit is not: two
+      // candidates with near-parallel fingerprints rank by luck of the
+      // noise, their refits by what they explain).
+      ModelStep st;
+      Refitted with;
+      size_t ci = 0;
+      std::vector<ModelStep::Alternative> tried;
+      for (const CandidateScore* c : contenders) {
+        const size_t cc = CandidateIndex(c->effect);
+        std::vector<const EffectDefinition*> e = effects;
+        e.push_back(pr.candidates[cc]);
+        const ParameterSpace ms = ModelSpace(pr, at, e);
+        Log("model: " + c->effect + " switched on, refitting " + std::to_string(ms.FreeCount()) +
+            " parameters (Ceres)");
+        Refitted w = Refit(ms);
+        const EffectParameter& q = pr.candidates[cc]->parameters.front();
+        const double value = w.fit.Find("effect." + c->effect + "." + q.name)->value;
+        const double bic_w = located.noise.Bic(w.best.r, k_null + 1);
+        Log("model: " + c->effect + " refitted: " + q.name + " = " + G(value) + " " + q.unit +
+            ", BIC " + G(bic_w));
+        const bool own = w.jacobian.size() > 0;
+        const double se =
+            own ? RefitStandardError(w, "effect." + c->effect + "." + q.name) : c->estimate_se;
+        const std::string se_method = own ? "refit Jacobian" : "linearised at the start";
+        tried.push_back({c->effect, value, bic_w, w.summary.evaluations, se, se_method});
+        if (tried.size() == 1 || bic_w < st.bic_after) {
+          st = ModelStep{};
+          st.effect = c->effect;
+          st.parameter = c->parameter;
+          st.unit = c->unit;
+          st.value = value;
+          st.se = se;
+          st.se_method = se_method;
+          st.bic_after = bic_w;
+          st.evaluations = w.summary.evaluations;
+          st.optimizer_message = w.summary.local_message;
+          st.fits = w.best.fits;
+          ci = cc;
+          with = std::move(w);
+        }
+      }
+      st.bic_before = bic;
+      st.bic_null = bic_null;
+      st.null_evaluations = null_evaluations;
+      st.fits_null = fits_null;
+      for (const auto& t : tried)
+        if (t.effect != st.effect) st.alternatives.push_back(t);
+      const ParameterSpace& fit = with.fit;
+      const Evaluated& best_eval = with.best;
+      const EffectParameter& q = pr.candidates[ci]->parameters.front();
+      // Kept on positive evidence (Kass & Raftery: a BIC drop of 2 or more)
+      // against both the start and the null refit, not on any drop: a refit
+      // that only trades one test's misfit for another's moves BIC by a
+      // fraction of a unit.
+      st.kept = st.bic_after <= std::min(st.bic_before, st.bic_null) - o.min_bic_drop &&
+                st.value > q.neutral;
+      Log("model: " + st.effect + " " + q.name + " = " + G(st.value) + " " + q.unit + ", BIC " +
+          G(st.bic_before) + " (null refit " + G(st.bic_null) + ") -> " + G(st.bic_after) +
+          (st.kept ? " (kept)" : " (not kept)"));
+      res.steps.push_back(st);
+      if (!st.kept) break;
+      const auto fit_names = fit.FreeNames();
+      for (size_t j = 0; j < fit_names.size(); ++j)
+        state.unit[fit_names[j]] = with.summary.best_unit[j];
+      at = fit;
+      at.SetFree({});
+      r = best_eval.r;
+      on.push_back(ci);
+      bic = st.bic_after;
+      res.after = st.fits;
+      res.bic_after = bic;
+      // With the model's effects and the kept ones, so that `--params
+      // params_after.toml` reruns the refitted model as it is.
+      res.params_after = ParamsFromSpace(at);
+      res.params_after.effects = EffectsFromSpace(at);
+      // The verdict in the order the effects were added (most significant
+      // first), at the latest refit's values.
+      res.verdict.clear();
+      for (size_t k : on) {
+        const EffectParameter& qk = pr.candidates[k]->parameters.front();
+        res.verdict.push_back(
+            {pr.candidates[k]->name,
+             {{qk.name, at.Find("effect." + pr.candidates[k]->name + "." + qk.name)->value}}});
+      }
+      ranking = ScoreCandidates(pr, located, fp, r, on);
+    }
+    return res;
+  }
+
+ private:
+  void Log(const std::string& m) const {
+    if (log_) log_(m);
+  }
+  const DiagnosisProblem& pr;
+  const LocateResult& located;
+  const Fingerprints& fp;
+  const DiagnosisOptions& o;
+  ResidualEvaluator& evaluator_;
+  const DiagnosisLog& log_;
+  struct {
+    std::map<std::string, double> unit;
+    std::map<size_t, Eigen::VectorXd> refit_column;
+  } state;
+};
+
+}  // namespace
+
+ModelResult ModelMissing(const DiagnosisProblem& problem, const LocateResult& located,
+                         const Fingerprints& fingerprints,
+                         const std::vector<CandidateScore>& ranking, ResidualEvaluator& evaluator,
+                         const DiagnosisLog& log) {
+  ModelStepper m(problem, located, fingerprints, evaluator, log);
+  return m.Run(ranking);
+}
+
+}  // namespace demcal

@@ -1,0 +1,67 @@
+#include "diagnosis_args.h"
+
+namespace demcal {
+
+void ApplyDiagnoseLists(const DiagnoseArgs& a, DiagnosisJobOptions* o) {
+  o->effects = NameList(a.effects);
+  o->free = NameList(a.free);
+  o->packing_seeds = SeedList(a.packing_seeds, "--packing-seeds");
+  o->noise_seeds = SeedList(a.noise_seeds, "--noise-seeds");
+  o->report = !a.no_plots;
+}
+
+void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effects,
+                         std::string& free, std::string& pseeds, std::string& nseeds,
+                         bool& no_plots) {
+  c->add_option("--effects", effects,
+                "candidate effects, comma-separated (default: all; see demcal effects)");
+  c->add_option("--free", free,
+                "parameters the calibration fitted, comma-separated (default: the clay "
+                "stage's five + interface.grid_soil_friction with reinforced tests)");
+  c->add_option("--scale", o.scale, "particle-size scale (as the calibration ran)")
+      ->capture_default_str();
+  c->add_option("--strain", o.strain, "axial strain at the end [-]")->capture_default_str();
+  c->add_option("--packing-seeds", pseeds, "packing seeds of the model's curves")
+      ->capture_default_str();
+  c->add_option("--noise-seeds", nseeds, "other packing seeds: the noise floor")
+      ->capture_default_str();
+  c->add_option("--alpha", o.alpha, "significance of the score test")->capture_default_str();
+  c->add_option("--max-effects", o.max_effects, "effects added at most")->capture_default_str();
+  c->add_option("--refit-candidates", o.refit_candidates,
+                "significant candidates refitted at each model step, best-ranked first; the "
+                "step takes the lowest BIC (1 = the best-ranked only)")
+      ->capture_default_str();
+  c->add_option("--ceres-iterations", o.ceres_iterations, "LM iterations of each refit")
+      ->capture_default_str();
+  c->add_option("--refit-polish", o.polish_iterations,
+                "LM iterations with finite-difference Jacobians at the refit's own point "
+                "after each refit (n + 1 batches each; 0 = none)")
+      ->capture_default_str();
+  c->add_option("--min-signal-to-chaos", o.min_signal_to_chaos,
+                "a candidate is tested only if its fingerprint is this many times the "
+                "divergence of a 1e-9 move (rms); 0 = no screen")
+      ->capture_default_str();
+  c->add_option("--prescreen-signal-to-chaos", o.prescreen_signal_to_chaos,
+                "each candidate runs first on the tests at the middle sigma3; under this many "
+                "times the 1e-9 move's divergence there it is not run on the others; 0 = no "
+                "pre-screen")
+      ->capture_default_str();
+  c->add_flag("!--no-volumetric", o.use_volumetric,
+              "compare q only, also where the recordings carry the volumetric strain");
+  c->add_flag("!--no-linearised-fingerprints", o.linearised_boundary,
+              "finite differences (a second run each) for membrane_restraint and "
+              "undrained_pore_pressure too, instead of their response linearised from the "
+              "base run");
+  c->add_flag("!--no-null-refit", o.null_refit,
+              "judge a candidate's refit against the start only, not also against the same "
+              "refit without it (halves the model step's cost)");
+  c->add_flag("--resume", o.resume, "continue the journal in --out");
+  c->add_flag("--retry-failed", o.retry_failed,
+              "with --resume: run again the runs the journal records as failed");
+  c->add_option("--workers", o.workers, "runs at once; 0 = all cores")->capture_default_str();
+  c->add_option("--cache", o.cache_dir, "folder of cached packings");
+  c->add_flag("--quiet", o.quiet, "no progress on stderr");
+  c->add_flag("--no-plots", no_plots, "JSON and Markdown only, no figures");
+}
+
+}  // namespace demcal

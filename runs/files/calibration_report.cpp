@@ -1,0 +1,444 @@
+#include "calibration_report.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "runs/files/gnuplot_figure.h"
+#include "runs/files/lab_files.h"
+#include "runs/files/output_file.h"
+#include "runs/files/params_file.h"
+
+namespace demcal {
+
+namespace {
+const char* kLayerColors[] = {"#444444", "#1f77b4", "#2ca02c", "#d62728", "#9467bd", "#8c564b"};
+const char* kStageColors[] = {"#9467bd", "#1f77b4", "#2ca02c", "#d62728", "#8c564b"};
+
+std::string LayerName(int layers) {
+  return layers == 0 ? "plain" : fmt::format("{} layer{}", layers, layers > 1 ? "s" : "");
+}
+
+// The latest fit of every test: validation when it ran, else the stages'.
+std::vector<TestFit> LatestFits(const CalibrationSummary& s) {
+  if (!s.validation.empty()) return s.validation;
+  std::map<std::pair<double, int>, TestFit> m;
+  for (const auto& st : s.stages)
+    if (st.name != "fullscale")
+      for (const auto& f : st.fits) m[{f.sigma3_kpa, f.layers}] = f;
+  std::vector<TestFit> out;
+  for (const auto& [k, f] : m) out.push_back(f);
+  return out;
+}
+
+std::string Seeds(const std::vector<uint64_t>& seeds) {
+  std::string s;
+  for (auto v : seeds) s += (s.empty() ? "" : ", ") + std::to_string(v);
+  return s;
+}
+
+const CalibrationStageSummary* FindStage(const CalibrationSummary& s, const std::string& name) {
+  for (const auto& st : s.stages)
+    if (st.name == name) return &st;
+  return nullptr;
+}
+
+nlohmann::json FitJson(const TestFit& f) {
+  return {{"sigma3_kPa", f.sigma3_kpa},
+          {"layers", f.layers},
+          {"rmse_kPa", f.rmse_kpa},
+          {"rmse_relative", f.rmse_relative},
+          {"peak_lab_kPa", f.peak_lab_kpa},
+          {"peak_sim_kPa", f.peak_sim_kpa},
+          {"e50_lab_MPa", f.e50_lab_kpa / 1e3},
+          {"e50_sim_MPa", f.e50_sim_kpa / 1e3}};
+}
+
+// Lab points against DEM lines for every test at one sigma3.
+void CurveFigure(const std::vector<TestFit>& fits, double s3, const std::string& title,
+                 const std::string& dir, const std::string& name) {
+  PlotFigure fig;
+  fig.title = title;
+  fig.xlabel = "axial strain (%)";
+  fig.ylabel = "deviator stress q (kPa)";
+  for (const auto& f : fits) {
+    if (f.sigma3_kpa != s3) continue;
+    PlotSeries lab{LayerName(f.layers) + " lab", {}, f.lab, "points", kLayerColors[f.layers % 6]};
+    PlotSeries sim{LayerName(f.layers) + " DEM", {}, f.sim, "lines", kLayerColors[f.layers % 6]};
+    for (double e : f.grid) {
+      lab.x.push_back(100 * e);
+      sim.x.push_back(100 * e);
+    }
+    fig.series.push_back(lab);
+    fig.series.push_back(sim);
+  }
+  RenderFigure(fig, dir, name);
+}
+
+void Figures(const CalibrationConfig& config, const TensileTarget& tensile,
+             const CalibrationSummary& s, const std::string& dir) {
+  const std::vector<TestFit> fits = LatestFits(s);
+  std::set<double> sigmas;
+  for (const auto& f : fits) sigmas.insert(f.sigma3_kpa);
+  for (double s3 : sigmas)
+    CurveFigure(fits, s3, fmt::format("Lab (points) and calibrated DEM (lines), σ3 = {:g} kPa", s3),
+                dir, fmt::format("fit_sigma3_{:g}kPa", s3));
+  std::set<double> mean_sigmas;
+  for (const auto& f : s.packing_mean) mean_sigmas.insert(f.sigma3_kpa);
+  for (double s3 : mean_sigmas)
+    CurveFigure(s.packing_mean, s3,
+                fmt::format("Lab (points) and the DEM mean of {} packings (lines), σ3 = {:g} kPa",
+                            s.packing_mean_seeds, s3),
+                dir, fmt::format("fit_mean_sigma3_{:g}kPa", s3));
+  {
+    PlotFigure fig;
+    fig.title = "Convergence: best objective so far (log10)";
+    fig.xlabel = "evaluation";
+    fig.ylabel = "log10 objective";
+    fig.key = "top right";
+    std::map<std::string, PlotSeries> by;
+    int k = 0;
+    for (const auto& h : s.history) {
+      if (!(h.best > 0)) continue;
+      if (!by.count(h.stage))
+        by[h.stage] = PlotSeries{h.stage, {}, {}, "linespoints", kStageColors[k++ % 5]};
+      by[h.stage].x.push_back(h.evaluation);
+      by[h.stage].y.push_back(std::log10(h.best));
+    }
+    for (auto& [n, ser] : by) fig.series.push_back(ser);
+    if (!fig.series.empty()) RenderFigure(fig, dir, "convergence");
+  }
+  if (const CalibrationStageSummary* g = FindStage(s, "geogrid"); g && g->tensile_run.ok) {
+    PlotFigure fig;
+    fig.title = "Geogrid tensile test: calibrated DEM strip and the target";
+    fig.xlabel = "strain (%)";
+    fig.ylabel = "tension (kN/m)";
+    PlotSeries c{"DEM strip", {}, g->tensile_run.value, "lines", "#1f77b4"};
+    for (double e : g->tensile_run.strain) c.x.push_back(100 * e);
+    fig.series.push_back(c);
+    fig.series.push_back({"target (PET50-50)",
+                          {100 * tensile.strain_at_ultimate},
+                          {tensile.ultimate_tension_kn_per_m},
+                          "points",
+                          "#d62728"});
+    RenderFigure(fig, dir, "tensile");
+  }
+  if (!s.robustness.empty()) {
+    PlotFigure fig;
+    fig.title = "Peaks on other packing seeds (points) and the lab peak (line)";
+    fig.xlabel = "test";
+    fig.ylabel = "peak deviator (kPa)";
+    PlotSeries pts{"DEM, each seed", {}, {}, "points", "#1f77b4"};
+    PlotSeries lab{"lab", {}, {}, "linespoints", "#444444"};
+    for (size_t i = 0; i < s.robustness.size(); ++i) {
+      const auto& r = s.robustness[i];
+      for (double p : r.peaks_kpa) {
+        pts.x.push_back(i + 1);
+        pts.y.push_back(p);
+      }
+      for (const auto& f : s.validation)
+        if (f.sigma3_kpa == r.sigma3_kpa && f.layers == r.layers) {
+          lab.x.push_back(i + 1);
+          lab.y.push_back(f.peak_lab_kpa);
+        }
+      fig.xtics.push_back({i + 1.0, fmt::format("{:g}/{}", r.sigma3_kpa, r.layers)});
+    }
+    fig.series = {pts, lab};
+    fig.xmin = 0;
+    fig.xmax = s.robustness.size() + 1;
+    RenderFigure(fig, dir, "robustness");
+  }
+  if (!s.full_scale.empty()) {
+    PlotFigure fig;
+    fig.title = fmt::format("Full scale (scale {:g}) against the lab and the calibration scale",
+                            config.full_scale);
+    fig.xlabel = "axial strain (%)";
+    fig.ylabel = "deviator stress q (kPa)";
+    for (const auto& f : s.full_scale) {
+      PlotSeries lab{LayerName(f.layers) + " lab", {}, f.lab, "points", kLayerColors[f.layers % 6]};
+      PlotSeries full{
+          LayerName(f.layers) + " full scale", {}, f.sim, "lines", kLayerColors[f.layers % 6]};
+      for (double e : f.grid) {
+        lab.x.push_back(100 * e);
+        full.x.push_back(100 * e);
+      }
+      fig.series.push_back(lab);
+      fig.series.push_back(full);
+      for (const auto& v : fits)
+        if (v.sigma3_kpa == f.sigma3_kpa && v.layers == f.layers) {
+          PlotSeries red{fmt::format("{} scale {:g}", LayerName(f.layers), config.scale),
+                         {},
+                         v.sim,
+                         "lines",
+                         kLayerColors[f.layers % 6],
+                         2};
+          for (double e : v.grid) red.x.push_back(100 * e);
+          fig.series.push_back(red);
+        }
+    }
+    RenderFigure(fig, dir, "fullscale");
+  }
+}
+
+void Report(const CalibrationConfig& config, const LabData& lab, const TensileTarget& tensile,
+            const CalibrationSummary& s, const std::string& dir) {
+  std::FILE* f = OpenForWriting(dir + "/report.md");
+  std::fprintf(f, "# Calibration report\n\n");
+  std::fprintf(f,
+               "Lab data: %s (%zu tests). DEM at scale %g (%s), strain to %.0f%%, inertial "
+               "number %g, packing seed(s) %s for every evaluation (common random numbers).\n\n",
+               lab.source.c_str(), lab.tests.size(), config.scale,
+               config.scale == 3 ? "about 1,000 particles" : "reduced", 100 * config.strain,
+               config.inertial_number, Seeds(config.packing_seeds).c_str());
+  WriteLabImportNotes(lab, f);
+  std::fprintf(f, "%d evaluations, %zu DEM runs, %.0f s wall time", s.evaluations, s.dem_runs,
+               s.wall_time_s);
+  if (s.resumed_dem_runs > 0)
+    std::fprintf(f,
+                 " in this process; resumed: %zu more DEM runs (%.0f s of run time) came from "
+                 "the journal of an earlier one (the tables count them as journal hits)",
+                 s.resumed_dem_runs, s.resumed_run_time_s);
+  std::fprintf(f, ".\n\n");
+  std::fprintf(f,
+               "## Stages\n\n| stage | free | evaluations | DEM runs | journal hits | wall "
+               "time (s) | objective start | objective end | objective noise (s.d.) | "
+               "optimisers |\n|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const auto& st : s.stages) {
+    std::string free;
+    for (const auto& p : st.free) free += (free.empty() ? "" : ", ") + p;
+    const std::string noise =
+        st.noise_objectives.empty() ? "-" : fmt::format("{:.3g}", st.objective_noise_sd);
+    std::fprintf(f, "| %s | %s | %d | %zu | %zu | %.0f | %.4g | %.4g | %s | %s %s |\n",
+                 st.name.c_str(), free.empty() ? "-" : free.c_str(), st.evaluations, st.dem_runs,
+                 st.journal_hits, st.wall_time_s, st.objective_start, st.objective, noise.c_str(),
+                 st.global_message.c_str(), st.local_message.c_str());
+  }
+  std::fprintf(f,
+               "\n![convergence](convergence.png)\n\n## Parameters\n\n| parameter | unit | "
+               "start | calibrated | bounds |\n|---|---|---|---|---|\n");
+  std::set<std::string> freed;
+  for (const auto& st : s.stages)
+    for (const auto& p : st.free) freed.insert(p);
+  for (const auto& p : s.calibrated.parameters()) {
+    if (!freed.count(p.name)) continue;
+    const CalibrationParameter* p0 = s.start.Find(p.name);
+    std::fprintf(f, "| %s | %s | %.4g | **%.4g** | [%g, %g] %s |\n", p.name.c_str(), p.unit.c_str(),
+                 p0 ? p0->value : NAN, p.value, p.lower, p.upper, p.log_scale ? "log" : "linear");
+  }
+  std::fprintf(f,
+               "\nFixed as in the study: kappa* = kappa-bar* = %g, lambda-bar = %g. The "
+               "full set is calibrated.toml (use it as --params).\n",
+               s.calibrated.Find("clay.stiffness_ratio")->value,
+               s.calibrated.Find("clay.bond_radius_multiplier")->value);
+  if (const CalibrationStageSummary* g = FindStage(s, "geogrid"); g && g->tensile_run.ok) {
+    std::fprintf(f,
+                 "\n## Geogrid\n\nUltimate tension %.2f kN/m at %.2f%% strain (target %.0f "
+                 "kN/m at %.0f%%).\n\n![tensile](tensile.png)\n",
+                 g->tensile_run.peak, 100 * g->tensile_run.strain_at_peak,
+                 tensile.ultimate_tension_kn_per_m, 100 * tensile.strain_at_ultimate);
+  }
+  const std::vector<TestFit> fits = LatestFits(s);
+  if (!fits.empty()) {
+    std::fprintf(f,
+                 "\n## Fit per test (%s)\n\n| sigma3 (kPa) | layers | RMSE (kPa) | RMSE / "
+                 "peak | peak lab | peak DEM | E50 lab (MPa) | E50 DEM (MPa) |\n|---|---|---|"
+                 "---|---|---|---|---|\n",
+                 s.validation.empty() ? "from the stages" : "validation");
+    for (const auto& t : fits)
+      std::fprintf(f, "| %g | %d | %.1f | %.1f%% | %.1f | %.1f | %.1f | %.1f |\n", t.sigma3_kpa,
+                   t.layers, t.rmse_kpa, 100 * t.rmse_relative, t.peak_lab_kpa, t.peak_sim_kpa,
+                   t.e50_lab_kpa / 1e3, t.e50_sim_kpa / 1e3);
+    if (!s.validation.empty())
+      std::fprintf(f, "\nOrdering of the peaks across layer counts %s.\n",
+                   s.peak_order_kept ? "kept at every sigma3" : "**not kept**");
+    std::set<double> sigmas;
+    for (const auto& t : fits) sigmas.insert(t.sigma3_kpa);
+    std::fprintf(f, "\n");
+    for (double s3 : sigmas) std::fprintf(f, "![sigma3 = %g kPa](fit_sigma3_%gkPa.png)\n", s3, s3);
+  }
+  if (!s.robustness.empty()) {
+    std::fprintf(f,
+                 "\n## Robustness: other packing seeds\n\nPeaks of the calibrated "
+                 "parameters on the calibration seed and %zu others.\n\n| sigma3 (kPa) | "
+                 "layers | mean peak | s.d. | min | max | s.d. / mean |\n|---|---|---|---|---|"
+                 "---|---|\n",
+                 config.robustness_seeds.size());
+    for (const auto& r : s.robustness)
+      std::fprintf(f, "| %g | %d | %.1f | %.1f | %.1f | %.1f | %.1f%% |\n", r.sigma3_kpa, r.layers,
+                   r.mean, r.sd, r.min, r.max, 100 * r.sd / r.mean);
+    std::fprintf(f, "\n![robustness](robustness.png)\n");
+  }
+  if (!s.packing_mean.empty()) {
+    int within = 0;
+    for (const auto& t : s.packing_mean) within += t.rmse_relative <= 0.10;
+    std::fprintf(f,
+                 "\n## Fit of the packing mean\n\nThe same tests fitted by their curve averaged "
+                 "over the calibration packing and the %zu robustness packings (%zu in all): the "
+                 "model's prediction without one packing's luck. The optimiser tuned the "
+                 "parameters to the calibration packing, so the fit above flatters the model.\n\n"
+                 "| sigma3 (kPa) | layers | RMSE / peak, mean curve | calibration packing | "
+                 "peak lab | peak mean DEM |\n|---|---|---|---|---|---|\n",
+                 s.packing_mean_seeds - 1, s.packing_mean_seeds);
+    for (const auto& t : s.packing_mean) {
+      double own = NAN;
+      for (const auto& v : s.validation)
+        if (v.sigma3_kpa == t.sigma3_kpa && v.layers == t.layers) own = v.rmse_relative;
+      std::fprintf(f, "| %g | %d | %.1f%% | %.1f%% | %.1f | %.1f |\n", t.sigma3_kpa, t.layers,
+                   100 * t.rmse_relative, 100 * own, t.peak_lab_kpa, t.peak_sim_kpa);
+    }
+    std::fprintf(f,
+                 "\n%d of %zu mean curves within 10%% of their peak; ordering of the mean peaks "
+                 "across layer counts %s.\n\n",
+                 within, s.packing_mean.size(),
+                 s.packing_mean_order_kept ? "kept at every sigma3" : "**not kept**");
+    std::set<double> sig;
+    for (const auto& t : s.packing_mean) sig.insert(t.sigma3_kpa);
+    for (double s3 : sig)
+      std::fprintf(f, "![mean, sigma3 = %g kPa](fit_mean_sigma3_%gkPa.png)\n", s3, s3);
+  }
+  if (!s.full_scale.empty()) {
+    std::fprintf(f,
+                 "\n## Full scale\n\nThe calibrated parameters at scale %g (%zu particles) "
+                 "against the lab and the calibration scale.\n\n| sigma3 | layers | RMSE / "
+                 "peak | peak lab | peak DEM full scale | peak DEM scale %g |\n|---|---|---|---|"
+                 "---|---|\n",
+                 config.full_scale, s.full_scale_particles, config.scale);
+    for (const auto& t : s.full_scale) {
+      double red = NAN;
+      for (const auto& v : fits)
+        if (v.sigma3_kpa == t.sigma3_kpa && v.layers == t.layers) red = v.peak_sim_kpa;
+      // A fullscale stage run on its own has no calibration-scale curve.
+      char reduced[32] = "– (not in this run)";
+      if (!std::isnan(red)) std::snprintf(reduced, sizeof reduced, "%.1f", red);
+      std::fprintf(f, "| %g | %d | %.1f%% | %.1f | %.1f | %s |\n", t.sigma3_kpa, t.layers,
+                   100 * t.rmse_relative, t.peak_lab_kpa, t.peak_sim_kpa, reduced);
+    }
+    std::fprintf(f, "\n![full scale](fullscale.png)\n");
+  }
+  std::fclose(f);
+}
+}  // namespace
+
+void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab,
+                             const TensileTarget& tensile, const CalibrationSummary& s,
+                             const std::string& dir, bool report) {
+  {
+    std::ofstream t(dir + "/calibrated.toml");
+    ModelParameters p = ParamsFromSpace(s.calibrated);
+    p.effects = EffectsFromSpace(s.calibrated);
+    t << "# calibrated by demcal calibrate (" << lab.source << ")\n" << FormatParamsToml(p);
+    if (!t) throw std::runtime_error("cannot write " + dir + "/calibrated.toml");
+  }
+  nlohmann::json j;
+  nlohmann::json params = nlohmann::json::object();
+  for (const auto& p : s.calibrated.parameters()) params[p.name] = p.value;
+  j["parameters"] = params;
+  // Effects switched on by the calibration (also in calibrated.toml's
+  // [effects.NAME]), as --effect specs.
+  nlohmann::json effects = nlohmann::json::array();
+  for (const auto& e : EffectsFromSpace(s.calibrated)) {
+    std::string spec = e.name + ":";
+    bool first = true;
+    for (const auto& [k, v] : e.values) {
+      spec += fmt::format("{}{}={:.10g}", first ? "" : ",", k, v);
+      first = false;
+    }
+    effects.push_back(spec);
+  }
+  j["effects"] = effects;
+  j["evaluations"] = s.evaluations;
+  j["dem_runs"] = s.dem_runs;
+  j["wall_time_s"] = s.wall_time_s;
+  j["resumed_dem_runs"] = s.resumed_dem_runs;
+  j["resumed_run_time_s"] = s.resumed_run_time_s;
+  j["scale"] = config.scale;
+  nlohmann::json tests = nlohmann::json::array();
+  for (const auto& f : LatestFits(s)) tests.push_back(FitJson(f));
+  j["tests"] = tests;
+  nlohmann::json rmse = nlohmann::json::object(), rel = nlohmann::json::object();
+  for (const auto& f : LatestFits(s)) {
+    const std::string k = fmt::format("{:g}kPa_{}layers", f.sigma3_kpa, f.layers);
+    rmse[k] = f.rmse_kpa;
+    rel[k] = f.rmse_relative;
+  }
+  j["rmse_kPa"] = rmse;
+  j["rmse_relative"] = rel;
+  j["peak_order_kept"] = s.peak_order_kept;
+  nlohmann::json stages = nlohmann::json::array();
+  for (const auto& st : s.stages) {
+    nlohmann::json e = {{"name", st.name},
+                        {"free", st.free},
+                        {"evaluations", st.evaluations},
+                        {"dem_runs", st.dem_runs},
+                        {"journal_hits", st.journal_hits},
+                        {"wall_time_s", st.wall_time_s},
+                        {"objective_start", st.objective_start},
+                        {"objective", st.objective},
+                        {"objective_noise_sd", st.objective_noise_sd},
+                        {"noise_probe_objectives", st.noise_objectives},
+                        {"global", st.global_message},
+                        {"local", st.local_message}};
+    if (st.tensile && st.tensile_run.ok)
+      e["tensile"] = {{"ultimate_tension_kN_per_m", st.tensile_run.peak},
+                      {"strain_at_ultimate", st.tensile_run.strain_at_peak}};
+    stages.push_back(e);
+  }
+  j["stages"] = stages;
+  nlohmann::json rob = nlohmann::json::array();
+  for (const auto& r : s.robustness)
+    rob.push_back({{"sigma3_kPa", r.sigma3_kpa},
+                   {"layers", r.layers},
+                   {"peaks_kPa", r.peaks_kpa},
+                   {"mean_kPa", r.mean},
+                   {"sd_kPa", r.sd}});
+  j["robustness"] = rob;
+  if (!s.packing_mean.empty()) {
+    nlohmann::json tests = nlohmann::json::array();
+    for (const auto& t : s.packing_mean) tests.push_back(FitJson(t));
+    j["packing_mean"] = {{"packings", s.packing_mean_seeds},
+                         {"tests", tests},
+                         {"peak_order_kept", s.packing_mean_order_kept}};
+  }
+  nlohmann::json full = nlohmann::json::array();
+  for (const auto& f : s.full_scale) full.push_back(FitJson(f));
+  j["full_scale"] = full;
+  j["lab_warnings"] = lab.warnings;
+  {
+    std::FILE* f = OpenForWriting(dir + "/summary.json");
+    std::fprintf(f, "%s\n", j.dump(2).c_str());
+    std::fclose(f);
+  }
+  {
+    std::FILE* f = OpenForWriting(dir + "/history.csv");
+    std::fprintf(f, "evaluation,stage,phase,status,objective,best_objective");
+    for (const auto& p : s.calibrated.parameters()) std::fprintf(f, ",%s", p.name.c_str());
+    std::fprintf(f, "\n");
+    for (const auto& h : s.history) {
+      std::fprintf(f, "%d,%s,%s,%s,%.10g,%.10g", h.evaluation, h.stage.c_str(), h.phase.c_str(),
+                   h.ok ? "ok" : "failed", h.objective, h.best);
+      for (double v : h.values) std::fprintf(f, ",%.10g", v);
+      std::fprintf(f, "\n");
+    }
+    std::fclose(f);
+  }
+  {
+    std::FILE* f = OpenForWriting(dir + "/curves.csv");
+    std::fprintf(f, "sigma3_kPa,layers,axial_strain,lab_deviator_kPa,dem_deviator_kPa\n");
+    for (const auto& t : LatestFits(s))
+      for (size_t i = 0; i < t.grid.size(); ++i)
+        std::fprintf(f, "%g,%d,%.6g,%.6g,%.6g\n", t.sigma3_kpa, t.layers, t.grid[i], t.lab[i],
+                     t.sim[i]);
+    std::fclose(f);
+  }
+  if (report) {
+    Figures(config, tensile, s, dir);
+    Report(config, lab, tensile, s, dir);
+  }
+}
+
+}  // namespace demcal

@@ -1,0 +1,351 @@
+#include "diagnosis_report.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "runs/files/gnuplot_figure.h"
+#include "runs/files/lab_files.h"
+#include "runs/files/output_file.h"
+#include "runs/files/params_file.h"
+
+namespace demcal {
+
+namespace {
+const char* kLayerColors[] = {"#444444", "#1f77b4", "#2ca02c", "#d62728", "#9467bd", "#8c564b"};
+
+std::string TestName(double s3, int layers) {
+  return fmt::format("{:g} kPa, {}", s3,
+                     layers == 0 ? std::string("plain")
+                                 : fmt::format("{} layer{}", layers, layers > 1 ? "s" : ""));
+}
+
+// The other contenders a model step refitted (refit_candidates > 1).
+nlohmann::json Alternatives(const ModelStep& st) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& x : st.alternatives)
+    a.push_back({{"effect", x.effect},
+                 {"value", x.value},
+                 {"bic_after", x.bic_after},
+                 {"standard_error", x.se},
+                 {"standard_error_method", x.se_method},
+                 {"evaluations", x.evaluations}});
+  return a;
+}
+
+nlohmann::json RmseList(const std::vector<TestFit>& fits) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& f : fits)
+    a.push_back({{"sigma3_kPa", f.sigma3_kpa},
+                 {"layers", f.layers},
+                 {"rmse_kPa", f.rmse_kpa},
+                 {"rmse_relative", f.rmse_relative},
+                 {"peak_sim_kPa", f.peak_sim_kpa},
+                 {"peak_lab_kPa", f.peak_lab_kpa},
+                 {"peak_error_kPa", f.peak_error_kpa}});
+  return a;
+}
+
+void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSummary& s,
+               const std::string& dir) {
+  nlohmann::json j;
+  j["lab_warnings"] = lab.warnings;
+  j["located"] = nlohmann::json::array();
+  j["windows"] = nlohmann::json::array();
+  for (const auto& w : s.windows) {
+    const nlohmann::json e = {
+        {"sigma3_kPa", w.sigma3_kpa}, {"layers", w.layers},
+        {"window", w.window},         {"strain_from", w.strain_from},
+        {"strain_to", w.strain_to},   {"mean_residual_kPa", w.mean_residual_kpa},
+        {"noise_kPa", w.noise_kpa},   {"exceeds_noise", w.exceeds},
+        {"observable", w.observable}};
+    j["windows"].push_back(e);
+    if (w.exceeds) j["located"].push_back(e);
+  }
+  j["ranking"] = nlohmann::json::array();
+  for (const auto& c : s.ranking)
+    j["ranking"].push_back({{"effect", c.effect},
+                            {"parameter", c.parameter},
+                            {"unit", c.unit},
+                            {"statistic", c.statistic},
+                            {"p_value", c.p_value},
+                            {"explained_fraction", c.explained_fraction},
+                            {"estimate", c.estimate},
+                            {"estimate_se", c.estimate_se},
+                            {"fingerprint_step", c.step},
+                            {"fingerprint_rms_kPa", c.fingerprint_rms_kpa},
+                            {"signal_to_chaos", c.signal_to_chaos},
+                            {"fingerprint_method", c.fingerprint_method},
+                            {"above_chaos", c.above_chaos},
+                            {"identifiable", c.identifiable},
+                            {"admissible", c.admissible},
+                            {"fingerprint_ok", c.ok},
+                            {"error", c.error},
+                            {"explains", c.explains}});
+  if (s.verdict.empty()) {
+    j["verdict"] = {{"effect", nullptr}};
+  } else {
+    const EffectRequest& v = s.verdict.front();
+    j["verdict"] = {{"effect", v.name}, {"parameters", v.values}};
+    nlohmann::json all = nlohmann::json::array();
+    for (const auto& e : s.verdict) all.push_back({{"effect", e.name}, {"parameters", e.values}});
+    j["verdict"]["all_effects"] = all;
+  }
+  j["steps"] = nlohmann::json::array();
+  for (const auto& st : s.steps)
+    j["steps"].push_back({{"effect", st.effect},
+                          {"parameter", st.parameter},
+                          {"value", st.value},
+                          {"standard_error", st.se},
+                          {"standard_error_method", st.se_method},
+                          {"bic_before", st.bic_before},
+                          {"bic_after", st.bic_after},
+                          {"bic_null_refit", st.null_evaluations > 0 ? nlohmann::json(st.bic_null)
+                                                                     : nlohmann::json(nullptr)},
+                          {"null_refit_evaluations", st.null_evaluations},
+                          {"rmse_null_refit_kPa", RmseList(st.fits_null)},
+                          {"kept", st.kept},
+                          {"evaluations", st.evaluations},
+                          {"optimizer", st.optimizer_message},
+                          {"rmse_kPa", RmseList(st.fits)},
+                          {"alternatives", Alternatives(st)}});
+  j["rmse_before_kPa"] = RmseList(s.before);
+  j["rmse_after_kPa"] = RmseList(s.after);
+  j["bic_before"] = s.bic_before;
+  j["bic_after"] = s.bic_after;
+  j["plain_words"] = s.plain_words;
+  j["free"] = s.free;
+  j["candidates"] = s.candidates;
+  j["model_effects"] = s.model_effects;
+  j["noise_sd_kPa"] = s.noise_sd_kpa;
+  j["chaos_rms_kPa"] = s.chaos_rms_kpa;
+  j["settings"] = {{"scale", o.scale},
+                   {"strain", o.strain},
+                   {"inertial_number", o.inertial_number},
+                   {"packing_seeds", o.packing_seeds},
+                   {"noise_seeds", o.noise_seeds},
+                   {"alpha", o.alpha},
+                   {"free_step", o.free_step},
+                   {"ceres_iterations", o.ceres_iterations},
+                   {"null_refit", o.null_refit},
+                   {"min_signal_to_chaos", o.min_signal_to_chaos},
+                   {"prescreen_signal_to_chaos", o.prescreen_signal_to_chaos},
+                   {"linearised_boundary", o.linearised_boundary}};
+  j["evaluations"] = s.evaluations;
+  j["dem_runs"] = s.dem_runs;
+  j["journal_hits"] = s.journal_hits;
+  j["imported_runs"] = s.imported_runs;
+  j["wall_time_s"] = s.wall_time_s;
+  std::ofstream f(dir + "/diagnosis.json");
+  f << j.dump(2) << "\n";
+  if (!f) throw std::runtime_error("cannot write " + dir + "/diagnosis.json");
+}
+
+void Figures(const DiagnosisSummary& s, const std::string& dir) {
+  HeatMap map{"Residual map before: simulation - recording",
+              "axial strain (%)",
+              "q residual (kPa)",
+              {},
+              {},
+              {}};
+  for (size_t t = 0; t < s.before.size(); ++t) {
+    const TestFit& f = s.before[t];
+    map.rows.push_back(TestName(f.sigma3_kpa, f.layers));
+    std::vector<double> x;
+    for (double e : f.grid) x.push_back(100 * e);
+    map.x.push_back(x);
+    map.z.push_back(s.residual_kpa[t]);
+  }
+  RenderHeatMap(map, dir, "residual_map");
+  // Ranking: the score statistic per candidate (log scale would hide zero).
+  PlotFigure rank{
+      "Score test per candidate, in ranking order (admissible first)", "", "LM statistic", {}};
+  PlotSeries bars{"LM", {}, {}, "impulses", "#1f77b4"};
+  for (size_t k = 0; k < s.ranking.size(); ++k) {
+    bars.x.push_back(static_cast<double>(k));
+    bars.y.push_back(s.ranking[k].statistic);
+    rank.xtics.push_back({static_cast<double>(k), s.ranking[k].effect});
+  }
+  bars.dash = 1;
+  rank.series.push_back(bars);
+  rank.xmin = -0.5;
+  rank.xmax = s.ranking.size() - 0.5;
+  rank.ymin = 0;
+  rank.key = "top right";
+  RenderFigure(rank, dir, "ranking");
+  // Overlays per confining pressure: recordings, old fit, new fit.
+  std::set<double> sigmas;
+  for (const auto& f : s.before) sigmas.insert(f.sigma3_kpa);
+  for (double s3 : sigmas) {
+    PlotFigure fig{fmt::format("sigma3 = {:g} kPa: recordings, fit before and after", s3),
+                   "axial strain (%)",
+                   "deviator stress q (kPa)",
+                   {}};
+    for (size_t t = 0; t < s.before.size(); ++t) {
+      const TestFit& b = s.before[t];
+      if (b.sigma3_kpa != s3) continue;
+      const char* c = kLayerColors[b.layers % 6];
+      std::vector<double> x;
+      for (double e : b.grid) x.push_back(100 * e);
+      const std::string n = TestName(b.sigma3_kpa, b.layers);
+      fig.series.push_back({n + " recorded", x, b.lab, "points", c});
+      fig.series.push_back({n + " before", x, b.sim, "lines", c, 2});
+      if (t < s.after.size()) fig.series.push_back({n + " after", x, s.after[t].sim, "lines", c});
+    }
+    fig.ymin = 0;
+    RenderFigure(fig, dir, fmt::format("overlay_sigma3_{:g}kPa", s3));
+  }
+}
+
+void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSummary& s,
+                   const std::string& dir, bool figures) {
+  std::FILE* f = OpenForWriting(dir + "/report.md");
+  std::fprintf(f, "# Mismatch diagnosis\n\n%s\n\n", s.plain_words.c_str());
+  std::fprintf(f, "Recordings: %s (%zu tests).\n\n", lab.source.c_str(), lab.tests.size());
+  WriteLabImportNotes(lab, f);
+  std::fprintf(f,
+               "Model: scale %g, packing seed(s) %zu, noise floor from %zu other packing seeds "
+               "and the recordings' scatter; %d evaluations, %zu DEM runs (%zu from the "
+               "journal, %zu of them from a reused journal), %.0f s.\n\n",
+               o.scale, o.packing_seeds.size(), o.noise_seeds.size(), s.evaluations, s.dem_runs,
+               s.journal_hits, s.imported_runs, s.wall_time_s);
+  std::fprintf(f, "## 1. Where the simulation and the recordings differ\n\n");
+  if (figures) std::fprintf(f, "![residual map](residual_map.png)\n\n");
+  std::fprintf(f,
+               "Residuals of q in kPa; of the volumetric strain (where recorded), marked "
+               "\"εv\", in 1e-3.\n\n"
+               "| test | window | strain (%%) | mean residual (kPa) | noise s.d. (kPa) | beyond "
+               "noise |\n|---|---|---|---|---|---|\n");
+  for (const auto& w : s.windows)
+    std::fprintf(f, "| %s%s | %s | %.1f–%.1f | %+.1f | %.1f | %s |\n",
+                 TestName(w.sigma3_kpa, w.layers).c_str(),
+                 w.observable == "volumetric_strain" ? " εv" : "", w.window.c_str(),
+                 100 * w.strain_from, 100 * w.strain_to, w.mean_residual_kpa, w.noise_kpa,
+                 w.exceeds ? "**yes**" : "no");
+  std::fprintf(f, "\n## 2. Which physics is missing: score test per candidate\n\n");
+  if (figures) std::fprintf(f, "![ranking](ranking.png)\n\n");
+  if (s.chaos_rms_kpa > 0)
+    std::fprintf(f,
+                 "Chaos probe: a 1e-9 move of the free parameters changes the fingerprint seed's "
+                 "curves by %.2f kPa rms; a candidate whose fingerprint is under %.3g times that "
+                 "is not tested (its \"fingerprint\" is mostly trajectory divergence). The "
+                 "boundary effects' fingerprints are linearised from the base run (the change "
+                 "of the confining stress times dq/dsigma3 across the recorded pressures): no "
+                 "second run, so no divergence and no screen.%s\n\n",
+                 s.chaos_rms_kpa, o.min_signal_to_chaos,
+                 o.prescreen_signal_to_chaos > 0
+                     ? fmt::format(" Pre-screen: the other candidates ran first on the tests at "
+                                   "the middle recorded sigma3; those under {:.3g} times the "
+                                   "chaos there were not run on the rest.",
+                                   o.prescreen_signal_to_chaos)
+                           .c_str()
+                     : "");
+  std::fprintf(
+      f,
+      "Free parameters projected out: %s. When the effect is absent LM ~ F(1, nu), nu from "
+      "the %zu noise seeds and the recordings' scatter (Welch-Satterthwaite).\n\n"
+      "| rank | effect | LM | p | explained | linearised estimate | fingerprint rms "
+      "(kPa) | note |\n|---|---|---|---|---|---|---|---|\n",
+      fmt::format("{}", fmt::join(s.free, ", ")).c_str(), o.noise_seeds.size());
+  for (size_t k = 0; k < s.ranking.size(); ++k) {
+    const auto& c = s.ranking[k];
+    std::string note = !c.ok             ? "fingerprint run failed: " + c.error
+                       : !c.identifiable ? "not identifiable (free parameters reproduce it)"
+                       : c.fingerprint_method == "prescreened"
+                           ? fmt::format(
+                                 "pre-screened: on the middle sigma3's tests its response is "
+                                 "{:.3g} x the chaos there (under {:.3g}): not run on the others, "
+                                 "not tested",
+                                 c.signal_to_chaos, o.prescreen_signal_to_chaos)
+                       : !c.above_chaos ? fmt::format(
+                                              "response {:.2g} x the chaos of a 1e-9 move: not "
+                                              "told from chaos",
+                                              c.signal_to_chaos)
+                       : !c.admissible ? "wrong sign (the data ask for less than none)"
+                       : c.explains.empty()
+                           ? ""
+                           : "explains " + fmt::format("{}", fmt::join(c.explains, "; "));
+    if (c.fingerprint_method == "linearised")
+      note = "fingerprint linearised from the base run" + (note.empty() ? "" : "; " + note);
+    if (c.fingerprint_method == "prescreened") {  // never tested: no statistic to show
+      std::fprintf(f, "| %zu | %s | – | – | – | – | %.2f (pre-screen tests) | %s |\n", k + 1,
+                   c.effect.c_str(), c.fingerprint_rms_kpa, note.c_str());
+      continue;
+    }
+    std::fprintf(f, "| %zu | %s | %.3g | %.2g | %.0f%% | %s = %.3g ± %.2g %s | %.2f | %s |\n",
+                 k + 1, c.effect.c_str(), c.statistic, c.p_value, 100 * c.explained_fraction,
+                 c.parameter.c_str(), c.estimate, c.estimate_se, c.unit.c_str(),
+                 c.fingerprint_rms_kpa, note.c_str());
+  }
+  std::fprintf(f, "\n## 3. Model: candidates switched on and refitted (Ceres)\n\n");
+  if (s.steps.empty())
+    std::fprintf(f, "No candidate was significant; nothing refitted.\n");
+  else
+    std::fprintf(
+        f,
+        "| effect | fitted value | s.e. (how) | BIC before | BIC of the null refit (without "
+        "it) | BIC after | kept |\n|---|---|---|---|---|---|---|\n");
+  for (const auto& st : s.steps)
+    std::fprintf(f, "| %s | %s = %.4g %s | %.2g (%s) | %.2f | %.2f | %.2f | %s |\n",
+                 st.effect.c_str(), st.parameter.c_str(), st.value, st.unit.c_str(), st.se,
+                 st.se_method.c_str(), st.bic_before, st.bic_null, st.bic_after,
+                 st.kept ? "yes" : "no");
+  for (const auto& st : s.steps)
+    for (const auto& a : st.alternatives)
+      std::fprintf(f,
+                   "\nAlso refitted at the step of %s: %s (value %.4g, s.e. %.2g (%s), BIC "
+                   "%.2f), not taken: its BIC is higher.\n",
+                   st.effect.c_str(), a.effect.c_str(), a.value, a.se, a.se_method.c_str(),
+                   a.bic_after);
+  if (!s.steps.empty())
+    std::fprintf(f,
+                 "\nAn effect is kept when its refit lowers BIC by %.3g or more below both the "
+                 "start and the null refit (the same Ceres refit of the free parameters without "
+                 "it): on a chaotic objective a refit alone finds a luckier point.\n",
+                 o.min_bic_drop);
+  std::fprintf(f,
+               "\nBIC = N ln(S/N) + k ln N over the N test windows (S: sum of squared window-mean "
+               "residuals; points inside a window are strongly correlated, so windows count as "
+               "observations).\n");
+  std::fprintf(f,
+               "\n## 4. Before and after\n\n| test | RMSE before (kPa) | RMSE after (kPa) | "
+               "peak error before (kPa) | peak error after (kPa) |\n|---|---|---|---|---|\n");
+  for (size_t t = 0; t < s.before.size(); ++t) {
+    const TestFit& b = s.before[t];
+    const TestFit& a = t < s.after.size() ? s.after[t] : b;
+    std::fprintf(f, "| %s | %.1f (%.1f%%) | %.1f (%.1f%%) | %+.1f | %+.1f |\n",
+                 TestName(b.sigma3_kpa, b.layers).c_str(), b.rmse_kpa, 100 * b.rmse_relative,
+                 a.rmse_kpa, 100 * a.rmse_relative, b.peak_error_kpa, a.peak_error_kpa);
+  }
+  std::fprintf(f, "\nBIC %.2f -> %.2f.\n\n", s.bic_before, s.bic_after);
+  if (figures) {
+    std::set<double> sigmas;
+    for (const auto& b : s.before) sigmas.insert(b.sigma3_kpa);
+    for (double s3 : sigmas)
+      std::fprintf(f, "![sigma3 = %g kPa](overlay_sigma3_%gkPa.png)\n", s3, s3);
+  }
+  std::fprintf(f,
+               "\nRefitted parameters: `params_after.toml`, with the model's effects and "
+               "the kept ones (use with `--params`).\n");
+  std::fclose(f);
+}
+}  // namespace
+
+void WriteDiagnosisReport(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSummary& s,
+                          const std::string& dir, bool figures) {
+  WriteJson(lab, o, s, dir);
+  {
+    std::ofstream p(dir + "/params_after.toml");
+    p << FormatParamsToml(s.params_after);
+    if (!p) throw std::runtime_error("cannot write " + dir + "/params_after.toml");
+  }
+  if (figures) Figures(s, dir);
+  WriteMarkdown(lab, o, s, dir, figures);
+}
+
+}  // namespace demcal

@@ -1,0 +1,40 @@
+#include "calibration_job.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <stdexcept>
+
+#include "runs/executor/append_journal.h"
+#include "runs/executor/dem_runner.h"
+#include "runs/files/calibration_report.h"
+
+namespace demcal {
+
+CalibrationSummary RunCalibration(const CalibrationConfig& config, const LabData& lab,
+                                  const TensileTarget& tensile,
+                                  const CalibrationRunOptions& options) {
+  std::string err;
+  if (!config.IsValid(&err)) throw std::invalid_argument(config.source + ": " + err);
+  const CalibrationConfig resolved = ResolveDrainage(config, lab);
+  if (!resolved.IsValid(&err)) throw std::invalid_argument(config.source + ": " + err);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::filesystem::create_directories(options.out_dir);
+  DemRunner runner(options.out_dir + "/journal.csv",
+                   TextHash(resolved.Describe() + "\n" + options.data_identity), options.resume,
+                   options.cache_dir, options.workers, resolved.threads_per_run,
+                   options.retry_failed);
+  runner.set_verbose(!options.quiet);
+  CalibrationLog log;
+  if (!options.quiet)
+    log = [t0](const std::string& m) {
+      const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::fprintf(stderr, "[%7.1f s] %s\n", t, m.c_str());
+    };
+  return Calibrate(
+      resolved, lab, tensile, options.stages, runner, log, [&](const CalibrationSummary& s) {
+        WriteCalibrationOutputs(resolved, lab, tensile, s, options.out_dir, options.report);
+      });
+}
+
+}  // namespace demcal

@@ -1,0 +1,47 @@
+#include "diagnosis_job.h"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <stdexcept>
+
+#include "calibrate/diagnosis/diagnosis_steps.h"
+#include "runs/executor/append_journal.h"
+#include "runs/executor/dem_runner.h"
+#include "runs/files/diagnosis_report.h"
+
+namespace demcal {
+
+DiagnosisSummary RunDiagnosis(const LabData& lab, const ModelParameters& params,
+                              const DiagnosisJobOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  DiagnosisLog log;
+  if (!o.quiet)
+    log = [t0](const std::string& m) {
+      const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::fprintf(stderr, "[%7.1f s] diagnose: %s\n", t, m.c_str());
+    };
+  // Checked before the journal is opened, so a refused call leaves no file.
+  PrepareDiagnosis(lab, params, o);
+  std::filesystem::create_directories(o.out_dir);
+  std::string describe = "diagnosis v1\n";
+  describe += "scale=" + ExactNumber(o.scale) + "\nstrain=" + ExactNumber(o.strain) +
+              "\nI=" + ExactNumber(o.inertial_number) + "\n";
+  DemRunner runner(o.out_dir + "/journal.csv", TextHash(describe + o.data_identity), o.resume,
+                   o.cache_dir, o.workers, 1, o.retry_failed);
+  runner.set_verbose(!o.quiet);
+  for (const std::string& j : o.reuse_journals) {
+    const size_t n = runner.ImportRuns(j);
+    if (log)
+      log(fmt::format(
+          "reusing the finished runs of {} where they are this diagnosis's ({} offered)", j, n));
+  }
+  DiagnosisSummary s = Diagnose(lab, params, o, runner, log);
+  s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  WriteDiagnosisReport(lab, o, s, o.out_dir, o.report);
+  return s;
+}
+
+}  // namespace demcal

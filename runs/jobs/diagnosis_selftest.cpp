@@ -1,0 +1,318 @@
+#include "diagnosis_selftest.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <stdexcept>
+
+#include "calibrate/calibration/calibration_config.h"
+#include "objectives/lab_data.h"
+#include "objectives/lab_import.h"
+#include "runs/files/output_file.h"
+#include "runs/jobs/calibration_job.h"
+#include "runs/jobs/synthetic_lab.h"
+
+namespace demcal {
+
+bool SelftestOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  for (const auto& e : effects)
+    if (!FindEffect(e)) return fail("unknown effect '" + e + "' (see demcal effects)");
+  if (!(strength > 0)) return fail("strength must be positive (x the effect's typical value)");
+  if (sigma3_kpa.empty() || layers.empty()) return fail("give confining pressures and layers");
+  for (uint64_t s : truth_seeds)
+    for (uint64_t p : diagnosis.packing_seeds)
+      if (s == p && !common_packings)
+        return fail(
+            "the recordings' seeds must differ from the model's packing seeds (or give "
+            "--common-packings for recordings on the model's own packings)");
+  if (common_packings && truth_seeds != diagnosis.packing_seeds)
+    return fail("with common_packings the recordings' seeds must be the model's packing seeds");
+  if (calibration_iterations < 1) return fail("calibration_iterations must be at least 1");
+  for (const auto& e : EffectTable()) {
+    if (!effects.empty() && std::find(effects.begin(), effects.end(), e.name) == effects.end())
+      continue;
+    const EffectParameter& q = e.parameters.front();
+    if (q.neutral + strength * q.typical > q.upper)
+      return fail("strength " + std::to_string(strength) + " puts " + e.name + "." + q.name +
+                  " above its bound " + std::to_string(q.upper) + "; lower --strength");
+  }
+  return diagnosis.IsValid(error);
+}
+
+namespace {
+
+double Since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double PooledRmse(const std::vector<TestFit>& fits) {
+  double s = 0;
+  size_t n = 0;
+  for (const auto& f : fits)
+    for (size_t k = 0; k < f.grid.size(); ++k) {
+      s += (f.sim[k] - f.lab[k]) * (f.sim[k] - f.lab[k]);
+      ++n;
+    }
+  return n ? std::sqrt(s / n) : 0;
+}
+
+// A short calibration without the effect: the diagnosis's free parameters,
+// Ceres from the true values, on the recordings.
+ModelParameters CalibrateWithout(const LabData& lab, const std::string& lab_text,
+                                 const SelftestOptions& o, const std::string& dir) {
+  CalibrationConfig c = DefaultCalibrationConfig();
+  c.scale = o.diagnosis.scale;
+  c.strain = o.diagnosis.strain;
+  c.inertial_number = o.diagnosis.inertial_number;
+  c.packing_seeds = o.diagnosis.packing_seeds;
+  c.noise_probes = 0;
+  c.robustness_seeds.clear();
+  SpaceFromParams(o.truth, &c.space);
+  const bool reinforced =
+      std::any_of(lab.tests.begin(), lab.tests.end(), [](const auto& t) { return t.layers > 0; });
+  c.stages = {"clay"};
+  if (reinforced) c.stages.push_back("interface");
+  for (const char* name : {"clay", "interface"}) {
+    StageConfig& st = c.stage.at(name);
+    st.sigma3_kpa.clear();
+    st.optimizer.global = "none";
+    st.optimizer.local = "ceres";
+    st.optimizer.ceres_iterations = o.calibration_iterations;
+    st.optimizer.derivative_step = o.diagnosis.free_step;
+    st.optimizer.target_objective = 0;
+  }
+  CalibrationRunOptions ro;
+  ro.out_dir = dir;
+  ro.cache_dir = o.diagnosis.cache_dir;
+  ro.workers = o.diagnosis.workers;
+  ro.quiet = o.diagnosis.quiet;
+  ro.report = false;
+  ro.resume = o.diagnosis.resume;
+  ro.data_identity = lab_text;
+  const CalibrationSummary s = RunCalibration(c, lab, TensileTarget{}, ro);
+  return ParamsFromSpace(s.calibrated);
+}
+
+void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
+  nlohmann::json j;
+  j["cases"] = nlohmann::json::array();
+  for (const auto& c : s.cases)
+    j["cases"].push_back(
+        {{"concealed", c.concealed.empty() ? nullptr : nlohmann::json(c.concealed)},
+         {"parameter", c.parameter},
+         {"truth_value", c.truth_value},
+         {"named", c.named.empty() ? nullptr : nlohmann::json(c.named)},
+         {"recovered", c.recovered},
+         {"recovered_se",
+          c.named.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.recovered_se)},
+         {"se_method", c.named.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.se_method)},
+         {"truth_within_2se", c.truth_within_2se},
+         {"rmse_before_kPa", c.rmse_before_kpa},
+         {"rmse_after_kPa", c.rmse_after_kpa},
+         {"named_right", c.named_right},
+         {"rmse_halved", c.rmse_halved},
+         {"recovered_within_25pct", c.recovered_ok},
+         {"passed", c.passed},
+         {"top_ranked", c.top_ranked},
+         {"top_statistic", c.top_statistic},
+         {"top_p_value", c.top_p},
+         {"dem_runs", c.dem_runs},
+         {"wall_time_s", c.wall_time_s}});
+  j["passed"] = s.passed;
+  j["wall_time_s"] = s.wall_time_s;
+  j["settings"] = {{"scale", o.diagnosis.scale},
+                   {"strain", o.diagnosis.strain},
+                   {"sigma3_kPa", o.sigma3_kpa},
+                   {"layers", o.layers},
+                   {"strength", o.strength},
+                   {"noise_kPa", o.noise_kpa},
+                   {"volumetric", o.volumetric},
+                   {"noise_volumetric",
+                    o.volumetric ? nlohmann::json(o.noise_volumetric) : nlohmann::json(nullptr)},
+                   {"truth_seeds", o.truth_seeds},
+                   {"common_packings", o.common_packings},
+                   {"packing_seeds", o.diagnosis.packing_seeds},
+                   {"noise_seeds", o.diagnosis.noise_seeds},
+                   {"calibrate", o.calibrate}};
+  {
+    std::ofstream f(o.out_dir + "/selftest.json");
+    f << j.dump(2) << "\n";
+  }
+  std::FILE* f = OpenForWriting(o.out_dir + "/selftest.md");
+  std::fprintf(f,
+               "# Diagnosis self-test\n\nRecordings by demcal at scale %g (tests: sigma3 %s kPa "
+               "x layers %s; packing seed(s) of the recordings %s), noise "
+               "s.d. %g kPa%s, each concealed effect at %g x its typical value; %s; then "
+               "`demcal diagnose`. %d of %zu cases pass (%.0f s).\n\n",
+               o.diagnosis.scale, fmt::format("{}", fmt::join(o.sigma3_kpa, ", ")).c_str(),
+               fmt::format("{}", fmt::join(o.layers, ", ")).c_str(),
+               o.common_packings ? "are the model's own (--common-packings: no packing noise "
+                                   "between them)"
+                                 : "differ from the model's",
+               o.noise_kpa,
+               o.volumetric ? fmt::format("; volumetric strain recorded too (noise s.d. {:g})",
+                                          o.noise_volumetric)
+                                  .c_str()
+                            : "",
+               o.strength,
+               o.calibrate ? "calibrated without it (Ceres on the free parameters)"
+                           : "diagnosed at the true parameters",
+               s.passed, s.cases.size(), s.wall_time_s);
+  // Confusion matrix: rows concealed, columns named.
+  std::vector<std::string> cols;
+  for (const auto& c : s.cases)
+    if (std::find(cols.begin(), cols.end(), c.concealed) == cols.end()) cols.push_back(c.concealed);
+  for (const auto& c : s.cases)
+    if (std::find(cols.begin(), cols.end(), c.named) == cols.end()) cols.push_back(c.named);
+  auto label = [](const std::string& n) { return n.empty() ? std::string("(none)") : n; };
+  std::fprintf(f, "## Confusion matrix (rows: concealed, columns: named)\n\n| concealed |");
+  for (const auto& c : cols) std::fprintf(f, " %s |", label(c).c_str());
+  std::fprintf(f, "\n|---|");
+  for (size_t k = 0; k < cols.size(); ++k) std::fprintf(f, "---|");
+  std::fprintf(f, "\n");
+  for (const auto& c : s.cases) {
+    std::fprintf(f, "| %s |", label(c.concealed).c_str());
+    for (const auto& col : cols) std::fprintf(f, " %s |", col == c.named ? "1" : "");
+    std::fprintf(f, "\n");
+  }
+  std::fprintf(
+      f,
+      "\n## Recovery\n\n| concealed | parameter | true | recovered ± s.e. | error | truth "
+      "within 2 s.e. | RMSE before (kPa) | RMSE after (kPa) | top-ranked (LM, p) | named | "
+      "halved | within 25%% | pass |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const auto& c : s.cases) {
+    const bool right = !c.concealed.empty() && c.named == c.concealed;
+    const std::string err =
+        right ? fmt::format("{:+.0f}%", 100 * (c.recovered / c.truth_value - 1)) : "–";
+    const std::string rec =
+        c.named.empty() ? "–" : fmt::format("{:.4g} ± {:.2g}", c.recovered, c.recovered_se);
+    std::fprintf(
+        f,
+        "| %s | %s | %.4g | %s | %s | %s | %.2f | %.2f | %s (%.3g, %.2g) | %s | %s | %s | "
+        "%s |\n",
+        label(c.concealed).c_str(), c.parameter.c_str(), c.truth_value, rec.c_str(), err.c_str(),
+        right ? (c.truth_within_2se ? "yes" : "no") : "–", c.rmse_before_kpa, c.rmse_after_kpa,
+        c.top_ranked.c_str(), c.top_statistic, c.top_p, c.named_right ? "yes" : "no",
+        c.concealed.empty() ? "–" : (c.rmse_halved ? "yes" : "no"),
+        c.concealed.empty() ? "–" : (c.recovered_ok ? "yes" : "no"), c.passed ? "**yes**" : "no");
+  }
+  std::set<std::string> methods;
+  for (const auto& c : s.cases)
+    if (!c.se_method.empty()) methods.insert(c.se_method);
+  if (!methods.empty())
+    std::fprintf(f, "\nStandard errors: %s.\n",
+                 fmt::format("{}", fmt::join(methods, "; ")).c_str());
+  std::fclose(f);
+}
+
+}  // namespace
+
+SelftestSummary RunDiagnosisSelftest(const SelftestOptions& o) {
+  std::string err;
+  if (!o.IsValid(&err)) throw std::invalid_argument("diagnose-selftest: " + err);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::filesystem::create_directories(o.out_dir);
+  std::vector<std::string> concealed;
+  if (o.null_case) concealed.push_back("");
+  for (const auto& e : EffectTable())
+    if (o.effects.empty() ||
+        std::find(o.effects.begin(), o.effects.end(), e.name) != o.effects.end())
+      concealed.push_back(e.name);
+  SelftestSummary s;
+  for (const auto& name : concealed) {
+    const auto tc = std::chrono::steady_clock::now();
+    SelftestCase c;
+    c.concealed = name;
+    const std::string dir = o.out_dir + "/" + (name.empty() ? std::string("none") : name);
+    std::filesystem::create_directories(dir);
+    SyntheticLabOptions so;
+    so.sigma3_kpa = o.sigma3_kpa;
+    so.layers = o.layers;
+    so.seeds = o.truth_seeds;
+    so.scale = o.diagnosis.scale;
+    so.strain = o.diagnosis.strain;
+    so.inertial_number = o.diagnosis.inertial_number;
+    so.points = o.points;
+    so.noise_kpa = o.noise_kpa;
+    so.volumetric = o.volumetric;
+    so.noise_volumetric = o.noise_volumetric;
+    so.noise_seed = 1 + s.cases.size();
+    so.tensile = false;
+    so.packing_clay = o.truth.clay;
+    so.cache_dir = o.diagnosis.cache_dir;
+    so.workers = o.diagnosis.workers;
+    so.quiet = true;
+    if (!name.empty()) {
+      const EffectParameter& q = FindEffect(name)->parameters.front();
+      c.parameter = q.name;
+      c.truth_value = q.neutral + o.strength * q.typical;
+      so.effects.push_back({name, {{q.name, c.truth_value}}});
+    }
+    if (!o.diagnosis.quiet)
+      std::fprintf(stderr, "[%7.1f s] selftest: case %s\n", Since(t0),
+                   name.empty() ? "(no effect)" : name.c_str());
+    const SyntheticLab sl = MakeSyntheticLab(o.truth, so);
+    {
+      std::ofstream f(dir + "/lab.csv");
+      f << sl.csv;
+    }
+    const LabData lab = ParseLabCsv(sl.csv, dir + "/lab.csv");
+    const ModelParameters start =
+        o.calibrate ? CalibrateWithout(lab, sl.csv, o, dir + "/calibrate") : o.truth;
+    DiagnosisJobOptions d = o.diagnosis;
+    d.out_dir = dir + "/diagnose";
+    d.recording_replicates = static_cast<int>(o.truth_seeds.size());
+    d.data_identity = sl.csv + "\n" + FormatParamsToml(start);
+    const DiagnosisSummary ds = RunDiagnosis(lab, start, d);
+    c.rmse_before_kpa = PooledRmse(ds.before);
+    c.rmse_after_kpa = PooledRmse(ds.after);
+    c.named = ds.verdict.empty() ? "" : ds.verdict.front().name;
+    if (!ds.ranking.empty()) {
+      c.top_ranked = ds.ranking.front().effect;
+      c.top_statistic = ds.ranking.front().statistic;
+      c.top_p = ds.ranking.front().p_value;
+    }
+    if (!c.named.empty()) {
+      c.recovered = ds.verdict.front().values.begin()->second;
+      for (const auto& st : ds.steps)
+        if (st.kept && st.effect == c.named) {
+          c.recovered_se = st.se;
+          c.se_method = st.se_method;
+          break;
+        }
+      c.truth_within_2se =
+          c.named == c.concealed && std::fabs(c.recovered - c.truth_value) <= 2 * c.recovered_se;
+    }
+    c.named_right = c.named == c.concealed;
+    c.rmse_halved = c.rmse_after_kpa <= 0.5 * c.rmse_before_kpa;
+    c.recovered_ok = !name.empty() && c.named_right &&
+                     std::fabs(c.recovered - c.truth_value) <= 0.25 * c.truth_value;
+    c.passed = name.empty() ? c.named.empty() : (c.named_right && c.rmse_halved && c.recovered_ok);
+    c.dem_runs = ds.dem_runs;
+    c.wall_time_s = Since(tc);
+    s.passed += c.passed;
+    s.cases.push_back(c);
+    s.wall_time_s = Since(t0);
+    WriteReport(o, s);  // after every case: a partial self-test is visible
+    if (!o.diagnosis.quiet)
+      std::fprintf(stderr, "[%7.1f s] selftest: %s -> named %s, RMSE %.2f -> %.2f kPa%s\n",
+                   Since(t0), name.empty() ? "(no effect)" : name.c_str(),
+                   c.named.empty() ? "(nothing)" : c.named.c_str(), c.rmse_before_kpa,
+                   c.rmse_after_kpa, c.passed ? ", pass" : ", FAIL");
+  }
+  return s;
+}
+
+}  // namespace demcal

@@ -1,0 +1,86 @@
+// `demcal diagnose-selftest`: proof on concealed effects. For each effect,
+// recordings made by demcal with it switched on (another packing seed,
+// Gaussian noise), a calibration without it (Ceres on the free parameters,
+// from the true values), then the diagnosis. A case passes when the
+// diagnosis names the concealed effect, halves the RMSE and recovers the
+// effect's parameter within 25%; the case without an effect passes when
+// nothing is reported missing. Writes selftest.json and selftest.md
+// (confusion matrix and recovery table).
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "runs/files/params_file.h"
+#include "runs/jobs/diagnosis_job.h"
+
+namespace demcal {
+
+struct SelftestOptions {
+  ModelParameters truth;  // the true micro-parameters (default: Table 5)
+  std::vector<double> sigma3_kpa = {50, 200};
+  std::vector<int> layers = {0, 2};
+  std::vector<std::string> effects;  // concealed, one per case; empty = every effect
+  bool null_case = true;             // also a case with no effect
+  double strength = 1.0;             // concealed value = strength x the effect's typical value
+  std::vector<uint64_t> truth_seeds = {101};
+  // Recordings on the model's own packing seeds (no packing noise between
+  // recordings and model, only the added noise): not the protocol
+  // but a probe of what the curves determine when the packings do not
+  // differ (docs/diagnosis_selftest.md, "Session 16").
+  bool common_packings = false;
+  double noise_kpa = 1.0;  // s.d. of the recordings' noise
+  // Recordings with the volumetric strain too (and its noise s.d. [-]).
+  bool volumetric = false;
+  double noise_volumetric = 1e-4;
+  int points = 61;
+  bool calibrate = true;  // calibrate without the effect first (else diagnose at the truth)
+  int calibration_iterations = 2;
+  // Scale, strain, seeds, candidates (out_dir per case). Scale 4 and 10 LM
+  // iterations per refit, not diagnose's 3 (kept there for the seed
+  // diagnosis's 30 min): at scale 4 an iteration costs seconds, and a
+  // concealed pore pressure's K_w/n was 4.13, 4.54 and 4.79 MPa (truth 6)
+  // after 3, 6 and 10 (docs/diagnosis_selftest.md, session 10). Two polish
+  // iterations, so that the recovery table's standard error is the refit's
+  // own, not the linearised one at the neutral value, which was 7x too small
+  // on the rolling case (session 16).
+  DiagnosisJobOptions diagnosis = [] {
+    DiagnosisJobOptions d;
+    d.scale = 4;
+    d.ceres_iterations = 10;
+    d.polish_iterations = 2;
+    return d;
+  }();
+  std::string out_dir = "results/diagnose-selftest";
+  bool IsValid(std::string* error) const;
+};
+
+struct SelftestCase {
+  std::string concealed;  // "" = none
+  std::string parameter;
+  double truth_value = 0;
+  std::string named;  // the verdict's first effect, "" = nothing missing
+  double recovered = 0;
+  // The refit's standard error of `recovered` (DiagnosisOptions'
+  // se_method says how it was taken) and whether the truth lies within two
+  // of them: a recovery outside 25% that the data do not resolve says so.
+  double recovered_se = 0;
+  std::string se_method;
+  bool truth_within_2se = false;
+  double rmse_before_kpa = 0, rmse_after_kpa = 0;  // over all points of all tests
+  bool named_right = false, rmse_halved = false, recovered_ok = false, passed = false;
+  std::string top_ranked;
+  double top_statistic = 0, top_p = 1;
+  double wall_time_s = 0;
+  size_t dem_runs = 0;
+};
+
+struct SelftestSummary {
+  std::vector<SelftestCase> cases;
+  int passed = 0;
+  double wall_time_s = 0;
+};
+
+SelftestSummary RunDiagnosisSelftest(const SelftestOptions& options);
+
+}  // namespace demcal

@@ -1,0 +1,33 @@
+// `demcal micro`: the seed study's particle-scale analysis (its Section
+// 3.3-3.4) from demcal's own runs: measuring-sphere porosity and coordination
+// number, contact-force chains, displacement fields, VTK snapshots, and a
+// table that sets the findings against the study's claims.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "runs/files/params_file.h"
+
+namespace demcal {
+
+struct MicroOptions {
+  std::string out_dir = "results/micro";
+  double scale = 1.0;  // the study's full scale by default
+  uint64_t seed = 1;
+  int threads = 0;
+  std::string cache_dir;
+  bool quiet = false;
+  double snapshot_strain = 0.15;
+  // Measuring spheres: centre heights as fractions of the specimen height
+  // (numbered top to bottom) and diameter; default the study's Figure 12.
+  std::vector<double> sphere_heights = {7.0 / 8, 5.0 / 8, 3.0 / 8, 1.0 / 8};
+  double sphere_diameter = 24e-3;  // [m]
+  // Cases: (sigma3 kPa, layers). Default: 0-3 layers at 100 kPa, and plain
+  // and 3 layers at 50 and 200 kPa.
+  std::vector<std::pair<double, int>> cases;
+};
+
+// Runs the cases and writes DIR/report.md and everything it shows.
+void RunMicroStudy(const ModelParameters& params, MicroOptions options);
+
+}  // namespace demcal

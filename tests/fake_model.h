@@ -1,0 +1,106 @@
+// A closed-form stand-in for the DEM behind calibrate/'s ModelEvaluator:
+// q is explicit in the clay friction and modulus and in two effects of
+// distinct shapes (rolling resistance: a hump at 5% strain; platen
+// friction: a late upturn), with a seed-dependent "packing" perturbation. Tests of the
+// calibration stages and the diagnosis steps run on it in milliseconds,
+// with answers known exactly.
+#pragma once
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "calibrate/model_evaluator.h"
+
+namespace demcal::fake {
+
+inline constexpr double kTrueFriction = 0.35, kTrueModulus = 1.2e8;
+
+inline double EffectValue(const std::vector<EffectRequest>& effects, const std::string& name) {
+  for (const auto& e : effects)
+    if (e.name == name) return e.values.at("friction");
+  return 0;
+}
+
+// The packing's share of q [kPa]: a sum of strain harmonics with phases
+// from the seed, rough on the scale of the effects' shapes (as DEM packing
+// noise is), so that no seed's realisation looks like an effect.
+inline double PackingNoise(double sigma3, uint64_t seed, double e) {
+  uint64_t z = seed * 0x9e3779b97f4a7c15ull + 12345;
+  double q = 0;
+  for (int m = 3; m <= 9; ++m) {
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    const double phase = 6.283185307179586 * static_cast<double>(z >> 11) / 9007199254740992.0;
+    q += std::sin(6.283185307179586 * m * e / 0.15 + phase);
+  }
+  return sigma3 * 0.002 * q;
+}
+
+// q [kPa] of the closed-form model at axial strain e.
+inline double FakeQ(double sigma3, double mu, double modulus, double mu_r, double mu_p,
+                    uint64_t seed, double e) {
+  const double peak = sigma3 * (1 + 4 * mu);
+  const double e0 = 0.008 * (1e8 / modulus);
+  double q = peak * (1 - std::exp(-e / e0));
+  q += sigma3 * 2.5 * mu_r * (e / 0.05) * std::exp(1 - e / 0.05);  // rolling: a hump at 5%
+  q += sigma3 * 3.0 * mu_p * (e / 0.15) * (e / 0.15);              // platen friction: a late upturn
+  return q + PackingNoise(sigma3, seed, e);
+}
+
+class FakeModel : public ModelEvaluator {
+ public:
+  std::vector<DemResult> Run(const std::vector<DemRequest>& requests) override {
+    std::vector<DemResult> out;
+    for (const DemRequest& rq : requests) {
+      DemResult r;
+      r.ok = true;
+      r.particles = 1000;
+      const double mu_r = EffectValue(rq.effects, "rolling_resistance");
+      const double mu_p = EffectValue(rq.effects, "platen_friction");
+      for (int k = 0; k < 76; ++k) {
+        const double e = rq.strain * k / 75.0;
+        r.strain.push_back(e);
+        r.value.push_back(FakeQ(rq.sigma3_kpa, rq.params.clay.friction,
+                                rq.params.clay.effective_modulus, mu_r, mu_p, rq.seed, e));
+      }
+      r.peak = *std::max_element(r.value.begin(), r.value.end());
+      out.push_back(r);
+      ++stats_.dem_runs;
+    }
+    return out;
+  }
+  RunnerStats stats() const override { return stats_; }
+
+ private:
+  RunnerStats stats_;
+};
+
+// Recordings of the closed-form model on packing seed 101 with 0.3 kPa of
+// white noise; `dip_kpa` is taken off the 100 kPa test's first 2% of strain
+// (inside its initial window: the recorded peak is late on these curves).
+inline LabData FakeRecordings(double mu_r, double mu_p, double dip_kpa = 0) {
+  LabData lab;
+  lab.source = "fake.csv";
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, 0.3);
+  for (double s3 : {50.0, 100.0, 200.0}) {
+    TriaxialRecord t;
+    t.sigma3_kpa = s3;
+    t.first_line = 2;
+    t.source = lab.source;
+    for (int k = 0; k <= 60; ++k) {
+      const double e = 0.15 * k / 60.0;
+      t.axial_strain.push_back(e);
+      double q = FakeQ(s3, kTrueFriction, kTrueModulus, mu_r, mu_p, 101, e) + noise(rng);
+      if (s3 == 100 && e <= 0.02 && k > 0) q -= dip_kpa;
+      t.deviator_stress_kpa.push_back(q);
+    }
+    lab.tests.push_back(t);
+  }
+  return lab;
+}
+
+}  // namespace demcal::fake

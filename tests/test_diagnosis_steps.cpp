@@ -1,0 +1,161 @@
+// The diagnosis' steps one by one, on a model with known answers: a fake
+// ModelEvaluator whose curves are closed-form in the clay friction and
+// modulus and in two effects of distinct shapes, plus a seed-dependent
+// "packing" perturbation. The steps see it exactly as they see the DEM
+// (calibrate/model_evaluator.h), so these tests pin the statistics and the
+// bookkeeping without a DEM run.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "calibrate/diagnosis/diagnosis.h"
+#include "calibrate/diagnosis/diagnosis_steps.h"
+#include "calibrate/model_evaluator.h"
+#include "fake_model.h"
+
+using namespace demcal;
+using namespace demcal::fake;
+using Catch::Matchers::Contains;
+
+namespace {
+
+ModelParameters AtTruth() {
+  ModelParameters p;
+  p.clay.friction = kTrueFriction;
+  p.clay.effective_modulus = kTrueModulus;
+  return p;
+}
+
+DiagnosisOptions FakeOptions() {
+  DiagnosisOptions o;
+  o.free = {"clay.friction", "clay.effective_modulus"};
+  o.effects = {"rolling_resistance", "platen_friction"};
+  o.use_volumetric = false;
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("diagnosis steps: the problem pins the calibrated point and lists the candidates") {
+  const LabData lab = FakeRecordings(0, 0);
+  const DiagnosisProblem p = PrepareDiagnosis(lab, AtTruth(), FakeOptions());
+  CHECK(p.free == std::vector<std::string>{"clay.friction", "clay.effective_modulus"});
+  REQUIRE(p.candidates.size() == 2);
+  CHECK(p.candidates[0]->name == "rolling_resistance");  // in the table's order
+  CHECK(p.space.FreeCount() == 0);
+  // The pinned unit coordinates map back to the file's values exactly.
+  ParameterSpace s = p.space;
+  s.SetFree(p.free);
+  CHECK(s.FromUnit(UnitStart(s, p.unit)) == std::vector<double>{kTrueFriction, kTrueModulus});
+  // The pre-screen's tests: the middle sigma3.
+  REQUIRE(p.screen_tests.size() == 1);
+  CHECK(p.screen_lab.tests[0].sigma3_kpa == 100);
+  ModelParameters with = AtTruth();
+  with.effects = {{"platen_friction", {{"friction", 0.2}}}};
+  CHECK_THROWS_WITH(PrepareDiagnosis(lab, with, FakeOptions()), Contains("already on"));
+}
+
+TEST_CASE("diagnosis steps: locate flags the window that differs and no other") {
+  const LabData lab = FakeRecordings(0, 0, 12.0);
+  const DiagnosisProblem p = PrepareDiagnosis(lab, AtTruth(), FakeOptions());
+  FakeModel model;
+  ResidualEvaluator ev(p, model);
+  const LocateResult l = Locate(p, ev, {});
+  CHECK(ev.evaluations() == 1 + 4);  // the model, then each noise seed
+  CHECK(model.stats().dem_runs == 3 * 5);
+  REQUIRE(l.base.r.size() == 3 * 31);
+  // The window that differs stands out; under the null a window exceeds
+  // z = 2 against a variance from four realisations with P(|t_4| > 2) =
+  // 0.12, so about 1.3 of the other 11 do (locate's flags are a screen, not
+  // a test: docs/diagnosis.md).
+  int flagged = 0;
+  double dip_z = 0, other_z = 0;
+  for (const auto& w : l.windows) {
+    const double z = std::fabs(w.mean_residual_kpa) / w.noise_kpa;
+    if (w.sigma3_kpa == 100 && w.window == "initial") {
+      CHECK(w.exceeds);
+      CHECK(w.mean_residual_kpa > 6);  // simulation - recording
+      dip_z = z;
+    } else {
+      flagged += w.exceeds;
+      other_z = std::max(other_z, z);
+    }
+  }
+  CHECK(dip_z > 2 * other_z);
+  CHECK(flagged <= 3);
+  // The noise model: every point weighted, four realisations.
+  CHECK(l.noise.realisations.size() == 4);
+  CHECK(l.noise.weight.minCoeff() > 0);
+  CHECK(std::isfinite(l.bic_before));
+}
+
+TEST_CASE(
+    "diagnosis steps: a concealed effect is named by the score test, its strength estimated") {
+  const LabData lab = FakeRecordings(0.2, 0);
+  const DiagnosisProblem p = PrepareDiagnosis(lab, AtTruth(), FakeOptions());
+  FakeModel model;
+  ResidualEvaluator ev(p, model);
+  const LocateResult l = Locate(p, ev, {});
+  const Fingerprints fp = TakeFingerprints(p, l, ev, {});
+  CHECK(fp.chaos_rms_kpa < 1e-4);  // the closed form has no chaos: rounding only
+  REQUIRE(fp.free_jacobian.cols() == 2);
+  const std::vector<CandidateScore> ranking = ScoreCandidates(p, l, fp, l.base.r, {});
+  REQUIRE(ranking.size() == 2);
+  CHECK(ranking[0].effect == "rolling_resistance");
+  CHECK(ranking[0].admissible);
+  CHECK(ranking[0].p_value < 1e-6);
+  // The model is linear in the effect: the linearised estimate is the truth
+  // up to the noise.
+  CHECK(ranking[0].estimate == Approx(0.2).epsilon(0.15));
+  CHECK(std::fabs(ranking[0].estimate - 0.2) < 3 * ranking[0].estimate_se);
+  // Without the effect, no candidate is significant.
+  const LabData plain = FakeRecordings(0, 0);
+  const DiagnosisProblem p0 = PrepareDiagnosis(plain, AtTruth(), FakeOptions());
+  FakeModel model0;
+  ResidualEvaluator ev0(p0, model0);
+  const LocateResult l0 = Locate(p0, ev0, {});
+  const Fingerprints fp0 = TakeFingerprints(p0, l0, ev0, {});
+  for (const auto& c : ScoreCandidates(p0, l0, fp0, l0.base.r, {})) CHECK(c.p_value > 0.01);
+}
+
+TEST_CASE("diagnosis steps: the model step keeps the effect, refits it and lowers BIC") {
+  const LabData lab = FakeRecordings(0.2, 0);
+  // The calibration absorbed part of the effect: a higher friction.
+  ModelParameters calibrated = AtTruth();
+  calibrated.clay.friction = 0.40;
+  const DiagnosisProblem p = PrepareDiagnosis(lab, calibrated, FakeOptions());
+  FakeModel model;
+  ResidualEvaluator ev(p, model);
+  const LocateResult l = Locate(p, ev, {});
+  const Fingerprints fp = TakeFingerprints(p, l, ev, {});
+  const auto ranking = ScoreCandidates(p, l, fp, l.base.r, {});
+  REQUIRE(ranking[0].effect == "rolling_resistance");
+  const ModelResult m = ModelMissing(p, l, fp, ranking, ev, {});
+  REQUIRE(!m.steps.empty());
+  const ModelStep& st = m.steps[0];
+  CHECK(st.effect == "rolling_resistance");
+  CHECK(st.kept);
+  CHECK(st.value == Approx(0.2).epsilon(0.1));
+  CHECK(st.bic_after < st.bic_before - 2);
+  CHECK(st.bic_after < st.bic_null - 2);
+  REQUIRE(m.verdict.size() == 1);
+  CHECK(m.verdict[0].name == "rolling_resistance");
+  // The refitted friction returns to the truth the effect had displaced.
+  CHECK(m.params_after.clay.friction == Approx(kTrueFriction).epsilon(0.05));
+  REQUIRE(m.params_after.effects.size() == 1);
+  CHECK(m.params_after.effects[0].values.at("friction") == Approx(st.value));
+}
+
+TEST_CASE(
+    "diagnosis: the steps end to end through Diagnose, nothing named where nothing is missing") {
+  FakeModel model;
+  const DiagnosisSummary s = Diagnose(FakeRecordings(0.2, 0), AtTruth(), FakeOptions(), model, {});
+  REQUIRE(s.verdict.size() == 1);
+  CHECK(s.verdict[0].name == "rolling_resistance");
+  CHECK_THAT(s.plain_words, Contains("rolling_resistance"));
+  CHECK(s.dem_runs == model.stats().dem_runs);
+  CHECK(s.evaluations > 0);
+  FakeModel model0;
+  const DiagnosisSummary n = Diagnose(FakeRecordings(0, 0), AtTruth(), FakeOptions(), model0, {});
+  CHECK(n.verdict.empty());
+  CHECK_THAT(n.plain_words, Contains("Nothing is missing"));
+}
