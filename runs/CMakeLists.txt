@@ -6,6 +6,7 @@ add_library(demcal_runs
   executor/append_journal.cpp
   executor/run_pool.cpp
   executor/packing_cache.cpp
+  executor/triaxial_setup.cpp
   executor/dem_runner.cpp
   files/units.cpp
   files/params_file.cpp

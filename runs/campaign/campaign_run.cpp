@@ -94,11 +94,14 @@ RunOutcome RunCampaignRun(const CampaignSpec& spec, const ModelParameters& base,
         // The packing comes from the base parameters, so every run of a seed
         // shares it (common random numbers), unless porosity or density vary.
         const MicroParameters& pm = a.packing_varies ? a.params.clay : base.clay;
-        const PackingOptions po = PackingOptionsFor(pm, spec.scale, in.seed, spec.threads_per_run);
-        const Packing packing = LoadOrGeneratePacking(po, cache_dir, {}, nullptr);
-        const TriaxialOptions o = CurveTestOptions(a.params, spec.sigma3_kpa, spec.strain,
-                                                   spec.layers, spec.threads_per_run);
-        const TriaxialResult r = RunTriaxial(packing, ModelFor(a.params, a.effects), o);
+        CurveRunSpec cs;
+        cs.sigma3_kpa = spec.sigma3_kpa;
+        cs.strain = spec.strain;
+        cs.layers = spec.layers;
+        cs.scale = spec.scale;
+        cs.seed = in.seed;
+        cs.threads = spec.threads_per_run;
+        const TriaxialResult r = RunTriaxial(CurveRunFor(a.params, a.effects, pm, cs), cache_dir);
         std::vector<double> e, q;
         size_t ipeak = 0;
         for (size_t k = 0; k < r.curve.size(); ++k) {

@@ -55,7 +55,7 @@ void Resample(const std::vector<double>& x, const std::vector<double>& y, int n,
 }
 }  // namespace
 
-std::string RunKey(const DemRequest& rq) {
+std::string RunKey(const DemRequest& rq, const std::string& packing_key) {
   const DemRunKind kind = rq.kind;
   const auto& params = rq.params;
   std::ostringstream s;
@@ -74,7 +74,7 @@ std::string RunKey(const DemRequest& rq) {
     // What the packing depends on (its own key: porosity and density of
     // packing_clay, not its stiffness or friction), so runs on the same
     // packing share keys whatever start values a calibration had.
-    s << PackingOptionsFor(rq.packing_clay, rq.scale, rq.seed, 1).Key() << "\n";
+    s << packing_key << "\n";
     if (rq.layers > 0) {
       Describe(s, "geogrid", params.geogrid);
       s << "grid_soil_friction=" << params.grid_soil_friction << "\n";
@@ -92,15 +92,43 @@ std::string RunKey(const DemRequest& rq) {
   return TextHash(s.str());
 }
 
+std::string RunKey(const DemRequest& rq) {
+  return RunKey(rq, rq.kind == DemRunKind::kTriaxial
+                        ? PackingOptionsFor(rq.packing_clay, rq.scale, rq.seed, 1).Key()
+                        : std::string());
+}
+
+TriaxialRun TriaxialRunFor(const DemRequest& rq) {
+  std::string err;
+  if (!rq.params.clay.IsValid(&err)) throw std::invalid_argument("[clay] " + err);
+  if (!rq.params.geogrid.IsValid(&err)) throw std::invalid_argument("[geogrid] " + err);
+  CurveRunSpec spec;
+  spec.sigma3_kpa = rq.sigma3_kpa;
+  spec.strain = rq.strain;
+  spec.layers = rq.layers;
+  spec.scale = rq.scale;
+  spec.seed = rq.seed;
+  TriaxialRun run =
+      CurveRunFor(rq.params, EffectsActingOn(rq.effects, rq.layers), rq.packing_clay, spec);
+  run.test.target_inertial_number = rq.inertial_number;
+  run.test.loading_ramp_strain = rq.loading_ramp_strain;
+  return run;
+}
+
 DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int threads,
                         const ProgressFn& progress) {
+  return RunDemRequest(rq, nullptr, cache_dir, threads, progress);
+}
+
+DemResult RunDemRequest(const DemRequest& rq, const TriaxialRun* prepared,
+                        const std::string& cache_dir, int threads, const ProgressFn& progress) {
   const auto t0 = std::chrono::steady_clock::now();
   DemResult out;
   try {
-    std::string err;
-    if (!rq.params.clay.IsValid(&err)) throw std::invalid_argument("[clay] " + err);
-    if (!rq.params.geogrid.IsValid(&err)) throw std::invalid_argument("[geogrid] " + err);
     if (rq.kind == DemRunKind::kTensile) {
+      std::string err;
+      if (!rq.params.clay.IsValid(&err)) throw std::invalid_argument("[clay] " + err);
+      if (!rq.params.geogrid.IsValid(&err)) throw std::invalid_argument("[geogrid] " + err);
       TensileOptions o;
       o.grid = GridFor(rq.params);
       o.system.threads = threads;
@@ -115,13 +143,9 @@ DemResult RunDemRequest(const DemRequest& rq, const std::string& cache_dir, int 
       out.strain_at_peak = r.strain_at_ultimate;
       out.particles = r.particles;
     } else {
-      const PackingOptions po = PackingOptionsFor(rq.packing_clay, rq.scale, rq.seed, threads);
-      const Packing packing = LoadOrGeneratePacking(po, cache_dir, {}, nullptr);
-      TriaxialOptions o = CurveTestOptions(rq.params, rq.sigma3_kpa, rq.strain, rq.layers, threads);
-      o.target_inertial_number = rq.inertial_number;
-      o.loading_ramp_strain = rq.loading_ramp_strain;
-      const TriaxialResult r = RunTriaxial(
-          packing, ModelFor(rq.params, EffectsActingOn(rq.effects, rq.layers)), o, progress);
+      TriaxialRun run = prepared ? *prepared : TriaxialRunFor(rq);
+      run.SetThreads(threads);
+      const TriaxialResult r = RunTriaxial(run, cache_dir, progress);
       std::vector<double> e, q, ev;
       for (const auto& p : r.curve) {
         e.push_back(p.axial_strain);
@@ -238,8 +262,24 @@ std::vector<DemResult> DemRunner::Run(const std::vector<DemRequest>& requests) {
   std::vector<std::string> keys;
   std::vector<size_t> pending;  // first request of each key not yet run
   std::set<std::string> queued;
+  // Each triaxial request's kernel inputs, built once: its key, the packing
+  // made below and the run read them. A request that cannot be built (an
+  // effect out of its bounds) is a failed run with that error.
+  std::vector<TriaxialRun> prepared(requests.size());
+  std::vector<std::string> prepare_error(requests.size());
   for (size_t i = 0; i < requests.size(); ++i) {
-    keys.push_back(RunKey(requests[i]));
+    const DemRequest& rq = requests[i];
+    if (rq.kind == DemRunKind::kTriaxial) {
+      try {
+        prepared[i] = TriaxialRunFor(rq);
+        keys.push_back(RunKey(rq, prepared[i].packing.Key()));
+      } catch (const std::exception& e) {
+        prepare_error[i] = e.what();
+        keys.push_back(RunKey(rq));
+      }
+    } else {
+      keys.push_back(RunKey(rq));
+    }
     if (auto d = done_.find(keys[i]); d != done_.end()) {
       ++stats_.journal_hits;
       if (d->second.from_journal && resumed_used_.insert(keys[i]).second) {
@@ -277,9 +317,9 @@ std::vector<DemResult> DemRunner::Run(const std::vector<DemRequest>& requests) {
   // generate the same one.
   std::set<std::string> packed;
   for (size_t i : pending) {
-    const DemRequest& rq = requests[i];
-    if (rq.kind != DemRunKind::kTriaxial) continue;
-    const PackingOptions po = PackingOptionsFor(rq.packing_clay, rq.scale, rq.seed, cores);
+    if (requests[i].kind != DemRunKind::kTriaxial || !prepare_error[i].empty()) continue;
+    PackingOptions po = prepared[i].packing;
+    po.threads = cores;
     if (packed.insert(po.Key()).second) LoadOrGeneratePacking(po, cache_dir_, {}, nullptr);
   }
   std::vector<DemResult> fresh(pending.size());
@@ -306,7 +346,13 @@ std::vector<DemResult> DemRunner::Run(const std::vector<DemRequest>& requests) {
                          p.stage.c_str(), 100 * p.fraction);
           };
         }
-        fresh[k] = RunDemRequest(rq, cache_dir_, threads, heartbeat);
+        const size_t i = pending[k];
+        if (!prepare_error[i].empty()) {
+          fresh[k].error = prepare_error[i];
+          return;
+        }
+        fresh[k] = RunDemRequest(rq, rq.kind == DemRunKind::kTriaxial ? &prepared[i] : nullptr,
+                                 cache_dir_, threads, heartbeat);
       },
       [&](size_t k) {
         ++finished;

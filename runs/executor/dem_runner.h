@@ -14,17 +14,30 @@
 
 #include "calibrate/model_evaluator.h"
 #include "kernel/specimen.h"
+#include "runs/executor/triaxial_setup.h"
 
 namespace demcal {
 
 class AppendJournal;
 
+// The kernel's inputs of a triaxial request (runs/executor/triaxial_setup.h):
+// the packing of its packing_clay, the physics of its params with the
+// effects that act on its layer count, the curve test's options. Throws for
+// parameters out of their bounds.
+TriaxialRun TriaxialRunFor(const DemRequest& request);
+
 // The journal key of a run: a hash of everything the run's result depends
-// on (the packing by its own key), so equal requests share one run.
+// on (the packing by its own key, `packing_key` = the run's
+// PackingOptions::Key(), which the one-argument form derives), so equal
+// requests share one run.
+std::string RunKey(const DemRequest& request, const std::string& packing_key);
 std::string RunKey(const DemRequest& request);
 
-// Runs one request (never throws: failures come back with ok = false).
-// `progress`, when set, sees the test's stages (long full-scale runs).
+// Runs one request (never throws: failures come back with ok = false), on
+// `prepared` (TriaxialRunFor of it) when given. `progress`, when set, sees
+// the test's stages (long full-scale runs).
+DemResult RunDemRequest(const DemRequest& request, const TriaxialRun* prepared,
+                        const std::string& cache_dir, int threads, const ProgressFn& progress = {});
 DemResult RunDemRequest(const DemRequest& request, const std::string& cache_dir, int threads,
                         const ProgressFn& progress = {});
 

@@ -1,41 +1,53 @@
-// How every runner (campaigns, calibrations, synthetic recordings) turns a
-// params file and effects into the kernel's physics model and test options,
-// so they cannot drift apart.
+// One triaxial run as the kernel takes it, built once from the model's
+// parameters and passed down: the packing to load or make, the physics, the
+// test's options. Every runner (calibrations, diagnoses, synthetic
+// recordings, campaigns) builds it here, so they cannot drift apart, and
+// nothing below rederives it.
 #pragma once
+#include <cstdint>
+#include <string>
 #include <vector>
 
+#include "calibrate/model_parameters.h"
 #include "kernel/effects/effect.h"
+#include "kernel/specimen.h"
 #include "kernel/triaxial_protocol.h"
-#include "runs/files/params_file.h"
 
 namespace demcal {
 
-inline PhysicsModel ModelFor(const ModelParameters& p, const std::vector<EffectRequest>& effects) {
-  PhysicsModel model = ReinforcedModel(p.clay, p.geogrid, p.grid_soil_friction);
-  ApplyEffects(effects, model);
-  return model;
-}
+// The physics of these parameters with `effects` applied (throws for an
+// unknown effect or a value out of its bounds).
+PhysicsModel ModelFor(const ModelParameters& p, const std::vector<EffectRequest>& effects);
 
-// The grid's geometry of this params file (rib width).
-inline GeogridOptions GridFor(const ModelParameters& p) {
-  GeogridOptions g;
-  g.particle_radius = p.grid_rib_radius;
-  return g;
-}
+// The grid's geometry of these parameters (rib width).
+GeogridOptions GridFor(const ModelParameters& p);
 
-// A curve-only test (no snapshots) of this material.
-inline TriaxialOptions CurveTestOptions(const ModelParameters& p, double sigma3_kpa, double strain,
-                                        int layers, int threads) {
-  TriaxialOptions o;
-  o.sigma3 = sigma3_kpa * 1e3;
-  o.axial_strain = strain;
-  o.layers = layers;
-  o.density = p.clay.density;
-  o.grid_density = p.geogrid.density;
-  o.grid = GridFor(p);
-  o.snapshot_strains = {};
-  o.system.threads = threads;
-  return o;
-}
+struct TriaxialRun {
+  PackingOptions packing;
+  PhysicsModel model;
+  TriaxialOptions test;
+  // Threads of the packing (if it must be made) and of the test; results
+  // do not depend on them.
+  void SetThreads(int threads) {
+    packing.threads = threads;
+    test.system.threads = threads;
+  }
+};
+
+// A curve-only run (no snapshots) of `params` with `effects` on the packing
+// of `packing_clay` (porosity and density) at `scale` and `seed`.
+struct CurveRunSpec {
+  double sigma3_kpa = 100, strain = 0.15;
+  int layers = 0;
+  double scale = 3;
+  uint64_t seed = 1;
+  int threads = 1;
+};
+TriaxialRun CurveRunFor(const ModelParameters& params, const std::vector<EffectRequest>& effects,
+                        const MicroParameters& packing_clay, const CurveRunSpec& spec);
+
+// Loads or makes the run's packing (cache_dir), then runs the test.
+TriaxialResult RunTriaxial(const TriaxialRun& run, const std::string& cache_dir,
+                           const ProgressFn& progress = {});
 
 }  // namespace demcal

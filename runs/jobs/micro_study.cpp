@@ -175,9 +175,7 @@ void RunMicroStudy(const ModelParameters& params, MicroOptions o) {
     to.axial_strain = o.snapshot_strain;
     to.system.threads = threads;
     if (!o.quiet) std::fprintf(stderr, "micro: case %s\n", c.label().c_str());
-    c.result = RunTriaxial(packing,
-                           ReinforcedModel(params.clay, params.geogrid, params.grid_soil_friction),
-                           to, progress);
+    c.result = RunTriaxial(packing, ModelFor(params, {}), to, progress);
     const std::string dir = (fs::path(o.out_dir) / c.name()).string();
     fs::create_directories(dir);
     WriteCurveCsv(dir + "/curve.csv", c.result);
