@@ -2,9 +2,11 @@
 # CI's gates besides the test suite (.ci/run, which builds ./build with
 # -Werror): the sources are clang-formatted, and a build with AddressSanitizer
 # + UndefinedBehaviorSanitizer (./build-sanitize) passes the fast tests (ctest
-# label "fast").
+# label "fast"), and the names docs/ARCHITECTURE.md gives exist in the code.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+echo "gates: ARCHITECTURE.md names" >&2
+bash runs/check_doc_names.sh
 echo "gates: clang-format" >&2
 mapfile -t sources < <(git ls-files '*.cpp' '*.h')
 clang-format --dry-run --Werror "${sources[@]}"

@@ -11,7 +11,7 @@ for r in csv.DictReader(l for l in open('objectives/data/seed_lab_curves.csv') i
     if float(r['sigma3_kPa'])==200 and int(r['layers']) in (0,3): lab[int(r['layers'])][round(float(r['axial_strain']),4)]=float(r['deviator_stress_kPa'])
 print('| scale | plain q at 0.5 / 1 / 2% | 3 layers | gain |')
 for s in ['3','2','1.5','1']:
-    a=[qat(f'docs/studies/resolution_grid_gain_s14/scale{s}_layers0.csv',e) for e in (0.005,0.01,0.02)] if s!='2' else [qat(f'docs/studies/resolution_grid_gain_s14/scale2_layers0.csv',e) for e in (0.005,0.01,0.02)]
-    b=[qat(f'docs/studies/resolution_grid_gain_s14/scale{s}_layers3.csv',e) for e in (0.005,0.01,0.02)] if s!='2' else [qat(f'docs/studies/resolution_grid_gain_s14/scale2_layers3.csv',e) for e in (0.005,0.01,0.02)]
+    a=[qat(f'docs/studies/resolution_grid_gain/scale{s}_layers0.csv',e) for e in (0.005,0.01,0.02)] if s!='2' else [qat(f'docs/studies/resolution_grid_gain/scale2_layers0.csv',e) for e in (0.005,0.01,0.02)]
+    b=[qat(f'docs/studies/resolution_grid_gain/scale{s}_layers3.csv',e) for e in (0.005,0.01,0.02)] if s!='2' else [qat(f'docs/studies/resolution_grid_gain/scale2_layers3.csv',e) for e in (0.005,0.01,0.02)]
     print('|',s,'|', ' / '.join('%.0f'%x for x in a),'|',' / '.join('%.0f'%x for x in b),'|',' / '.join('%+.0f'%(y-x) for x,y in zip(a,b)),'|')
 print('| lab |', ' / '.join('%.0f'%lab[0][e] for e in (0.005,0.01,0.02)),'|',' / '.join('%.0f'%lab[3][e] for e in (0.005,0.01,0.02)),'|',' / '.join('%+.0f'%(lab[3][e]-lab[0][e]) for e in (0.005,0.01,0.02)))
