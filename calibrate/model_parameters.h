@@ -1,6 +1,6 @@
 // The model's parameters as one value: the clay, the geogrid, their
 // interface, the rib geometry and the optional effects switched on. It is
-// what a --params file holds (runs/params_file.h reads and writes it) and
+// what a --params file holds (runs/files/params_file.h reads and writes it) and
 // what the calibration's parameter space maps to and from.
 #pragma once
 #include <string>

@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "dem_system.h"
+#include "physics_version.h"
 
 namespace demcal {
 
@@ -105,7 +106,8 @@ std::string PackingOptions::Key() const {
     << " scale=" << geometry.scale << " n=" << porosity << " rho=" << density
     << " E=" << effective_modulus << " kappa=" << stiffness_ratio << " mu=" << friction
     << " seat=" << seating_stress << " tol=" << tolerance << " ub=" << max_unbalanced
-    << " growth=" << growth_steps << " max=" << max_steps << " seed=" << seed;
+    << " growth=" << growth_steps << " max=" << max_steps << " seed=" << seed
+    << PhysicsVersionTag();
   return s.str();
 }
 

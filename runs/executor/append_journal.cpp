@@ -4,10 +4,13 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+
+#include "kernel/physics_version.h"
 
 namespace demcal {
 
@@ -56,11 +59,35 @@ std::vector<std::string> CompleteJournalLines(const std::string& path, size_t* c
   return out;
 }
 
+namespace {
+// The first line of a journal of kind `magic` written by this build.
+std::string FullMagic(const std::string& magic) { return magic + PhysicsVersionTag(); }
+
+// Throws, naming the file and what to do, unless `line` is this build's
+// magic line of kind `magic`: a journal of another kind, or of this kind
+// from a kernel whose results differ (StaleJournalError).
+void CheckMagic(const std::string& path, const std::string& line, const std::string& magic,
+                const std::string& what) {
+  if (line == FullMagic(magic)) return;
+  if (line.rfind(magic, 0) != 0)
+    throw std::invalid_argument(path + " is not a demcal " + what + " journal");
+  int version = 1;
+  const size_t at = line.find(" physics=", magic.size());
+  if (at != std::string::npos) version = std::atoi(line.c_str() + at + 9);
+  throw StaleJournalError(path + " holds the runs of demcal's physics version " +
+                          std::to_string(version) + "; this build computes version " +
+                          std::to_string(kPhysicsVersion) +
+                          ", whose results differ (the kernel changed), so none of them can "
+                          "be served: choose another --out, or remove the journal to run "
+                          "everything again");
+}
+}  // namespace
+
 std::vector<std::string> ReadJournalRuns(const std::string& path, const std::string& magic,
                                          const std::string& header, const std::string& what) {
   std::vector<std::string> all = CompleteJournalLines(path, nullptr, nullptr);
-  if (all.empty() || all[0] != magic)
-    throw std::invalid_argument(path + " is not a demcal " + what + " journal");
+  if (all.empty()) throw std::invalid_argument(path + " is not a demcal " + what + " journal");
+  CheckMagic(path, all[0], magic, what);
   if (all.size() < 3) return {};
   if (all[2] != header)
     throw std::invalid_argument(path +
@@ -83,8 +110,7 @@ AppendJournal::AppendJournal(const std::string& path, const std::string& magic,
     int n = 0;
     for (const std::string& line : all) {
       ++n;
-      if (n == 1 && line != magic)
-        throw std::invalid_argument(path + " is not a demcal " + what + " journal");
+      if (n == 1) CheckMagic(path, line, magic, what);
       if (n == 2 && line != hash_line)
         throw std::invalid_argument(path + " was written by a different " + what +
                                     " configuration (" + line.substr(line.find(':') + 2) + " vs " +
@@ -103,7 +129,8 @@ AppendJournal::AppendJournal(const std::string& path, const std::string& magic,
   file_ = std::fopen(path.c_str(), "a");
   if (!file_) throw std::runtime_error("cannot open the " + what + " journal " + path);
   if (fresh) {
-    std::fprintf(file_, "%s\n%s\n%s\n", magic.c_str(), hash_line.c_str(), header.c_str());
+    std::fprintf(file_, "%s\n%s\n%s\n", FullMagic(magic).c_str(), hash_line.c_str(),
+                 header.c_str());
     std::fflush(file_);
     ::fsync(::fileno(file_));
   }

@@ -5,6 +5,7 @@
 // reopening; a journal of another configuration is refused.
 #pragma once
 #include <cstdio>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -12,11 +13,20 @@
 
 namespace demcal {
 
+// A journal whose runs a kernel with other results made (its first line
+// names another kPhysicsVersion, kernel/physics_version.h).
+class StaleJournalError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
 class AppendJournal {
  public:
   // Opens `path` (creating it when absent). With resume = false an existing
   // journal is an error; with resume = true its magic, hash and header must
   // match. `what` names the job in messages ("campaign", "calibration").
+  // The first line is `magic` and this build's PhysicsVersionTag(): a
+  // journal of another physics version is refused (StaleJournalError).
   AppendJournal(const std::string& path, const std::string& magic, const std::string& hash,
                 const std::string& header, bool resume, const std::string& what);
   ~AppendJournal();

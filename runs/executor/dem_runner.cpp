@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
@@ -12,6 +13,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "kernel/physics_version.h"
 #include "kernel/tensile_protocol.h"
 #include "kernel/triaxial_protocol.h"
 #include "runs/executor/append_journal.h"
@@ -60,7 +62,7 @@ std::string RunKey(const DemRequest& rq, const std::string& packing_key) {
   const auto& params = rq.params;
   std::ostringstream s;
   s.precision(17);
-  s << (kind == DemRunKind::kTensile ? "tensile" : "triaxial") << "\n";
+  s << (kind == DemRunKind::kTensile ? "tensile" : "triaxial") << PhysicsVersionTag() << "\n";
   // Only when not the default, so keys of runs without it are as before.
   const bool ribs = params.grid_rib_radius != kDefaultGridRibRadius;
   if (kind == DemRunKind::kTensile) {
@@ -245,7 +247,16 @@ size_t DemRunner::ImportRuns(const std::string& path) {
                                 " whose runs were to be reused; give an existing journal.csv");
   size_t offered = 0;
   // The configuration hash is not checked: a run's key stands for itself.
-  for (const std::string& line : ReadJournalRuns(path, kMagic, kHeader, "run")) {
+  std::vector<std::string> lines;
+  try {
+    lines = ReadJournalRuns(path, kMagic, kHeader, "run");
+  } catch (const StaleJournalError& e) {
+    // Its runs are another kernel's: none is this one's, so none is offered
+    // (the runs are made here), which is said rather than refused.
+    std::fprintf(stderr, "not reusing runs: %s\n", e.what());
+    return 0;
+  }
+  for (const std::string& line : lines) {
     std::string key;
     DemResult r;
     if (!ParseRunLine(line, &key, &r) || !r.ok) continue;  // failed runs are not taken
