@@ -94,6 +94,24 @@ void DemSystem::Rebuild() {
   need_rebuild_ = false;
 }
 
+size_t DemSystem::UnlistedContacts() const {
+  const size_t n = p_.size();
+  std::vector<uint32_t> listed(n, UINT32_MAX);  // stamp: listed[j] == i
+  size_t missed = 0;
+  for (size_t i = 0; i < n; ++i) {
+    for (uint32_t k = nl_.row_start[i]; k < nl_.row_start[i + 1]; ++k) listed[nl_.col[k]] = i;
+    for (uint32_t t = nl_.trow_start[i]; t < nl_.trow_start[i + 1]; ++t)
+      listed[nl_.row_of[nl_.tpair[t]]] = i;
+    for (size_t j = i + 1; j < n; ++j) {
+      if (listed[j] == i) continue;
+      const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
+      const double rs = p_.radius[i] + p_.radius[j];
+      missed += dx * dx + dy * dy + dz * dz < rs * rs;
+    }
+  }
+  return missed;
+}
+
 void DemSystem::ComputeTimestep() {
   const size_t n = p_.size();
   // Floor: one contact with an equal sphere, so isolated particles still

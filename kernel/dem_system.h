@@ -64,6 +64,9 @@ class DemSystem {
   // Forces a neighbour rebuild and time-step update before the next step
   // (after the caller changed radii or positions).
   void RequestRebuild() { need_rebuild_ = true; }
+  // Touching pairs (overlap > 0) the neighbour list does not hold: contacts
+  // the pair loop would miss. A check for tests, O(N^2).
+  size_t UnlistedContacts() const;
   // Performs a pending rebuild now (neighbour list, time step).
   void Refresh() {
     if (need_rebuild_) Rebuild();

@@ -111,7 +111,8 @@ std::string PackingOptions::Key() const {
   return s.str();
 }
 
-Packing GeneratePacking(const PackingOptions& o, const ProgressFn& progress) {
+Packing GeneratePacking(const PackingOptions& o, const ProgressFn& progress,
+                        const std::function<void(const DemSystem&)>& each_step) {
   std::string err;
   if (!o.IsValid(&err)) throw std::invalid_argument(err);
   const auto t0 = std::chrono::steady_clock::now();
@@ -207,6 +208,7 @@ Packing GeneratePacking(const PackingOptions& o, const ProgressFn& progress) {
       grown_since_rebuild = 0;
     }
     sys.Step();
+    if (each_step) each_step(sys);
     if (progress && s % 500 == 0) progress({"pack", 0.5 * s / o.growth_steps, "radius expansion"});
   }
   // Seating: all walls servo-controlled to a low isotropic stress.
@@ -219,6 +221,7 @@ Packing GeneratePacking(const PackingOptions& o, const ProgressFn& progress) {
   uint64_t steps = 0;
   for (; steps < o.max_steps; ++steps) {
     sys.Step();
+    if (each_step) each_step(sys);
     if (steps % 200 == 199) {
       const CylinderCell& c = sys.cell();
       const double ea = std::fabs(c.AxialStress() / o.seating_stress - 1);

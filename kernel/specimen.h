@@ -76,7 +76,10 @@ struct StageProgress {
 };
 using ProgressFn = std::function<void(const StageProgress&)>;
 
-Packing GeneratePacking(const PackingOptions& options, const ProgressFn& progress = {});
+class DemSystem;
+// `each_step`, when set, sees the system after every step (checks in tests).
+Packing GeneratePacking(const PackingOptions& options, const ProgressFn& progress = {},
+                        const std::function<void(const DemSystem&)>& each_step = {});
 
 // Deterministic uniform double in [0, 1) from a 64-bit state (splitmix64),
 // identical on every platform and standard library.

@@ -2,7 +2,9 @@
 #include <catch2/catch.hpp>
 #include <set>
 
+#include "kernel/dem_system.h"
 #include "kernel/neighbor_list.h"
+#include "kernel/physics_model.h"
 #include "kernel/specimen.h"
 
 using namespace demcal;
@@ -87,4 +89,40 @@ TEST_CASE("pair history survives rebuilds and reordering, and bonded pairs stay 
     CHECK((same || flipped));
     CHECK(s.bond.fn == 1000.0 * std::min(a, b) + std::max(a, b));
   }
+}
+
+TEST_CASE("a contact the list misses is counted, and a packing misses none", "[neighbors]") {
+  // Two spheres 2 skins apart: listed only if the list was built with them
+  // close. Growing their radii past contact without a rebuild leaves a
+  // touching pair the list does not hold.
+  ParticleData p;
+  const double r = 1e-3;
+  p.Add(0, 0, 5e-3, r, 2650);
+  p.Add(2 * r + 1.2e-3, 0, 5e-3, r, 2650);
+  CylinderCell cell;
+  cell.bottom.position = 0;
+  cell.top.position = 10e-3;
+  cell.side.position = 10e-3;
+  DemSystem s(std::move(p), SingleMaterialModel(MicroParameters{}), cell, SystemOptions{});
+  s.Refresh();
+  REQUIRE(s.skin() < 1.2e-3);  // 0.4 r: the pair is beyond the list's reach
+  CHECK(s.pairs().pairs() == 0);
+  CHECK(s.UnlistedContacts() == 0);
+  for (size_t i = 0; i < 2; ++i) s.particles().radius[i] = r + 0.7e-3;
+  CHECK(s.UnlistedContacts() == 1);
+  s.RequestRebuild();
+  s.Refresh();
+  CHECK(s.UnlistedContacts() == 0);
+  // During a packing's growth and seating, every step: none missed
+  // (measured at scales 3-5 and seeds 1-3; this is the fast one).
+  PackingOptions po;
+  po.geometry.scale = 5;
+  po.seed = 2;
+  size_t steps = 0, missed = 0;
+  GeneratePacking(po, {}, [&](const DemSystem& sys) {
+    ++steps;
+    missed += sys.UnlistedContacts();
+  });
+  CHECK(steps > 4000);
+  CHECK(missed == 0);
 }
