@@ -7,18 +7,9 @@
 #include <cmath>
 #include <sstream>
 
-#include "effects/bond_strength_scatter.h"
-#include "effects/rolling_resistance.h"
-#include "effects/suction_cohesion.h"
-#include "effects/viscous_damping.h"
-#include "linear_contact.h"
-#include "parallel_bond.h"
+#include "contact_law.h"
 
 namespace demcal {
-
-namespace {
-inline double Square(double x) { return x * x; }
-}  // namespace
 
 namespace {
 // Fixed chunking of particle loops: reductions are summed chunk by chunk in
@@ -132,25 +123,11 @@ void DemSystem::ComputeTimestep() {
     const double gap = std::sqrt(dx * dx + dy * dy + dz * dz) - ri - rj;
     const bool bonded = nl.flags[k] & kBonded;
     if (gap > skin_ && !bonded) return false;
-    const PairParams& pp = model_.pair[p_.group[i]][p_.group[j]];
-    const double kn = LinearNormalStiffness(ri, rj, pp.modulus);
-    const double ks = kn * pp.inv_stiffness_ratio;
-    *kt = kn;
-    *ksh = ks;
-    *kbend = 0;
-    if (pp.rolling_friction > 0) {
-      const double rr = RollingRadius(ri, rj);
-      *kbend += ks * rr * rr;
-    }
-    if (bonded || pp.bond_modulus > 0) {
-      const BondGeometry g =
-          MakeBondGeometry(ri, rj, pp.bond_radius_multiplier, pp.bond_bending_factor);
-      const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
-      const double ksb = knb * pp.bond_inv_stiffness_ratio;
-      *kt += knb * g.area;
-      *ksh += ksb * g.area;
-      *kbend += knb * g.inertia + ksb * g.polar;
-    }
+    const TimestepStiffness ts =
+        PairStiffnessForTimestep(model_.pair[p_.group[i]][p_.group[j]], ri, rj, bonded);
+    *kt = ts.normal;
+    *ksh = ts.shear;
+    *kbend = ts.bending;
     return true;
   };
   // Per particle over its row and its transposed pairs, in a fixed order.
@@ -241,13 +218,9 @@ void DemSystem::ComputePairForces() {
       const double rj = R[j];
       const Vec3 d{X[j] - xi, Y[j] - yi, Z[j] - zi};
       const double d2 = Dot(d, d);
-      const double rsum = ri + rj;
       uint8_t fl = flags[k];
-      // Effect suction_cohesion keeps near, untouching soil pairs in play
-      // (evaluated only when it is on: the default path pays one test).
-      if (!(fl & kBonded) && d2 >= rsum * rsum &&
-          !(suction && model_.pair[G[i]][G[j]].suction > 0 &&
-            d2 < Square(rsum + kSuctionGapRatio * std::min(ri, rj)))) {
+      const PairParams& pp = model_.pair[G[i]][G[j]];
+      if (!PairInteracts(pp, suction, fl, d2, ri, rj)) {
         if (fl & kTouching) {
           state[k] = ContactState{};
           flags[k] = 0;
@@ -255,85 +228,20 @@ void DemSystem::ComputePairForces() {
         act[k] = 0;
         continue;
       }
-      ContactState& st = state[k];
-      const double dist = std::sqrt(d2);
-      const Vec3 nrm = (1.0 / dist) * d;
-      const double overlap = rsum - dist;
-      // Contact point in the middle of the overlap (or of the gap).
-      const Vec3 arm_i = (ri - 0.5 * overlap) * nrm;
-      const Vec3 arm_j = arm_i - d;
-      const Vec3 wj{WX[j], WY[j], WZ[j]};
-      const Vec3 vrel = (Vec3{VX[j], VY[j], VZ[j]} + Cross(wj, arm_j)) - (vi + Cross(wi, arm_i));
-      const double vn = Dot(vrel, nrm);
-      const Vec3 vt = vrel - vn * nrm;
-      const PairParams& pp = model_.pair[G[i]][G[j]];
-      Vec3 f, m;  // force and extra moment on i
-      if (overlap > 0) {
-        if (!(fl & kTouching)) {
-          st.fs = Vec3{};
-          st.mr = Vec3{};
-          fl |= kTouching;
-        }
-        const double kn = LinearNormalStiffness(ri, rj, pp.modulus);
-        const double ks = kn * pp.inv_stiffness_ratio;
-        st.fs = RotateIntoPlane(st.fs, nrm);
-        bool sliding;
-        const double fn =
-            EvaluateLinearContact(overlap, dt * vt, kn, ks, pp.friction, st.fs, &sliding);
-        fl = sliding ? (fl | kSliding) : (fl & ~kSliding);
-        f = st.fs - fn * nrm;
-        if (pp.viscous_ratio > 0)  // effect viscous_damping (vn < 0 approaching)
-          f += ViscousDashpot(pp.viscous_ratio, M[i], M[j], kn) * vn * nrm;
-        if constexpr (kRolling) {
-          if (pp.rolling_friction > 0) {
-            const Vec3 wrel = wj - wi;
-            const Vec3 wb = wrel - Dot(wrel, nrm) * nrm;
-            const double rr = RollingRadius(ri, rj);
-            st.mr = RotateIntoPlane(st.mr, nrm);
-            UpdateRollingMoment(st.mr, dt * wb, ks * rr * rr, pp.rolling_friction * rr * fn);
-            m += st.mr;
-          }
-        }
-      } else if (fl & kTouching) {
-        st.fs = Vec3{};
-        st.mr = Vec3{};
-        fl &= ~(kTouching | kSliding);
+      const PairGeometry g = MakePairGeometry(d, d2, ri, rj);
+      const PairMotion mo =
+          MakePairMotion(g, vi, wi, Vec3{VX[j], VY[j], VZ[j]}, Vec3{WX[j], WY[j], WZ[j]});
+      const PairBodies bodies{ri, rj, M[i], M[j], tag[i], tag[j]};
+      const PairStepResult r = StepPair<kRolling>(pp, g, mo, bodies, dt, suction, state[k], fl);
+      if (r.failure != BondFailure::kNone) {
+        const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
+        bpair[slot] = k;
+        bmode[slot] = static_cast<uint8_t>(r.failure);
       }
-      if (fl & kBonded) {
-        const BondGeometry g =
-            MakeBondGeometry(ri, rj, pp.bond_radius_multiplier, pp.bond_bending_factor);
-        const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
-        const Vec3 wrel = wj - wi;
-        const double wn = Dot(wrel, nrm);
-        BondLoads& b = st.bond;
-        b.fs = RotateIntoPlane(b.fs, nrm);
-        b.mb = RotateIntoPlane(b.mb, nrm);
-        IncrementBond(b, g, knb, knb * pp.bond_inv_stiffness_ratio, dt * vn, dt * vt, dt * wn,
-                      dt * (wrel - wn * nrm));
-        BondFailure fail;
-        if (pp.bond_weibull_modulus > 0) {  // effect bond_strength_scatter
-          BondStrength s = pp.strength;
-          const double f = BondStrengthFactor(tag[i], tag[j], pp.bond_weibull_inv_modulus,
-                                              pp.bond_weibull_gamma);
-          s.tensile *= f;
-          s.cohesion *= f;
-          fail = CheckBond(b, g, s);
-        } else {
-          fail = CheckBond(b, g, pp.strength);
-        }
-        if (fail != BondFailure::kNone) {
-          const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
-          bpair[slot] = k;
-          bmode[slot] = static_cast<uint8_t>(fail);
-          fl &= ~kBonded;
-          b = BondLoads{};
-        } else {
-          f += b.fn * nrm + b.fs;
-          m += b.mt * nrm + b.mb;
-        }
-      }
-      if (suction && pp.suction > 0)  // attraction along the normal, towards j
-        f += SuctionForce(pp.suction, ri, rj, -overlap) * nrm;
+      const Vec3& f = r.f;
+      const Vec3& m = r.m;
+      const Vec3& arm_i = g.arm_i;
+      const Vec3& arm_j = g.arm_j;
       if (fl != flags[k]) flags[k] = fl;
       act[k] = 1;
       fsum += f;
@@ -380,7 +288,6 @@ void DemSystem::IntegrateParticles() {
   const double alpha = model_.damping;
   const double zb = cell_.bottom.position, zt = cell_.top.position;
   const double rw = cell_.side.position;
-  const double vb = cell_.bottom.velocity, vtop = cell_.top.velocity;
   const double mu_p = model_.platen_friction;
   const auto& nl = nl_;
 
@@ -473,8 +380,6 @@ void DemSystem::IntegrateParticles() {
     }
     chunks_[c] = cs;
   }
-  (void)vb;
-  (void)vtop;
 }
 
 void DemSystem::Step() {
@@ -602,21 +507,10 @@ ContactCounts DemSystem::CountContacts() const {
 
 void DemSystem::PairForce(size_t k, double* fn, double* fs) const {
   const uint32_t i = nl_.row_of[k], j = nl_.col[k];
-  const ContactState& st = nl_.state[k];
-  const uint8_t fl = nl_.flags[k];
   const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
   const double ov = p_.radius[i] + p_.radius[j] - std::sqrt(dx * dx + dy * dy + dz * dz);
-  const PairParams& pp = model_.pair[p_.group[i]][p_.group[j]];
-  *fn = 0;
-  *fs = 0;
-  if ((fl & kTouching) && ov > 0) {
-    *fn = LinearNormalStiffness(p_.radius[i], p_.radius[j], pp.modulus) * ov;
-    *fs = Norm(st.fs);
-  }
-  if (fl & kBonded) {
-    *fn -= st.bond.fn;  // bond tension counts against compression
-    *fs = Norm(st.fs + st.bond.fs);
-  }
+  PairElasticForce(model_.pair[p_.group[i]][p_.group[j]], p_.radius[i], p_.radius[j], ov,
+                   nl_.state[k], nl_.flags[k], fn, fs);
 }
 
 double DemSystem::UnbalancedForceRatio() const {
@@ -645,35 +539,19 @@ double DemSystem::StrainEnergy() const {
   double e = 0;
   for (size_t k = 0; k < nl_.pairs(); ++k) {
     const uint32_t i = nl_.row_of[k], j = nl_.col[k];
-    const ContactState& st = nl_.state[k];
-    const uint8_t fl = nl_.flags[k];
     const double ri = p_.radius[i], rj = p_.radius[j];
-    const PairParams& pp = model_.pair[p_.group[i]][p_.group[j]];
     const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
     const double ov = ri + rj - std::sqrt(dx * dx + dy * dy + dz * dz);
-    const double kn = LinearNormalStiffness(ri, rj, pp.modulus);
-    if (ov > 0) {
-      e += 0.5 * kn * ov * ov;
-      if (fl & kTouching) e += 0.5 * Dot(st.fs, st.fs) / (kn * pp.inv_stiffness_ratio);
-    }
-    if (fl & kBonded) {
-      const BondGeometry g =
-          MakeBondGeometry(ri, rj, pp.bond_radius_multiplier, pp.bond_bending_factor);
-      const double knb = BondNormalStiffness(ri, rj, pp.bond_modulus);
-      const double ksb = knb * pp.bond_inv_stiffness_ratio;
-      e += 0.5 * st.bond.fn * st.bond.fn / (knb * g.area);
-      e += 0.5 * Dot(st.bond.fs, st.bond.fs) / (ksb * g.area);
-      e += 0.5 * st.bond.mt * st.bond.mt / (ksb * g.polar);
-      e += 0.5 * Dot(st.bond.mb, st.bond.mb) / (knb * g.inertia);
-    }
+    e += PairStrainEnergy(model_.pair[p_.group[i]][p_.group[j]], ri, rj, ov, nl_.state[k],
+                          nl_.flags[k]);
   }
   for (size_t i = 0; i < p_.size(); ++i) {
     const double r = p_.radius[i];
-    const double kw = WallNormalStiffness(r, model_.wall_modulus[p_.group[i]]);
+    const double modulus = model_.wall_modulus[p_.group[i]];
     const double rxy = std::sqrt(p_.x[i] * p_.x[i] + p_.y[i] * p_.y[i]);
     for (double ov : {r - (p_.z[i] - cell_.bottom.position), r - (cell_.top.position - p_.z[i]),
                       r - (cell_.side.position - rxy)})
-      if (ov > 0) e += 0.5 * kw * ov * ov;
+      e += WallStrainEnergy(r, modulus, ov);
   }
   return e;
 }

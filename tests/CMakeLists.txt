@@ -19,6 +19,7 @@ add_executable(demcal_tests
   test_calibration_stages.cpp
   test_diagnosis_steps.cpp
   test_physics_version.cpp
+  test_contact_law.cpp
 )
 target_link_libraries(demcal_tests PRIVATE demcal_runs Catch2::Catch2)
 # The runner tests start the real program (kill/resume, mpirun).
