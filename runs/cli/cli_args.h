@@ -12,10 +12,14 @@
 
 namespace demcal {
 
+// "50,100,200" -> numbers; `what` names the option in the error.
 std::vector<double> NumberList(const std::string& text, const std::string& what);
+// "a,b" -> names (empty items dropped).
 std::vector<std::string> NameList(const std::string& text);
+// Non-negative integers.
 std::vector<uint64_t> SeedList(const std::string& text, const std::string& what);
 
+// The lab-file options of calibrate, diagnose and analyze-lab.
 struct LabArgs {
   std::vector<std::string> paths;
   std::string sigma3, layers, columns, q_offset = "keep";
@@ -46,34 +50,8 @@ struct LabArgs {
 
   LabFiles Files() const;
 };
-#if 0
-  LabFiles Files() const {
-    LabFiles f;
-    f.paths = paths;
-    if (!sigma3.empty()) f.sigma3_kpa = NumberList(sigma3, "--sigma3");
-    if (!layers.empty())
-      for (double v : NumberList(layers, "--layers")) {
-        if (v != std::floor(v)) throw std::invalid_argument("--layers: whole numbers of layers");
-        f.layers.push_back(static_cast<int>(v));
-      }
-    if (!columns.empty()) f.import.columns = ParseColumnMap(columns);
-    f.import.negative_q_tolerance_kpa = q_tolerance;
-    f.import.q_offset = q_offset == "subtract" ? QOffset::kSubtract : QOffset::kKeep;
-    return f;
-  }
-};
 
-#endif
 // Loads the recordings and says on stderr what the import changed.
 LabData LoadLab(const LabFiles& files, bool quiet);
-#if 0
-LabData LoadLab(const LabFiles& files, bool quiet) {
-  LabData lab = LoadLabData(files);
-  if (!quiet)
-    for (const auto& w : lab.warnings) std::fprintf(stderr, "lab data: %s\n", w.c_str());
-  return lab;
-}
-
-#endif
 
 }  // namespace demcal
