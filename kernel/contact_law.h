@@ -31,10 +31,15 @@
 
 namespace demcal {
 
+// The time step's path through the law is inlined into the pair loop (GCC
+// otherwise keeps StepPair out of line: a call and its arguments through
+// memory for every pair at every step).
+#define DEMCAL_LAW_INLINE [[gnu::always_inline]] inline
+
 // Whether a pair is in play this step: bonded, overlapping, or (suction on
 // for this pair) within the meniscus' reach. d2: squared centre distance.
-inline bool PairInteracts(const PairParams& pp, bool suction_on, uint8_t flags, double d2,
-                          double ri, double rj) {
+DEMCAL_LAW_INLINE bool PairInteracts(const PairParams& pp, bool suction_on, uint8_t flags,
+                                     double d2, double ri, double rj) {
   const double rsum = ri + rj;
   if ((flags & kBonded) || d2 < rsum * rsum) return true;
   const double reach = rsum + kSuctionGapRatio * std::min(ri, rj);
@@ -48,7 +53,7 @@ struct PairGeometry {
   double dist = 0, overlap = 0;
   Vec3 nrm, arm_i, arm_j;
 };
-inline PairGeometry MakePairGeometry(const Vec3& d, double d2, double ri, double rj) {
+DEMCAL_LAW_INLINE PairGeometry MakePairGeometry(const Vec3& d, double d2, double ri, double rj) {
   PairGeometry g;
   g.dist = std::sqrt(d2);
   g.nrm = (1.0 / g.dist) * d;
@@ -64,8 +69,8 @@ struct PairMotion {
   Vec3 vrel, vt, wrel;
   double vn = 0;
 };
-inline PairMotion MakePairMotion(const PairGeometry& g, const Vec3& vi, const Vec3& wi,
-                                 const Vec3& vj, const Vec3& wj) {
+DEMCAL_LAW_INLINE PairMotion MakePairMotion(const PairGeometry& g, const Vec3& vi, const Vec3& wi,
+                                            const Vec3& vj, const Vec3& wj) {
   PairMotion m;
   m.vrel = (vj + Cross(wj, g.arm_j)) - (vi + Cross(wi, g.arm_i));
   m.vn = Dot(m.vrel, g.nrm);
@@ -86,7 +91,7 @@ struct BondStiffness {
   BondGeometry g;
   double kn = 0, ks = 0;  // kn-bar, ks-bar [Pa/m]
 };
-inline BondStiffness BondStiffnessOf(const PairParams& pp, double ri, double rj) {
+DEMCAL_LAW_INLINE BondStiffness BondStiffnessOf(const PairParams& pp, double ri, double rj) {
   BondStiffness b;
   b.g = MakeBondGeometry(ri, rj, pp.bond_radius_multiplier, pp.bond_bending_factor);
   b.kn = BondNormalStiffness(ri, rj, pp.bond_modulus);
@@ -95,7 +100,7 @@ inline BondStiffness BondStiffnessOf(const PairParams& pp, double ri, double rj)
 }
 
 // The bond's strength for this pair (scattered per pair when the effect is on).
-inline BondStrength BondStrengthOf(const PairParams& pp, const PairBodies& b) {
+DEMCAL_LAW_INLINE BondStrength BondStrengthOf(const PairParams& pp, const PairBodies& b) {
   if (!(pp.bond_weibull_modulus > 0)) return pp.strength;
   BondStrength s = pp.strength;
   const double f =
@@ -114,9 +119,9 @@ struct PairStepResult {
   BondFailure failure = BondFailure::kNone;
 };
 template <bool kRolling>
-inline PairStepResult StepPair(const PairParams& pp, const PairGeometry& g, const PairMotion& mo,
-                               const PairBodies& b, double dt, bool suction_on, ContactState& st,
-                               uint8_t& fl) {
+DEMCAL_LAW_INLINE PairStepResult StepPair(const PairParams& pp, const PairGeometry& g,
+                                          const PairMotion& mo, const PairBodies& b, double dt,
+                                          bool suction_on, ContactState& st, uint8_t& fl) {
   PairStepResult out;
   Vec3& f = out.f;
   Vec3& m = out.m;
