@@ -15,14 +15,19 @@ std::string G(double v) { return fmt::format("{:.3g}", v); }
 DiagnosisSummary Diagnose(const LabData& lab, const ModelParameters& params,
                           const DiagnosisOptions& options, ModelEvaluator& model,
                           const DiagnosisLog& log) {
+  return Diagnose(PrepareDiagnosis(lab, params, options), model, log);
+}
+
+DiagnosisSummary Diagnose(const DiagnosisProblem& problem, ModelEvaluator& model,
+                          const DiagnosisLog& log) {
   const auto t0 = std::chrono::steady_clock::now();
-  const DiagnosisProblem problem = PrepareDiagnosis(lab, params, options);
+  const DiagnosisOptions& options = problem.options;
   ResidualEvaluator evaluator(problem, model);
   DiagnosisSummary s;
   s.free = problem.free;
   for (const auto* c : problem.candidates) s.candidates.push_back(c->name);
   s.model_effects = problem.model_effects;
-  s.params_before = params;
+  s.params_before = problem.params;
   // 1. locate
   const LocateResult located = Locate(problem, evaluator, log);
   s.before = located.base.fits;

@@ -190,6 +190,11 @@ using DiagnosisLog = std::function<void(const std::string&)>;
 DiagnosisSummary Diagnose(const LabData& lab, const ModelParameters& params,
                           const DiagnosisOptions& options, ModelEvaluator& evaluator,
                           const DiagnosisLog& log);
+// The same on a problem PrepareDiagnosis made (diagnosis_steps.h): a caller
+// that checks the input before it opens anything prepares it once.
+struct DiagnosisProblem;
+DiagnosisSummary Diagnose(const DiagnosisProblem& problem, ModelEvaluator& evaluator,
+                          const DiagnosisLog& log);
 
 // The default free list for `lab` (see DiagnosisOptions::free).
 std::vector<std::string> DefaultDiagnosisFree(const LabData& lab);

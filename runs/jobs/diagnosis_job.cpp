@@ -24,7 +24,7 @@ DiagnosisSummary RunDiagnosis(const LabData& lab, const ModelParameters& params,
       std::fprintf(stderr, "[%7.1f s] diagnose: %s\n", t, m.c_str());
     };
   // Checked before the journal is opened, so a refused call leaves no file.
-  PrepareDiagnosis(lab, params, o);
+  const DiagnosisProblem problem = PrepareDiagnosis(lab, params, o);
   std::filesystem::create_directories(o.out_dir);
   std::string describe = "diagnosis v1\n";
   describe += "scale=" + ExactNumber(o.scale) + "\nstrain=" + ExactNumber(o.strain) +
@@ -38,7 +38,7 @@ DiagnosisSummary RunDiagnosis(const LabData& lab, const ModelParameters& params,
       log(fmt::format(
           "reusing the finished runs of {} where they are this diagnosis's ({} offered)", j, n));
   }
-  DiagnosisSummary s = Diagnose(lab, params, o, runner, log);
+  DiagnosisSummary s = Diagnose(problem, runner, log);
   s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   WriteDiagnosisReport(lab, o, s, o.out_dir, o.report);
   return s;
