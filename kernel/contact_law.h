@@ -11,7 +11,7 @@
 //               by effect bond_strength_scatter
 // Everything that evaluates a pair goes through these functions: the time
 // step (StepPair), the critical time step (PairStiffnessForTimestep), the
-// equilibrium check (PairElasticForce) and the stored energy
+// equilibrium check and snapshots (PairAppliedForce) and the stored energy
 // (PairStrainEnergy); walls use WallNormalStiffness, the tangential
 // sub-model and WallStrainEnergy.
 #pragma once
@@ -204,22 +204,31 @@ inline TimestepStiffness PairStiffnessForTimestep(const PairParams& pp, double r
   return k;
 }
 
-// The pair's elastic normal force (compression positive, the bond's tension
-// against it) and shear force magnitude from its history, without the
-// rate-dependent terms (dashpot) and suction: the scale of the equilibrium
-// check.
-inline void PairElasticForce(const PairParams& pp, double ri, double rj, double overlap,
-                             const ContactState& st, uint8_t fl, double* fn, double* fs) {
-  *fn = 0;
-  *fs = 0;
-  if ((fl & kTouching) && overlap > 0) {
-    *fn = LinearNormalStiffness(ri, rj, pp.modulus) * overlap;
-    *fs = Norm(st.fs);
+// The force the pair applies at its current state (what StepPair applies,
+// without updating the history): the normal force, compression positive,
+// with the dashpot, the bond's tension and the suction in it, and the
+// magnitude of the shear (contact and bond). The equilibrium check's scale
+// and the contact forces of snapshots.
+struct PairForceMagnitudes {
+  double normal = 0, shear = 0;  // [N]
+};
+inline PairForceMagnitudes PairAppliedForce(const PairParams& pp, const PairGeometry& g,
+                                            const PairMotion& mo, const PairBodies& b,
+                                            bool suction_on, const ContactState& st, uint8_t fl) {
+  PairForceMagnitudes f;
+  if ((fl & kTouching) && g.overlap > 0) {
+    const double kn = LinearNormalStiffness(b.ri, b.rj, pp.modulus);
+    f.normal = kn * g.overlap;
+    if (pp.viscous_ratio > 0) f.normal -= ViscousDashpot(pp.viscous_ratio, b.mi, b.mj, kn) * mo.vn;
   }
+  Vec3 shear = st.fs;
   if (fl & kBonded) {
-    *fn -= st.bond.fn;  // bond tension counts against compression
-    *fs = Norm(st.fs + st.bond.fs);
+    f.normal -= st.bond.fn;  // bond tension counts against compression
+    shear += st.bond.fs;
   }
+  if (suction_on && pp.suction > 0) f.normal -= SuctionForce(pp.suction, b.ri, b.rj, -g.overlap);
+  f.shear = Norm(shear);
+  return f;
 }
 
 // The elastic energy the pair stores: the contact's normal and shear

@@ -15,6 +15,12 @@ namespace {
 // Fixed chunking of particle loops: reductions are summed chunk by chunk in
 // index order, so results do not depend on the number of threads.
 constexpr size_t kChunk = 256;
+// The pair loop's unit of work: a block of consecutive (Morton-sorted)
+// particles whose forces one thread owns. A pair within a block adds to both
+// particles at once; a pair reaching into a later block leaves the second
+// particle's share for the gather. Fixed, so the order in which each
+// particle's force is summed does not depend on the number of threads.
+constexpr size_t kForceBlock = 512;
 
 inline double Sign(double v) { return (v > 0) - (v < 0); }
 
@@ -81,8 +87,32 @@ void DemSystem::Rebuild() {
     break_pair_.resize(np + np / 4);
     break_mode_.resize(np + np / 4);
   }
+  // The integrator multiplies by these every step; masses change only
+  // between rebuilds (ScaleMass asks for one) and sorting permutes them.
+  inv_mass_.resize(p_.size());
+  inv_inertia_.resize(p_.size());
+  for (size_t i = 0; i < p_.size(); ++i) {
+    inv_mass_[i] = 1.0 / p_.mass[i];
+    inv_inertia_[i] = 1.0 / p_.inertia[i];
+  }
+  // Pairs whose first particle lies in an earlier block than the second:
+  // the only ones the gather visits (the transposed list, filtered).
+  const size_t n = p_.size();
+  cross_start_.resize(n + 1);
+  cross_pair_.clear();
+  cross_start_[0] = 0;
+  for (size_t j = 0; j < n; ++j) {
+    const size_t block_start = j - j % kForceBlock;
+    for (uint32_t t = nl_.trow_start[j]; t < nl_.trow_start[j + 1]; ++t) {
+      const uint32_t k = nl_.tpair[t];
+      if (nl_.row_of[k] < block_start) cross_pair_.push_back(k);
+    }
+    cross_start_[j + 1] = static_cast<uint32_t>(cross_pair_.size());
+  }
   ComputeTimestep();
   need_rebuild_ = false;
+  max_disp_ = 0;
+  grown_ = 0;
 }
 
 size_t DemSystem::UnlistedContacts() const {
@@ -206,55 +236,67 @@ void DemSystem::ComputePairForces() {
   uint32_t* bpair = break_pair_.data();
   uint8_t* bmode = break_mode_.data();
 
-  // Rows are owned by one thread: the first particle's force is summed in
-  // registers in row order; the second's is left in `out` for the gather.
-#pragma omp parallel for schedule(static, 64) num_threads(opt_.threads)
-  for (size_t i = 0; i < n; ++i) {
-    const double xi = X[i], yi = Y[i], zi = Z[i], ri = R[i];
-    const Vec3 vi{VX[i], VY[i], VZ[i]}, wi{WX[i], WY[i], WZ[i]};
-    Vec3 fsum, tsum;
-    for (uint32_t k = row_start[i]; k < row_start[i + 1]; ++k) {
-      const uint32_t j = col[k];
-      const double rj = R[j];
-      const Vec3 d{X[j] - xi, Y[j] - yi, Z[j] - zi};
-      const double d2 = Dot(d, d);
-      uint8_t fl = flags[k];
-      const PairParams& pp = model_.pair[G[i]][G[j]];
-      if (!PairInteracts(pp, suction, fl, d2, ri, rj)) {
-        if (fl & kTouching) {
-          state[k] = ContactState{};
-          flags[k] = 0;
+  // Blocks are owned by one thread: a particle's force is the sum, in this
+  // order, of the shares of its block's earlier rows, its own row (summed in
+  // registers) and, in the gather, the pairs from earlier blocks.
+  const size_t nblocks = (n + kForceBlock - 1) / kForceBlock;
+#pragma omp parallel for schedule(static, 1) num_threads(opt_.threads)
+  for (size_t b = 0; b < nblocks; ++b) {
+    const size_t i0 = b * kForceBlock, i1 = std::min(n, i0 + kForceBlock);
+    for (size_t i = i0; i < i1; ++i) FX[i] = FY[i] = FZ[i] = TX[i] = TY[i] = TZ[i] = 0;
+    for (size_t i = i0; i < i1; ++i) {
+      const double xi = X[i], yi = Y[i], zi = Z[i], ri = R[i];
+      const Vec3 vi{VX[i], VY[i], VZ[i]}, wi{WX[i], WY[i], WZ[i]};
+      Vec3 fsum, tsum;
+      for (uint32_t k = row_start[i]; k < row_start[i + 1]; ++k) {
+        const uint32_t j = col[k];
+        const double rj = R[j];
+        const Vec3 d{X[j] - xi, Y[j] - yi, Z[j] - zi};
+        const double d2 = Dot(d, d);
+        uint8_t fl = flags[k];
+        const PairParams& pp = model_.pair[G[i]][G[j]];
+        if (!PairInteracts(pp, suction, fl, d2, ri, rj)) {
+          if (fl & kTouching) {
+            state[k] = ContactState{};
+            flags[k] = 0;
+          }
+          act[k] = 0;
+          continue;
         }
-        act[k] = 0;
-        continue;
+        const PairGeometry g = MakePairGeometry(d, d2, ri, rj);
+        const PairMotion mo =
+            MakePairMotion(g, vi, wi, Vec3{VX[j], VY[j], VZ[j]}, Vec3{WX[j], WY[j], WZ[j]});
+        const PairBodies bodies{ri, rj, M[i], M[j], tag[i], tag[j]};
+        const PairStepResult r = StepPair<kRolling>(pp, g, mo, bodies, dt, suction, state[k], fl);
+        if (r.failure != BondFailure::kNone) {
+          const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
+          bpair[slot] = k;
+          bmode[slot] = static_cast<uint8_t>(r.failure);
+        }
+        if (fl != flags[k]) flags[k] = fl;
+        fsum += r.f;
+        tsum += Cross(g.arm_i, r.f) + r.m;
+        const Vec3 tj = Cross(g.arm_j, -r.f) - r.m;
+        if (j < i1) {
+          FX[j] -= r.f.x;
+          FY[j] -= r.f.y;
+          FZ[j] -= r.f.z;
+          TX[j] += tj.x;
+          TY[j] += tj.y;
+          TZ[j] += tj.z;
+        } else {
+          act[k] = 1;
+          out[k].f = r.f;
+          out[k].tj = tj;
+        }
       }
-      const PairGeometry g = MakePairGeometry(d, d2, ri, rj);
-      const PairMotion mo =
-          MakePairMotion(g, vi, wi, Vec3{VX[j], VY[j], VZ[j]}, Vec3{WX[j], WY[j], WZ[j]});
-      const PairBodies bodies{ri, rj, M[i], M[j], tag[i], tag[j]};
-      const PairStepResult r = StepPair<kRolling>(pp, g, mo, bodies, dt, suction, state[k], fl);
-      if (r.failure != BondFailure::kNone) {
-        const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
-        bpair[slot] = k;
-        bmode[slot] = static_cast<uint8_t>(r.failure);
-      }
-      const Vec3& f = r.f;
-      const Vec3& m = r.m;
-      const Vec3& arm_i = g.arm_i;
-      const Vec3& arm_j = g.arm_j;
-      if (fl != flags[k]) flags[k] = fl;
-      act[k] = 1;
-      fsum += f;
-      tsum += Cross(arm_i, f) + m;
-      out[k].f = f;
-      out[k].tj = Cross(arm_j, -f) - m;
+      FX[i] += fsum.x;
+      FY[i] += fsum.y;
+      FZ[i] += fsum.z;
+      TX[i] += tsum.x;
+      TY[i] += tsum.y;
+      TZ[i] += tsum.z;
     }
-    FX[i] = fsum.x;
-    FY[i] = fsum.y;
-    FZ[i] = fsum.z;
-    TX[i] = tsum.x;
-    TY[i] = tsum.y;
-    TZ[i] = tsum.z;
   }
 
   const uint32_t nb = nbreak.load();
@@ -289,17 +331,16 @@ void DemSystem::IntegrateParticles() {
   const double zb = cell_.bottom.position, zt = cell_.top.position;
   const double rw = cell_.side.position;
   const double mu_p = model_.platen_friction;
-  const auto& nl = nl_;
 
 #pragma omp parallel for schedule(static) num_threads(opt_.threads)
   for (size_t c = 0; c < nchunks; ++c) {
     ChunkSums cs;
     const size_t end = std::min(n, (c + 1) * kChunk);
     for (size_t i = c * kChunk; i < end; ++i) {
-      // Row sums were left in f/t by the pair loop; add the transposed part.
+      // The pair loop left its block's sums in f/t; add the earlier blocks'.
       Vec3 F{p_.fx[i], p_.fy[i], p_.fz[i]}, T{p_.tx[i], p_.ty[i], p_.tz[i]};
-      for (uint32_t t = nl.trow_start[i]; t < nl.trow_start[i + 1]; ++t) {
-        const uint32_t k = nl.tpair[t];
+      for (uint32_t t = cross_start_[i]; t < cross_start_[i + 1]; ++t) {
+        const uint32_t k = cross_pair_[t];
         if (active_[k]) {
           F -= pf_[k].f;
           T += pf_[k].tj;
@@ -316,7 +357,7 @@ void DemSystem::IntegrateParticles() {
         const double gap = side == 0 ? p_.z[i] - zb - r : zt - p_.z[i] - r;
         Vec3& hist = side == 0 ? p_.shear_bottom[i] : p_.shear_top[i];
         if (gap >= 0) {
-          hist = Vec3{};
+          if (mu_p > 0) hist = Vec3{};  // without friction it stays zero
           continue;
         }
         const double ov = -gap;
@@ -338,8 +379,11 @@ void DemSystem::IntegrateParticles() {
           T += Cross(arm, hist);
         }
       }
-      {
-        const double rxy = std::sqrt(p_.x[i] * p_.x[i] + p_.y[i] * p_.y[i]);
+      // The side wall: the root only for the few particles that touch it.
+      const double rxy2 = p_.x[i] * p_.x[i] + p_.y[i] * p_.y[i];
+      const double reach = rw - r;
+      if (reach <= 0 || rxy2 > reach * reach) {
+        const double rxy = std::sqrt(rxy2);
         const double ov = r - (rw - rxy);
         if (ov > 0 && rxy > 0) {
           const double fn = kw * ov;
@@ -357,7 +401,7 @@ void DemSystem::IntegrateParticles() {
       p_.ty[i] = T.y;
       p_.tz[i] = T.z;
       if (!p_.fixed[i]) {
-        const double im = dt / p_.mass[i], ii = dt / p_.inertia[i];
+        const double im = dt * inv_mass_[i], ii = dt * inv_inertia_[i];
         p_.vx[i] += Damped(F.x, p_.vx[i], alpha) * im;
         p_.vy[i] += Damped(F.y, p_.vy[i], alpha) * im;
         p_.vz[i] += Damped(F.z, p_.vz[i], alpha) * im;
@@ -383,7 +427,10 @@ void DemSystem::IntegrateParticles() {
 }
 
 void DemSystem::Step() {
-  if (need_rebuild_) Rebuild();
+  // A pair unlisted at the last rebuild had a gap of at least the skin; it
+  // closes by at most twice (largest displacement + largest radius growth)
+  // since, so the list holds every contact while that sum is below skin/2.
+  if (need_rebuild_ || max_disp_ + grown_ > 0.5 * skin_) Rebuild();
   if (model_.RollingEnabled())
     ComputePairForces<true>();
   else
@@ -427,7 +474,7 @@ void DemSystem::Step() {
   cell_.Advance(dt_);
   time_ += dt_;
   ++step_;
-  if (max_disp2 > 0.25 * skin_ * skin_) need_rebuild_ = true;
+  max_disp_ = std::sqrt(max_disp2);
 }
 
 void DemSystem::ScaleMass(Group g, double factor) {
@@ -507,10 +554,18 @@ ContactCounts DemSystem::CountContacts() const {
 
 void DemSystem::PairForce(size_t k, double* fn, double* fs) const {
   const uint32_t i = nl_.row_of[k], j = nl_.col[k];
-  const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
-  const double ov = p_.radius[i] + p_.radius[j] - std::sqrt(dx * dx + dy * dy + dz * dz);
-  PairElasticForce(model_.pair[p_.group[i]][p_.group[j]], p_.radius[i], p_.radius[j], ov,
-                   nl_.state[k], nl_.flags[k], fn, fs);
+  const Vec3 d{p_.x[j] - p_.x[i], p_.y[j] - p_.y[i], p_.z[j] - p_.z[i]};
+  const double ri = p_.radius[i], rj = p_.radius[j];
+  const PairGeometry g = MakePairGeometry(d, Dot(d, d), ri, rj);
+  const PairMotion mo =
+      MakePairMotion(g, {p_.vx[i], p_.vy[i], p_.vz[i]}, {p_.wx[i], p_.wy[i], p_.wz[i]},
+                     {p_.vx[j], p_.vy[j], p_.vz[j]}, {p_.wx[j], p_.wy[j], p_.wz[j]});
+  const PairBodies b{ri, rj, p_.mass[i], p_.mass[j], p_.tag[i], p_.tag[j]};
+  const PairForceMagnitudes f =
+      PairAppliedForce(model_.pair[p_.group[i]][p_.group[j]], g, mo, b, model_.SuctionEnabled(),
+                       nl_.state[k], nl_.flags[k]);
+  *fn = f.normal;
+  *fs = f.shear;
 }
 
 double DemSystem::UnbalancedForceRatio() const {

@@ -64,6 +64,10 @@ class DemSystem {
   // Forces a neighbour rebuild and time-step update before the next step
   // (after the caller changed radii or positions).
   void RequestRebuild() { need_rebuild_ = true; }
+  // The caller grew particle radii by at most dr since the last step (a
+  // packing's growth, the soil regrown round a grid): counted with the
+  // particles' displacement towards the next neighbour rebuild.
+  void NoteRadiusGrowth(double dr) { grown_ += dr; }
   // Touching pairs (overlap > 0) the neighbour list does not hold: contacts
   // the pair loop would miss. A check for tests, O(N^2).
   size_t UnlistedContacts() const;
@@ -100,7 +104,8 @@ class DemSystem {
   double KineticEnergy() const;
   // Elastic energy stored in contacts, bonds and wall contacts [J].
   double StrainEnergy() const;
-  // Normal and shear force of pair k (from its current state) [N].
+  // Normal (compression positive) and shear force pair k applies now: its
+  // springs, dashpot, bond and suction at the current state [N].
   void PairForce(size_t k, double* fn, double* fs) const;
 
  private:
@@ -132,15 +137,18 @@ class DemSystem {
   NeighborList nl_;
   std::vector<PairForceOut> pf_;
   std::vector<uint8_t> active_;
+  std::vector<uint32_t> cross_start_, cross_pair_;  // pairs the gather visits
   std::vector<ChunkSums> chunks_;
   std::vector<uint32_t> break_pair_;
   std::vector<uint8_t> break_mode_;
   std::vector<BondBreak> breaks_;
-  std::vector<double> ktran_, krot_;  // scratch for the time step
+  std::vector<double> ktran_, krot_;            // scratch for the time step
+  std::vector<double> inv_mass_, inv_inertia_;  // set at each rebuild
   std::vector<std::pair<uint32_t, uint8_t>> break_sort_;
   mutable std::vector<ContactCounts> count_parts_;
   mutable std::vector<double> count_force_;
   double skin_ = 0, rmin_ = 0;
+  double max_disp_ = 0, grown_ = 0;  // largest displacement, radius growth since the rebuild
   double dt_ = 0, dt_crit_ = 0, time_ = 0;
   double dt_crit_group_[kNumGroups] = {INFINITY, INFINITY};
   uint64_t step_ = 0;

@@ -9,10 +9,12 @@
 
 namespace demcal {
 
-// Ball-ball: A = pi min(R1,R2)^2, L = R1 + R2.
+// Ball-ball: A = pi min(R1,R2)^2, L = R1 + R2. Through the reciprocal of L,
+// which the bond's stiffness shares (one division per pair, not two, where
+// both are inlined into the contact loop).
 inline double LinearNormalStiffness(double ri, double rj, double modulus) {
   const double r = std::min(ri, rj);
-  return M_PI * r * r * modulus / (ri + rj);
+  return (M_PI * r * r * modulus) * (1.0 / (ri + rj));
 }
 
 // Ball-wall: A = pi R^2, L = R.

@@ -30,8 +30,9 @@ inline BondGeometry MakeBondGeometry(double ri, double rj, double lambda,
 }
 
 // Bond stiffness per unit area: kn-bar = E-bar*/L with L = R1 + R2.
+// Through 1/L, as LinearNormalStiffness.
 inline double BondNormalStiffness(double ri, double rj, double bond_modulus) {
-  return bond_modulus / (ri + rj);
+  return bond_modulus * (1.0 / (ri + rj));
 }
 
 // Loads carried by the bond, acting on the first particle of the pair.
@@ -64,18 +65,20 @@ struct BondStrength {
 
 // sigma_max = Fn/A + beta |Mb| R/I against sigma_c (tension only);
 // tau_max = |Fs|/A + beta |Mt| R/J against c - sigma tan(phi).
-// Compared in squares where possible: this runs for every bond every step.
+// This runs for every bond at every step, so both tests are multiplied
+// through by A, I and J and compared in squares: no division, no root.
 inline BondFailure CheckBond(const BondLoads& b, const BondGeometry& g, const BondStrength& s) {
-  const double sigma = b.fn / g.area;
-  // beta |Mb| R / I >= sigma_c - sigma ?
-  const double t_room = s.tensile - sigma;
-  const double kb = s.beta * g.radius / g.inertia;
-  if (t_room <= 0 || kb * kb * Dot(b.mb, b.mb) >= t_room * t_room) return BondFailure::kTensile;
-  // |Fs| / A >= c - sigma tan(phi) - beta |Mt| R / J ?
-  const double s_room =
-      s.cohesion - sigma * s.tan_friction - s.beta * std::fabs(b.mt) * g.radius / g.polar;
-  if (s_room <= 0 || Dot(b.fs, b.fs) >= s_room * s_room * g.area * g.area)
-    return BondFailure::kShear;
+  // Tension: (sigma_c - Fn/A) A = sigma_c A - Fn = t; fails when t <= 0 or
+  // beta |Mb| R / I >= t / A, i.e. (beta R A)^2 |Mb|^2 >= (t I)^2.
+  const double t = s.tensile * g.area - b.fn;
+  const double kt = s.beta * g.radius * g.area;
+  const double ti = t * g.inertia;
+  if (t <= 0 || kt * kt * Dot(b.mb, b.mb) >= ti * ti) return BondFailure::kTensile;
+  // Shear: (c - (Fn/A) tan(phi) - beta |Mt| R / J) A J = u; fails when u <= 0
+  // or |Fs| / A >= u / (A J), i.e. |Fs|^2 J^2 >= u^2.
+  const double u = (s.cohesion * g.area - b.fn * s.tan_friction) * g.polar -
+                   s.beta * std::fabs(b.mt) * g.radius * g.area;
+  if (u <= 0 || Dot(b.fs, b.fs) * g.polar * g.polar >= u * u) return BondFailure::kShear;
   return BondFailure::kNone;
 }
 

@@ -10,7 +10,10 @@
 
 namespace demcal {
 
-inline constexpr int kPhysicsVersion = 1;
+// 2: the pair law without most of its divisions and roots, forces summed by
+// fixed particle blocks, the packing's neighbour rebuilds counting radius
+// growth (docs/performance.md, "Physics version 2").
+inline constexpr int kPhysicsVersion = 2;
 
 // What keys and journal headers append: nothing for version 1 (the keys
 // written before versions existed stay valid), " physics=N" after.

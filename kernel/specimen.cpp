@@ -195,18 +195,12 @@ Packing GeneratePacking(const PackingOptions& o, const ProgressFn& progress,
   DemSystem sys(std::move(p), model, cellw, so);
 
   // Radius expansion to the full radii with fixed walls.
-  const double skin = so.skin_ratio * rmin;
-  double grown_since_rebuild = 0;
   for (int s = 1; s <= o.growth_steps; ++s) {
     const double f = s0 + (1 - s0) * static_cast<double>(s) / o.growth_steps;
     const double fprev = s0 + (1 - s0) * static_cast<double>(s - 1) / o.growth_steps;
     ParticleData& q = sys.particles();
     for (size_t i = 0; i < q.size(); ++i) q.radius[i] = rfinal[q.tag[i]] * f;
-    grown_since_rebuild += rmax * (f - fprev);
-    if (grown_since_rebuild > 0.25 * skin) {
-      sys.RequestRebuild();
-      grown_since_rebuild = 0;
-    }
+    sys.NoteRadiusGrowth(rmax * (f - fprev));
     sys.Step();
     if (each_step) each_step(sys);
     if (progress && s % 500 == 0) progress({"pack", 0.5 * s / o.growth_steps, "radius expansion"});

@@ -85,8 +85,7 @@ size_t RefillAroundGrid(DemSystem& sys, const std::vector<double>& start_radius_
     w->mode = WallMode::kFixed;
     w->velocity = 0;
   }
-  const double skin = sys.skin();
-  double grown_since_rebuild = max_growth;  // first step: rebuild on the shrunk radii
+  sys.RequestRebuild();  // the first step lists the pairs at the shrunk radii
   for (int s = 0; s <= steps; ++s) {
     const double f = static_cast<double>(s) / steps;
     ParticleData& q = sys.particles();
@@ -94,11 +93,7 @@ size_t RefillAroundGrid(DemSystem& sys, const std::vector<double>& start_radius_
       const double r0 = start_radius_of_tag[q.tag[i]];
       q.radius[i] = r0 + (full[q.tag[i]] - r0) * f;
     }
-    if (s > 0) grown_since_rebuild += max_growth / steps;
-    if (grown_since_rebuild > 0.25 * skin) {
-      sys.RequestRebuild();
-      grown_since_rebuild = 0;
-    }
+    if (s > 0) sys.NoteRadiusGrowth(max_growth / steps);
     sys.Step();
     if (progress && s % 500 == 0)
       progress({"grid-refill", static_cast<double>(s) / steps, "soil regrowing round the ribs"});

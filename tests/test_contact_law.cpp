@@ -38,9 +38,7 @@ TEST_CASE("contact law: the normal spring pushes the pair apart, Fn = kn overlap
   CHECK(r.f.y == 0);
   CHECK(fl == kTouching);
   CHECK(PairStrainEnergy(pp, kR, kR, 1e-5, st, fl) == Approx(0.5 * kn * 1e-10));
-  double fn, fs;
-  PairElasticForce(pp, kR, kR, 1e-5, st, fl, &fn, &fs);
-  CHECK(fn == Approx(kn * 1e-5));
+  CHECK(PairAppliedForce(pp, g, Still(g), Bodies(), false, st, fl).normal == Approx(kn * 1e-5));
   // Apart: no force, and the touching state is cleared.
   const PairGeometry apart = Along(-1e-5);
   const PairStepResult a = StepPair<false>(pp, apart, Still(apart), Bodies(), 1e-6, false, st, fl);
@@ -108,6 +106,9 @@ TEST_CASE("contact law: the viscous dashpot adds 2 beta sqrt(m* kn) vn") {
   const PairStepResult r = StepPair<false>(pp, g, approach, Bodies(), 1e-6, false, st, fl);
   const double c = 2 * 0.3 * std::sqrt(0.5 * kMass * kn);
   CHECK(r.f.x == Approx(-kn * 1e-5 - c * 0.01));  // both push i away from j
+  // The force the equilibrium check and the snapshots read is the one applied.
+  CHECK(PairAppliedForce(pp, g, approach, Bodies(), false, st, fl).normal ==
+        Approx(kn * 1e-5 + c * 0.01));
 }
 
 TEST_CASE("contact law: suction pulls across a small gap, s pi r^2, and not beyond it") {
@@ -119,6 +120,8 @@ TEST_CASE("contact law: suction pulls across a small gap, s pi r^2, and not beyo
   CHECK(PairInteracts(pp, true, fl, near.dist * near.dist, kR, kR));
   const PairStepResult r = StepPair<false>(pp, near, Still(near), Bodies(), 1e-6, true, st, fl);
   CHECK(r.f.x == Approx(2e4 * M_PI * kR * kR));  // i pulled towards j (+x)
+  CHECK(PairAppliedForce(pp, near, Still(near), Bodies(), true, st, fl).normal ==
+        Approx(-2e4 * M_PI * kR * kR));  // tension
   const PairGeometry far = Along(-0.1 * kR);
   CHECK_FALSE(PairInteracts(pp, true, fl, far.dist * far.dist, kR, kR));
 }

@@ -113,6 +113,35 @@ TEST_CASE("a contact the list misses is counted, and a packing misses none", "[n
   s.RequestRebuild();
   s.Refresh();
   CHECK(s.UnlistedContacts() == 0);
+  // Grown step by step without a rebuild asked for: the system counts the
+  // growth it is told of with the displacement and rebuilds in time; the
+  // same growth untold is missed (the check can fail).
+  for (const bool told : {true, false}) {
+    ParticleData q;
+    q.Add(0, 0, 5e-3, r, 2650);
+    q.Add(2 * r + 1.2e-3, 0, 5e-3, r, 2650);
+    DemSystem g(std::move(q), SingleMaterialModel(MicroParameters{}), cell, SystemOptions{});
+    g.Refresh();
+    size_t missed = 0;
+    const double dr = 0.02 * g.skin();
+    const auto gap = [&g] {
+      const ParticleData& p = g.particles();
+      return std::fabs(p.x[1] - p.x[0]) - p.radius[0] - p.radius[1];
+    };
+    while (gap() > -2 * dr) {  // the gap of 1.2 mm (3 skins) closes
+      for (size_t i = 0; i < 2; ++i) g.particles().radius[i] += dr;
+      if (told) g.NoteRadiusGrowth(dr);
+      g.Step();
+      missed += g.UnlistedContacts();
+    }
+    if (told) {
+      CHECK(missed == 0);
+      g.Step();
+      CHECK(g.CountContacts().touching == 1);
+    } else {
+      CHECK(missed > 0);
+    }
+  }
   // During a packing's growth and seating, every step: none missed
   // (measured at scales 3-5 and seeds 1-3; this is the fast one).
   PackingOptions po;

@@ -65,8 +65,8 @@ TEST_CASE("the kernel's results are those of its physics version", "[physics_ver
   // (bit-deterministic for any thread count). When the kernel's results
   // change on purpose, raise kPhysicsVersion and put the new fingerprint
   // here (the failure prints it).
-  const char* const kFingerprint = "f7f9547d9a461fe5";
-  REQUIRE(kPhysicsVersion == 1);
+  const char* const kFingerprint = "774d3bf5debe80e2";
+  REQUIRE(kPhysicsVersion == 2);
   const std::string got = KernelFingerprint(2);
   INFO("the kernel's results changed: fingerprint "
        << got << ", version " << kPhysicsVersion << " was " << kFingerprint
@@ -89,7 +89,11 @@ TEST_CASE("keys and journals name the physics version after the first") {
     std::ifstream in(path);
     std::getline(in, text, '\0');
   }
-  const std::string first = text.substr(0, text.find('\n'));
+  std::string first = text.substr(0, text.find('\n'));
+  const std::string tag = PhysicsVersionTag();  // this version's, to be replaced
+  if (!tag.empty() && first.size() >= tag.size() &&
+      first.compare(first.size() - tag.size(), tag.size(), tag) == 0)
+    first.erase(first.size() - tag.size());
   {
     std::ofstream out(path);
     out << first << " physics=" << kPhysicsVersion + 1 << text.substr(text.find('\n'));

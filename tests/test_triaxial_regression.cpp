@@ -33,11 +33,13 @@ TEST_CASE("scale-3 plain-clay triaxial at 100 kPa stays within the chaos of its 
   o.snapshot_strains = {};
   o.system.threads = 2;
   const TriaxialResult r = RunTriaxial(pk, SingleMaterialModel(MicroParameters{}), o);
-  // Reference [Pa], recorded at commit 4c182bc. The chaos, measured as the
-  // s.d. over six runs with the friction moved by k x 1e-12 (k = 0..5):
-  // 0.08% of q at 5% and 10% strain, 0.5% at 15% and of the peak. The bands
-  // are about six and four of those.
-  const double q5 = 57.277e3, q10 = 90.248e3, q15 = 104.657e3, peak = 104.658e3;
+  // Reference [Pa], recorded with physics version 2 (the packing of version
+  // 1, recorded at 4c182bc, gave 57.277, 90.248, 104.657 and 104.658 kPa:
+  // another sample, as seeds differ, docs/performance.md). The chaos,
+  // measured as the s.d. over six runs with the friction moved by k x 1e-12
+  // (k = 0..5): 0.08% of q at 5% and 10% strain, 0.5% at 15% and of the
+  // peak. The bands are about six and four of those.
+  const double q5 = 59.109e3, q10 = 90.693e3, q15 = 92.586e3, peak = 100.071e3;
   const double r5 = At(r.curve, 0.05, &CurvePoint::deviator_stress);
   const double r10 = At(r.curve, 0.10, &CurvePoint::deviator_stress);
   const double r15 = At(r.curve, 0.15, &CurvePoint::deviator_stress);
