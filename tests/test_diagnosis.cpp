@@ -499,13 +499,17 @@ TEST_CASE("diagnose: a candidate is judged against the same refit without it",
 
 TEST_CASE("diagnose: refit_candidates refits every significant candidate and takes the lowest BIC",
           "[diagnosis][slow]") {
-  // The set-up of the test above with three candidates that all strengthen
+  // The set-up of the test above with five candidates that all strengthen
   // the specimen, as the friction 50% too high does: refitted one by one on
   // one journal, first the best-ranked only, then every significant one.
+  // Which of them pass at alpha 0.49 depends on the packing (physics version
+  // 1: the last three; version 2: membrane and platen friction), so all five
+  // are offered and the test needs any two.
   WrongFrictionCase w(Fresh("diagnose_refit_candidates"));
   const fs::path dir = w.dir;
   DiagnosisJobOptions& d = w.d;
-  d.effects = {"undrained_pore_pressure", "rolling_resistance", "suction_cohesion"};
+  d.effects = {"membrane_restraint", "platen_friction", "undrained_pore_pressure",
+               "rolling_resistance", "suction_cohesion"};
   const DiagnosisSummary s = RunDiagnosis(w.lab, w.start, d);
   REQUIRE(s.steps.size() == 1);
   const ModelStep& st = s.steps[0];
