@@ -58,6 +58,7 @@ DemSystem::DemSystem(ParticleData particles, const PhysicsModel& model, const Cy
   if (!opt_.IsValid(&err)) throw std::invalid_argument(err);
   if (p_.size() == 0) throw std::invalid_argument("the system has no particles");
   rmin_ = *std::min_element(p_.radius.begin(), p_.radius.end());
+  suction_on_ = model_.SuctionEnabled();
   if (!(rmin_ > 0)) throw std::invalid_argument("particle radii must be positive");
   skin_ = opt_.skin_ratio * rmin_;
   if (opt_.mass_scale != 1.0)
@@ -72,6 +73,7 @@ DemSystem::DemSystem(ParticleData particles, const PhysicsModel& model, const Cy
 
 void DemSystem::SetModel(const PhysicsModel& model) {
   model_ = model;
+  suction_on_ = model_.SuctionEnabled();
   need_rebuild_ = true;  // stiffnesses may differ: recompute the time step
 }
 
@@ -227,7 +229,7 @@ void DemSystem::ComputePairForces() {
   const uint8_t* G = p_.group.data();
   const uint32_t* tag = p_.tag.data();
   const double* M = p_.mass.data();
-  const bool suction = model_.SuctionEnabled();
+  const bool suction = suction_on_;
   double *FX = p_.fx.data(), *FY = p_.fy.data(), *FZ = p_.fz.data();
   double *TX = p_.tx.data(), *TY = p_.ty.data(), *TZ = p_.tz.data();
   PairForceOut* out = pf_.data();
@@ -561,9 +563,8 @@ void DemSystem::PairForce(size_t k, double* fn, double* fs) const {
       MakePairMotion(g, {p_.vx[i], p_.vy[i], p_.vz[i]}, {p_.wx[i], p_.wy[i], p_.wz[i]},
                      {p_.vx[j], p_.vy[j], p_.vz[j]}, {p_.wx[j], p_.wy[j], p_.wz[j]});
   const PairBodies b{ri, rj, p_.mass[i], p_.mass[j], p_.tag[i], p_.tag[j]};
-  const PairForceMagnitudes f =
-      PairAppliedForce(model_.pair[p_.group[i]][p_.group[j]], g, mo, b, model_.SuctionEnabled(),
-                       nl_.state[k], nl_.flags[k]);
+  const PairForceMagnitudes f = PairAppliedForce(model_.pair[p_.group[i]][p_.group[j]], g, mo, b,
+                                                 suction_on_, nl_.state[k], nl_.flags[k]);
   *fn = f.normal;
   *fs = f.shear;
 }

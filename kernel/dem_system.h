@@ -154,6 +154,7 @@ class DemSystem {
   uint64_t step_ = 0;
   size_t bonds_installed_ = 0;
   bool need_rebuild_ = true;
+  bool suction_on_ = false;  // model_.SuctionEnabled(), set with the model
 };
 
 }  // namespace demcal
