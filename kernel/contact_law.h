@@ -24,6 +24,7 @@
 #include "effects/rolling_resistance.h"
 #include "effects/suction_cohesion.h"
 #include "effects/viscous_damping.h"
+#include "energy_ledger.h"
 #include "linear_contact.h"
 #include "parallel_bond.h"
 #include "physics_model.h"
@@ -110,18 +111,39 @@ DEMCAL_LAW_INLINE BondStrength BondStrengthOf(const PairParams& pp, const PairBo
   return s;
 }
 
+// The energy the contact's history springs hold: shear (ks) and rolling
+// (kr = ks R-bar^2); kn is the pair's normal stiffness.
+inline double ContactSpringEnergy(const PairParams& pp, double ri, double rj, double kn,
+                                  const ContactState& st) {
+  const double ks = kn * pp.inv_stiffness_ratio;
+  double e = 0.5 * Dot(st.fs, st.fs) / ks;
+  if (pp.rolling_friction > 0) {
+    const double rr = RollingRadius(ri, rj);
+    e += 0.5 * Dot(st.mr, st.mr) / (ks * rr * rr);
+  }
+  return e;
+}
+
+// The energy a bond's four springs hold under loads `bl`.
+inline double BondStrainEnergy(const BondLoads& bl, const BondStiffness& b) {
+  return 0.5 * bl.fn * bl.fn / (b.kn * b.g.area) + 0.5 * Dot(bl.fs, bl.fs) / (b.ks * b.g.area) +
+         0.5 * bl.mt * bl.mt / (b.ks * b.g.polar) + 0.5 * Dot(bl.mb, bl.mb) / (b.kn * b.g.inertia);
+}
+
 // One step of the law over dt: updates the pair's history (`st`, `flags`:
 // touching, sliding, bonded) and returns the force and the moment beyond
 // arm x force on i (j gets -f and its own arm's moment minus m). A bond
-// that fails this step is cleared and its failure mode returned.
+// that fails this step is cleared and its failure mode returned. With
+// kEnergy, what the step dissipates is added to *e (energy_ledger.h).
 struct PairStepResult {
   Vec3 f, m;
   BondFailure failure = BondFailure::kNone;
 };
-template <bool kRolling>
+template <bool kRolling, bool kEnergy = false>
 DEMCAL_LAW_INLINE PairStepResult StepPair(const PairParams& pp, const PairGeometry& g,
                                           const PairMotion& mo, const PairBodies& b, double dt,
-                                          bool suction_on, ContactState& st, uint8_t& fl) {
+                                          bool suction_on, ContactState& st, uint8_t& fl,
+                                          EnergyLedger* e = nullptr) {
   PairStepResult out;
   Vec3& f = out.f;
   Vec3& m = out.m;
@@ -135,22 +157,36 @@ DEMCAL_LAW_INLINE PairStepResult StepPair(const PairParams& pp, const PairGeomet
     const double ks = kn * pp.inv_stiffness_ratio;
     st.fs = RotateIntoPlane(st.fs, g.nrm);
     bool sliding;
-    const double fn =
-        EvaluateLinearContact(g.overlap, dt * mo.vt, kn, ks, pp.friction, st.fs, &sliding);
+    double trial2 = 0;
+    const double fn = EvaluateLinearContact(g.overlap, dt * mo.vt, kn, ks, pp.friction, st.fs,
+                                            &sliding, kEnergy ? &trial2 : nullptr);
+    if constexpr (kEnergy)
+      if (sliding) e->contact_slip += (trial2 - Dot(st.fs, st.fs)) / (2 * ks);
     fl = sliding ? (fl | kSliding) : (fl & ~kSliding);
     f = st.fs - fn * g.nrm;
-    if (pp.viscous_ratio > 0)  // effect viscous_damping (vn < 0 approaching)
-      f += ViscousDashpot(pp.viscous_ratio, b.mi, b.mj, kn) * mo.vn * g.nrm;
+    if (pp.viscous_ratio > 0) {  // effect viscous_damping (vn < 0 approaching)
+      const double c = ViscousDashpot(pp.viscous_ratio, b.mi, b.mj, kn);
+      f += c * mo.vn * g.nrm;
+      if constexpr (kEnergy) e->dashpot += c * mo.vn * mo.vn * dt;
+    }
     if constexpr (kRolling) {
       if (pp.rolling_friction > 0) {
         const Vec3 wb = mo.wrel - Dot(mo.wrel, g.nrm) * g.nrm;
         const double rr = RollingRadius(b.ri, b.rj);
+        const double kr = ks * rr * rr;
         st.mr = RotateIntoPlane(st.mr, g.nrm);
-        UpdateRollingMoment(st.mr, dt * wb, ks * rr * rr, pp.rolling_friction * rr * fn);
+        double m2 = 0;
+        const bool slipped = UpdateRollingMoment(st.mr, dt * wb, kr, pp.rolling_friction * rr * fn,
+                                                 kEnergy ? &m2 : nullptr);
+        if constexpr (kEnergy)
+          if (slipped) e->rolling_slip += (m2 - Dot(st.mr, st.mr)) / (2 * kr);
         m += st.mr;
       }
     }
   } else if (fl & kTouching) {
+    if constexpr (kEnergy)
+      e->history_dropped +=
+          ContactSpringEnergy(pp, b.ri, b.rj, LinearNormalStiffness(b.ri, b.rj, pp.modulus), st);
     st.fs = Vec3{};
     st.mr = Vec3{};
     fl &= ~(kTouching | kSliding);
@@ -165,6 +201,7 @@ DEMCAL_LAW_INLINE PairStepResult StepPair(const PairParams& pp, const PairGeomet
                   dt * (mo.wrel - wn * g.nrm));
     out.failure = CheckBond(bl, bs.g, BondStrengthOf(pp, b));
     if (out.failure != BondFailure::kNone) {
+      if constexpr (kEnergy) e->bond_breakage += BondStrainEnergy(bl, bs);
       fl &= ~kBonded;
       bl = BondLoads{};
     } else {
@@ -231,24 +268,25 @@ inline PairForceMagnitudes PairAppliedForce(const PairParams& pp, const PairGeom
   return f;
 }
 
-// The elastic energy the pair stores: the contact's normal and shear
-// springs and the bond's four (rolling, dashpot and suction store none).
+// The elastic energy the pair stores: the contact's normal, shear and
+// rolling springs and the bond's four (the dashpot stores none; the
+// suction's potential is PairSuctionEnergy).
 inline double PairStrainEnergy(const PairParams& pp, double ri, double rj, double overlap,
                                const ContactState& st, uint8_t fl) {
   double e = 0;
   const double kn = LinearNormalStiffness(ri, rj, pp.modulus);
   if (overlap > 0) {
     e += 0.5 * kn * overlap * overlap;
-    if (fl & kTouching) e += 0.5 * Dot(st.fs, st.fs) / (kn * pp.inv_stiffness_ratio);
+    if (fl & kTouching) e += ContactSpringEnergy(pp, ri, rj, kn, st);
   }
-  if (fl & kBonded) {
-    const BondStiffness b = BondStiffnessOf(pp, ri, rj);
-    e += 0.5 * st.bond.fn * st.bond.fn / (b.kn * b.g.area);
-    e += 0.5 * Dot(st.bond.fs, st.bond.fs) / (b.ks * b.g.area);
-    e += 0.5 * st.bond.mt * st.bond.mt / (b.ks * b.g.polar);
-    e += 0.5 * Dot(st.bond.mb, st.bond.mb) / (b.kn * b.g.inertia);
-  }
+  if (fl & kBonded) e += BondStrainEnergy(st.bond, BondStiffnessOf(pp, ri, rj));
   return e;
+}
+
+// The suction's potential for the pair (0 without the effect).
+inline double PairSuctionEnergy(const PairParams& pp, bool suction_on, double ri, double rj,
+                                double overlap) {
+  return suction_on && pp.suction > 0 ? SuctionPotential(pp.suction, ri, rj, -overlap) : 0.0;
 }
 
 // A particle of radius r against a rigid wall of modulus E* (normal only:

@@ -214,7 +214,7 @@ void DemSystem::ComputeTimestep() {
   }
 }
 
-template <bool kRolling>
+template <bool kRolling, bool kEnergy>
 void DemSystem::ComputePairForces() {
   const size_t n = p_.size();
   const double dt = dt_;
@@ -242,9 +242,12 @@ void DemSystem::ComputePairForces() {
   // order, of the shares of its block's earlier rows, its own row (summed in
   // registers) and, in the gather, the pairs from earlier blocks.
   const size_t nblocks = (n + kForceBlock - 1) / kForceBlock;
+  if constexpr (kEnergy) block_energy_.assign(nblocks, EnergyLedger{});
+  EnergyLedger* block_energy = block_energy_.data();
 #pragma omp parallel for schedule(static, 1) num_threads(opt_.threads)
   for (size_t b = 0; b < nblocks; ++b) {
     const size_t i0 = b * kForceBlock, i1 = std::min(n, i0 + kForceBlock);
+    EnergyLedger eb;
     for (size_t i = i0; i < i1; ++i) FX[i] = FY[i] = FZ[i] = TX[i] = TY[i] = TZ[i] = 0;
     for (size_t i = i0; i < i1; ++i) {
       const double xi = X[i], yi = Y[i], zi = Z[i], ri = R[i];
@@ -259,6 +262,9 @@ void DemSystem::ComputePairForces() {
         const PairParams& pp = model_.pair[G[i]][G[j]];
         if (!PairInteracts(pp, suction, fl, d2, ri, rj)) {
           if (fl & kTouching) {
+            if constexpr (kEnergy)
+              eb.history_dropped += ContactSpringEnergy(
+                  pp, ri, rj, LinearNormalStiffness(ri, rj, pp.modulus), state[k]);
             state[k] = ContactState{};
             flags[k] = 0;
           }
@@ -269,7 +275,8 @@ void DemSystem::ComputePairForces() {
         const PairMotion mo =
             MakePairMotion(g, vi, wi, Vec3{VX[j], VY[j], VZ[j]}, Vec3{WX[j], WY[j], WZ[j]});
         const PairBodies bodies{ri, rj, M[i], M[j], tag[i], tag[j]};
-        const PairStepResult r = StepPair<kRolling>(pp, g, mo, bodies, dt, suction, state[k], fl);
+        const PairStepResult r =
+            StepPair<kRolling, kEnergy>(pp, g, mo, bodies, dt, suction, state[k], fl, &eb);
         if (r.failure != BondFailure::kNone) {
           const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
           bpair[slot] = k;
@@ -299,6 +306,7 @@ void DemSystem::ComputePairForces() {
       TY[i] += tsum.y;
       TZ[i] += tsum.z;
     }
+    if constexpr (kEnergy) block_energy[b] = eb;
   }
 
   const uint32_t nb = nbreak.load();
@@ -325,6 +333,7 @@ void DemSystem::ComputePairForces() {
   }
 }
 
+template <bool kEnergy>
 void DemSystem::IntegrateParticles() {
   const size_t n = p_.size();
   const size_t nchunks = chunks_.size();
@@ -359,7 +368,12 @@ void DemSystem::IntegrateParticles() {
         const double gap = side == 0 ? p_.z[i] - zb - r : zt - p_.z[i] - r;
         Vec3& hist = side == 0 ? p_.shear_bottom[i] : p_.shear_top[i];
         if (gap >= 0) {
-          if (mu_p > 0) hist = Vec3{};  // without friction it stays zero
+          if (mu_p > 0) {  // without friction it stays zero
+            if constexpr (kEnergy)
+              cs.energy.history_dropped +=
+                  0.5 * Dot(hist, hist) / (kw * model_.wall_inv_stiffness_ratio[g]);
+            hist = Vec3{};
+          }
           continue;
         }
         const double ov = -gap;
@@ -375,8 +389,12 @@ void DemSystem::IntegrateParticles() {
           const Vec3 vrel{vc.x, vc.y, 0.0};  // platens move only along z
           const double ks = kw * model_.wall_inv_stiffness_ratio[g];
           bool sliding;
+          double trial2 = 0;
           // Force on the particle opposes its slip relative to the platen.
-          EvaluateLinearContact(ov, -dt * vrel, kw, ks, mu_p, hist, &sliding);
+          EvaluateLinearContact(ov, -dt * vrel, kw, ks, mu_p, hist, &sliding,
+                                kEnergy ? &trial2 : nullptr);
+          if constexpr (kEnergy)
+            if (sliding) cs.energy.platen_slip += (trial2 - Dot(hist, hist)) / (2 * ks);
           F += hist;
           T += Cross(arm, hist);
         }
@@ -404,12 +422,36 @@ void DemSystem::IntegrateParticles() {
       p_.tz[i] = T.z;
       if (!p_.fixed[i]) {
         const double im = dt * inv_mass_[i], ii = dt * inv_inertia_[i];
-        p_.vx[i] += Damped(F.x, p_.vx[i], alpha) * im;
-        p_.vy[i] += Damped(F.y, p_.vy[i], alpha) * im;
-        p_.vz[i] += Damped(F.z, p_.vz[i], alpha) * im;
-        p_.wx[i] += Damped(T.x, p_.wx[i], alpha) * ii;
-        p_.wy[i] += Damped(T.y, p_.wy[i], alpha) * ii;
-        p_.wz[i] += Damped(T.z, p_.wz[i], alpha) * ii;
+        if constexpr (kEnergy) {
+          // Leapfrog: the kinetic energy between half steps changes by
+          // F_damped . (v_old + v_new)/2 dt exactly, so the damping removed
+          // (F - F_damped) . (v_old + v_new)/2 dt.
+          auto damp = [&](double f, double& v, double inv) {
+            const double fd = Damped(f, v, alpha);
+            const double v_new = v + fd * inv;
+            cs.energy.local_damping += (f - fd) * 0.5 * (v + v_new) * dt;
+            v = v_new;
+          };
+          damp(F.x, p_.vx[i], im);
+          damp(F.y, p_.vy[i], im);
+          damp(F.z, p_.vz[i], im);
+          damp(T.x, p_.wx[i], ii);
+          damp(T.y, p_.wy[i], ii);
+          damp(T.z, p_.wz[i], ii);
+        } else {
+          p_.vx[i] += Damped(F.x, p_.vx[i], alpha) * im;
+          p_.vy[i] += Damped(F.y, p_.vy[i], alpha) * im;
+          p_.vz[i] += Damped(F.z, p_.vz[i], alpha) * im;
+          p_.wx[i] += Damped(T.x, p_.wx[i], alpha) * ii;
+          p_.wy[i] += Damped(T.y, p_.wy[i], alpha) * ii;
+          p_.wz[i] += Damped(T.z, p_.wz[i], alpha) * ii;
+        }
+      } else if constexpr (kEnergy) {
+        // A particle of prescribed velocity works on the specimen against
+        // the forces on it.
+        cs.energy.boundary_work -= (F.x * p_.vx[i] + F.y * p_.vy[i] + F.z * p_.vz[i] +
+                                    T.x * p_.wx[i] + T.y * p_.wy[i] + T.z * p_.wz[i]) *
+                                   dt;
       }
       const double sx = p_.vx[i] * dt, sy = p_.vy[i] * dt, sz = p_.vz[i] * dt;
       p_.x[i] += sx;
@@ -429,15 +471,23 @@ void DemSystem::IntegrateParticles() {
 }
 
 void DemSystem::Step() {
+  if (opt_.track_energy)
+    StepWith<true>();
+  else
+    StepWith<false>();
+}
+
+template <bool kEnergy>
+void DemSystem::StepWith() {
   // A pair unlisted at the last rebuild had a gap of at least the skin; it
   // closes by at most twice (largest displacement + largest radius growth)
   // since, so the list holds every contact while that sum is below skin/2.
   if (need_rebuild_ || max_disp_ + grown_ > 0.5 * skin_) Rebuild();
   if (model_.RollingEnabled())
-    ComputePairForces<true>();
+    ComputePairForces<true, kEnergy>();
   else
-    ComputePairForces<false>();
-  IntegrateParticles();
+    ComputePairForces<false, kEnergy>();
+  IntegrateParticles<kEnergy>();
   Wall* walls[3] = {&cell_.bottom, &cell_.top, &cell_.side};
   for (Wall* w : walls) {
     w->force = 0;
@@ -458,7 +508,10 @@ void DemSystem::Step() {
       ratio_radius = cs.ratio_radius;
     }
     finite = finite && cs.finite;
+    if constexpr (kEnergy) energy_ += cs.energy;
   }
+  if constexpr (kEnergy)
+    for (const EnergyLedger& e : block_energy_) energy_ += e;
   // Per particle, against its own radius: a particle shrunk to clear the
   // grid ribs (to 10% of its radius) must not set the limit for the others
   // (measured: a 5 um step in the first steps of a full-scale 3-layer
@@ -474,6 +527,11 @@ void DemSystem::Step() {
     throw SimulationError(s.str());
   }
   cell_.Advance(dt_);
+  if constexpr (kEnergy)  // the walls' forces on the particles times their motion
+    energy_.boundary_work +=
+        (cell_.bottom.force * cell_.bottom.velocity - cell_.top.force * cell_.top.velocity -
+         cell_.side.force * cell_.side.velocity) *
+        dt_;
   time_ += dt_;
   ++step_;
   max_disp_ = std::sqrt(max_disp2);
@@ -591,25 +649,37 @@ double DemSystem::KineticEnergy() const {
   return e;
 }
 
-double DemSystem::StrainEnergy() const {
-  double e = 0;
+StoredEnergy DemSystem::Stored() const {
+  StoredEnergy e;
+  e.kinetic = KineticEnergy();
   for (size_t k = 0; k < nl_.pairs(); ++k) {
     const uint32_t i = nl_.row_of[k], j = nl_.col[k];
     const double ri = p_.radius[i], rj = p_.radius[j];
     const double dx = p_.x[j] - p_.x[i], dy = p_.y[j] - p_.y[i], dz = p_.z[j] - p_.z[i];
     const double ov = ri + rj - std::sqrt(dx * dx + dy * dy + dz * dz);
-    e += PairStrainEnergy(model_.pair[p_.group[i]][p_.group[j]], ri, rj, ov, nl_.state[k],
-                          nl_.flags[k]);
+    const PairParams& pp = model_.pair[p_.group[i]][p_.group[j]];
+    e.pair_strain += PairStrainEnergy(pp, ri, rj, ov, nl_.state[k], nl_.flags[k]);
+    e.suction += PairSuctionEnergy(pp, suction_on_, ri, rj, ov);
   }
   for (size_t i = 0; i < p_.size(); ++i) {
     const double r = p_.radius[i];
-    const double modulus = model_.wall_modulus[p_.group[i]];
+    const uint8_t g = p_.group[i];
+    const double modulus = model_.wall_modulus[g];
     const double rxy = std::sqrt(p_.x[i] * p_.x[i] + p_.y[i] * p_.y[i]);
     for (double ov : {r - (p_.z[i] - cell_.bottom.position), r - (cell_.top.position - p_.z[i]),
                       r - (cell_.side.position - rxy)})
-      e += WallStrainEnergy(r, modulus, ov);
+      e.wall_strain += WallStrainEnergy(r, modulus, ov);
+    const double ks = WallNormalStiffness(r, modulus) * model_.wall_inv_stiffness_ratio[g];
+    if (ks > 0)
+      for (const Vec3& h : {p_.shear_bottom[i], p_.shear_top[i]})
+        e.wall_strain += 0.5 * Dot(h, h) / ks;
   }
   return e;
+}
+
+double DemSystem::StrainEnergy() const {
+  const StoredEnergy e = Stored();
+  return e.pair_strain + e.wall_strain;
 }
 
 }  // namespace demcal

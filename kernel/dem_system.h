@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "contact_state.h"
+#include "energy_ledger.h"
 #include "neighbor_list.h"
 #include "particle_data.h"
 #include "physics_model.h"
@@ -26,6 +27,9 @@ struct SystemOptions {
   // A particle moving more than this fraction of its own radius in one
   // step means the integration is unstable.
   double blowup_step_ratio = 0.1;
+  // Book the boundary work and every dissipation (energy()): a second
+  // instantiation of the time step, about 10% slower, for checks.
+  bool track_energy = false;
 
   bool IsValid(std::string* error) const;
 };
@@ -104,6 +108,11 @@ class DemSystem {
   double KineticEnergy() const;
   // Elastic energy stored in contacts, bonds and wall contacts [J].
   double StrainEnergy() const;
+  // Kinetic, strain and suction energy now, term by term.
+  StoredEnergy Stored() const;
+  // Work done and energy dissipated since the system was built (zero
+  // unless SystemOptions::track_energy).
+  const EnergyLedger& energy() const { return energy_; }
   // Normal (compression positive) and shear force pair k applies now: its
   // springs, dashpot, bond and suction at the current state [N].
   void PairForce(size_t k, double* fn, double* fs) const;
@@ -111,9 +120,12 @@ class DemSystem {
  private:
   void Rebuild();
   void ComputeTimestep();
-  template <bool kRolling>
+  template <bool kRolling, bool kEnergy>
   void ComputePairForces();
+  template <bool kEnergy>
   void IntegrateParticles();
+  template <bool kEnergy>
+  void StepWith();
 
   struct PairForceOut {
     Vec3 f;   // on the first particle (the second gets -f)
@@ -128,6 +140,7 @@ class DemSystem {
     // particle's radius: the blow-up test is per particle.
     double max_step_ratio2 = 0, ratio_radius = 0;
     bool finite = true;
+    EnergyLedger energy;  // with track_energy: damping, platens, prescribed particles
   };
 
   ParticleData p_;
@@ -139,6 +152,8 @@ class DemSystem {
   std::vector<uint8_t> active_;
   std::vector<uint32_t> cross_start_, cross_pair_;  // pairs the gather visits
   std::vector<ChunkSums> chunks_;
+  std::vector<EnergyLedger> block_energy_;  // the pair loop's, per force block
+  EnergyLedger energy_;
   std::vector<uint32_t> break_pair_;
   std::vector<uint8_t> break_mode_;
   std::vector<BondBreak> breaks_;

@@ -22,13 +22,16 @@ inline double WallNormalStiffness(double r, double modulus) { return M_PI * r * 
 
 // Normal force magnitude (compression positive, zero when separated) and the
 // incremental shear force `fs` (force on the first body, in the tangent
-// plane), capped at mu*Fn. Returns Fn; sets *sliding when the cap was hit.
+// plane), capped at mu*Fn. Returns Fn; sets *sliding when the cap was hit,
+// and *trial2 (if given) to |Fs|^2 before the cap: the slip dissipates
+// (trial2 - |Fs|^2) / (2 ks), the energy the return to the cap removes.
 inline double EvaluateLinearContact(double overlap, Vec3 shear_increment, double kn, double ks,
-                                    double mu, Vec3& fs, bool* sliding) {
+                                    double mu, Vec3& fs, bool* sliding, double* trial2 = nullptr) {
   const double fn = kn * overlap;
   fs += ks * shear_increment;
   const double limit = mu * fn;
   const double f2 = Dot(fs, fs);
+  if (trial2) *trial2 = f2;
   *sliding = false;
   if (f2 > limit * limit) {
     fs = (f2 > 0 ? limit / std::sqrt(f2) : 0.0) * fs;

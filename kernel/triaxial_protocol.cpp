@@ -449,6 +449,8 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
     return t < ramp_time;
   };
   bool ramping = set_platen_speed(0.0);
+  const EnergyLedger ledger0 = sys.energy();
+  if (o.system.track_energy) res.loading_energy.start = sys.Stored();
   auto record = [&](double strain) {
     CurvePoint pt;
     pt.axial_strain = strain;
@@ -513,6 +515,10 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
       d << "strain " << 100 * strain << "%, q " << res.curve.back().deviator_stress / 1e3 << " kPa";
       progress({"shear", strain / o.axial_strain, d.str()});
     }
+  }
+  if (o.system.track_energy) {
+    res.loading_energy.ledger = sys.energy() - ledger0;
+    res.loading_energy.end = sys.Stored();
   }
   res.loading_steps = sys.step_count() - steps_before;
   res.stages.push_back({"shear", res.loading_steps, Seconds(t1)});

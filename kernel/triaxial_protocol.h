@@ -153,6 +153,8 @@ struct TriaxialResult {
   // consolidation and at the end of loading.
   std::vector<double> grid_height_consolidated, grid_height_final;
   std::vector<double> grid_height_nominal;  // k / (layers + 1)
+  // The loading stage's energy balance (options.system.track_energy only).
+  EnergyBalance loading_energy;
 };
 
 // The particle data for a packing (soil group, given density).

@@ -23,5 +23,11 @@ inline double SuctionForce(double s, double ri, double rj, double gap) {
   const double r = std::min(ri, rj);
   return gap <= kSuctionGapRatio * r ? s * M_PI * r * r : 0.0;
 }
+// Its potential [J]: the work the attraction does as the gap closes from the
+// meniscus' reach to `gap` (F constant inside the reach), negative.
+inline double SuctionPotential(double s, double ri, double rj, double gap) {
+  const double reach = kSuctionGapRatio * std::min(ri, rj);
+  return gap <= reach ? -SuctionForce(s, ri, rj, gap) * (reach - gap) : 0.0;
+}
 
 }  // namespace demcal

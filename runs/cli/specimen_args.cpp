@@ -65,6 +65,10 @@ void SpecimenArgs::Add(CLI::App* app, bool full) {
   app->add_option("--cache", cache, "folder of cached packings")->capture_default_str();
   if (full) app->add_flag("--no-plots", no_plots, "no PNG/SVG figures");
   if (full)
+    app->add_flag("--energy", energy,
+                  "book the loading stage's energy balance (work, stored, each dissipation) "
+                  "into summary.json; ~10% slower");
+  if (full)
     app->add_option("--snapshot-strains", snapshots,
                     "axial strains at which particles and contacts are stored in run.h5")
         ->capture_default_str();
@@ -103,6 +107,7 @@ TriaxialOptions SpecimenArgs::Triaxial(const MicroParameters& clay) const {
   o.grid_mass_scaling = !no_grid_mass_scaling;
   o.system.threads = Threads();
   o.system.mass_scale = mass_scale;
+  o.system.track_energy = energy;
   o.system.timestep = timestep;
   o.system.timestep_safety = safety;
   o.max_particle_steps = max_particle_steps;

@@ -35,6 +35,7 @@ struct SpecimenArgs {
   std::vector<double> snapshots = {0.15};
   bool quiet = false;
   bool no_plots = false;
+  bool energy = false;  // book the loading stage's energy balance
   int layers = 0;
   bool no_grid_mass_scaling = false;
 

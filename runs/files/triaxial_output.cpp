@@ -73,6 +73,22 @@ nlohmann::json SummaryJson(const TriaxialResult& r) {
   j["particle_steps_per_s"] = r.particle_steps_per_s;
   j["threads"] = r.threads;
   j["max_inertial_number"] = r.max_inertial_number;
+  if (r.loading_energy.ledger.boundary_work != 0) {  // --energy
+    const EnergyBalance& b = r.loading_energy;
+    const EnergyLedger& l = b.ledger;
+    j["loading_energy_J"] = {{"boundary_work", l.boundary_work},
+                             {"stored_change", b.StoredChange()},
+                             {"kinetic_end", b.end.kinetic},
+                             {"local_damping", l.local_damping},
+                             {"contact_slip", l.contact_slip},
+                             {"rolling_slip", l.rolling_slip},
+                             {"dashpot", l.dashpot},
+                             {"platen_slip", l.platen_slip},
+                             {"bond_breakage", l.bond_breakage},
+                             {"history_dropped", l.history_dropped},
+                             {"unaccounted", b.Gap()},
+                             {"unaccounted_relative", b.RelativeGap()}};
+  }
   j["strain_rate_per_s"] = r.strain_rate;
   j["loading_ramp_strain"] = r.loading_ramp_strain;
   j["specimen_height_m"] = r.specimen_height;
