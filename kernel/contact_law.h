@@ -4,11 +4,12 @@
 // PairParams and its history in ContactState:
 //   normal      linear, no tension: Fn = kn overlap, kn = A E*/L (linear_contact.h)
 //   tangential  incremental, Coulomb slip: Fs += ks ds, |Fs| <= mu Fn
-//   rolling     effect rolling_resistance: Mr += kr dtheta_b, |Mr| <= mu_r R Fn
-//   damping     effect viscous_damping: a normal dashpot
-//   suction     effect suction_cohesion: a meniscus force across small gaps
-//   bond        the parallel bond (parallel_bond.h), its strength scattered
-//               by effect bond_strength_scatter
+//   bond        the parallel bond (parallel_bond.h)
+// and the pair effects' hooks (effects/pair_effect.h), called where each
+// acts: a force along the normal of a touching pair (viscous_damping's
+// dashpot), a moment with its history (rolling_resistance), the bond's
+// strength (bond_strength_scatter), an attraction across small gaps
+// (suction_cohesion, grid_interface_suction). The law names no effect.
 // Everything that evaluates a pair goes through these functions: the time
 // step (StepPair), the critical time step (PairStiffnessForTimestep), the
 // equilibrium check and snapshots (PairAppliedForce) and the stored energy
@@ -20,72 +21,37 @@
 #include <cstdint>
 
 #include "contact_state.h"
-#include "effects/bond_strength_scatter.h"
-#include "effects/rolling_resistance.h"
-#include "effects/suction_cohesion.h"
-#include "effects/viscous_damping.h"
+#include "effects/effect_list.h"
 #include "energy_ledger.h"
 #include "linear_contact.h"
+#include "pair_kinematics.h"
 #include "parallel_bond.h"
 #include "physics_model.h"
 #include "vec3.h"
 
 namespace demcal {
 
-// The time step's path through the law is inlined into the pair loop (GCC
-// otherwise keeps StepPair out of line: a call and its arguments through
-// memory for every pair at every step).
-#define DEMCAL_LAW_INLINE [[gnu::always_inline]] inline
-
-// Whether a pair is in play this step: bonded, overlapping, or (suction on
-// for this pair) within the meniscus' reach. d2: squared centre distance.
-DEMCAL_LAW_INLINE bool PairInteracts(const PairParams& pp, bool suction_on, uint8_t flags,
-                                     double d2, double ri, double rj) {
+// Whether a pair is in play this step: bonded, overlapping, or within the
+// reach of an effect acting on it (far_on: PhysicsModel::ActsAtDistance()).
+// d2: squared centre distance.
+DEMCAL_LAW_INLINE bool PairInteracts(const PairParams& pp, bool far_on, uint8_t flags, double d2,
+                                     double ri, double rj) {
   const double rsum = ri + rj;
   if ((flags & kBonded) || d2 < rsum * rsum) return true;
-  const double reach = rsum + kSuctionGapRatio * std::min(ri, rj);
-  return suction_on && pp.suction > 0 && d2 < reach * reach;
+  if (!far_on) return false;
+  bool in_reach = false;
+  ForEachPairEffect([&](auto e) {
+    using E = decltype(e);
+    if constexpr (E::kReach) {
+      const auto& p = Coeffs<E>(pp);
+      if (E::Active(p)) {
+        const double reach = rsum + E::Reach(p, ri, rj);
+        in_reach = in_reach || d2 < reach * reach;
+      }
+    }
+  });
+  return in_reach;
 }
-
-// The pair's geometry: d = x_j - x_i, its length, the normal from i to j,
-// the overlap, and the arms from each centre to the contact point (the
-// middle of the overlap, or of the gap).
-struct PairGeometry {
-  double dist = 0, overlap = 0;
-  Vec3 nrm, arm_i, arm_j;
-};
-DEMCAL_LAW_INLINE PairGeometry MakePairGeometry(const Vec3& d, double d2, double ri, double rj) {
-  PairGeometry g;
-  g.dist = std::sqrt(d2);
-  g.nrm = (1.0 / g.dist) * d;
-  g.overlap = (ri + rj) - g.dist;
-  g.arm_i = (ri - 0.5 * g.overlap) * g.nrm;
-  g.arm_j = g.arm_i - d;
-  return g;
-}
-
-// What the pair's bodies do at the contact point: j's velocity relative to
-// i's, its normal and tangential parts, and j's spin relative to i's.
-struct PairMotion {
-  Vec3 vrel, vt, wrel;
-  double vn = 0;
-};
-DEMCAL_LAW_INLINE PairMotion MakePairMotion(const PairGeometry& g, const Vec3& vi, const Vec3& wi,
-                                            const Vec3& vj, const Vec3& wj) {
-  PairMotion m;
-  m.vrel = (vj + Cross(wj, g.arm_j)) - (vi + Cross(wi, g.arm_i));
-  m.vn = Dot(m.vrel, g.nrm);
-  m.vt = m.vrel - m.vn * g.nrm;
-  m.wrel = wj - wi;
-  return m;
-}
-
-// The bodies a pair joins: radii, masses (the dashpot's) and tags (the bond
-// strength scatter's per-pair draw).
-struct PairBodies {
-  double ri = 0, rj = 0, mi = 0, mj = 0;
-  uint32_t tag_i = 0, tag_j = 0;
-};
 
 // The bond's section and stiffnesses per unit area of a pair.
 struct BondStiffness {
@@ -100,27 +66,28 @@ DEMCAL_LAW_INLINE BondStiffness BondStiffnessOf(const PairParams& pp, double ri,
   return b;
 }
 
-// The bond's strength for this pair (scattered per pair when the effect is on).
+// The bond's strength for this pair (as the effects scale it).
 DEMCAL_LAW_INLINE BondStrength BondStrengthOf(const PairParams& pp, const PairBodies& b) {
-  if (!(pp.bond_weibull_modulus > 0)) return pp.strength;
   BondStrength s = pp.strength;
-  const double f =
-      BondStrengthFactor(b.tag_i, b.tag_j, pp.bond_weibull_inv_modulus, pp.bond_weibull_gamma);
-  s.tensile *= f;
-  s.cohesion *= f;
+  ForEachPairEffect([&](auto e) {
+    using E = decltype(e);
+    if constexpr (E::kBondStrength)
+      if (E::Active(Coeffs<E>(pp))) E::ScaleBondStrength(Coeffs<E>(pp), b, s);
+  });
   return s;
 }
 
-// The energy the contact's history springs hold: shear (ks) and rolling
-// (kr = ks R-bar^2); kn is the pair's normal stiffness.
+// The energy the contact's history springs hold: shear and the effects'
+// moment springs; kn is the pair's normal stiffness.
 inline double ContactSpringEnergy(const PairParams& pp, double ri, double rj, double kn,
                                   const ContactState& st) {
   const double ks = kn * pp.inv_stiffness_ratio;
   double e = 0.5 * Dot(st.fs, st.fs) / ks;
-  if (pp.rolling_friction > 0) {
-    const double rr = RollingRadius(ri, rj);
-    e += 0.5 * Dot(st.mr, st.mr) / (ks * rr * rr);
-  }
+  ForEachPairEffect([&](auto eff) {
+    using E = decltype(eff);
+    if constexpr (E::kContactMoment)
+      if (E::Active(Coeffs<E>(pp))) e += E::HistoryEnergy(Coeffs<E>(pp), ri, rj, ks, st.mr);
+  });
   return e;
 }
 
@@ -139,10 +106,10 @@ struct PairStepResult {
   Vec3 f, m;
   BondFailure failure = BondFailure::kNone;
 };
-template <bool kRolling, bool kEnergy = false>
+template <bool kMoments, bool kEnergy = false>
 DEMCAL_LAW_INLINE PairStepResult StepPair(const PairParams& pp, const PairGeometry& g,
                                           const PairMotion& mo, const PairBodies& b, double dt,
-                                          bool suction_on, ContactState& st, uint8_t& fl,
+                                          bool far_on, ContactState& st, uint8_t& fl,
                                           EnergyLedger* e = nullptr) {
   PairStepResult out;
   Vec3& f = out.f;
@@ -164,25 +131,15 @@ DEMCAL_LAW_INLINE PairStepResult StepPair(const PairParams& pp, const PairGeomet
       if (sliding) e->contact_slip += (trial2 - Dot(st.fs, st.fs)) / (2 * ks);
     fl = sliding ? (fl | kSliding) : (fl & ~kSliding);
     f = st.fs - fn * g.nrm;
-    if (pp.viscous_ratio > 0) {  // effect viscous_damping (vn < 0 approaching)
-      const double c = ViscousDashpot(pp.viscous_ratio, b.mi, b.mj, kn);
-      f += c * mo.vn * g.nrm;
-      if constexpr (kEnergy) e->dashpot += c * mo.vn * mo.vn * dt;
-    }
-    if constexpr (kRolling) {
-      if (pp.rolling_friction > 0) {
-        const Vec3 wb = mo.wrel - Dot(mo.wrel, g.nrm) * g.nrm;
-        const double rr = RollingRadius(b.ri, b.rj);
-        const double kr = ks * rr * rr;
-        st.mr = RotateIntoPlane(st.mr, g.nrm);
-        double m2 = 0;
-        const bool slipped = UpdateRollingMoment(st.mr, dt * wb, kr, pp.rolling_friction * rr * fn,
-                                                 kEnergy ? &m2 : nullptr);
-        if constexpr (kEnergy)
-          if (slipped) e->rolling_slip += (m2 - Dot(st.mr, st.mr)) / (2 * kr);
-        m += st.mr;
-      }
-    }
+    ForEachPairEffect([&](auto eff) {
+      using E = decltype(eff);
+      if constexpr (E::kContactTension)
+        if (E::Active(Coeffs<E>(pp)))
+          f += E::template ContactTension<kEnergy>(Coeffs<E>(pp), mo, b, kn, dt, e) * g.nrm;
+      if constexpr (kMoments && E::kContactMoment)
+        if (E::Active(Coeffs<E>(pp)))
+          E::template ContactMoment<kEnergy>(Coeffs<E>(pp), g, mo, b, ks, fn, dt, st.mr, m, e);
+    });
   } else if (fl & kTouching) {
     if constexpr (kEnergy)
       e->history_dropped +=
@@ -209,8 +166,12 @@ DEMCAL_LAW_INLINE PairStepResult StepPair(const PairParams& pp, const PairGeomet
       m += bl.mt * g.nrm + bl.mb;
     }
   }
-  if (suction_on && pp.suction > 0)  // attraction along the normal, towards j
-    f += SuctionForce(pp.suction, b.ri, b.rj, -g.overlap) * g.nrm;
+  if (far_on)  // attraction along the normal, towards j
+    ForEachPairEffect([&](auto eff) {
+      using E = decltype(eff);
+      if constexpr (E::kReach)
+        if (E::Active(Coeffs<E>(pp))) f += E::PairTension(Coeffs<E>(pp), b, g.overlap) * g.nrm;
+    });
   return out;
 }
 
@@ -228,10 +189,11 @@ inline TimestepStiffness PairStiffnessForTimestep(const PairParams& pp, double r
   k.normal = kn;
   k.shear = ks;
   k.bending = 0;
-  if (pp.rolling_friction > 0) {
-    const double rr = RollingRadius(ri, rj);
-    k.bending += ks * rr * rr;
-  }
+  ForEachPairEffect([&](auto e) {
+    using E = decltype(e);
+    if constexpr (E::kContactMoment)
+      if (E::Active(Coeffs<E>(pp))) k.bending += E::TimestepBending(Coeffs<E>(pp), ri, rj, ks);
+  });
   if (bonded || pp.bond_modulus > 0) {
     const BondStiffness b = BondStiffnessOf(pp, ri, rj);
     k.normal += b.kn * b.g.area;
@@ -250,27 +212,37 @@ struct PairForceMagnitudes {
   double normal = 0, shear = 0;  // [N]
 };
 inline PairForceMagnitudes PairAppliedForce(const PairParams& pp, const PairGeometry& g,
-                                            const PairMotion& mo, const PairBodies& b,
-                                            bool suction_on, const ContactState& st, uint8_t fl) {
+                                            const PairMotion& mo, const PairBodies& b, bool far_on,
+                                            const ContactState& st, uint8_t fl) {
   PairForceMagnitudes f;
   if ((fl & kTouching) && g.overlap > 0) {
     const double kn = LinearNormalStiffness(b.ri, b.rj, pp.modulus);
     f.normal = kn * g.overlap;
-    if (pp.viscous_ratio > 0) f.normal -= ViscousDashpot(pp.viscous_ratio, b.mi, b.mj, kn) * mo.vn;
+    ForEachPairEffect([&](auto e) {
+      using E = decltype(e);
+      if constexpr (E::kContactTension)
+        if (E::Active(Coeffs<E>(pp)))
+          f.normal -= E::template ContactTension<false>(Coeffs<E>(pp), mo, b, kn, 0.0, nullptr);
+    });
   }
   Vec3 shear = st.fs;
   if (fl & kBonded) {
     f.normal -= st.bond.fn;  // bond tension counts against compression
     shear += st.bond.fs;
   }
-  if (suction_on && pp.suction > 0) f.normal -= SuctionForce(pp.suction, b.ri, b.rj, -g.overlap);
+  if (far_on)
+    ForEachPairEffect([&](auto e) {
+      using E = decltype(e);
+      if constexpr (E::kReach)
+        if (E::Active(Coeffs<E>(pp))) f.normal -= E::PairTension(Coeffs<E>(pp), b, g.overlap);
+    });
   f.shear = Norm(shear);
   return f;
 }
 
 // The elastic energy the pair stores: the contact's normal, shear and
 // rolling springs and the bond's four (the dashpot stores none; the
-// suction's potential is PairSuctionEnergy).
+// suction's potential is PairGapPotential).
 inline double PairStrainEnergy(const PairParams& pp, double ri, double rj, double overlap,
                                const ContactState& st, uint8_t fl) {
   double e = 0;
@@ -283,10 +255,17 @@ inline double PairStrainEnergy(const PairParams& pp, double ri, double rj, doubl
   return e;
 }
 
-// The suction's potential for the pair (0 without the effect).
-inline double PairSuctionEnergy(const PairParams& pp, bool suction_on, double ri, double rj,
-                                double overlap) {
-  return suction_on && pp.suction > 0 ? SuctionPotential(pp.suction, ri, rj, -overlap) : 0.0;
+// The potential of the effects acting across gaps (suction), 0 without them.
+inline double PairGapPotential(const PairParams& pp, bool far_on, double ri, double rj,
+                               double overlap) {
+  double u = 0;
+  if (far_on)
+    ForEachPairEffect([&](auto e) {
+      using E = decltype(e);
+      if constexpr (E::kReach)
+        if (E::Active(Coeffs<E>(pp))) u += E::PairPotential(Coeffs<E>(pp), ri, rj, overlap);
+    });
+  return u;
 }
 
 // A particle of radius r against a rigid wall of modulus E* (normal only:

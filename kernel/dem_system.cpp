@@ -58,7 +58,7 @@ DemSystem::DemSystem(ParticleData particles, const PhysicsModel& model, const Cy
   if (!opt_.IsValid(&err)) throw std::invalid_argument(err);
   if (p_.size() == 0) throw std::invalid_argument("the system has no particles");
   rmin_ = *std::min_element(p_.radius.begin(), p_.radius.end());
-  suction_on_ = model_.SuctionEnabled();
+  far_on_ = model_.ActsAtDistance();
   if (!(rmin_ > 0)) throw std::invalid_argument("particle radii must be positive");
   skin_ = opt_.skin_ratio * rmin_;
   if (opt_.mass_scale != 1.0)
@@ -73,7 +73,7 @@ DemSystem::DemSystem(ParticleData particles, const PhysicsModel& model, const Cy
 
 void DemSystem::SetModel(const PhysicsModel& model) {
   model_ = model;
-  suction_on_ = model_.SuctionEnabled();
+  far_on_ = model_.ActsAtDistance();
   need_rebuild_ = true;  // stiffnesses may differ: recompute the time step
 }
 
@@ -214,7 +214,7 @@ void DemSystem::ComputeTimestep() {
   }
 }
 
-template <bool kRolling, bool kEnergy>
+template <bool kMoments, bool kEnergy>
 void DemSystem::ComputePairForces() {
   const size_t n = p_.size();
   const double dt = dt_;
@@ -229,7 +229,7 @@ void DemSystem::ComputePairForces() {
   const uint8_t* G = p_.group.data();
   const uint32_t* tag = p_.tag.data();
   const double* M = p_.mass.data();
-  const bool suction = suction_on_;
+  const bool far_on = far_on_;
   double *FX = p_.fx.data(), *FY = p_.fy.data(), *FZ = p_.fz.data();
   double *TX = p_.tx.data(), *TY = p_.ty.data(), *TZ = p_.tz.data();
   PairForceOut* out = pf_.data();
@@ -260,7 +260,7 @@ void DemSystem::ComputePairForces() {
         const double d2 = Dot(d, d);
         uint8_t fl = flags[k];
         const PairParams& pp = model_.pair[G[i]][G[j]];
-        if (!PairInteracts(pp, suction, fl, d2, ri, rj)) {
+        if (!PairInteracts(pp, far_on, fl, d2, ri, rj)) {
           if (fl & kTouching) {
             if constexpr (kEnergy)
               eb.history_dropped += ContactSpringEnergy(
@@ -276,7 +276,7 @@ void DemSystem::ComputePairForces() {
             MakePairMotion(g, vi, wi, Vec3{VX[j], VY[j], VZ[j]}, Vec3{WX[j], WY[j], WZ[j]});
         const PairBodies bodies{ri, rj, M[i], M[j], tag[i], tag[j]};
         const PairStepResult r =
-            StepPair<kRolling, kEnergy>(pp, g, mo, bodies, dt, suction, state[k], fl, &eb);
+            StepPair<kMoments, kEnergy>(pp, g, mo, bodies, dt, far_on, state[k], fl, &eb);
         if (r.failure != BondFailure::kNone) {
           const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
           bpair[slot] = k;
@@ -483,7 +483,7 @@ void DemSystem::StepWith() {
   // closes by at most twice (largest displacement + largest radius growth)
   // since, so the list holds every contact while that sum is below skin/2.
   if (need_rebuild_ || max_disp_ + grown_ > 0.5 * skin_) Rebuild();
-  if (model_.RollingEnabled())
+  if (model_.HasContactMoments())
     ComputePairForces<true, kEnergy>();
   else
     ComputePairForces<false, kEnergy>();
@@ -622,7 +622,7 @@ void DemSystem::PairForce(size_t k, double* fn, double* fs) const {
                      {p_.vx[j], p_.vy[j], p_.vz[j]}, {p_.wx[j], p_.wy[j], p_.wz[j]});
   const PairBodies b{ri, rj, p_.mass[i], p_.mass[j], p_.tag[i], p_.tag[j]};
   const PairForceMagnitudes f = PairAppliedForce(model_.pair[p_.group[i]][p_.group[j]], g, mo, b,
-                                                 suction_on_, nl_.state[k], nl_.flags[k]);
+                                                 far_on_, nl_.state[k], nl_.flags[k]);
   *fn = f.normal;
   *fs = f.shear;
 }
@@ -659,7 +659,7 @@ StoredEnergy DemSystem::Stored() const {
     const double ov = ri + rj - std::sqrt(dx * dx + dy * dy + dz * dz);
     const PairParams& pp = model_.pair[p_.group[i]][p_.group[j]];
     e.pair_strain += PairStrainEnergy(pp, ri, rj, ov, nl_.state[k], nl_.flags[k]);
-    e.suction += PairSuctionEnergy(pp, suction_on_, ri, rj, ov);
+    e.gap_potential += PairGapPotential(pp, far_on_, ri, rj, ov);
   }
   for (size_t i = 0; i < p_.size(); ++i) {
     const double r = p_.radius[i];

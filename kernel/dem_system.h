@@ -108,19 +108,19 @@ class DemSystem {
   double KineticEnergy() const;
   // Elastic energy stored in contacts, bonds and wall contacts [J].
   double StrainEnergy() const;
-  // Kinetic, strain and suction energy now, term by term.
+  // Kinetic, strain and gap-potential energy now, term by term.
   StoredEnergy Stored() const;
   // Work done and energy dissipated since the system was built (zero
   // unless SystemOptions::track_energy).
   const EnergyLedger& energy() const { return energy_; }
   // Normal (compression positive) and shear force pair k applies now: its
-  // springs, dashpot, bond and suction at the current state [N].
+  // springs, bond and the pair effects' forces at the current state [N].
   void PairForce(size_t k, double* fn, double* fs) const;
 
  private:
   void Rebuild();
   void ComputeTimestep();
-  template <bool kRolling, bool kEnergy>
+  template <bool kMoments, bool kEnergy>
   void ComputePairForces();
   template <bool kEnergy>
   void IntegrateParticles();
@@ -169,7 +169,7 @@ class DemSystem {
   uint64_t step_ = 0;
   size_t bonds_installed_ = 0;
   bool need_rebuild_ = true;
-  bool suction_on_ = false;  // model_.SuctionEnabled(), set with the model
+  bool far_on_ = false;  // model_.ActsAtDistance(), set with the model
 };
 
 }  // namespace demcal

@@ -52,11 +52,11 @@ struct EnergyLedger {
 
 // The energy the state holds now [J].
 struct StoredEnergy {
-  double kinetic = 0;      // translation and rotation (leapfrog half-step velocities)
-  double pair_strain = 0;  // contact, rolling and bond springs
-  double wall_strain = 0;  // ball-wall normal springs and the platens' shear springs
-  double suction = 0;      // potential of the menisci' attraction (<= 0)
-  double Total() const { return kinetic + pair_strain + wall_strain + suction; }
+  double kinetic = 0;        // translation and rotation (leapfrog half-step velocities)
+  double pair_strain = 0;    // contact, rolling and bond springs
+  double wall_strain = 0;    // ball-wall normal springs and the platens' shear springs
+  double gap_potential = 0;  // of the pair effects acting across gaps, e.g. suction (<= 0)
+  double Total() const { return kinetic + pair_strain + wall_strain + gap_potential; }
 };
 
 // The balance over an interval: work in, change of the stored energy, and

@@ -1,9 +1,12 @@
 // The physics the kernel integrates, as plain data: pair parameters per group
-// pair, wall parameters, damping, and the switches set by optional effects.
-// Built from MicroParameters (and later the geogrid's) by the caller.
+// pair (with every pair effect's coefficients), wall parameters, damping,
+// and the boundary coefficients set by optional effects. Built from
+// MicroParameters (and the geogrid's) by the caller.
 #pragma once
 #include <cmath>
+#include <tuple>
 
+#include "effects/effect_list.h"
 #include "micro_parameters.h"
 #include "parallel_bond.h"
 #include "particle_data.h"
@@ -19,38 +22,70 @@ struct PairParams {
   double bond_radius_multiplier = 1;
   double bond_bending_factor = 1;  // scales the bond's I-bar and J-bar
   BondStrength strength;
-  double rolling_friction = 0;      // effect rolling_resistance; 0 = off
-  double bond_weibull_modulus = 0;  // effect bond_strength_scatter; 0 = equal bonds
-  // Its constants, set with the modulus so the contact loop does not
-  // recompute them for every bond at every step: 1/m and Gamma(1 + 1/m).
-  double bond_weibull_inv_modulus = 0, bond_weibull_gamma = 1;
-  double viscous_ratio = 0;  // effect viscous_damping: beta; 0 = none
-  double suction = 0;        // effect suction_cohesion: s [Pa]; 0 = dry
+  PairEffectParams effects;  // each pair effect's, neutral by default: Coeffs<E>(pp)
 };
+
+// The coefficients of pair effect E for a group pair.
+template <class E>
+typename E::Params& Coeffs(PairParams& pp) {
+  return std::get<typename E::Params>(pp.effects);
+}
+template <class E>
+const typename E::Params& Coeffs(const PairParams& pp) {
+  return std::get<typename E::Params>(pp.effects);
+}
 
 struct PhysicsModel {
   PairParams pair[kNumGroups][kNumGroups];
   double wall_modulus[kNumGroups] = {0, 0};  // E* of ball-wall contacts [Pa]
   double wall_inv_stiffness_ratio[kNumGroups] = {1, 1};
-  double platen_friction = 0;  // effect platen_friction; 0 = frictionless
-  // Boundary effects of the loading stage (side-wall target and recorded q).
-  double membrane_modulus_thickness = 0;  // effect membrane_restraint [N/m]; 0 = off
-  double pore_fluid_modulus = 0;          // effect undrained_pore_pressure [Pa]; 0 = drained
-  double damping = 0.7;                   // local non-viscous damping
+  // The wall law's friction at the platens (0 = frictionless, the study's;
+  // effect platen_friction sets it).
+  double platen_friction = 0;
+  double damping = 0.7;           // local non-viscous damping
+  BoundaryEffectParams boundary;  // the loading-stage boundary effects': BoundaryCoeffs<E>(model)
 
-  bool SuctionEnabled() const {
-    for (const auto& row : pair)
-      for (const auto& p : row)
-        if (p.suction > 0) return true;
-    return false;
+  // Some boundary effect is active (the loading stage then calls their hooks).
+  bool HasBoundaryEffects() const {
+    bool any = false;
+    ForEachBoundaryEffect([&](auto e) {
+      using E = decltype(e);
+      any = any || E::Active(std::get<typename E::Params>(boundary));
+    });
+    return any;
   }
-  bool RollingEnabled() const {
-    for (const auto& row : pair)
-      for (const auto& p : row)
-        if (p.rolling_friction > 0) return true;
-    return false;
+
+  // Some pair effect acts beyond touching (the pair loop then keeps pairs
+  // in its reach).
+  bool ActsAtDistance() const {
+    return AnyPairEffect([](auto e) { return decltype(e)::kReach; });
+  }
+  // Some pair effect adds a moment (the pair loop compiled with moments).
+  bool HasContactMoments() const {
+    return AnyPairEffect([](auto e) { return decltype(e)::kContactMoment; });
+  }
+  // Whether a pair effect for which has_hook(E{}) is active on any group pair.
+  template <class HasHook>
+  bool AnyPairEffect(HasHook has_hook) const {
+    bool any = false;
+    ForEachPairEffect([&](auto e) {
+      using E = decltype(e);
+      if (!has_hook(e)) return;
+      for (const auto& row : pair)
+        for (const auto& p : row) any = any || E::Active(Coeffs<E>(p));
+    });
+    return any;
   }
 };
+
+template <class E>
+typename E::Params& BoundaryCoeffs(PhysicsModel& m) {
+  return std::get<typename E::Params>(m.boundary);
+}
+template <class E>
+const typename E::Params& BoundaryCoeffs(const PhysicsModel& m) {
+  return std::get<typename E::Params>(m.boundary);
+}
 
 inline PairParams PairParamsFrom(const MicroParameters& m) {
   PairParams p;

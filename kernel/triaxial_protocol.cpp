@@ -5,10 +5,6 @@
 #include <cmath>
 #include <sstream>
 
-#include "effects/grid_interface_adhesion.h"
-#include "effects/membrane_restraint.h"
-#include "effects/undrained_pore_pressure.h"
-
 namespace demcal {
 
 namespace {
@@ -46,17 +42,14 @@ uint64_t Settle(DemSystem& sys, double target, double tol, double unbalanced, ui
 }
 
 // The model while the soil is placed round the grid: soil-soil and soil-grid
-// pairs at `friction` and no contact effect (rolling resistance, suction,
-// dashpots, platen friction), as the plain packing was made; the ribs keep
-// their own law.
+// pairs at `friction` and no pair effect, frictionless platens, as the plain
+// packing was made; the ribs keep their own law.
 PhysicsModel PlacementModel(const PhysicsModel& model, double friction) {
   PhysicsModel m = model;
   const int s = static_cast<int>(Group::kSoil), g = static_cast<int>(Group::kGrid);
   for (auto [a, b] : {std::pair{s, s}, std::pair{s, g}, std::pair{g, s}}) {
     m.pair[a][b].friction = friction;
-    m.pair[a][b].rolling_friction = 0;
-    m.pair[a][b].suction = 0;
-    m.pair[a][b].viscous_ratio = 0;
+    m.pair[a][b].effects = PairEffectParams{};
   }
   m.platen_friction = 0;
   return m;
@@ -362,8 +355,10 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
 
   // Bonds on the seated soil contacts.
   res.bonds_installed = sys.InstallBonds(o.bond_gap_ratio);
-  // Effect grid_interface_adhesion: soil-grid bonds on the same rule.
-  if (o.layers > 0 && GridInterfaceBonded(model))
+  // Soil-grid pairs whose law has bonds (grid_interface_adhesion gives them
+  // one) are bonded on the same rule.
+  const int soil = static_cast<int>(Group::kSoil), grid = static_cast<int>(Group::kGrid);
+  if (o.layers > 0 && model.pair[soil][grid].bond_modulus > 0)
     res.bonds_installed += sys.InstallBonds(o.bond_gap_ratio, Group::kSoil, Group::kGrid);
 
   // A test that would take days (a tiny time step, a very slow rate) is
@@ -405,15 +400,18 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   const uint64_t steps_before = sys.step_count();
   CylinderCell& c = sys.cell();
   const double h0 = c.Height(), v0 = c.Volume(), r0 = c.Radius();
-  // Boundary effects: the side wall holds sigma3 + membrane - u, and the
-  // recorded q is sigma_a - sigma_cell (the membrane's share added back).
-  const bool boundary_effects =
-      model.membrane_modulus_thickness > 0 || model.pore_fluid_modulus > 0;
-  auto membrane = [&]() {
-    return MembraneRadialStress(model.membrane_modulus_thickness, r0, c.Radius());
-  };
-  auto pore_pressure = [&]() {
-    return UndrainedPorePressure(model.pore_fluid_modulus, (v0 - c.Volume()) / v0);
+  // Boundary effects (effects/loading_boundary.h): the side wall holds
+  // sigma3 plus their radial stresses, and each records its quantities.
+  const bool boundary_effects = model.HasBoundaryEffects();
+  auto boundary_state = [&]() { return LoadingBoundaryState{r0, c.Radius(), v0, c.Volume()}; };
+  auto side_target = [&]() {
+    const LoadingBoundaryState s = boundary_state();
+    double target = o.sigma3;
+    ForEachBoundaryEffect([&](auto e) {
+      using E = decltype(e);
+      E::AddSideStress(BoundaryCoeffs<E>(model), s, target);
+    });
+    return std::max(0.0, target);
   };
   res.specimen_height = h0;
   res.specimen_z_bottom = c.bottom.position;
@@ -458,9 +456,11 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
     pt.confining_stress = c.RadialStress();
     pt.deviator_stress = pt.axial_stress - pt.confining_stress;
     if (boundary_effects) {
-      pt.membrane_stress = membrane();
-      pt.pore_pressure = pore_pressure();
-      pt.deviator_stress += pt.membrane_stress;
+      const LoadingBoundaryState s = boundary_state();
+      ForEachBoundaryEffect([&](auto e) {
+        using E = decltype(e);
+        E::Record(BoundaryCoeffs<E>(model), s, pt);
+      });
     }
     pt.volumetric_strain = (v0 - c.Volume()) / v0;
     const ContactCounts cc = sys.CountContacts();
@@ -498,8 +498,7 @@ TriaxialResult RunTriaxial(const Packing& packing, const PhysicsModel& model,
   uint64_t k = 0;
   double strain = 0;
   while (strain < o.axial_strain) {
-    if (boundary_effects)
-      c.side.target_stress = std::max(0.0, o.sigma3 + membrane() - pore_pressure());
+    if (boundary_effects) c.side.target_stress = side_target();
     if (ramping) ramping = set_platen_speed(sys.time() - t_start);
     sys.Step();
     ++k;

@@ -68,7 +68,7 @@ TEST_CASE("contact law: shear grows by ks ds and slips at mu Fn") {
 
 TEST_CASE("contact law: rolling resistance resists relative spin up to mu_r R Fn") {
   PairParams pp = Clay();
-  pp.rolling_friction = 0.2;
+  Coeffs<RollingResistance>(pp).friction = 0.2;
   const PairGeometry g = Along(1e-5);
   const double kn = LinearNormalStiffness(kR, kR, pp.modulus), ks = kn * pp.inv_stiffness_ratio;
   const double rr = kR / 2;  // R1 R2 / (R1 + R2)
@@ -97,7 +97,7 @@ TEST_CASE("contact law: rolling resistance resists relative spin up to mu_r R Fn
 
 TEST_CASE("contact law: the viscous dashpot adds 2 beta sqrt(m* kn) vn") {
   PairParams pp = Clay();
-  pp.viscous_ratio = 0.3;
+  Coeffs<ViscousDamping>(pp).critical_ratio = 0.3;
   const PairGeometry g = Along(1e-5);
   const double kn = LinearNormalStiffness(kR, kR, pp.modulus);
   ContactState st;
@@ -113,7 +113,7 @@ TEST_CASE("contact law: the viscous dashpot adds 2 beta sqrt(m* kn) vn") {
 
 TEST_CASE("contact law: suction pulls across a small gap, s pi r^2, and not beyond it") {
   PairParams pp = Clay();
-  pp.suction = 2e4;
+  Coeffs<SuctionCohesion>(pp).suction = 2e4;
   const PairGeometry near = Along(-0.02 * kR);  // gap 2% of r < 5%
   ContactState st;
   uint8_t fl = 0;
@@ -150,9 +150,10 @@ TEST_CASE("contact law: a bond carries tension kn-bar A dn and breaks at its str
 
 TEST_CASE("contact law: bond strength scatter draws a factor per pair, mean one") {
   PairParams pp = Clay();
-  pp.bond_weibull_modulus = WeibullModulusForCv(0.3);
-  pp.bond_weibull_inv_modulus = 1 / pp.bond_weibull_modulus;
-  pp.bond_weibull_gamma = std::tgamma(1 + pp.bond_weibull_inv_modulus);
+  BondStrengthScatter::Params& w = Coeffs<BondStrengthScatter>(pp);
+  w.weibull_modulus = WeibullModulusForCv(0.3);
+  w.inv_modulus = 1 / w.weibull_modulus;
+  w.gamma = std::tgamma(1 + w.inv_modulus);
   double sum = 0, sum2 = 0;
   const int n = 20000;
   for (int k = 0; k < n; ++k) {

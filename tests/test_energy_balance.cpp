@@ -136,9 +136,10 @@ TEST_CASE("energy ledger: rolling slip, dashpot, bond breakage, opened history, 
     DemSystem s(std::move(p), m, FarWalls(), Tracked(dt));
     s.Refresh();  // lists the pair
     const StoredEnergy e0 = s.Stored();
-    CHECK(e0.suction == Approx(-2e4 * M_PI * kR * kR * 0.5 * reach).epsilon(1e-12));
+    CHECK(e0.gap_potential == Approx(-2e4 * M_PI * kR * kR * 0.5 * reach).epsilon(1e-12));
     s.Run(200);  // 2e-8 m
-    CHECK(s.energy().boundary_work == Approx(s.Stored().suction - e0.suction).epsilon(1e-6));
+    CHECK(s.energy().boundary_work ==
+          Approx(s.Stored().gap_potential - e0.gap_potential).epsilon(1e-6));
   }
 }
 
@@ -181,7 +182,7 @@ TEST_CASE("the energy balance of a bonded, reinforced specimen with every effect
   CHECK(e.platen_slip > 0);
   CHECK(e.bond_breakage > 0);
   CHECK(e.history_dropped > 0);
-  CHECK(b.end.suction < 0);
+  CHECK(b.end.gap_potential < 0);
   WARN("energy balance gap " << b.RelativeGap());
 }
 

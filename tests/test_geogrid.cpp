@@ -360,13 +360,16 @@ TEST_CASE(
   PhysicsModel neutral = base;
   ApplyEffects({{"grid_interface_suction", {}}}, neutral);
   CHECK(std::memcmp(&neutral.pair, &base.pair, sizeof(base.pair)) == 0);
-  CHECK(!neutral.SuctionEnabled());
+  CHECK(!neutral.ActsAtDistance());
   const double s = 4e4, rs = 1e-3, rg = 0.5e-3;  // the grid sphere is the smaller
   PhysicsModel wet = base;
   ApplyEffects({{"grid_interface_suction", {{"suction", s}}}}, wet);
   const int S = static_cast<int>(Group::kSoil), G = static_cast<int>(Group::kGrid);
-  CHECK(wet.pair[S][S].suction == 0.0);  // soil-soil menisci are suction_cohesion's
-  CHECK(wet.pair[G][G].suction == 0.0);
+  // Soil-soil menisci are suction_cohesion's; none between grid particles.
+  CHECK(Coeffs<GridInterfaceSuction>(wet.pair[S][S]).suction == 0.0);
+  CHECK(Coeffs<GridInterfaceSuction>(wet.pair[G][G]).suction == 0.0);
+  CHECK(Coeffs<GridInterfaceSuction>(wet.pair[S][G]).suction == s);
+  CHECK(wet.ActsAtDistance());
   // Force on the soil sphere (at x = 0) from a grid sphere at surface gap
   // `gap` along +x; `grid_second` false makes the second sphere soil too.
   auto force_on_soil = [&](const PhysicsModel& model, double gap, bool grid_second = true) {

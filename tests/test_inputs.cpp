@@ -117,8 +117,8 @@ TEST_CASE("effects: unknown names, parameters and out-of-bounds values", "[input
   CHECK_THROWS_WITH(ApplyEffects({ParseEffectSpec("platen_friction:friction=-1")}, m),
                     Contains("outside"));
   ApplyEffects({ParseEffectSpec("rolling_resistance:friction=0.2")}, m);
-  CHECK(m.pair[0][0].rolling_friction == 0.2);
-  CHECK(m.RollingEnabled());
+  CHECK(Coeffs<RollingResistance>(m.pair[0][0]).friction == 0.2);
+  CHECK(m.HasContactMoments());
   // Every effect is off at its neutral values.
   for (const auto& e : EffectTable())
     for (const auto& p : e.parameters) {

@@ -215,8 +215,9 @@ TEST_CASE("bond_strength_scatter: a bond breaks in tension at its factor x sigma
   ApplyEffects(
       {{"bond_strength_scatter", {{"coefficient_of_variation", std::sqrt(g2 / (g1 * g1) - 1)}}}},
       model);
-  CHECK(model.pair[static_cast<int>(Group::kSoil)][static_cast<int>(Group::kSoil)]
-            .bond_weibull_modulus == Approx(m).epsilon(1e-9));
+  CHECK(Coeffs<BondStrengthScatter>(
+            model.pair[static_cast<int>(Group::kSoil)][static_cast<int>(Group::kSoil)])
+            .weibull_modulus == Approx(m).epsilon(1e-9));
   b.sys.SetModel(model);
   const double f = BondStrengthFactor(0, 1, m);
   const double v = 1e-3;

@@ -174,7 +174,7 @@ TEST_CASE("membrane_restraint: E_m t_m (R - R0) / (R0 R), held by the side wall 
 
 TEST_CASE("undrained_pore_pressure: u = (K_w/n) eps_v lowers the side wall to sigma3 - u",
           "[effects]") {
-  CHECK(UndrainedPorePressure(2e7, 0.001) == Approx(2e4));
+  CHECK(PorePressureOfVolumeChange(2e7, 0.001) == Approx(2e4));
   PhysicsModel m = SingleMaterialModel(MicroParameters{});
   ApplyEffects({{"undrained_pore_pressure", {{"fluid_modulus_over_porosity", 2e6}}}}, m);
   const TriaxialResult r = RunTriaxial(SmallPacking(4), m, ShortTest(2, 0.04));

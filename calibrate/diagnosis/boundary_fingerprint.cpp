@@ -83,7 +83,7 @@ bool LinearisedBoundaryResponse(const std::string& effect, double step,
         const double sm = MembraneRadialStress(step, r0, radius) / 1e3;  // kPa
         r.push_back((slope[k] + 1) * sm);
       } else {
-        const double u = UndrainedPorePressure(step, ev) / 1e3;  // kPa
+        const double u = PorePressureOfVolumeChange(step, ev) / 1e3;  // kPa
         r.push_back(-slope[k] * u);
       }
     }

@@ -1,8 +1,10 @@
 #include "bond_strength_scatter.h"
 
+#include "../physics_model.h"
+
 namespace demcal {
 
-EffectDefinition BondStrengthScatterDefinition() {
+EffectDefinition BondStrengthScatter::Definition() {
   return {"bond_strength_scatter",
           "Weibull-distributed strengths of the clay's bonds (mean kept): weak bonds break "
           "first, so damage starts earlier and spreads",
@@ -12,11 +14,11 @@ EffectDefinition BondStrengthScatterDefinition() {
             0.3}},
           [](const std::vector<double>& v, PhysicsModel& model) {
             const int s = static_cast<int>(Group::kSoil);
-            PairParams& pp = model.pair[s][s];
-            pp.bond_weibull_modulus = WeibullModulusForCv(v[0]);
-            if (pp.bond_weibull_modulus > 0) {
-              pp.bond_weibull_inv_modulus = 1.0 / pp.bond_weibull_modulus;
-              pp.bond_weibull_gamma = std::tgamma(1.0 + pp.bond_weibull_inv_modulus);
+            BondStrengthScatter::Params& p = Coeffs<BondStrengthScatter>(model.pair[s][s]);
+            p.weibull_modulus = WeibullModulusForCv(v[0]);
+            if (p.weibull_modulus > 0) {
+              p.inv_modulus = 1.0 / p.weibull_modulus;
+              p.gamma = std::tgamma(1.0 + p.inv_modulus);
             }
           }};
 }

@@ -10,11 +10,12 @@
 #include <cmath>
 #include <cstdint>
 
-#include "effect.h"
+#include "../pair_kinematics.h"
+#include "../parallel_bond.h"
+#include "effect_definition.h"
+#include "pair_effect.h"
 
 namespace demcal {
-
-EffectDefinition BondStrengthScatterDefinition();
 
 // The Weibull modulus m whose strength factor has coefficient of variation
 // cv in (0, 1]: sqrt(Gamma(1 + 2/m) / Gamma(1 + 1/m)^2 - 1) = cv (cv = 1 is
@@ -36,5 +37,24 @@ inline double BondStrengthFactor(uint32_t a, uint32_t b, double inv_m, double ga
 inline double BondStrengthFactor(uint32_t a, uint32_t b, double m) {
   return BondStrengthFactor(a, b, 1.0 / m, std::tgamma(1.0 + 1.0 / m));
 }
+
+struct BondStrengthScatter : PairEffectHooks {
+  struct Params {
+    double weibull_modulus = 0;  // m; 0 = equal bonds
+    // Its constants, set with the modulus so the contact loop does not
+    // recompute them for every bond at every step: 1/m and Gamma(1 + 1/m).
+    double inv_modulus = 0, gamma = 1;
+  };
+  static EffectDefinition Definition();
+  static bool Active(const Params& p) { return p.weibull_modulus > 0; }
+
+  static constexpr bool kBondStrength = true;
+  DEMCAL_LAW_INLINE static void ScaleBondStrength(const Params& p, const PairBodies& b,
+                                                  BondStrength& s) {
+    const double f = BondStrengthFactor(b.tag_i, b.tag_j, p.inv_modulus, p.gamma);
+    s.tensile *= f;
+    s.cohesion *= f;
+  }
+};
 
 }  // namespace demcal

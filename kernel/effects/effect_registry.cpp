@@ -1,29 +1,22 @@
-// The one registration table of optional effects. To add an effect: write
-// effects/NAME.h/.cpp with a NAMEDefinition() and add one row here.
+// The effect table, built from the registry (effect_list.h), and the
+// validation of requests.
 #include <sstream>
 #include <stdexcept>
 
-#include "bond_strength_scatter.h"
 #include "effect.h"
-#include "grid_interface_adhesion.h"
-#include "grid_interface_suction.h"
-#include "membrane_restraint.h"
-#include "platen_friction.h"
-#include "rolling_resistance.h"
-#include "suction_cohesion.h"
-#include "undrained_pore_pressure.h"
-#include "viscous_damping.h"
+#include "effect_list.h"
 
 namespace demcal {
 
+namespace {
+template <class... E>
+std::vector<EffectDefinition> DefinitionsOf(EffectList<E...>) {
+  return {E::Definition()...};
+}
+}  // namespace
+
 const std::vector<EffectDefinition>& EffectTable() {
-  static const std::vector<EffectDefinition> table = {
-      RollingResistanceDefinition(),     PlatenFrictionDefinition(),
-      GridInterfaceAdhesionDefinition(), MembraneRestraintDefinition(),
-      UndrainedPorePressureDefinition(), BondStrengthScatterDefinition(),
-      ViscousDampingDefinition(),        SuctionCohesionDefinition(),
-      GridInterfaceSuctionDefinition(),
-  };
+  static const std::vector<EffectDefinition> table = DefinitionsOf(EffectTypes{});
   return table;
 }
 

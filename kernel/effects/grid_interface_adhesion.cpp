@@ -1,8 +1,10 @@
 #include "grid_interface_adhesion.h"
 
+#include "../physics_model.h"
+
 namespace demcal {
 
-EffectDefinition GridInterfaceAdhesionDefinition() {
+EffectDefinition GridInterfaceAdhesion::Definition() {
   return {"grid_interface_adhesion",
           "parallel bonds between grid and touching soil particles (clay adhering to the ribs "
           "and filling the apertures)",

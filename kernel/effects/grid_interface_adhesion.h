@@ -5,11 +5,13 @@
 // modulus (or `bond_modulus` when given) and stiffness ratio, and the clay's
 // strengths times `strength_ratio`; strength_ratio 0 (neutral) installs none.
 #pragma once
-#include "effect.h"
+#include "effect_definition.h"
 
 namespace demcal {
 
-EffectDefinition GridInterfaceAdhesionDefinition();
+struct GridInterfaceAdhesion {
+  static EffectDefinition Definition();
+};
 
 // True when the model bonds soil-grid pairs (the triaxial test then
 // installs them next to the soil-soil bonds).

@@ -6,10 +6,12 @@
 // where friction alone makes the reinforcement gain proportional to it.
 // Neutral s = 0.
 #pragma once
-#include "effect.h"
+#include "suction_cohesion.h"
 
 namespace demcal {
 
-EffectDefinition GridInterfaceSuctionDefinition();
+struct GridInterfaceSuction : MeniscusEffect<GridInterfaceSuction> {
+  static EffectDefinition Definition();
+};
 
 }  // namespace demcal

@@ -1,8 +1,10 @@
 #include "membrane_restraint.h"
 
+#include "../physics_model.h"
+
 namespace demcal {
 
-EffectDefinition MembraneRestraintDefinition() {
+EffectDefinition MembraneRestraint::Definition() {
   return {"membrane_restraint",
           "the rubber membrane adds radial stress as the specimen bulges: E_m t_m (R - R0) / "
           "(R0 R), included in the recorded deviator",
@@ -11,7 +13,7 @@ EffectDefinition MembraneRestraintDefinition() {
             "N/m); 0 = no membrane",
             2000.0}},
           [](const std::vector<double>& v, PhysicsModel& model) {
-            model.membrane_modulus_thickness = v[0];
+            BoundaryCoeffs<MembraneRestraint>(model).modulus_thickness = v[0];
           }};
 }
 

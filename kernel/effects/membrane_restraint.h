@@ -8,16 +8,28 @@
 #pragma once
 #include <algorithm>
 
-#include "effect.h"
+#include "effect_definition.h"
+#include "loading_boundary.h"
 
 namespace demcal {
 
-EffectDefinition MembraneRestraintDefinition();
-
-// Extra radial stress [Pa] of a membrane of modulus x thickness `et` [N/m]
-// on a specimen of radius r that had radius r0 at the start of shear.
 inline double MembraneRadialStress(double et, double r0, double r) {
   return et * std::max(0.0, r - r0) / (r0 * r);
 }
+
+struct MembraneRestraint : LoadingBoundaryHooks {
+  struct Params {
+    double modulus_thickness = 0;  // E_m t_m [N/m]
+  };
+  static EffectDefinition Definition();
+  static bool Active(const Params& p) { return p.modulus_thickness > 0; }
+  static void AddSideStress(const Params& p, const LoadingBoundaryState& s, double& target) {
+    target += MembraneRadialStress(p.modulus_thickness, s.r0, s.r);
+  }
+  static void Record(const Params& p, const LoadingBoundaryState& s, CurvePoint& pt) {
+    pt.membrane_stress = MembraneRadialStress(p.modulus_thickness, s.r0, s.r);
+    pt.deviator_stress += pt.membrane_stress;
+  }
+};
 
 }  // namespace demcal

@@ -1,8 +1,10 @@
 #include "platen_friction.h"
 
+#include "../physics_model.h"
+
 namespace demcal {
 
-EffectDefinition PlatenFrictionDefinition() {
+EffectDefinition PlatenFriction::Definition() {
   return {"platen_friction",
           "friction between the specimen ends and the loading platens (end "
           "restraint that barrels the specimen)",

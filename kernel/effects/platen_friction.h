@@ -3,10 +3,13 @@
 // spring ks = kn/kappa* and Coulomb slip at mu_p Fn, evaluated with
 // EvaluateLinearContact in the wall loop.
 #pragma once
-#include "effect.h"
+#include "effect_definition.h"
 
 namespace demcal {
 
-EffectDefinition PlatenFrictionDefinition();
+// Sets the wall law's platen friction coefficient (PhysicsModel).
+struct PlatenFriction {
+  static EffectDefinition Definition();
+};
 
 }  // namespace demcal

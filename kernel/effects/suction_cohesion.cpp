@@ -1,8 +1,10 @@
 #include "suction_cohesion.h"
 
+#include "../physics_model.h"
+
 namespace demcal {
 
-EffectDefinition SuctionCohesionDefinition() {
+EffectDefinition SuctionCohesion::Definition() {
   return {
       "suction_cohesion",
       "capillary attraction between near soil particles of moist clay: F = s pi min(R)^2 "
@@ -10,7 +12,7 @@ EffectDefinition SuctionCohesionDefinition() {
       {{"suction", "Pa", 0.0, 0.0, 1e6, "matric suction s acting over the meniscus; 0 = dry", 2e4}},
       [](const std::vector<double>& v, PhysicsModel& model) {
         const int s = static_cast<int>(Group::kSoil);
-        model.pair[s][s].suction = v[0];
+        Coeffs<SuctionCohesion>(model.pair[s][s]).suction = v[0];
       }};
 }
 

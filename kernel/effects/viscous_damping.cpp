@@ -1,8 +1,10 @@
 #include "viscous_damping.h"
 
+#include "../physics_model.h"
+
 namespace demcal {
 
-EffectDefinition ViscousDampingDefinition() {
+EffectDefinition ViscousDamping::Definition() {
   return {"viscous_damping",
           "normal dashpot on every contact, c = 2 beta sqrt(m_eff kn): rate-dependent contact "
           "forces (restitution exp(-pi beta / sqrt(1 - beta^2)))",
@@ -10,7 +12,7 @@ EffectDefinition ViscousDampingDefinition() {
             "fraction beta of critical damping of the normal contact; 0 = none", 0.3}},
           [](const std::vector<double>& v, PhysicsModel& model) {
             for (auto& row : model.pair)
-              for (auto& p : row) p.viscous_ratio = v[0];
+              for (auto& p : row) Coeffs<ViscousDamping>(p).critical_ratio = v[0];
           }};
 }
 
