@@ -28,7 +28,7 @@ struct SystemOptions {
   // step means the integration is unstable.
   double blowup_step_ratio = 0.1;
   // Book the boundary work and every dissipation (energy()): a second
-  // instantiation of the time step, about 10% slower, for checks.
+  // instantiation of the time step, 5-10% slower (measured), for checks.
   bool track_energy = false;
 
   bool IsValid(std::string* error) const;

@@ -67,7 +67,7 @@ void SpecimenArgs::Add(CLI::App* app, bool full) {
   if (full)
     app->add_flag("--energy", energy,
                   "book the loading stage's energy balance (work, stored, each dissipation) "
-                  "into summary.json; ~10% slower");
+                  "into summary.json; 5-10% slower");
   if (full)
     app->add_option("--snapshot-strains", snapshots,
                     "axial strains at which particles and contacts are stored in run.h5")
