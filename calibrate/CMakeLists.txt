@@ -11,6 +11,7 @@ add_library(demcal_calibrate
   model_evaluator.cpp
   calibration/calibration_config.cpp
   calibration/calibration_stages.cpp
+  calibration/scale_bridge.cpp
   diagnosis/boundary_fingerprint.cpp
   diagnosis/diagnosis_problem.cpp
   diagnosis/locate.cpp

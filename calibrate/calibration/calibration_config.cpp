@@ -11,12 +11,21 @@
 
 namespace demcal {
 
+namespace {
+std::string Number(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+}  // namespace
+
 StageKind StageKindFromName(const std::string& n) {
   if (n == "geogrid") return StageKind::kGeogrid;
   if (n == "clay") return StageKind::kClay;
   if (n == "interface") return StageKind::kInterface;
   if (n == "validation") return StageKind::kValidation;
   if (n == "fullscale") return StageKind::kFullScale;
+  if (n == "bridge") return StageKind::kBridge;
   throw std::invalid_argument("unknown stage kind '" + n + "'; kinds are " + kStageKinds);
 }
 
@@ -94,7 +103,11 @@ CalibrationConfig DefaultCalibrationConfig() {
   v.optimizer.local = "none";
   StageConfig f{"fullscale", StageKind::kFullScale, {}, {}, {}, {}};
   f.optimizer = v.optimizer;
-  for (const StageConfig& s : {g, k, h, i, v, f}) c.stage[s.name] = s;
+  // The bridge: 12 tests per target evaluation, five evaluations = 60
+  // target-scale runs (the start on two packings and three steps).
+  StageConfig b{"bridge", StageKind::kBridge, {}, {}, {}, {}};
+  b.optimizer = v.optimizer;
+  for (const StageConfig& s : {g, k, h, i, v, f, b}) c.stage[s.name] = s;
   // Suction starts at its neutral 0 (the clay stage runs without it) and is
   // searched up to 100 kPa, a moist clay's matric suction.
   CalibrationParameter* suction = c.space.Find(kSuctionParameter);
@@ -149,6 +162,9 @@ bool CalibrationConfig::IsValid(std::string* error) const {
   if (!(strain > 0 && strain <= 0.3)) return fail("strain must be in (0, 0.3] (a fraction)");
   if (!(full_scale_loading_ramp >= 0 && full_scale_loading_ramp < 0.5 * strain))
     return fail("full_scale_loading_ramp must be in [0, half of strain); a fraction, 0.002 = 0.2%");
+  if (!(target_scale >= 1 && target_scale <= 6)) return fail("target_scale must be in [1, 6]");
+  if (!(target_inertial_number >= 0 && target_inertial_number <= 1e-2))
+    return fail("target_inertial_number must be in [0, 0.01] (0 = inertial_number)");
   if (!(inertial_number > 0 && inertial_number <= 1e-2))
     return fail("inertial_number must be in (0, 0.01]; quasi-static tests need < 1e-3");
   if (threads_per_run < 1) return fail("threads_per_run must be at least 1");
@@ -167,6 +183,18 @@ bool CalibrationConfig::IsValid(std::string* error) const {
                     p + "\"] instead");
     }
     if (!s.optimizer.IsValid(&e)) return fail("stage " + name + ": " + e);
+    if (s.kind == StageKind::kBridge) {
+      if (!s.bridge.IsValid(&e)) return fail("stage " + name + ": " + e);
+      if (!(target_scale < scale))
+        return fail("stage " + name + " bridges to target_scale " + Number(target_scale) +
+                    ", which is not finer than the calibration's scale " + Number(scale) +
+                    ": the target must have more particles (a smaller scale, 1 = the study's "
+                    "specimen); set --target-scale below --scale");
+      if (target_replicate_seed == packing_seeds[0])
+        return fail(
+            "target_replicate_seed must differ from packing_seeds[0] (the replicate "
+            "measures the noise between two packings)");
+    }
     if (!s.packing_seeds.empty() &&
         (s.kind == StageKind::kGeogrid || s.kind == StageKind::kValidation ||
          s.kind == StageKind::kFullScale))
@@ -221,8 +249,30 @@ std::string CalibrationConfig::Describe() const {
     s << p.name << "=" << p.value << "[" << p.lower << "," << p.upper << "]"
       << (p.log_scale ? "log" : "lin") << "\n";
   }
+  // The bridge's settings only when they are not the built-in ones, so the
+  // journals of calibrations made before the bridge existed stay valid (its
+  // runs are keyed by their own scale anyway).
+  const CalibrationConfig defaults = DefaultCalibrationConfig();
+  const ScaleBridgeOptions bd;
+  if (target_scale != defaults.target_scale || target_inertial_number != 0 ||
+      target_replicate_seed != defaults.target_replicate_seed)
+    s << "target=" << target_scale << "," << target_inertial_number << "," << target_replicate_seed
+      << "\n";
   for (const auto& [name, st] : stage) {
     const OptimizerOptions& o = st.optimizer;
+    if (st.kind == StageKind::kBridge) {
+      const ScaleBridgeOptions& b = st.bridge;
+      if (st.free.empty() && st.sigma3_kpa.empty() &&
+          b.max_target_evaluations == bd.max_target_evaluations &&
+          b.jacobian_step == bd.jacobian_step && b.initial_radius == bd.initial_radius &&
+          b.min_radius == bd.min_radius && b.progress_z == bd.progress_z &&
+          b.broyden_updates == bd.broyden_updates && b.interval_level == bd.interval_level &&
+          b.undetermined_fraction == bd.undetermined_fraction)
+        continue;
+      s << "bridge " << name << ":" << b.max_target_evaluations << "," << b.jacobian_step << ","
+        << b.initial_radius << "," << b.min_radius << "," << b.progress_z << ","
+        << b.broyden_updates << "," << b.interval_level << "," << b.undetermined_fraction << ";";
+    }
     s << "stage " << name << ":";
     for (const auto& f : st.free) s << f << ";";
     for (double v : st.sigma3_kpa) s << v << "kPa;";

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "calibrate/calibration/scale_bridge.h"
 #include "calibrate/optimizer.h"
 #include "calibrate/parameter_space.h"
 #include "objectives/curve_objective.h"
@@ -19,10 +20,13 @@ namespace demcal {
 // geogrid: tensile target; clay: plain-soil curves (the built-in stages
 // clay and cohesion); interface: reinforced
 // curves; validation: all curves, nothing free, plus the robustness reruns;
-// fullscale: the calibrated parameters at full scale (not in the default).
-enum class StageKind { kGeogrid, kClay, kInterface, kValidation, kFullScale };
+// fullscale: the calibrated parameters at full scale (not in the default);
+// bridge: the parameters carried from the cheap scale to target_scale
+// (scale_bridge.h; not in the default).
+enum class StageKind { kGeogrid, kClay, kInterface, kValidation, kFullScale, kBridge };
 // The stage kinds, which are also the names of the built-in stages of each.
-inline constexpr const char* kStageKinds = "geogrid, clay, interface, validation, fullscale";
+inline constexpr const char* kStageKinds =
+    "geogrid, clay, interface, validation, fullscale, bridge";
 
 struct StageConfig {
   std::string name;
@@ -36,6 +40,10 @@ struct StageConfig {
   // more packings, so its parameters follow the packings' mean instead of
   // one packing's luck.
   std::vector<uint64_t> packing_seeds;
+  // kBridge only: the bridge's settings. An empty `free` there means every
+  // parameter the clay, cohesion and interface stages free (the grid-soil
+  // friction only when reinforced tests are recorded).
+  ScaleBridgeOptions bridge;
 };
 
 struct CalibrationConfig {
@@ -66,6 +74,13 @@ struct CalibrationConfig {
   // strain: at scale 1 an abrupt start sends a stress wave through the
   // specimen (docs/performance.md, "Start-up of the loading").
   double full_scale_loading_ramp = 0.002;
+  // The bridge stage: the scale its parameters are for (finer than
+  // `scale`), the loading rate there (0 = inertial_number), and the packing
+  // seed of its replicate runs (the noise sample; packing_seeds[0] is the
+  // path's). Target runs start from rest over full_scale_loading_ramp.
+  double target_scale = 1.0;
+  double target_inertial_number = 0;
+  uint64_t target_replicate_seed = 2;
   // Stages run by default, in order, and the settings of every stage.
   std::vector<std::string> stages = {"geogrid", "clay", "cohesion", "interface", "validation"};
   std::map<std::string, StageConfig> stage;

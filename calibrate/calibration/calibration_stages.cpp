@@ -67,19 +67,20 @@ LabData StageTests(const LabData& lab, const StageConfig& st) {
     const bool pressure = st.sigma3_kpa.empty() ||
                           std::any_of(st.sigma3_kpa.begin(), st.sigma3_kpa.end(),
                                       [&](double v) { return std::fabs(v - t.sigma3_kpa) < 1e-9; });
-    if (pressure &&
-        (kind == StageKind::kValidation || (kind == StageKind::kClay && t.layers == 0) ||
-         (kind == StageKind::kInterface && t.layers > 0)))
+    if (pressure && (kind == StageKind::kValidation || kind == StageKind::kBridge ||
+                     (kind == StageKind::kClay && t.layers == 0) ||
+                     (kind == StageKind::kInterface && t.layers > 0)))
       s.tests.push_back(t);
   }
   if (s.tests.empty())
-    throw std::invalid_argument("the lab data " + lab.source + " has no " +
-                                (kind == StageKind::kClay
-                                     ? std::string("plain-soil tests (layers = 0)")
-                                     : std::string("reinforced tests (layers > 0)")) +
-                                ", which stage '" + stage +
-                                "' fits; add them to the file or leave the stage out with "
-                                "--stages");
+    throw std::invalid_argument(
+        "the lab data " + lab.source + " has no " +
+        (kind == StageKind::kClay        ? std::string("plain-soil tests (layers = 0)")
+         : kind == StageKind::kInterface ? std::string("reinforced tests (layers > 0)")
+                                         : std::string("tests at the stage's pressures")) +
+        ", which stage '" + stage +
+        "' fits; add them to the file or leave the stage out with "
+        "--stages");
   return s;
 }
 
@@ -336,6 +337,191 @@ FullScaleOutput RunFullScale(const CalibrationConfig& config, const LabData& lab
   return out;
 }
 
+namespace {
+// The bridge's default free list: what the clay and interface stages that
+// ran before it freed (the geogrid strip's tensile test does not depend on
+// the soil's scale), the grid-soil friction only with reinforced tests.
+std::vector<std::string> BridgeFree(const CalibrationConfig& config, const StageConfig& st,
+                                    const std::vector<std::string>& before, const LabData& tests) {
+  if (!st.free.empty()) return st.free;
+  bool reinforced = false;
+  for (const auto& t : tests.tests) reinforced = reinforced || t.layers > 0;
+  std::vector<std::string> free;
+  for (const auto& name : before) {
+    const auto it = config.stage.find(name);
+    if (it == config.stage.end()) continue;
+    const StageKind k = it->second.kind;
+    if (k != StageKind::kClay && k != StageKind::kInterface) continue;
+    for (const auto& p : it->second.free) {
+      if (p == "interface.grid_soil_friction" && !reinforced) continue;
+      if (std::find(free.begin(), free.end(), p) == free.end()) free.push_back(p);
+    }
+  }
+  return free;
+}
+}  // namespace
+
+BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
+                       const std::vector<std::string>& stages_before, const LabData& lab,
+                       const ParameterSpace& start, const MicroParameters& packing_clay,
+                       ModelEvaluator& evaluator, const CalibrationLog& log) {
+  const auto ts = std::chrono::steady_clock::now();
+  const RunnerStats before = evaluator.stats();
+  BridgeOutput out;
+  out.cheap_scale = config.scale;
+  out.target_scale = config.target_scale;
+  out.interval_level = st.bridge.interval_level;
+  const LabData tests = StageTests(lab, st);
+  ParameterSpace space = start;
+  space.SetFree(BridgeFree(config, st, stages_before, tests));
+  // The start's unit coordinates map back to the cheap values bit for bit,
+  // so the bridge's start runs are the cheap stages' (journal hits).
+  space.PinFreeValues();
+  if (space.FreeCount() == 0)
+    throw std::invalid_argument("stage " + st.name +
+                                ": no free parameter to bridge (no clay or interface stage ran "
+                                "before it); run those first or list the parameters under "
+                                "[stages." +
+                                st.name + "] free");
+  const std::vector<double> cheap_values = space.FreeValues();
+  const double target_rate =
+      config.target_inertial_number > 0 ? config.target_inertial_number : config.inertial_number;
+  ParameterSpace probe = space;
+  auto fits_of = [&](const std::vector<DemResult>& runs, size_t seeds) {
+    return CompareCurves(tests, MeanCurves(tests, runs, seeds), config.objective);
+  };
+  double cheap_time = 0, target_time = 0;
+  size_t cheap_made = 0, target_made = 0;
+  auto run = [&](const std::vector<DemRequest>& rq, double* time, size_t* made) {
+    const size_t n0 = evaluator.stats().dem_runs;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto runs = evaluator.Run(rq);
+    *time += Since(t0);
+    *made += evaluator.stats().dem_runs - n0;
+    return runs;
+  };
+  auto target_requests = [&](const ParameterSpace& sp, uint64_t seed) {
+    TestRunSettings set{config.target_scale, config.strain, target_rate, packing_clay};
+    auto rq = TestRequests(tests, {seed}, ParamsFromSpace(sp), EffectsFromSpace(sp), set);
+    for (DemRequest& r : rq) r.loading_ramp_strain = config.full_scale_loading_ramp;
+    return rq;
+  };
+  const size_t per_point_cheap = tests.tests.size() * config.packing_seeds.size();
+  ScaleBridgeProblem problem;
+  problem.start_unit = space.ToUnit(cheap_values);
+  problem.blocks.assign(tests.tests.size(), static_cast<size_t>(config.objective.grid_points) + 2);
+  problem.cheap = [&](const std::vector<std::vector<double>>& pts) {
+    std::vector<DemRequest> rq;
+    for (const auto& u : pts) {
+      probe.SetFreeValues(probe.FromUnit(u));
+      for (auto& r :
+           Requests(config, probe, packing_clay, tests, config.packing_seeds, config.scale))
+        rq.push_back(r);
+    }
+    Say(log, Format("stage %s: the cheap Jacobian, %zu runs at scale %g", st.name.c_str(),
+                    rq.size(), config.scale));
+    const auto runs = run(rq, &cheap_time, &cheap_made);
+    std::vector<PointEvaluation> pe(pts.size());
+    for (size_t i = 0; i < pts.size(); ++i) {
+      std::vector<DemResult> mine(runs.begin() + i * per_point_cheap,
+                                  runs.begin() + (i + 1) * per_point_cheap);
+      pe[i].error = FirstRunError(mine.begin(), mine.end());
+      pe[i].ok = pe[i].error.empty();
+      if (!pe[i].ok) continue;
+      const ObjectiveResult obj = fits_of(mine, config.packing_seeds.size());
+      pe[i].residuals = obj.residuals;
+      pe[i].objective = obj.value;
+    }
+    return pe;
+  };
+  const uint64_t seeds[2] = {config.packing_seeds[0], config.target_replicate_seed};
+  problem.target = [&](const std::vector<TargetPoint>& pts) {
+    std::vector<DemRequest> rq;
+    for (const auto& p : pts) {
+      probe.SetFreeValues(probe.FromUnit(p.unit));
+      for (auto& r : target_requests(probe, seeds[p.replica])) rq.push_back(r);
+    }
+    const auto runs = run(rq, &target_time, &target_made);
+    out.target_runs += rq.size();
+    const size_t n = tests.tests.size();
+    std::vector<PointEvaluation> pe(pts.size());
+    for (size_t i = 0; i < pts.size(); ++i) {
+      std::vector<DemResult> mine(runs.begin() + i * n, runs.begin() + (i + 1) * n);
+      pe[i].error = FirstRunError(mine.begin(), mine.end());
+      pe[i].ok = pe[i].error.empty();
+      if (!pe[i].ok) continue;
+      if (out.target_particles == 0) out.target_particles = mine[0].particles;
+      const ObjectiveResult obj = fits_of(mine, 1);
+      pe[i].residuals = obj.residuals;
+      pe[i].objective = obj.value;
+    }
+    return pe;
+  };
+  Say(log, Format("stage %s: %zu free parameter(s), %zu recorded test(s), scale %g -> %g, at "
+                  "most %d target evaluations (%zu runs each)",
+                  st.name.c_str(), space.FreeCount(), tests.tests.size(), config.scale,
+                  config.target_scale, st.bridge.max_target_evaluations, tests.tests.size()));
+  auto progress = [&](const BridgeIteration& it) {
+    Say(log, Format("stage %s target evaluation %d/%d (%s): objective %.5g (predicted %.5g), "
+                    "trust radius %.3g, %.0f s at the target scale so far",
+                    st.name.c_str(), it.target_evaluation, st.bridge.max_target_evaluations,
+                    it.note.c_str(), it.objective, it.predicted, it.radius, target_time));
+  };
+  out.numerics = BridgeScales(problem, st.bridge, progress);
+  const ScaleBridgeSummary& b = out.numerics;
+  space.SetFreeValues(space.FromUnit(b.best_unit));
+  // The fits (served from the journal: every point here already ran).
+  probe.SetFreeValues(probe.FromUnit(problem.start_unit));
+  out.cheap_start = fits_of(evaluator.Run(Requests(config, probe, packing_clay, tests,
+                                                   config.packing_seeds, config.scale)),
+                            config.packing_seeds.size())
+                        .tests;
+  out.target_start = fits_of(evaluator.Run(target_requests(probe, seeds[0])), 1).tests;
+  out.target = fits_of(evaluator.Run(target_requests(space, seeds[0])), 1).tests;
+  const std::vector<std::string> names = space.FreeNames();
+  for (size_t i = 0; i < names.size(); ++i) {
+    const CalibrationParameter* cp = space.Find(names[i]);
+    const BridgeParameterInterval& iv = b.intervals[i];
+    BridgedParameter bp;
+    bp.name = names[i];
+    bp.unit = cp->unit;
+    bp.cheap_value = cheap_values[i];
+    bp.value = cp->value;
+    std::vector<double> u = b.best_unit;
+    u[i] = iv.low_unit;
+    bp.low = space.FromUnit(u)[i];
+    u[i] = iv.high_unit;
+    bp.high = space.FromUnit(u)[i];
+    bp.dof = iv.dof;
+    bp.determined = iv.determined;
+    out.parameters.push_back(bp);
+  }
+  out.target_wall_time_s = target_time;
+  out.cheap_wall_time_s = cheap_time;
+  out.target_runs_made = target_made;
+  out.cheap_runs_made = cheap_made;
+  CalibrationStageSummary& ss = out.summary;
+  ss.name = st.name;
+  ss.free = names;
+  ss.evaluations = b.target_evaluations;
+  ss.objective_start = b.objective_start;
+  ss.objective = b.objective_best;
+  ss.objective_noise_sd = b.objective_noise_sd;
+  ss.local_message = b.message;
+  ss.fits = out.target;
+  ss.dem_runs = evaluator.stats().dem_runs - before.dem_runs;
+  ss.journal_hits = evaluator.stats().journal_hits - before.journal_hits;
+  ss.wall_time_s = Since(ts);
+  space.SetFree({});
+  out.space = space;
+  Say(log, Format("stage %s done: target-scale objective %.5g -> %.5g (noise s.d. %.3g) in %d "
+                  "target evaluations (%zu runs, %zu made), %s; %.0f s",
+                  st.name.c_str(), b.objective_start, b.objective_best, b.objective_noise_sd,
+                  b.target_evaluations, out.target_runs, target_made, b.message.c_str(),
+                  ss.wall_time_s));
+  return out;
+}
+
 CalibrationSummary Calibrate(const CalibrationConfig& config, const LabData& lab,
                              const TensileTarget& tensile,
                              const std::vector<std::string>& stage_list, ModelEvaluator& evaluator,
@@ -350,7 +536,9 @@ CalibrationSummary Calibrate(const CalibrationConfig& config, const LabData& lab
   for (const auto& name : stages) {
     CheckStageName(config, name);
     const StageConfig& st = config.stage.at(name);
-    if (st.kind == StageKind::kClay || st.kind == StageKind::kInterface) StageTests(lab, st);
+    if (st.kind == StageKind::kClay || st.kind == StageKind::kInterface ||
+        st.kind == StageKind::kBridge)
+      StageTests(lab, st);
   }
   CalibrationSummary summary;
   summary.start = config.space;
@@ -359,7 +547,14 @@ CalibrationSummary Calibrate(const CalibrationConfig& config, const LabData& lab
   ParameterSpace space = config.space;
   for (const auto& name : stages) {
     const StageConfig& st = config.stage.at(name);
-    if (st.kind == StageKind::kFullScale) {
+    if (st.kind == StageKind::kBridge) {
+      const std::vector<std::string> before(stages.begin(), stages.begin() + summary.stages.size());
+      BridgeOutput b = RunBridge(config, st, before, lab, space, packing_clay, evaluator, log);
+      space = b.space;
+      summary.stages.push_back(b.summary);
+      summary.bridge = std::move(b);
+      summary.bridged = true;
+    } else if (st.kind == StageKind::kFullScale) {
       FullScaleOutput f = RunFullScale(config, lab, space, packing_clay, evaluator, log);
       summary.full_scale = f.fits;
       summary.full_scale_particles = f.particles;

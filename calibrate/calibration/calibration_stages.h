@@ -48,6 +48,32 @@ struct HistoryRow {
   bool ok = false;
 };
 
+// A free parameter of the bridge at the target scale, SI.
+struct BridgedParameter {
+  std::string name, unit;
+  double cheap_value = 0;               // the cheap calibration's, the bridge's start
+  double value = 0, low = 0, high = 0;  // estimate and interval_level interval
+  double dof = 0;
+  bool determined = true;
+};
+
+// The bridge stage's result: its parameters at the target scale with
+// intervals, the fits at both scales, and what it cost.
+struct BridgeOutput {
+  double target_scale = 0, cheap_scale = 0, interval_level = 0.95;
+  ParameterSpace space;  // at the bridged point, nothing free
+  CalibrationStageSummary summary;
+  ScaleBridgeSummary numerics;
+  std::vector<BridgedParameter> parameters;
+  std::vector<TestFit> cheap_start;   // cheap scale at the start
+  std::vector<TestFit> target_start;  // target scale at the start (the discrepancy)
+  std::vector<TestFit> target;        // target scale at the bridged point
+  size_t target_runs = 0;             // scale-target runs asked for (made or from the journal)
+  size_t target_runs_made = 0, cheap_runs_made = 0;
+  double target_wall_time_s = 0, cheap_wall_time_s = 0;
+  size_t target_particles = 0;
+};
+
 struct CalibrationSummary {
   ParameterSpace start, calibrated;
   std::vector<CalibrationStageSummary> stages;
@@ -72,6 +98,9 @@ struct CalibrationSummary {
   bool packing_mean_order_kept = true;
   std::vector<TestFit> full_scale;
   size_t full_scale_particles = 0;
+  // The bridge stage (bridged = false when it did not run).
+  bool bridged = false;
+  BridgeOutput bridge;
 };
 
 // Progress lines (no trailing newline); empty = silent.
@@ -129,6 +158,15 @@ struct FullScaleOutput {
 FullScaleOutput RunFullScale(const CalibrationConfig& config, const LabData& lab,
                              const ParameterSpace& space, const MicroParameters& packing_clay,
                              ModelEvaluator& evaluator, const CalibrationLog& log);
+
+// The bridge from config.scale to config.target_scale on the stage's tests
+// (all recorded by default), from `space` (the cheap calibration's point);
+// `stages_before`: the stages that ran before it (their free lists are the
+// bridge's when the stage lists none).
+BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& stage,
+                       const std::vector<std::string>& stages_before, const LabData& lab,
+                       const ParameterSpace& space, const MicroParameters& packing_clay,
+                       ModelEvaluator& evaluator, const CalibrationLog& log);
 
 // Runs `stages` (empty = the configuration's list) in order, after checking
 // every stage against the recordings. `stage_done` sees the summary after

@@ -19,7 +19,8 @@ namespace {
 struct CalibrateArgs {
   LabArgs lab;
   std::string tensile, config, params, stages;
-  double scale = 0;  // 0 = the configuration's
+  double scale = 0;         // 0 = the configuration's
+  double target_scale = 0;  // 0 = the configuration's
   CalibrationRunOptions run;
   bool no_plots = false;
 };
@@ -30,6 +31,7 @@ int CmdCalibrate(CalibrateArgs a) {
           ? DefaultCalibrationConfig()
           : ParseCalibrationToml(ReadTextFile(a.config, "calibration config"), a.config);
   if (a.scale > 0) config.scale = a.scale;
+  if (a.target_scale > 0) config.target_scale = a.target_scale;
   if (!a.params.empty()) SpaceFromParams(ReadParamsFile(a.params), &config.space);
   if (!a.stages.empty()) {
     std::stringstream ss(a.stages);
@@ -86,10 +88,13 @@ Subcommand AddCalibrateCommand(CLI::App& app) {
   ca->add_option("--params", s->cal.params, "start values: a TOML micro-parameter file");
   ca->add_option(
       "--stages", s->cal.stages,
-      "comma-separated stages to run (geogrid,clay,cohesion,interface,validation,fullscale or "
-      "one the config defines); default: the configuration's");
+      "comma-separated stages to run (geogrid,clay,cohesion,interface,validation,fullscale,"
+      "bridge or one the config defines); default: the configuration's");
   ca->add_option("--scale", s->cal.scale,
                  "particle-size scale of the calibration runs (default 3)");
+  ca->add_option("--target-scale", s->cal.target_scale,
+                 "scale the bridge stage carries the parameters to (default 1, the study's "
+                 "specimen; finer than --scale)");
   ca->add_flag("--resume", s->cal.run.resume, "continue the journal in --out");
   ca->add_flag("--retry-failed", s->cal.run.retry_failed,
                "with --resume: run again the runs the journal records as failed (they are "

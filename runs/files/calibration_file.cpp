@@ -60,7 +60,8 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
         *cal,
         {"scale", "strain", "inertial_number", "packing_seeds", "threads_per_run", "noise_probes",
          "robustness_seeds", "robustness_sigma3", "full_scale", "full_scale_layers",
-         "full_scale_sigma3", "full_scale_loading_ramp", "stages", "grid_points", "drainage"},
+         "full_scale_sigma3", "full_scale_loading_ramp", "stages", "grid_points", "drainage",
+         "target_scale", "target_inertial_number", "target_replicate_seed"},
         w);
     for (const auto& [k, v] : *cal) {
       const std::string key(k.str()), what = w + " " + key;
@@ -74,6 +75,10 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
       if (key == "threads_per_run") c.threads_per_run = static_cast<int>(Number(v, what));
       if (key == "noise_probes") c.noise_probes = static_cast<int>(Number(v, what));
       if (key == "full_scale") c.full_scale = Number(v, what);
+      if (key == "target_scale") c.target_scale = Number(v, what);
+      if (key == "target_inertial_number") c.target_inertial_number = Number(v, what);
+      if (key == "target_replicate_seed")
+        c.target_replicate_seed = static_cast<uint64_t>(Number(v, what));
       if (key == "full_scale_sigma3") c.full_scale_sigma3_kpa = TomlQuantity(v, "kPa", what);
       if (key == "full_scale_loading_ramp") c.full_scale_loading_ramp = Number(v, what);
       if (key == "grid_points") c.objective.grid_points = static_cast<int>(Number(v, what));
@@ -141,9 +146,26 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
       const toml::table* stt = v.as_table();
       if (!stt) throw std::invalid_argument(w + " must be a table");
       CheckKeys(*stt,
-                {"kind", "free", "sigma3", "packing_seeds", "global", "global_evaluations",
-                 "population", "local", "local_evaluations", "ceres_iterations", "derivative_step",
-                 "function_tolerance", "seed", "target_objective"},
+                {"kind",
+                 "free",
+                 "sigma3",
+                 "packing_seeds",
+                 "global",
+                 "global_evaluations",
+                 "population",
+                 "local",
+                 "local_evaluations",
+                 "ceres_iterations",
+                 "derivative_step",
+                 "function_tolerance",
+                 "seed",
+                 "target_objective",
+                 "max_target_evaluations",
+                 "jacobian_step",
+                 "initial_radius",
+                 "min_radius",
+                 "progress_z",
+                 "interval_level"},
                 w);
       // A new stage starts from the settings of the built-in stage its kind
       // names (tests, optimiser, free list); a built-in stage keeps its kind.
@@ -201,6 +223,19 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
         if (key == "function_tolerance") o.function_tolerance = Number(sv, what);
         if (key == "seed") o.seed = static_cast<uint64_t>(Number(sv, what));
         if (key == "target_objective") o.target_objective = Number(sv, what);
+        ScaleBridgeOptions& b = st.bridge;
+        const bool bridge_key = key == "max_target_evaluations" || key == "jacobian_step" ||
+                                key == "initial_radius" || key == "min_radius" ||
+                                key == "progress_z" || key == "interval_level";
+        if (bridge_key && st.kind != StageKind::kBridge)
+          throw std::invalid_argument(what + " is a setting of a bridge stage (kind = \"bridge\")");
+        if (key == "max_target_evaluations")
+          b.max_target_evaluations = static_cast<int>(Number(sv, what));
+        if (key == "jacobian_step") b.jacobian_step = Number(sv, what);
+        if (key == "initial_radius") b.initial_radius = Number(sv, what);
+        if (key == "min_radius") b.min_radius = Number(sv, what);
+        if (key == "progress_z") b.progress_z = Number(sv, what);
+        if (key == "interval_level") b.interval_level = Number(sv, what);
       }
     }
   }

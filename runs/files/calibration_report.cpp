@@ -183,6 +183,55 @@ void Figures(const CalibrationConfig& config, const TensileTarget& tensile,
     }
     RenderFigure(fig, dir, "fullscale");
   }
+  if (s.bridged) {
+    const BridgeOutput& b = s.bridge;
+    std::set<double> bs;
+    for (const auto& t : b.target) bs.insert(t.sigma3_kpa);
+    for (double s3 : bs) {
+      PlotFigure fig;
+      fig.title = fmt::format(
+          "σ3 = {:g} kPa: lab (points), scale {:g} bridged (lines), scale {:g} "
+          "calibration at both scales (dashed: cheap, dotted: target)",
+          s3, b.target_scale, b.cheap_scale);
+      fig.xlabel = "axial strain (%)";
+      fig.ylabel = "deviator stress q (kPa)";
+      auto add = [&](const std::vector<TestFit>& fits, const std::string& what, bool lab_too,
+                     int dash) {
+        for (const auto& t : fits) {
+          if (t.sigma3_kpa != s3) continue;
+          const std::string c = kLayerColors[t.layers % 6];
+          PlotSeries sim{LayerName(t.layers) + " " + what, {}, t.sim, "lines", c, dash};
+          for (double e : t.grid) sim.x.push_back(100 * e);
+          if (lab_too) {
+            PlotSeries l{LayerName(t.layers) + " lab", sim.x, t.lab, "points", c};
+            fig.series.push_back(l);
+          }
+          fig.series.push_back(sim);
+        }
+      };
+      add(b.target, fmt::format("scale {:g} bridged", b.target_scale), true, 1);
+      add(b.cheap_start, fmt::format("scale {:g}", b.cheap_scale), false, 2);
+      add(b.target_start, fmt::format("scale {:g} before the bridge", b.target_scale), false, 3);
+      RenderFigure(fig, dir, fmt::format("bridge_sigma3_{:g}kPa", s3));
+    }
+    PlotFigure fig;
+    fig.title =
+        "Bridge: target-scale objective per evaluation (the second is the replicate packing)";
+    fig.xlabel = "target-scale evaluation";
+    fig.ylabel = "objective";
+    PlotSeries all{"evaluated", {}, {}, "linespoints", "#1f77b4"};
+    PlotSeries best{"best (progress beyond the noise)", {}, {}, "lines", "#d62728"};
+    double cur = NAN;
+    for (const auto& it : b.numerics.iterations) {
+      all.x.push_back(it.target_evaluation);
+      all.y.push_back(it.objective);
+      if (it.accepted) cur = it.objective;
+      best.x.push_back(it.target_evaluation);
+      best.y.push_back(cur);
+    }
+    fig.series = {all, best};
+    RenderFigure(fig, dir, "bridge_convergence");
+  }
 }
 
 void Report(const CalibrationConfig& config, const LabData& lab, const TensileTarget& tensile,
@@ -320,6 +369,64 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
     }
     std::fprintf(f, "\n![full scale](fullscale.png)\n");
   }
+  if (s.bridged) {
+    const BridgeOutput& b = s.bridge;
+    const ScaleBridgeSummary& n = b.numerics;
+    std::fprintf(f,
+                 "\n## Scale bridge: scale %g to %g (%zu particles)\n\nThe parameters carried "
+                 "from the calibration scale to the target scale by Levenberg-Marquardt on the "
+                 "target residuals with the cheap Jacobian (docs/calibration.md, \"The scale "
+                 "bridge\"). %d target evaluations (%zu runs at scale %g, %zu made now, %.0f s); "
+                 "%d cheap evaluations (%zu runs made now, %.0f s). Stopped: %s.\n\n",
+                 b.cheap_scale, b.target_scale, b.target_particles, n.target_evaluations,
+                 b.target_runs, b.target_scale, b.target_runs_made, b.target_wall_time_s,
+                 n.cheap_evaluations, b.cheap_runs_made, b.cheap_wall_time_s, n.message.c_str());
+    std::fprintf(f,
+                 "| parameter | unit | scale %g | scale %g (bridged) | %.0f%% interval | dof | "
+                 "determined |\n|---|---|---|---|---|---|---|\n",
+                 b.cheap_scale, b.target_scale, 100 * b.interval_level);
+    for (const auto& p : b.parameters)
+      std::fprintf(f, "| %s | %s | %.5g | %.5g | %.4g – %.4g | %.1f | %s |\n", p.name.c_str(),
+                   p.unit.c_str(), p.cheap_value, p.value, p.low, p.high, p.dof,
+                   p.determined ? "yes" : "**no** (the curves do not pin it)");
+    std::fprintf(f,
+                 "\nThe intervals are marginal over the other free parameters, from the final "
+                 "Jacobian and the measured noise (the start's run on packing %llu against the "
+                 "calibration's): noise objective %.4g, best objective %.4g, misfit inflation "
+                 "%.2f. They assume the recording scatters as much as one model packing does "
+                 "(exact for demcal's own recordings).\n\n",
+                 static_cast<unsigned long long>(config.target_replicate_seed), n.noise_objective,
+                 n.objective_best, n.misfit_inflation);
+    std::fprintf(f,
+                 "| sigma3 | layers | RMSE/peak scale %g | RMSE/peak scale %g before | RMSE/peak "
+                 "scale %g bridged | peak lab | peak %g | peak %g before | peak %g bridged "
+                 "|\n|---|---|---|---|---|---|---|---|---|\n",
+                 b.cheap_scale, b.target_scale, b.target_scale, b.cheap_scale, b.target_scale,
+                 b.target_scale);
+    for (size_t i = 0; i < b.target.size(); ++i) {
+      const TestFit& t = b.target[i];
+      const TestFit* c = i < b.cheap_start.size() ? &b.cheap_start[i] : nullptr;
+      const TestFit* z = i < b.target_start.size() ? &b.target_start[i] : nullptr;
+      std::fprintf(f, "| %g | %d | %.1f%% | %.1f%% | %.1f%% | %.1f | %.1f | %.1f | %.1f |\n",
+                   t.sigma3_kpa, t.layers, c ? 100 * c->rmse_relative : NAN,
+                   z ? 100 * z->rmse_relative : NAN, 100 * t.rmse_relative, t.peak_lab_kpa,
+                   c ? c->peak_sim_kpa : NAN, z ? z->peak_sim_kpa : NAN, t.peak_sim_kpa);
+    }
+    std::fprintf(f,
+                 "\nThe discrepancy the bridge corrected: the scale-%g parameters at scale %g "
+                 "(\"before\") against the same at scale %g.\n\n| target evaluation | "
+                 "objective | predicted | trust radius | Broyden | note |\n|---|---|---|---|---|"
+                 "---|\n",
+                 b.cheap_scale, b.target_scale, b.cheap_scale);
+    for (const auto& it : n.iterations)
+      std::fprintf(f, "| %d | %.5g | %.5g | %.3g | %s | %s |\n", it.target_evaluation, it.objective,
+                   it.predicted, it.radius, it.broyden ? "yes" : "no", it.note.c_str());
+    std::fprintf(f, "\n![bridge convergence](bridge_convergence.png)\n\n");
+    std::set<double> bs;
+    for (const auto& t : b.target) bs.insert(t.sigma3_kpa);
+    for (double s3 : bs)
+      std::fprintf(f, "![bridge, sigma3 = %g kPa](bridge_sigma3_%gkPa.png)\n", s3, s3);
+  }
   std::fclose(f);
 }
 }  // namespace
@@ -368,6 +475,74 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
   }
   j["rmse_kPa"] = rmse;
   j["rmse_relative"] = rel;
+  if (s.bridged) {
+    // The bridged parameters are for the target scale: its fits are the
+    // calibration's, the cheap scale's keep their own keys.
+    const BridgeOutput& b = s.bridge;
+    nlohmann::json trmse = nlohmann::json::object(), trel = nlohmann::json::object();
+    nlohmann::json tfits = nlohmann::json::array(), start = nlohmann::json::array(),
+                   cheap = nlohmann::json::array();
+    for (const auto& f : b.target) {
+      const std::string k = fmt::format("{:g}kPa_{}layers", f.sigma3_kpa, f.layers);
+      trmse[k] = f.rmse_kpa;
+      trel[k] = f.rmse_relative;
+      tfits.push_back(FitJson(f));
+    }
+    for (const auto& f : b.target_start) start.push_back(FitJson(f));
+    for (const auto& f : b.cheap_start) cheap.push_back(FitJson(f));
+    // The cheap scale's fit is the bridge's start (the stages before it).
+    nlohmann::json crmse = nlohmann::json::object(), crel = nlohmann::json::object();
+    for (const auto& f : b.cheap_start) {
+      const std::string k = fmt::format("{:g}kPa_{}layers", f.sigma3_kpa, f.layers);
+      crmse[k] = f.rmse_kpa;
+      crel[k] = f.rmse_relative;
+    }
+    j["rmse_kPa_cheap_scale"] = crmse;
+    j["rmse_relative_cheap_scale"] = crel;
+    j["rmse_kPa"] = trmse;
+    j["rmse_relative"] = trel;
+    j["target_scale"] = b.target_scale;
+    j["target_dem_runs"] = b.target_runs;
+    nlohmann::json params = nlohmann::json::array();
+    for (const auto& p : b.parameters)
+      params.push_back({{"name", p.name},
+                        {"unit", p.unit},
+                        {"cheap_scale_value", p.cheap_value},
+                        {"value", p.value},
+                        {"interval", {p.low, p.high}},
+                        {"interval_dof", p.dof},
+                        {"determined", p.determined}});
+    nlohmann::json iters = nlohmann::json::array();
+    for (const auto& it : b.numerics.iterations)
+      iters.push_back({{"target_evaluation", it.target_evaluation},
+                       {"objective", it.objective},
+                       {"predicted", it.predicted},
+                       {"trust_radius", it.radius},
+                       {"accepted", it.accepted},
+                       {"broyden_update", it.broyden},
+                       {"note", it.note}});
+    j["bridge"] = {{"cheap_scale", b.cheap_scale},
+                   {"target_scale", b.target_scale},
+                   {"target_particles", b.target_particles},
+                   {"parameters", params},
+                   {"interval_level", b.interval_level},
+                   {"objective_start", b.numerics.objective_start},
+                   {"objective", b.numerics.objective_best},
+                   {"cheap_objective_start", b.numerics.cheap_objective_start},
+                   {"objective_noise_sd", b.numerics.objective_noise_sd},
+                   {"noise_objective", b.numerics.noise_objective},
+                   {"misfit_inflation", b.numerics.misfit_inflation},
+                   {"iterations", iters},
+                   {"stop", b.numerics.message},
+                   {"target_runs", b.target_runs},
+                   {"target_runs_made", b.target_runs_made},
+                   {"cheap_runs_made", b.cheap_runs_made},
+                   {"target_wall_time_s", b.target_wall_time_s},
+                   {"cheap_wall_time_s", b.cheap_wall_time_s},
+                   {"tests", tfits},
+                   {"target_start", start},
+                   {"cheap_start", cheap}};
+  }
   j["peak_order_kept"] = s.peak_order_kept;
   nlohmann::json stages = nlohmann::json::array();
   for (const auto& st : s.stages) {

@@ -1,0 +1,328 @@
+#include "scale_bridge.h"
+
+#include <gsl/gsl_cdf.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace demcal {
+
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+VectorXd ToVector(const std::vector<double>& v) {
+  return Eigen::Map<const VectorXd>(v.data(), static_cast<Eigen::Index>(v.size()));
+}
+std::vector<double> ToStd(const VectorXd& v) { return {v.data(), v.data() + v.size()}; }
+
+MatrixXd ToMatrix(const std::vector<double>& j, size_t m, size_t n) {
+  MatrixXd a(m, n);
+  for (size_t i = 0; i < m; ++i)
+    for (size_t k = 0; k < n; ++k) a(i, k) = j[i * n + k];
+  return a;
+}
+std::vector<double> ToStd(const MatrixXd& a) {
+  std::vector<double> j(static_cast<size_t>(a.size()));
+  for (Eigen::Index i = 0; i < a.rows(); ++i)
+    for (Eigen::Index k = 0; k < a.cols(); ++k) j[i * a.cols() + k] = a(i, k);
+  return j;
+}
+
+double Squared(const std::vector<double>& r) {
+  double s = 0;
+  for (double v : r) s += v * v;
+  return s;
+}
+
+// s.d. of F = |r|^2 under residual noise of covariance (1/2) d_t d_t^T per
+// test t (d: the difference of two packings, so twice one packing's
+// covariance): Var F = 4 r'Sr + 2 tr(S^2), tests independent.
+double ObjectiveNoiseSd(const std::vector<double>& r, const std::vector<double>& d,
+                        const std::vector<size_t>& blocks) {
+  double var = 0;
+  size_t o = 0;
+  for (size_t b : blocks) {
+    double rd = 0, dd = 0;
+    for (size_t i = o; i < o + b; ++i) {
+      rd += r[i] * d[i];
+      dd += d[i] * d[i];
+    }
+    var += 2 * rd * rd + 0.5 * dd * dd;
+    o += b;
+  }
+  return std::sqrt(var);
+}
+
+// The Levenberg-Marquardt step from u for the linear model r + J s, inside
+// the box [0, 1] and the trust radius: the smallest damping whose step is
+// within the radius, then coordinates that leave the box pinned to it and
+// the rest solved again.
+VectorXd TrustRegionStep(const VectorXd& u, const VectorXd& r, const MatrixXd& J, double radius) {
+  const Eigen::Index n = u.size();
+  std::vector<bool> pinned(n, false);
+  VectorXd step = VectorXd::Zero(n);
+  for (int pass = 0; pass <= n; ++pass) {
+    std::vector<Eigen::Index> freeidx;
+    for (Eigen::Index k = 0; k < n; ++k)
+      if (!pinned[k]) freeidx.push_back(k);
+    if (freeidx.empty()) break;
+    const Eigen::Index nf = static_cast<Eigen::Index>(freeidx.size());
+    MatrixXd Jf(J.rows(), nf);
+    for (Eigen::Index k = 0; k < nf; ++k) Jf.col(k) = J.col(freeidx[k]);
+    VectorXd rf = r;
+    for (Eigen::Index k = 0; k < n; ++k)
+      if (pinned[k]) rf += J.col(k) * step(k);
+    const MatrixXd A = Jf.transpose() * Jf;
+    const VectorXd g = Jf.transpose() * rf;
+    VectorXd D = A.diagonal();
+    const double dmax = std::max(D.maxCoeff(), 1e-300);
+    for (Eigen::Index k = 0; k < nf; ++k) D(k) = std::max(D(k), 1e-9 * dmax);
+    double budget = radius * radius;
+    for (Eigen::Index k = 0; k < n; ++k)
+      if (pinned[k]) budget -= step(k) * step(k);
+    const double rad = std::sqrt(std::max(budget, 0.0));
+    auto solve = [&](double lambda) {
+      MatrixXd M = A;
+      M.diagonal() += lambda * D;
+      return VectorXd(M.ldlt().solve(-g));
+    };
+    // Damping relative to the diagonal; 1e-10 keeps a singular A solvable.
+    double lo = 1e-10, hi = 1e10;
+    VectorXd s = solve(lo);
+    if (!(s.norm() <= rad) || !s.allFinite()) {
+      for (int it = 0; it < 80; ++it) {
+        const double mid = std::sqrt(lo * hi);
+        const VectorXd t = solve(mid);
+        if (t.allFinite() && t.norm() <= rad)
+          hi = mid;
+        else
+          lo = mid;
+      }
+      s = solve(hi);
+    }
+    bool clipped = false;
+    for (Eigen::Index k = 0; k < nf; ++k) {
+      const Eigen::Index c = freeidx[k];
+      const double x = u(c) + s(k);
+      if (x < 0 || x > 1) {
+        step(c) = std::clamp(x, 0.0, 1.0) - u(c);
+        pinned[c] = true;
+        clipped = true;
+      } else {
+        step(c) = s(k);
+      }
+    }
+    if (!clipped) break;
+  }
+  return step;
+}
+
+std::vector<std::vector<double>> Residuals(const std::vector<PointEvaluation>& pe,
+                                           const char* who) {
+  std::vector<std::vector<double>> r;
+  for (const auto& e : pe) {
+    if (!e.ok)
+      throw std::runtime_error(std::string("scale bridge: a ") + who + " run failed: " + e.error);
+    r.push_back(e.residuals);
+  }
+  return r;
+}
+
+}  // namespace
+
+bool ScaleBridgeOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (max_target_evaluations < 2)
+    return fail("bridge max_target_evaluations must be at least 2 (the start on two packings)");
+  if (!(jacobian_step > 0 && jacobian_step <= 0.5))
+    return fail("bridge jacobian_step must be in (0, 0.5] (unit coordinates)");
+  if (!(initial_radius > 0) || !(min_radius > 0) || min_radius > initial_radius)
+    return fail("bridge radii must be positive with min_radius <= initial_radius");
+  if (!(progress_z >= 0)) return fail("bridge progress_z must be >= 0");
+  if (!(interval_level > 0 && interval_level < 1))
+    return fail("bridge interval_level must be in (0, 1)");
+  if (!(undetermined_fraction > 0 && undetermined_fraction <= 1))
+    return fail("bridge undetermined_fraction must be in (0, 1]");
+  return true;
+}
+
+std::vector<BridgeParameterInterval> BridgeIntervals(const std::vector<double>& unit,
+                                                     const std::vector<double>& jacobian,
+                                                     const std::vector<double>& residuals,
+                                                     const std::vector<double>& difference,
+                                                     const std::vector<size_t>& blocks,
+                                                     const ScaleBridgeOptions& options,
+                                                     double* misfit_inflation) {
+  const size_t n = unit.size(), m = residuals.size();
+  const MatrixXd J = ToMatrix(jacobian, m, n);
+  MatrixXd A = J.transpose() * J;
+  // A ridge of 1e-9 of the mean diagonal: a direction the recordings do not
+  // see gets a huge, finite variance (reported as not determined).
+  const double ridge = 1e-9 * std::max(A.trace() / std::max<size_t>(n, 1), 1e-300);
+  A.diagonal().array() += ridge;
+  const MatrixXd G = A.ldlt().solve(J.transpose());  // n x m
+  // The Gauss-Newton step still left from `unit`: the bridge stops at an
+  // evaluated point, not at the linear model's optimum, so the interval
+  // carries the distance to it.
+  const VectorXd left = -G * ToVector(residuals);
+  // A model right up to the noise leaves |r|^2 ~ sum |d_t|^2 (the model's
+  // and the recording's packing noise); above that the misfit is evidence
+  // of more scatter than the replicate shows (Birge ratio).
+  const double expected = Squared(difference);
+  const double inflation = expected > 0 ? std::max(1.0, Squared(residuals) / expected) : 1.0;
+  if (misfit_inflation) *misfit_inflation = inflation;
+  std::vector<BridgeParameterInterval> out(n);
+  for (size_t i = 0; i < n; ++i) {
+    // The variance: the sum over tests of the squared projection of each
+    // test's noise sample (unbiased whatever the correlation along a
+    // curve). Its degrees of freedom (Satterthwaite) from the tests'
+    // expected shares, |G_t|^2 |d_t|^2 / b_t (a test's noise taken as
+    // equal on its points): the squared projections themselves are single
+    // chi-square(1) draws and would put the degrees of freedom near 1.
+    double var = 0, w = 0, w2 = 0;
+    size_t o = 0;
+    for (size_t b : blocks) {
+      double a = 0, g2 = 0, d2 = 0;
+      for (size_t k = o; k < o + b; ++k) {
+        a += G(i, k) * difference[k];
+        g2 += G(i, k) * G(i, k);
+        d2 += difference[k] * difference[k];
+      }
+      var += a * a;
+      const double e = g2 * d2 / std::max<size_t>(b, 1);
+      w += e;
+      w2 += e * e;
+      o += b;
+    }
+    BridgeParameterInterval& iv = out[i];
+    iv.unit = unit[i];
+    iv.dof = w2 > 0 ? w * w / w2 : 1.0;
+    iv.se_unit = std::sqrt(var * inflation);
+    const double q = gsl_cdf_tdist_Pinv(0.5 + 0.5 * options.interval_level, std::max(iv.dof, 1.0));
+    const double half = q * iv.se_unit + std::fabs(left(i));
+    iv.low_unit = std::clamp(unit[i] - half, 0.0, 1.0);
+    iv.high_unit = std::clamp(unit[i] + half, 0.0, 1.0);
+    iv.determined = (iv.high_unit - iv.low_unit) <= options.undetermined_fraction;
+  }
+  return out;
+}
+
+ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOptions& o,
+                                const BridgeProgress& progress) {
+  std::string err;
+  if (!o.IsValid(&err)) throw std::invalid_argument(err);
+  if (!p.cheap || !p.target) throw std::invalid_argument("scale bridge: a model is missing");
+  const size_t n = p.start_unit.size();
+  ScaleBridgeSummary s;
+  auto note = [&](BridgeIteration it) {
+    s.iterations.push_back(it);
+    if (progress) progress(it);
+  };
+
+  // 1. The cheap model's Jacobian at the start: central differences (one-
+  //    sided at a bound), one batch, with the start itself.
+  std::vector<std::vector<double>> pts = {p.start_unit};
+  for (size_t k = 0; k < n; ++k) {
+    std::vector<double> a = p.start_unit, b = p.start_unit;
+    a[k] = std::min(1.0, a[k] + o.jacobian_step);
+    b[k] = std::max(0.0, b[k] - o.jacobian_step);
+    pts.push_back(a);
+    pts.push_back(b);
+  }
+  const auto cheap = Residuals(p.cheap(pts), "cheap-scale");
+  s.cheap_evaluations = static_cast<int>(pts.size());
+  s.cheap_start_residuals = cheap[0];
+  s.cheap_objective_start = Squared(cheap[0]);
+  const size_t m = cheap[0].size();
+  size_t total = 0;
+  for (size_t b : p.blocks) total += b;
+  if (total != m)
+    throw std::invalid_argument("scale bridge: the test blocks cover " + std::to_string(total) +
+                                " residuals of " + std::to_string(m));
+  MatrixXd J(m, n);
+  for (size_t k = 0; k < n; ++k) {
+    const double h = pts[1 + 2 * k][k] - pts[2 + 2 * k][k];
+    if (cheap[1 + 2 * k].size() != m || cheap[2 + 2 * k].size() != m || h <= 0)
+      throw std::runtime_error("scale bridge: the cheap Jacobian's runs disagree in size");
+    for (size_t i = 0; i < m; ++i) J(i, k) = (cheap[1 + 2 * k][i] - cheap[2 + 2 * k][i]) / h;
+  }
+
+  // 2. The start at the target scale on the calibration's packing and on
+  //    the replicate (the noise sample).
+  const auto start = Residuals(p.target({{p.start_unit, 0}, {p.start_unit, 1}}), "target-scale");
+  s.target_evaluations = 2;
+  if (start[0].size() != m || start[1].size() != m)
+    throw std::runtime_error("scale bridge: the target scale returned another residual count");
+  s.noise_difference.resize(m);
+  for (size_t i = 0; i < m; ++i) s.noise_difference[i] = start[1][i] - start[0][i];
+  const double noise_norm = std::sqrt(Squared(s.noise_difference));
+  s.start_residuals = start[0];
+  s.objective_start = Squared(start[0]);
+  VectorXd u = ToVector(p.start_unit), r = ToVector(start[0]);
+  double f = s.objective_start;
+  double radius = o.initial_radius;
+  note({1, p.start_unit, f, f, radius, true, false, "start"});
+  note({2, p.start_unit, Squared(start[1]), f, radius, false, false, "replicate packing"});
+
+  // 3. Noise-aware trust-region iterations, one target evaluation each.
+  s.message = "target-scale budget spent";
+  while (s.target_evaluations < o.max_target_evaluations) {
+    const std::vector<double> rs = ToStd(r);
+    const double sd_diff = std::sqrt(2.0) * ObjectiveNoiseSd(rs, s.noise_difference, p.blocks);
+    const VectorXd step = TrustRegionStep(u, r, J, radius);
+    const double predicted = (r + J * step).squaredNorm();
+    if (f - predicted <= o.progress_z * sd_diff) {
+      s.message = "the linear model predicts less than the noise";
+      break;
+    }
+    const VectorXd trial = u + step;
+    const auto pe = Residuals(p.target({{ToStd(trial), 0}}), "target-scale");
+    ++s.target_evaluations;
+    const VectorXd rt = ToVector(pe[0]);
+    const double ft = rt.squaredNorm();
+    BridgeIteration it{s.target_evaluations, ToStd(trial), ft, predicted, radius, false, false, ""};
+    // Broyden: the secant along the step, when the change it saw is above
+    // the noise (below it the update would write noise into J).
+    const VectorXd y = rt - r;
+    if (o.broyden_updates && y.norm() > noise_norm) {
+      J += (y - J * step) * step.transpose() / step.squaredNorm();
+      it.broyden = true;
+    }
+    if (f - ft > o.progress_z * sd_diff) {
+      const double ratio = (f - ft) / std::max(f - predicted, 1e-300);
+      u = trial;
+      r = rt;
+      f = ft;
+      it.accepted = true;
+      it.note = "progress";
+      if (ratio > 0.75) radius = std::min(2 * radius, 1.0);
+    } else {
+      it.note = ft < f ? "within the noise" : "worse";
+      radius *= 0.5;
+    }
+    note(it);
+    if (radius < o.min_radius) {
+      s.message = "trust region below its minimum";
+      break;
+    }
+  }
+
+  s.best_unit = ToStd(u);
+  s.best_residuals = ToStd(r);
+  s.objective_best = f;
+  s.jacobian = ToStd(J);
+  s.objective_noise_sd = ObjectiveNoiseSd(s.best_residuals, s.noise_difference, p.blocks);
+  s.noise_objective = Squared(s.noise_difference);
+  s.intervals = BridgeIntervals(s.best_unit, s.jacobian, s.best_residuals, s.noise_difference,
+                                p.blocks, o, &s.misfit_inflation);
+  return s;
+}
+
+}  // namespace demcal

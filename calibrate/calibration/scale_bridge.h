@@ -1,0 +1,122 @@
+// The scale bridge: parameters found at a cheap particle scale carried to a
+// target scale with few target-scale runs (docs/calibration.md, "The
+// scale bridge", argues the method against the alternatives).
+//
+// Levenberg-Marquardt on the *target* residuals with the *cheap* model's
+// Jacobian (central differences at the cheap scale, many cheap runs), kept
+// up to date by Broyden updates from the target steps whose change is above
+// the noise. The noise is measured, not assumed: the start point runs at
+// the target scale on a second packing, and the difference of the two
+// residual vectors, test by test, is the noise sample that decides whether
+// a step is progress (a decrease smaller than the objective's noise s.d. is
+// not) and that sizes the parameter intervals (a cluster-robust sandwich
+// with the tests as independent clusters, Student t on Satterthwaite's
+// degrees of freedom). Pure numerics behind two callbacks: the calibration
+// stage (calibration_stages.cpp) puts the DEM behind them, a test puts an
+// analytic model.
+#pragma once
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "calibrate/optimizer.h"
+
+namespace demcal {
+
+struct ScaleBridgeOptions {
+  // Target-scale evaluations at most, the two of the start included (each
+  // evaluation is one run per recorded test).
+  int max_target_evaluations = 5;
+  // Central-difference step of the cheap Jacobian in unit coordinates:
+  // large, because the cheap scale's packing noise is large.
+  double jacobian_step = 0.1;
+  // First trust-region radius (Euclidean, unit coordinates) and the one
+  // below which the bridge stops.
+  double initial_radius = 0.25;
+  double min_radius = 0.02;
+  // A step counts as progress when the objective falls by more than this
+  // many noise s.d. of the difference of two evaluations.
+  double progress_z = 1.0;
+  bool broyden_updates = true;
+  double interval_level = 0.95;
+  // A parameter whose interval spans more than this fraction of its range
+  // (unit coordinates) is reported as not determined by the recordings.
+  double undetermined_fraction = 0.5;
+
+  bool IsValid(std::string* error) const;
+};
+
+// One target-scale evaluation: the point and which packing (0 = the
+// calibration's, 1 = the replicate that measures the noise).
+struct TargetPoint {
+  std::vector<double> unit;
+  int replica = 0;
+};
+using TargetEvaluator =
+    std::function<std::vector<PointEvaluation>(const std::vector<TargetPoint>&)>;
+
+struct ScaleBridgeProblem {
+  BatchEvaluator cheap;    // residuals at the cheap scale
+  TargetEvaluator target;  // residuals at the target scale
+  // Residuals per recorded test, in order (they sum to the residual count):
+  // a test's residuals share one specimen's noise, tests are independent.
+  std::vector<size_t> blocks;
+  std::vector<double> start_unit;  // the cheap calibration's optimum
+};
+
+struct BridgeIteration {
+  int target_evaluation = 0;  // 1-based
+  std::vector<double> unit;
+  double objective = 0, predicted = 0;  // evaluated, and the linear model's
+  double radius = 0;
+  bool accepted = false, broyden = false;
+  std::string note;  // "start", "replicate", "progress", "within the noise", ...
+};
+
+struct BridgeParameterInterval {
+  double unit = 0, low_unit = 0, high_unit = 0, se_unit = 0;
+  double dof = 0;  // Satterthwaite's degrees of freedom of the variance
+  bool determined = true;
+};
+
+struct ScaleBridgeSummary {
+  std::vector<double> best_unit;
+  std::vector<double> start_residuals, best_residuals;  // target scale
+  std::vector<double> cheap_start_residuals;            // cheap scale, at the start
+  double objective_start = 0, objective_best = 0, cheap_objective_start = 0;
+  // s.d. of the objective at the best point under the measured noise, and
+  // of the difference of two evaluations (the progress threshold's unit).
+  double objective_noise_sd = 0;
+  // Expected objective of a model that is right up to the noise (the sum of
+  // the squared replicate differences), and the inflation the intervals
+  // carry when the best objective is above it.
+  double noise_objective = 0, misfit_inflation = 1;
+  std::vector<double> noise_difference;  // replicate - path at the start
+  std::vector<double> jacobian;          // final, row-major residuals x free
+  std::vector<BridgeParameterInterval> intervals;
+  std::vector<BridgeIteration> iterations;
+  int target_evaluations = 0, cheap_evaluations = 0;
+  std::string message;  // why it stopped
+};
+
+// Progress: each target evaluation as it lands.
+using BridgeProgress = std::function<void(const BridgeIteration&)>;
+
+ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& problem,
+                                const ScaleBridgeOptions& options,
+                                const BridgeProgress& progress = {});
+
+// The interval of each free parameter at `unit` from a Jacobian (row-major,
+// residuals x free), the per-test noise sample `difference` (replicate -
+// path, whose covariance is taken to be that of residual noise: the model's
+// packing and the recording's, equal) and the residuals there. Exposed for
+// the tests.
+std::vector<BridgeParameterInterval> BridgeIntervals(const std::vector<double>& unit,
+                                                     const std::vector<double>& jacobian,
+                                                     const std::vector<double>& residuals,
+                                                     const std::vector<double>& difference,
+                                                     const std::vector<size_t>& blocks,
+                                                     const ScaleBridgeOptions& options,
+                                                     double* misfit_inflation = nullptr);
+
+}  // namespace demcal

@@ -1,0 +1,317 @@
+// The scale bridge's numerics (calibrate/calibration/scale_bridge.h) on an
+// analytic two-fidelity model with DEM-like noise: a cheap model that is
+// biased (stronger, its parameters shifted) and noisier, a target model
+// whose packing noise is a smooth random curve per test (correlated along
+// the curve, as a packing's luck is), recordings with their own packing.
+// Checks that the bridge finds the target's truth in few evaluations, that
+// its 95% intervals cover the truth about 95% of the time (an
+// overconfident interval fails here), that steps inside the noise are not
+// taken, and its bad input.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+
+#include "calibrate/calibration/calibration_config.h"
+#include "calibrate/calibration/scale_bridge.h"
+#include "runs/files/calibration_file.h"
+#include "runs/jobs/synthetic_lab.h"
+#include "test_files.h"
+
+using namespace demcal;
+using Catch::Matchers::Contains;
+
+namespace {
+
+constexpr int kTests = 4, kPoints = 12;
+const double kSigma3[kTests] = {0.5, 1.0, 2.0, 3.0};
+
+// Curve of test t at unit point u (three parameters: strength, its pressure
+// exponent, the strain at which it is mobilised).
+double Curve(const std::vector<double>& u, int t, double x) {
+  const double strength = (0.5 + u[0]) * std::pow(kSigma3[t], 0.7 + 0.3 * u[1]);
+  return strength * (1 - std::exp(-x / (0.01 + 0.03 * u[2])));
+}
+
+// A packing's share: a + b x / x_max per test, a and b ~ N(0, sd) from the seed.
+double Packing(uint64_t seed, int t, double x, double sd) {
+  std::mt19937_64 g(seed * 1000003u + t);
+  std::normal_distribution<double> n(0, sd);
+  const double a = n(g), b = n(g);
+  return a + b * x / 0.15;
+}
+
+double X(int g) { return 0.15 * (g + 1) / kPoints; }
+
+struct TwoFidelity {
+  std::vector<double> truth = {0.4, 0.5, 0.45};
+  std::vector<double> shift = {0.1, -0.05, 0.08};  // the cheap scale's parameter bias
+  double cheap_gain = 1.25;                        // and its strength bias
+  double target_sd = 0.02, cheap_sd = 0.06, chaos_sd = 0.002;
+  uint64_t lab_seed = 7, path_seed = 11, replicate_seed = 13;
+  std::vector<std::vector<double>> lab;  // per test, per point
+  bool flat_target = false;              // the target does not respond at all
+
+  void Record() {
+    lab.assign(kTests, std::vector<double>(kPoints));
+    for (int t = 0; t < kTests; ++t)
+      for (int g = 0; g < kPoints; ++g)
+        lab[t][g] = Curve(truth, t, X(g)) + Packing(lab_seed, t, X(g), target_sd);
+  }
+  // Residuals relative to each recorded peak (as CompareCurves makes them).
+  std::vector<double> Residuals(const std::vector<double>& u, bool cheap, uint64_t seed) const {
+    std::vector<double> r;
+    // Chaos: a hash of the point (the same point gives the same curve).
+    uint64_t h = seed;
+    for (double v : u) h = h * 31 + static_cast<uint64_t>(std::llround(v * 1e12));
+    std::mt19937_64 g(h);
+    std::normal_distribution<double> chaos(0, chaos_sd);
+    for (int t = 0; t < kTests; ++t)
+      for (int k = 0; k < kPoints; ++k) {
+        const double x = X(k);
+        double y;
+        if (cheap) {
+          std::vector<double> v = u;
+          for (int j = 0; j < 3; ++j) v[j] = v[j] + shift[j];
+          y = cheap_gain * Curve(v, t, x) + Packing(seed, t, x, cheap_sd);
+        } else {
+          y = (flat_target ? Curve(truth, t, x) : Curve(u, t, x)) + Packing(seed, t, x, target_sd);
+        }
+        y += chaos(g);
+        r.push_back((y - lab[t][k]) / lab[t][kPoints - 1]);
+      }
+    return r;
+  }
+  ScaleBridgeProblem Problem(const std::vector<double>& start) const {
+    ScaleBridgeProblem p;
+    p.cheap = [this](const std::vector<std::vector<double>>& pts) {
+      std::vector<PointEvaluation> out;
+      for (const auto& u : pts) {
+        PointEvaluation e;
+        e.ok = true;
+        e.residuals = Residuals(u, true, 5);
+        out.push_back(e);
+      }
+      return out;
+    };
+    p.target = [this](const std::vector<TargetPoint>& pts) {
+      std::vector<PointEvaluation> out;
+      for (const auto& tp : pts) {
+        PointEvaluation e;
+        e.ok = true;
+        e.residuals = Residuals(tp.unit, false, tp.replica == 0 ? path_seed : replicate_seed);
+        out.push_back(e);
+      }
+      return out;
+    };
+    p.blocks.assign(kTests, kPoints);
+    p.start_unit = start;
+    return p;
+  }
+};
+
+const std::vector<double> kStart = {0.28, 0.6, 0.35};  // where a cheap fit left it
+
+}  // namespace
+
+TEST_CASE("scale bridge: finds the target scale's parameters in few target evaluations",
+          "[bridge]") {
+  TwoFidelity m;
+  m.Record();
+  ScaleBridgeOptions o;
+  o.max_target_evaluations = 8;
+  const ScaleBridgeSummary s = BridgeScales(m.Problem(kStart), o);
+  REQUIRE(s.target_evaluations <= 8);
+  REQUIRE(s.cheap_evaluations == 7);  // the start and 2 x 3 central differences
+  CHECK(s.objective_best < 0.2 * s.objective_start);
+  for (int j = 0; j < 3; ++j) {
+    INFO("parameter " << j << ": " << s.best_unit[j] << " against " << m.truth[j]);
+    CHECK(std::fabs(s.best_unit[j] - m.truth[j]) < std::fabs(kStart[j] - m.truth[j]));
+    CHECK(s.intervals[j].low_unit <= s.best_unit[j]);
+    CHECK(s.intervals[j].high_unit >= s.best_unit[j]);
+  }
+  // The start ran on two packings, and their difference is the noise.
+  REQUIRE(s.iterations.size() >= 2);
+  CHECK(s.iterations[1].note == "replicate packing");
+  CHECK(s.noise_objective > 0);
+  CHECK(s.objective_noise_sd > 0);
+}
+
+TEST_CASE("scale bridge: its 95% intervals cover the truth about 95% of the time", "[bridge]") {
+  // 200 independent recordings, path and replicate packings: an interval
+  // method that ignored the noise's correlation along a curve, the
+  // recording's own packing, or the distance the bridge stopped short of
+  // the optimum would cover far less often.
+  int covered[3] = {0, 0, 0}, runs = 0;
+  double width[3] = {0, 0, 0};
+  for (uint64_t rep = 0; rep < 200; ++rep) {
+    TwoFidelity m;
+    m.lab_seed = 1000 + 3 * rep;
+    m.path_seed = 1001 + 3 * rep;
+    m.replicate_seed = 1002 + 3 * rep;
+    m.Record();
+    ScaleBridgeOptions o;
+    o.max_target_evaluations = 8;
+    const ScaleBridgeSummary s = BridgeScales(m.Problem(kStart), o);
+    ++runs;
+    for (int j = 0; j < 3; ++j) {
+      const auto& iv = s.intervals[j];
+      covered[j] += iv.low_unit <= m.truth[j] && m.truth[j] <= iv.high_unit;
+      width[j] += (iv.high_unit - iv.low_unit) / 200;
+    }
+  }
+  for (int j = 0; j < 3; ++j) {
+    const double c = double(covered[j]) / runs;
+    INFO("parameter " << j << ": coverage " << c << ", mean width " << width[j]);
+    // 95% nominal; the binomial s.d. at n = 200 is 0.015. Measured: 0.98-1.0
+    // (conservative: with four tests one of them carries most of a
+    // parameter's weight, so the variance has 1.5-2 degrees of freedom).
+    CHECK(c >= 0.88);
+  }
+  // The strength and the mobilisation strain are determined (the interval
+  // is a fraction of the range); four pressures pin the exponent loosely.
+  CHECK(width[0] < 0.5);
+  CHECK(width[2] < 0.5);
+}
+
+TEST_CASE("scale bridge: a decrease inside the noise is not taken as progress", "[bridge]") {
+  // The target does not respond to the parameters at all: whatever the
+  // cheap Jacobian promises, every change of the objective is noise, so the
+  // bridge must end where it started.
+  TwoFidelity m;
+  m.flat_target = true;
+  m.chaos_sd = 0.01;
+  m.Record();
+  ScaleBridgeOptions o;
+  o.max_target_evaluations = 10;
+  const ScaleBridgeSummary s = BridgeScales(m.Problem(kStart), o);
+  for (int j = 0; j < 3; ++j) CHECK(s.best_unit[j] == kStart[j]);
+  for (const auto& it : s.iterations) CHECK((!it.accepted || it.note == "start"));
+  // And it says the parameters are not determined.
+  int undetermined = 0;
+  for (const auto& iv : s.intervals) undetermined += !iv.determined;
+  CHECK(undetermined >= 1);
+}
+
+TEST_CASE("scale bridge: bad options and mismatched models are errors that say what to do",
+          "[bridge]") {
+  ScaleBridgeOptions o;
+  std::string err;
+  REQUIRE(o.IsValid(&err));
+  o.max_target_evaluations = 1;
+  CHECK_FALSE(o.IsValid(&err));
+  CHECK_THAT(err, Contains("at least 2"));
+  o = {};
+  o.min_radius = 1;
+  CHECK_FALSE(o.IsValid(&err));
+  TwoFidelity m;
+  m.Record();
+  ScaleBridgeProblem p = m.Problem(kStart);
+  p.blocks = {kPoints};  // covers one test of four
+  CHECK_THROWS_WITH(BridgeScales(p, {}), Contains("blocks cover"));
+  p = m.Problem(kStart);
+  p.target = [](const std::vector<TargetPoint>& pts) {
+    std::vector<PointEvaluation> out(pts.size());
+    for (auto& e : out) e.error = "rank 3 died";
+    return out;
+  };
+  CHECK_THROWS_WITH(BridgeScales(p, {}), Contains("rank 3 died"));
+}
+
+// ---- On the DEM: cheap scale 4 (~400 particles) to target scale 3 (~1,000).
+
+namespace {
+const char* kBridgeConfig = R"([calibration]
+scale = 4
+target_scale = 3
+strain = 0.05
+packing_seeds = [1]
+robustness_seeds = []
+stages = ["clay", "bridge"]
+[stages.clay]
+free = ["clay.friction", "clay.effective_modulus"]
+global = "none"
+local = "ceres"
+ceres_iterations = 3
+derivative_step = 0.05
+[stages.bridge]
+free = ["clay.friction", "clay.effective_modulus"]
+max_target_evaluations = 4
+)";
+}  // namespace
+
+TEST_CASE("scale bridge on the DEM: scale 4 to 3, truth inside the intervals, resumable",
+          "[bridge][calibration][slow]") {
+  namespace fs = std::filesystem;
+  using demcal::testing::Fresh;
+  using demcal::testing::Shell;
+  using demcal::testing::Slurp;
+  const fs::path dir = Fresh("scale_bridge");
+  // Recordings at the target scale on a packing the calibration does not
+  // use, with parameters it does not start from.
+  ModelParameters truth;
+  truth.clay.friction = 0.45;
+  truth.clay.effective_modulus = 20e6;
+  SyntheticLabOptions so;
+  so.sigma3_kpa = {50, 200};
+  so.layers = {0};
+  so.seeds = {101};
+  so.scale = 3;
+  so.strain = 0.05;
+  so.tensile = false;
+  so.quiet = true;
+  std::ofstream(dir / "lab.csv") << MakeSyntheticLab(truth, so).csv;
+  std::ofstream(dir / "cal.toml") << kBridgeConfig;
+  const std::string cal = std::string(DEMCAL_BINARY) + " calibrate --quiet --no-plots --lab " +
+                          (dir / "lab.csv").string() + " --config " + (dir / "cal.toml").string() +
+                          " --out " + (dir / "out").string();
+  REQUIRE(Shell(cal + " > /dev/null") == 0);
+  const auto j = nlohmann::json::parse(Slurp(dir / "out" / "summary.json"));
+  CHECK(j["target_scale"].get<double>() == 3);
+  const size_t target_runs = j["target_dem_runs"];
+  CHECK(target_runs >= 4);      // the start on two packings, two tests
+  CHECK(target_runs <= 4 * 2);  // the budget: four evaluations of two tests
+  REQUIRE(j["rmse_relative"].size() == 2);
+  REQUIRE(j["rmse_relative_cheap_scale"].size() == 2);
+  const auto& b = j["bridge"];
+  CHECK(b["objective"].get<double>() <=
+        b["objective_start"].get<double>() + 2 * b["objective_noise_sd"].get<double>());
+  const double truth_values[2] = {0.45, 20e6};
+  REQUIRE(b["parameters"].size() == 2);
+  for (size_t i = 0; i < 2; ++i) {
+    const auto& p = b["parameters"][i];
+    const double lo = p["interval"][0], hi = p["interval"][1], v = p["value"];
+    INFO(p["name"].get<std::string>()
+         << " = " << v << " in [" << lo << ", " << hi << "], truth " << truth_values[i]);
+    CHECK(lo <= v);
+    CHECK(v <= hi);
+    CHECK(lo <= truth_values[i]);
+    CHECK(truth_values[i] <= hi);
+  }
+  // Resumed: every run served by the journal, the same result.
+  const std::string before = Slurp(dir / "out" / "calibrated.toml");
+  REQUIRE(Shell(cal + " --resume > /dev/null") == 0);
+  const auto r = nlohmann::json::parse(Slurp(dir / "out" / "summary.json"));
+  CHECK(r["dem_runs"].get<size_t>() == 0);
+  CHECK(Slurp(dir / "out" / "calibrated.toml") == before);
+}
+
+TEST_CASE("a bridge to a scale no finer than the calibration's is refused", "[bridge][inputs]") {
+  CalibrationConfig c = DefaultCalibrationConfig();
+  c.stages = {"clay", "bridge"};
+  c.target_scale = 3;  // = scale
+  std::string err;
+  CHECK_FALSE(c.IsValid(&err));
+  CHECK_THAT(err, Contains("not finer than the calibration's scale 3"));
+  c.target_scale = 1;
+  CHECK(c.IsValid(&err));
+  c.target_replicate_seed = c.packing_seeds[0];
+  CHECK_FALSE(c.IsValid(&err));
+  CHECK_THAT(err, Contains("target_replicate_seed"));
+  // The bridge's keys belong to a bridge stage.
+  CHECK_THROWS_WITH(ParseCalibrationToml("[stages.clay]\nmax_target_evaluations = 3\n", "c.toml"),
+                    Contains("bridge stage"));
+}
