@@ -297,6 +297,12 @@ TEST_CASE("scale bridge on the DEM: scale 4 to 3, truth inside the intervals, re
   const auto r = nlohmann::json::parse(Slurp(dir / "out" / "summary.json"));
   CHECK(r["dem_runs"].get<size_t>() == 0);
   CHECK(Slurp(dir / "out" / "calibrated.toml") == before);
+  // Resuming that journal with another target scale is refused: its
+  // configuration is another one.
+  const int rc =
+      Shell(cal + " --target-scale 2 --resume > " + (dir / "err.txt").string() + " 2>&1");
+  CHECK(WEXITSTATUS(rc) == 2);
+  CHECK_THAT(Slurp(dir / "err.txt"), Contains("different calibration configuration"));
 }
 
 TEST_CASE("a bridge to a scale no finer than the calibration's is refused", "[bridge][inputs]") {
