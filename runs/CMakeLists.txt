@@ -5,6 +5,7 @@
 add_library(demcal_runs
   executor/append_journal.cpp
   executor/run_pool.cpp
+  executor/rank_dispatch.cpp
   executor/packing_cache.cpp
   executor/triaxial_setup.cpp
   executor/dem_runner.cpp

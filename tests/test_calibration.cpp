@@ -583,3 +583,73 @@ TEST_CASE("a runner serves another journal's finished runs by key and copies the
     CHECK_THROWS_WITH(c.ImportRuns((dir / "missing.csv").string()), Contains("cannot read"));
   }
 }
+
+TEST_CASE(
+    "calibrate under mpirun: bit-identical to a local run; a rank killed mid-batch loses "
+    "nothing",
+    "[calibration][mpi][resume][slow]") {
+#ifndef DEMCAL_WITH_MPI
+  WARN("demcal is built without MPI (optional): no rank runs are made");
+#else
+  // ~200 particles, 3% strain, two tests: seconds per calibration.
+  const fs::path dir = Fresh("calibration_mpi");
+  SyntheticLabOptions so;
+  so.sigma3_kpa = {50, 200};
+  so.layers = {0};
+  so.seeds = {101};
+  so.scale = 5;
+  so.strain = 0.03;
+  so.tensile = false;
+  so.quiet = true;
+  std::ofstream(dir / "lab.csv") << MakeSyntheticLab(ModelParameters{}, so).csv;
+  std::ofstream(dir / "cal.toml") << R"([calibration]
+scale = 5
+strain = 0.03
+packing_seeds = [1]
+robustness_seeds = []
+stages = ["clay"]
+[stages.clay]
+free = ["clay.friction", "clay.effective_modulus"]
+global = "none"
+local = "ceres"
+ceres_iterations = 2
+derivative_step = 0.05
+)";
+  const std::string bin = DEMCAL_BINARY;
+  const std::string args = " calibrate --quiet --no-plots --lab " + (dir / "lab.csv").string() +
+                           " --config " + (dir / "cal.toml").string() + " --out ";
+  const std::string mpirun = "mpirun --allow-run-as-root --oversubscribe -np 3 ";
+  REQUIRE(Shell(bin + args + (dir / "local").string()) == 0);
+  REQUIRE(Shell(mpirun + bin + args + (dir / "mpi").string() + " > /dev/null 2>&1") == 0);
+  CHECK(Slurp(dir / "mpi" / "calibrated.toml") == Slurp(dir / "local" / "calibrated.toml"));
+  CHECK(Slurp(dir / "mpi" / "history.csv") == Slurp(dir / "local" / "history.csv"));
+  // The same runs journaled (in another order; wall times differ).
+  auto runs = [&](const fs::path& p) {
+    std::ifstream in(p);
+    std::vector<std::string> keys;
+    std::string line;
+    while (std::getline(in, line))
+      if (!line.empty() && line[0] != '#') keys.push_back(line.substr(0, line.find(',')));
+    std::sort(keys.begin(), keys.end());
+    return keys;
+  };
+  const auto local_runs = runs(dir / "local" / "journal.csv");
+  CHECK(local_runs.size() > 10);
+  CHECK(runs(dir / "mpi" / "journal.csv") == local_runs);
+  // Rank 2 dies after three runs: the job ends with a message, the journal
+  // keeps what finished, and --resume completes it to the same result with
+  // no run made twice.
+  const int rc = Shell("DEMCAL_FAULT_KILL_RANK=2 DEMCAL_FAULT_AFTER_RUNS=3 " + mpirun +
+                       "-x DEMCAL_FAULT_KILL_RANK -x DEMCAL_FAULT_AFTER_RUNS " + bin + args +
+                       (dir / "killed").string() + " > " + (dir / "kill.txt").string() + " 2>&1");
+  CHECK(rc != 0);
+  CHECK_THAT(Slurp(dir / "kill.txt"), Contains("--resume to go on"));
+  const auto partial = runs(dir / "killed" / "journal.csv");
+  CHECK(partial.size() >= 3);
+  CHECK(partial.size() < local_runs.size());
+  REQUIRE(Shell(mpirun + bin + args + (dir / "killed").string() + " --resume > /dev/null 2>&1") ==
+          0);
+  CHECK(Slurp(dir / "killed" / "calibrated.toml") == Slurp(dir / "local" / "calibrated.toml"));
+  CHECK(runs(dir / "killed" / "journal.csv") == local_runs);
+#endif
+}

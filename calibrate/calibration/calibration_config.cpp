@@ -45,6 +45,7 @@ CalibrationConfig DefaultCalibrationConfig() {
                 {"geogrid.bond_effective_modulus", "geogrid.bond_tensile_strength"},
                 {},
                 {},
+                {},
                 {}};
   // The strip's response is nearly linear in both (tension ~ sigma-bar_c,
   // elongation ~ sigma-bar_c / E-bar*) and the start comes from the beam
@@ -58,6 +59,7 @@ CalibrationConfig DefaultCalibrationConfig() {
                 StageKind::kClay,
                 {"clay.friction", "clay.effective_modulus", "clay.bond_effective_modulus",
                  "clay.bond_tensile_strength", "clay.bond_cohesion"},
+                {},
                 {},
                 {},
                 {}};
@@ -80,7 +82,8 @@ CalibrationConfig DefaultCalibrationConfig() {
   // stay at the clay stage's result. Measured on the seed data: validation
   // objective 0.47 against 0.83 without it (docs/studies/calibration_seed.md).
   StageConfig h{
-      "cohesion", StageKind::kClay, {"clay.friction", std::string(kSuctionParameter)}, {}, {}, {}};
+      "cohesion", StageKind::kClay, {"clay.friction", std::string(kSuctionParameter)}, {}, {}, {},
+      {}};
   // DIRECT alone: on the seed data its 10 points found the best at the
   // 9th; an LM iteration after it (7 evaluations, ~110 s) moved the
   // objective from 0.043 to 0.034, inside the noise probes' s.d. of 0.027.
@@ -92,20 +95,20 @@ CalibrationConfig DefaultCalibrationConfig() {
   // fitted on the 100 kPa tests, checked on all in the validation stage.
   // DIRECT alone: a 1-D grid of 6 points resolves it to ~0.05; an LM polish
   // after it moved the objective by less than its noise.
-  StageConfig i{"interface", StageKind::kInterface, {"interface.grid_soil_friction"}, {100}, {},
+  StageConfig i{"interface", StageKind::kInterface, {"interface.grid_soil_friction"}, {100}, {}, {},
                 {}};
   i.optimizer.global = "direct";
   i.optimizer.global_evaluations = 6;
   i.optimizer.local = "none";
   i.optimizer.derivative_step = 0.1;
-  StageConfig v{"validation", StageKind::kValidation, {}, {}, {}, {}};
+  StageConfig v{"validation", StageKind::kValidation, {}, {}, {}, {}, {}};
   v.optimizer.global = "none";
   v.optimizer.local = "none";
-  StageConfig f{"fullscale", StageKind::kFullScale, {}, {}, {}, {}};
+  StageConfig f{"fullscale", StageKind::kFullScale, {}, {}, {}, {}, {}};
   f.optimizer = v.optimizer;
   // The bridge: 12 tests per target evaluation, five evaluations = 60
   // target-scale runs (the start on two packings and three steps).
-  StageConfig b{"bridge", StageKind::kBridge, {}, {}, {}, {}};
+  StageConfig b{"bridge", StageKind::kBridge, {}, {}, {}, {}, {}};
   b.optimizer = v.optimizer;
   for (const StageConfig& s : {g, k, h, i, v, f, b}) c.stage[s.name] = s;
   // Suction starts at its neutral 0 (the clay stage runs without it) and is

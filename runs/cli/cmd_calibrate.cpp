@@ -6,6 +6,7 @@
 #include "objectives/seed_study.h"
 #include "runs/cli/cli_args.h"
 #include "runs/cli/subcommand.h"
+#include "runs/executor/rank_dispatch.h"
 #include "runs/files/calibration_file.h"
 #include "runs/files/lab_files.h"
 #include "runs/files/params_file.h"
@@ -52,6 +53,7 @@ int CmdCalibrate(CalibrateArgs a) {
       (a.tensile.empty() ? SeedTensileCsv() : ReadTextFile(a.tensile, "tensile target file"));
   a.run.report = !a.no_plots;
   const CalibrationSummary s = RunCalibration(config, lab, target, a.run);
+  if (RankIndex() != 0) return 0;  // under mpirun rank 0 reports
   std::printf("calibrate: %d evaluations, %zu DEM runs, %.0f s\n", s.evaluations, s.dem_runs,
               s.wall_time_s);
   for (const auto& st : s.stages)

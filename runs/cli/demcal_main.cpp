@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "runs/cli/subcommand.h"
+#include "runs/executor/rank_dispatch.h"
 
 int main(int argc, char** argv) {
   using namespace demcal;
@@ -23,6 +24,8 @@ int main(int argc, char** argv) {
       if (c.app->parsed()) return c.run();
   } catch (const std::exception& ex) {
     std::fprintf(stderr, "demcal: error: %s\n", ex.what());
+    // Under mpirun the other ranks may be waiting for this one.
+    AbortRanks(2);
     return 2;
   }
   return 0;

@@ -18,6 +18,7 @@
 #include "kernel/triaxial_protocol.h"
 #include "runs/executor/append_journal.h"
 #include "runs/executor/packing_cache.h"
+#include "runs/executor/rank_dispatch.h"
 #include "runs/executor/run_pool.h"
 #include "runs/executor/triaxial_setup.h"
 
@@ -212,6 +213,26 @@ bool ParseRunLine(const std::string& line, std::string* key, DemResult* out) {
   return true;
 }
 
+// A run's journal line (ParseRunLine reads it back exactly: numbers are
+// written to round trip), also the text a rank sends a result as.
+std::string RunLine(const std::string& key, const DemRequest& rq, const DemResult& r) {
+  std::string line =
+      key + "," + (rq.kind == DemRunKind::kTensile ? "tensile" : "triaxial") + "," +
+      ExactNumber(rq.sigma3_kpa) + "," + std::to_string(rq.layers) + "," + std::to_string(rq.seed) +
+      "," + (r.ok ? "ok" : "failed") + "," + ExactNumber(r.wall_time_s) + "," +
+      ExactNumber(r.peak) + "," + ExactNumber(r.strain_at_peak) + "," +
+      ExactNumber(r.peak_grid_tension_kn_per_m) + "," + ExactNumber(r.max_inertial_number) + "," +
+      std::to_string(r.particles) + "," + std::to_string(r.strain.size());
+  for (double v : r.strain) line += "," + ExactNumber(v);
+  for (double v : r.value) line += "," + ExactNumber(v);
+  line += "," + ExactNumber(r.radius_m) + "," + std::to_string(r.volumetric.size());
+  for (double v : r.volumetric) line += "," + ExactNumber(v);
+  return line + "," + CellText(r.error);
+}
+
+// Records of a batch's broadcast (journal lines hold no such byte).
+constexpr char kRecordSeparator = '\x1e';
+
 // Checked before the journal is opened, so a refused call leaves no file.
 std::unique_ptr<AppendJournal> OpenRunJournal(const std::string& path, const std::string& hash,
                                               bool resume, bool retry_failed) {
@@ -224,10 +245,13 @@ std::unique_ptr<AppendJournal> OpenRunJournal(const std::string& path, const std
 
 DemRunner::DemRunner(const std::string& path, const std::string& hash, bool resume,
                      std::string cache_dir, int workers, int threads_per_run, bool retry_failed)
-    : journal_(OpenRunJournal(path, hash, resume, retry_failed)),
-      cache_dir_(cache_dir.empty() ? DefaultCacheDir() : std::move(cache_dir)),
+    : cache_dir_(cache_dir.empty() ? DefaultCacheDir() : std::move(cache_dir)),
       workers_(workers),
       threads_per_run_(threads_per_run) {
+  // Under mpirun only rank 0 keeps the journal and decides what runs; the
+  // other ranks run what it sends them (rank_dispatch.h).
+  if (DistributedRanks() && RankIndex() > 0) return;
+  journal_ = OpenRunJournal(path, hash, resume, retry_failed);
   for (const std::string& line : journal_->existing_lines()) {
     std::string key;
     DemResult r;
@@ -242,6 +266,7 @@ DemRunner::DemRunner(const std::string& path, const std::string& hash, bool resu
 }
 
 size_t DemRunner::ImportRuns(const std::string& path) {
+  if (!journal_) return 0;  // a worker rank: rank 0 serves the imported runs
   if (!std::filesystem::exists(path))
     throw std::invalid_argument("cannot read the run journal " + path +
                                 " whose runs were to be reused; give an existing journal.csv");
@@ -269,7 +294,52 @@ size_t DemRunner::ImportRuns(const std::string& path) {
 
 DemRunner::~DemRunner() = default;
 
+std::vector<DemResult> DemRunner::RunAsWorkerRank(const std::vector<DemRequest>& requests) {
+  DispatchToRanks({},
+                  [&](size_t i) {
+                    const DemRequest& rq = requests[i];
+                    DemResult r;
+                    std::string key;
+                    if (rq.kind == DemRunKind::kTriaxial) {
+                      try {
+                        const TriaxialRun prepared = TriaxialRunFor(rq);
+                        key = RunKey(rq, prepared.packing.Key());
+                        r = RunDemRequest(rq, &prepared, cache_dir_, threads_per_run_);
+                      } catch (const std::exception& e) {
+                        key = RunKey(rq);
+                        r.error = e.what();
+                      }
+                    } else {
+                      key = RunKey(rq);
+                      r = RunDemRequest(rq, nullptr, cache_dir_, threads_per_run_);
+                    }
+                    return RunLine(key, rq, r);
+                  },
+                  {});
+  std::string all;
+  BroadcastText(&all);
+  std::vector<DemResult> out;
+  std::stringstream in(all);
+  std::string line;
+  while (std::getline(in, line, kRecordSeparator)) {
+    std::string key;
+    DemResult r;
+    if (!ParseRunLine(line, &key, &r))
+      throw std::runtime_error("rank " + std::to_string(RankIndex()) +
+                               ": rank 0 broadcast an unreadable result");
+    r.from_journal = false;
+    out.push_back(std::move(r));
+  }
+  if (out.size() != requests.size())
+    throw std::runtime_error("rank " + std::to_string(RankIndex()) + ": rank 0 broadcast " +
+                             std::to_string(out.size()) + " results for a batch of " +
+                             std::to_string(requests.size()) +
+                             " (the ranks are out of step: a bug; rerun with --resume)");
+  return out;
+}
+
 std::vector<DemResult> DemRunner::Run(const std::vector<DemRequest>& requests) {
+  if (!journal_) return RunAsWorkerRank(requests);
   std::vector<std::string> keys;
   std::vector<size_t> pending;  // first request of each key not yet run
   std::set<std::string> queued;
@@ -341,62 +411,79 @@ std::vector<DemResult> DemRunner::Run(const std::vector<DemRequest>& requests) {
   std::mutex print_mu;
   double last_print = 0;
   size_t finished = 0;
-  RunPool(
-      pending.size(), PoolWorkers(workers_, threads, pending.size()),
-      [&](size_t k) {
-        const DemRequest& rq = requests[pending[k]];
-        ProgressFn heartbeat;
-        if (verbose_ && rq.kind == DemRunKind::kTriaxial) {
-          auto last = std::make_shared<double>(0.0);
-          heartbeat = [&, last, rq](const StageProgress& p) {
+  if (DistributedRanks()) {
+    DispatchToRanks(pending, {}, [&](size_t i, const std::string& line) {
+      std::string key;
+      DemResult r;
+      if (!ParseRunLine(line, &key, &r) || key != keys[i])
+        throw std::runtime_error("a rank sent a result that is not the run it was given (" +
+                                 line.substr(0, 40) + "...)");
+      r.from_journal = false;
+      journal_->Append(line);
+      ++finished;
+      if (verbose_)
+        std::fprintf(stderr,
+                     "           DEM runs of this batch on %d ranks: %zu/%zu done (%.0f s)\n",
+                     RankCount() - 1, finished, pending.size(), since());
+      ++stats_.dem_runs;
+      stats_.failed += !r.ok;
+      stats_.run_time_s += r.wall_time_s;
+      done_[keys[i]] = std::move(r);
+    });
+  } else {
+    RunPool(
+        pending.size(), PoolWorkers(workers_, threads, pending.size()),
+        [&](size_t k) {
+          const DemRequest& rq = requests[pending[k]];
+          ProgressFn heartbeat;
+          if (verbose_ && rq.kind == DemRunKind::kTriaxial) {
+            auto last = std::make_shared<double>(0.0);
+            heartbeat = [&, last, rq](const StageProgress& p) {
+              std::lock_guard<std::mutex> lock(print_mu);
+              if (since() - *last < 30) return;
+              *last = since();
+              std::fprintf(stderr,
+                           "           run sigma3 %g kPa, %d layers, seed %llu: %s %.0f%%\n",
+                           rq.sigma3_kpa, rq.layers, static_cast<unsigned long long>(rq.seed),
+                           p.stage.c_str(), 100 * p.fraction);
+            };
+          }
+          const size_t i = pending[k];
+          if (!prepare_error[i].empty()) {
+            fresh[k].error = prepare_error[i];
+            return;
+          }
+          fresh[k] = RunDemRequest(rq, rq.kind == DemRunKind::kTriaxial ? &prepared[i] : nullptr,
+                                   cache_dir_, threads, heartbeat);
+        },
+        [&](size_t k) {
+          ++finished;
+          if (verbose_ && pending.size() > 1 &&
+              (since() - last_print > 5 || finished == pending.size())) {
             std::lock_guard<std::mutex> lock(print_mu);
-            if (since() - *last < 30) return;
-            *last = since();
-            std::fprintf(stderr, "           run sigma3 %g kPa, %d layers, seed %llu: %s %.0f%%\n",
-                         rq.sigma3_kpa, rq.layers, static_cast<unsigned long long>(rq.seed),
-                         p.stage.c_str(), 100 * p.fraction);
-          };
-        }
-        const size_t i = pending[k];
-        if (!prepare_error[i].empty()) {
-          fresh[k].error = prepare_error[i];
-          return;
-        }
-        fresh[k] = RunDemRequest(rq, rq.kind == DemRunKind::kTriaxial ? &prepared[i] : nullptr,
-                                 cache_dir_, threads, heartbeat);
-      },
-      [&](size_t k) {
-        ++finished;
-        if (verbose_ && pending.size() > 1 &&
-            (since() - last_print > 5 || finished == pending.size())) {
-          std::lock_guard<std::mutex> lock(print_mu);
-          last_print = since();
-          std::fprintf(stderr,
-                       "           DEM runs of this evaluation batch: %zu/%zu done (%.0f s)\n",
-                       finished, pending.size(), since());
-        }
-        const DemRequest& rq = requests[pending[k]];
-        const DemResult& r = fresh[k];
-        std::string line =
-            keys[pending[k]] + "," + (rq.kind == DemRunKind::kTensile ? "tensile" : "triaxial") +
-            "," + ExactNumber(rq.sigma3_kpa) + "," + std::to_string(rq.layers) + "," +
-            std::to_string(rq.seed) + "," + (r.ok ? "ok" : "failed") + "," +
-            ExactNumber(r.wall_time_s) + "," + ExactNumber(r.peak) + "," +
-            ExactNumber(r.strain_at_peak) + "," + ExactNumber(r.peak_grid_tension_kn_per_m) + "," +
-            ExactNumber(r.max_inertial_number) + "," + std::to_string(r.particles) + "," +
-            std::to_string(r.strain.size());
-        for (double v : r.strain) line += "," + ExactNumber(v);
-        for (double v : r.value) line += "," + ExactNumber(v);
-        line += "," + ExactNumber(r.radius_m) + "," + std::to_string(r.volumetric.size());
-        for (double v : r.volumetric) line += "," + ExactNumber(v);
-        journal_->Append(line + "," + CellText(r.error));
-        done_[keys[pending[k]]] = r;
-        ++stats_.dem_runs;
-        stats_.failed += !r.ok;
-        stats_.run_time_s += r.wall_time_s;
-      });
+            last_print = since();
+            std::fprintf(stderr,
+                         "           DEM runs of this evaluation batch: %zu/%zu done (%.0f s)\n",
+                         finished, pending.size(), since());
+          }
+          const DemRequest& rq = requests[pending[k]];
+          const DemResult& r = fresh[k];
+          journal_->Append(RunLine(keys[pending[k]], rq, r));
+          done_[keys[pending[k]]] = r;
+          ++stats_.dem_runs;
+          stats_.failed += !r.ok;
+          stats_.run_time_s += r.wall_time_s;
+        });
+  }
   std::vector<DemResult> out;
   for (const auto& k : keys) out.push_back(done_.at(k));
+  if (DistributedRanks()) {
+    // Every rank takes its next decision from the same results.
+    std::string all;
+    for (size_t i = 0; i < requests.size(); ++i)
+      all += RunLine(keys[i], requests[i], out[i]) + kRecordSeparator;
+    BroadcastText(&all);
+  }
   return out;
 }
 

@@ -66,6 +66,10 @@ class DemRunner : public ModelEvaluator {
   void set_verbose(bool v) { verbose_ = v; }
 
  private:
+  // A worker rank under mpirun (no journal): runs what rank 0 sends, then
+  // returns the batch's results as rank 0 broadcasts them.
+  std::vector<DemResult> RunAsWorkerRank(const std::vector<DemRequest>& requests);
+
   std::unique_ptr<AppendJournal> journal_;
   std::map<std::string, DemResult> done_;
   struct ImportedRun {

@@ -7,6 +7,7 @@
 
 #include "runs/executor/append_journal.h"
 #include "runs/executor/dem_runner.h"
+#include "runs/executor/rank_dispatch.h"
 #include "runs/files/calibration_report.h"
 
 namespace demcal {
@@ -24,16 +25,20 @@ CalibrationSummary RunCalibration(const CalibrationConfig& config, const LabData
                    TextHash(resolved.Describe() + "\n" + options.data_identity), options.resume,
                    options.cache_dir, options.workers, resolved.threads_per_run,
                    options.retry_failed);
-  runner.set_verbose(!options.quiet);
+  // Under mpirun every rank runs the calibration (the same decisions from
+  // the same broadcast results); rank 0 alone prints and writes.
+  const bool root = RankIndex() == 0;
+  runner.set_verbose(!options.quiet && root);
   CalibrationLog log;
-  if (!options.quiet)
+  if (!options.quiet && root)
     log = [t0](const std::string& m) {
       const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       std::fprintf(stderr, "[%7.1f s] %s\n", t, m.c_str());
     };
   return Calibrate(
       resolved, lab, tensile, options.stages, runner, log, [&](const CalibrationSummary& s) {
-        WriteCalibrationOutputs(resolved, lab, tensile, s, options.out_dir, options.report);
+        if (root)
+          WriteCalibrationOutputs(resolved, lab, tensile, s, options.out_dir, options.report);
       });
 }
 
