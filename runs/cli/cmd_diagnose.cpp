@@ -9,6 +9,7 @@
 
 #include "runs/cli/diagnosis_args.h"
 #include "runs/cli/subcommand.h"
+#include "runs/executor/rank_dispatch.h"
 #include "runs/files/params_file.h"
 #include "runs/files/toml_input.h"
 
@@ -61,6 +62,7 @@ int CmdDiagnose(DiagnoseArgs a) {
                    a.params.c_str());
   }
   const DiagnosisSummary s = RunDiagnosis(lab, params, a.o);
+  if (RankIndex() != 0) return 0;  // under mpirun rank 0 reports
   std::printf(
       "diagnose: %d evaluations, %zu DEM runs (%zu from the journal, %zu of them reused "
       "from another journal), %.0f s\n",

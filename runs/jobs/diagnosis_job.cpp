@@ -10,6 +10,7 @@
 #include "calibrate/diagnosis/diagnosis_steps.h"
 #include "runs/executor/append_journal.h"
 #include "runs/executor/dem_runner.h"
+#include "runs/executor/rank_dispatch.h"
 #include "runs/files/diagnosis_report.h"
 
 namespace demcal {
@@ -17,8 +18,11 @@ namespace demcal {
 DiagnosisSummary RunDiagnosis(const LabData& lab, const ModelParameters& params,
                               const DiagnosisJobOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
+  // Under mpirun every rank runs the diagnosis from the same broadcast
+  // results (runs/executor/rank_dispatch.h); rank 0 alone prints and writes.
+  const bool root = RankIndex() == 0;
   DiagnosisLog log;
-  if (!o.quiet)
+  if (!o.quiet && root)
     log = [t0](const std::string& m) {
       const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       std::fprintf(stderr, "[%7.1f s] diagnose: %s\n", t, m.c_str());
@@ -31,7 +35,7 @@ DiagnosisSummary RunDiagnosis(const LabData& lab, const ModelParameters& params,
               "\nI=" + ExactNumber(o.inertial_number) + "\n";
   DemRunner runner(o.out_dir + "/journal.csv", TextHash(describe + o.data_identity), o.resume,
                    o.cache_dir, o.workers, 1, o.retry_failed);
-  runner.set_verbose(!o.quiet);
+  runner.set_verbose(!o.quiet && root);
   for (const std::string& j : o.reuse_journals) {
     const size_t n = runner.ImportRuns(j);
     if (log)
@@ -40,7 +44,7 @@ DiagnosisSummary RunDiagnosis(const LabData& lab, const ModelParameters& params,
   }
   DiagnosisSummary s = Diagnose(problem, runner, log);
   s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  WriteDiagnosisReport(lab, o, s, o.out_dir, o.report);
+  if (root) WriteDiagnosisReport(lab, o, s, o.out_dir, o.report);
   return s;
 }
 
