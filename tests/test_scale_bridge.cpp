@@ -321,3 +321,24 @@ TEST_CASE("a bridge to a scale no finer than the calibration's is refused", "[br
   CHECK_THROWS_WITH(ParseCalibrationToml("[stages.clay]\nmax_target_evaluations = 3\n", "c.toml"),
                     Contains("bridge stage"));
 }
+
+TEST_CASE("scale bridge: a parameter the curves do not respond to is not determined", "[bridge]") {
+  // Three parameters, the third with no effect at all (a zero Jacobian
+  // column, as a bond strength that no bond reaches): its interval must
+  // span its range, not collapse onto the estimate.
+  const size_t m = 8;
+  std::vector<double> J(m * 3), r(m), d(m);
+  for (size_t i = 0; i < m; ++i) {
+    J[i * 3 + 0] = 1.0 + 0.1 * i;
+    J[i * 3 + 1] = 0.5 - 0.05 * i;
+    J[i * 3 + 2] = 0.0;
+    r[i] = 0.01 * ((i % 3) - 1.0);
+    d[i] = 0.02 * ((i % 2) ? 1 : -1);
+  }
+  const auto iv = BridgeIntervals({0.5, 0.5, 0.5}, J, r, d, {4, 4}, ScaleBridgeOptions{});
+  REQUIRE(iv.size() == 3);
+  CHECK(iv[0].determined);
+  CHECK_FALSE(iv[2].determined);
+  CHECK(iv[2].low_unit == 0);
+  CHECK(iv[2].high_unit == 1);
+}

@@ -496,6 +496,11 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
     bp.determined = iv.determined;
     out.parameters.push_back(bp);
   }
+  std::vector<std::string> undetermined;
+  for (const auto& bp : out.parameters)
+    if (!bp.determined) undetermined.push_back(bp.name);
+  for (auto& bp : out.parameters)
+    if (bp.determined) bp.conditional_on = undetermined;
   out.target_wall_time_s = target_time;
   out.cheap_wall_time_s = cheap_time;
   out.target_runs_made = target_made;

@@ -55,6 +55,11 @@ struct BridgedParameter {
   double value = 0, low = 0, high = 0;  // estimate and interval_level interval
   double dof = 0;
   bool determined = true;
+  // The parameters not determined, when this one is and others are not:
+  // its interval is a linearisation with those at their values, not
+  // marginal over them (a far value of an insensitive parameter can open
+  // another valley; measured in studies/bridge_known_answer.md).
+  std::vector<std::string> conditional_on;
 };
 
 // The bridge stage's result: its parameters at the target scale with

@@ -168,6 +168,12 @@ std::vector<BridgeParameterInterval> BridgeIntervals(const std::vector<double>& 
   const double ridge = 1e-9 * std::max(A.trace() / std::max<size_t>(n, 1), 1e-300);
   A.diagonal().array() += ridge;
   const MatrixXd G = A.ldlt().solve(J.transpose());  // n x m
+  // The classical variance under independent point noise of the replicate's
+  // size, s^2 [(J'J)^-1]_ii, as a floor: the sandwich alone gives a
+  // parameter the residuals do not respond to (a zero column) a zero
+  // variance, the classical one the ridge's huge one (not determined).
+  const MatrixXd Ainv = A.ldlt().solve(MatrixXd::Identity(n, n));
+  const double point_var = m > 0 ? Squared(difference) / static_cast<double>(m) : 0;
   // The Gauss-Newton step still left from `unit`: the bridge stops at an
   // evaluated point, not at the linear model's optimum, so the interval
   // carries the distance to it.
@@ -204,6 +210,7 @@ std::vector<BridgeParameterInterval> BridgeIntervals(const std::vector<double>& 
     BridgeParameterInterval& iv = out[i];
     iv.unit = unit[i];
     iv.dof = w2 > 0 ? w * w / w2 : 1.0;
+    var = std::max(var, point_var * Ainv(i, i));
     iv.se_unit = std::sqrt(var * inflation);
     const double q = gsl_cdf_tdist_Pinv(0.5 + 0.5 * options.interval_level, std::max(iv.dof, 1.0));
     const double half = q * iv.se_unit + std::fabs(left(i));

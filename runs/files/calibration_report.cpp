@@ -189,10 +189,8 @@ void Figures(const CalibrationConfig& config, const TensileTarget& tensile,
     for (const auto& t : b.target) bs.insert(t.sigma3_kpa);
     for (double s3 : bs) {
       PlotFigure fig;
-      fig.title = fmt::format(
-          "σ3 = {:g} kPa: lab (points), scale {:g} bridged (lines), scale {:g} "
-          "calibration at both scales (dashed: cheap, dotted: target)",
-          s3, b.target_scale, b.cheap_scale);
+      fig.title = fmt::format("σ3 = {:g} kPa: the bridge from scale {:g} to {:g}", s3,
+                              b.cheap_scale, b.target_scale);
       fig.xlabel = "axial strain (%)";
       fig.ylabel = "deviator stress q (kPa)";
       auto add = [&](const std::vector<TestFit>& fits, const std::string& what, bool lab_too,
@@ -385,12 +383,20 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
                  "| parameter | unit | scale %g | scale %g (bridged) | %.0f%% interval | dof | "
                  "determined |\n|---|---|---|---|---|---|---|\n",
                  b.cheap_scale, b.target_scale, 100 * b.interval_level);
-    for (const auto& p : b.parameters)
+    for (const auto& p : b.parameters) {
+      std::string det = p.determined ? "yes" : "**no** (the curves do not pin it)";
+      if (p.determined && !p.conditional_on.empty()) {
+        det = "yes, **given** ";
+        for (size_t k = 0; k < p.conditional_on.size(); ++k)
+          det += (k ? ", " : "") + p.conditional_on[k];
+        det += " at the bridged values (not marginal over them)";
+      }
       std::fprintf(f, "| %s | %s | %.5g | %.5g | %.4g – %.4g | %.1f | %s |\n", p.name.c_str(),
-                   p.unit.c_str(), p.cheap_value, p.value, p.low, p.high, p.dof,
-                   p.determined ? "yes" : "**no** (the curves do not pin it)");
+                   p.unit.c_str(), p.cheap_value, p.value, p.low, p.high, p.dof, det.c_str());
+    }
     std::fprintf(f,
-                 "\nThe intervals are marginal over the other free parameters, from the final "
+                 "\nThe intervals are marginal over the other determined parameters (linearised), "
+                 "from the final "
                  "Jacobian and the measured noise (the start's run on packing %llu against the "
                  "calibration's): noise objective %.4g, best objective %.4g, misfit inflation "
                  "%.2f. They assume the recording scatters as much as one model packing does "
@@ -511,7 +517,8 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
                         {"value", p.value},
                         {"interval", {p.low, p.high}},
                         {"interval_dof", p.dof},
-                        {"determined", p.determined}});
+                        {"determined", p.determined},
+                        {"conditional_on", p.conditional_on}});
     nlohmann::json iters = nlohmann::json::array();
     for (const auto& it : b.numerics.iterations)
       iters.push_back({{"target_evaluation", it.target_evaluation},

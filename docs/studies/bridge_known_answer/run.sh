@@ -7,6 +7,6 @@ d=docs/studies/bridge_known_answer
 [ -f "$d/lab.csv" ] || ./build/demcal synthetic-lab --params "$d/truth.toml" --scale 1.5 \
   --layers 0 --seeds 101 --out "$d/lab.csv" --quiet
 resume=()
-[ -f "$d/out/journal.csv" ] && resume=(--resume)
-./build/demcal calibrate --lab "$d/lab.csv" --config "$d/bridge.toml" --out "$d/out" \
+[ -f "$d/calibration/journal.csv" ] && resume=(--resume)
+./build/demcal calibrate --lab "$d/lab.csv" --config "$d/bridge.toml" --out "$d/calibration" \
   --cache /tmp/demcal_bridge_cache "${resume[@]}"

@@ -8,6 +8,6 @@
 set -euo pipefail
 d=docs/studies/bridge_seed
 resume=()
-[ -f "$d/out/journal.csv" ] && resume=(--resume)
+[ -f "$d/calibration/journal.csv" ] && resume=(--resume)
 ${MPIRUN:-} ./build/demcal calibrate --stages geogrid,clay,cohesion,interface,validation,bridge \
-  --target-scale 1 --out "$d/out" --cache /tmp/demcal_bridge_cache "${resume[@]}"
+  --target-scale 1 --out "$d/calibration" --cache /tmp/demcal_bridge_cache "${resume[@]}"
