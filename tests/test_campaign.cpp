@@ -136,6 +136,24 @@ TEST_CASE("a campaign killed with SIGKILL at random moments resumes to the same 
   CHECK(static_cast<size_t>(std::count(j.begin(), j.end(), '\n')) == s.TotalRuns() + 3);
 }
 
+TEST_CASE("a campaign stopped by SIGTERM says how to go on, and --resume finishes it",
+          "[campaign][resume]") {
+  const fs::path dir = Fresh("campaign_term");
+  std::ofstream(dir / "c.toml") << Spec(0.02);
+  const std::string bin = DEMCAL_BINARY;
+  const std::string spec = (dir / "c.toml").string();
+  const std::string run =
+      bin + " campaign " + spec + " --quiet --no-report --out " + (dir / "out").string();
+  const int rc = Shell("timeout -s TERM 0.5 " + run + " > " + (dir / "err.txt").string() + " 2>&1");
+  REQUIRE(WIFEXITED(rc));
+  CHECK(WEXITSTATUS(rc) == 124);  // timeout's code: the command ended by the signal
+  CHECK_THAT(Slurp(dir / "err.txt"), Contains("start the same command with --resume"));
+  REQUIRE(Shell(run + " --resume > /dev/null 2>&1") == 0);
+  const CampaignSpec s = ParseCampaignToml(Slurp(dir / "c.toml"), "c.toml");
+  const std::string j = Slurp(dir / "out" / "journal.csv");
+  CHECK(static_cast<size_t>(std::count(j.begin(), j.end(), '\n')) == s.TotalRuns() + 3);
+}
+
 TEST_CASE("a journal from another configuration is refused", "[campaign][resume]") {
   const fs::path dir = Fresh("campaign_other");
   CampaignOptions o;

@@ -30,9 +30,20 @@ constexpr int kTests = 4, kPoints = 12;
 const double kSigma3[kTests] = {0.5, 1.0, 2.0, 3.0};
 
 // Curve of test t at unit point u (three parameters: strength, its pressure
-// exponent, the strain at which it is mobilised).
-double Curve(const std::vector<double>& u, int t, double x) {
-  const double strength = (0.5 + u[0]) * std::pow(kSigma3[t], 0.7 + 0.3 * u[1]);
+// exponent, the strain at which it is mobilised). Bonded: the second
+// parameter is instead a bond strength whose cohesion-like share saturates
+// at 0.6 (above it no bond breaks: a plateau the Jacobian cannot see
+// across, as in the DEM's strong-bond valley), the exponent fixed.
+// Ridge: the bond's share is friction-like (it scales with the pressure as
+// the first parameter's does), so weak bonds with more friction fit exactly
+// as well as strong ones with less: two valleys the curves cannot tell apart.
+enum class Form { kPlain, kBonded, kRidge };
+double Curve(const std::vector<double>& u, int t, double x, Form form = Form::kPlain) {
+  const double p = std::pow(kSigma3[t], 0.85), bond = 0.4 * std::min(u[1], 0.6);
+  const double strength = form == Form::kBonded ? (0.5 + u[0]) * p + bond
+                          : form == Form::kRidge
+                              ? (0.5 + u[0] + bond) * p
+                              : (0.5 + u[0]) * std::pow(kSigma3[t], 0.7 + 0.3 * u[1]);
   return strength * (1 - std::exp(-x / (0.01 + 0.03 * u[2])));
 }
 
@@ -54,19 +65,27 @@ struct TwoFidelity {
   uint64_t lab_seed = 7, path_seed = 11, replicate_seed = 13;
   std::vector<std::vector<double>> lab;  // per test, per point
   bool flat_target = false;              // the target does not respond at all
+  Form form = Form::kPlain;
 
   void Record() {
     lab.assign(kTests, std::vector<double>(kPoints));
     for (int t = 0; t < kTests; ++t)
       for (int g = 0; g < kPoints; ++g)
-        lab[t][g] = Curve(truth, t, X(g)) + Packing(lab_seed, t, X(g), target_sd);
+        lab[t][g] = Curve(truth, t, X(g), form) + Packing(lab_seed, t, X(g), target_sd);
   }
   // Residuals relative to each recorded peak (as CompareCurves makes them).
   std::vector<double> Residuals(const std::vector<double>& u, bool cheap, uint64_t seed) const {
     std::vector<double> r;
-    // Chaos: a hash of the point (the same point gives the same curve).
+    // Chaos: a hash of the point (the same point gives the same curve). A
+    // bond strength above the plateau's edge never enters the computation
+    // (no bond reaches it), so it does not enter the hash either: the DEM
+    // gives bit-identical curves there.
     uint64_t h = seed;
-    for (double v : u) h = h * 31 + static_cast<uint64_t>(std::llround(v * 1e12));
+    for (size_t j = 0; j < u.size(); ++j) {
+      double v = u[j];
+      if (form != Form::kPlain && j == 1) v = std::min(v + (cheap ? shift[1] : 0.0), 0.6);
+      h = h * 31 + static_cast<uint64_t>(std::llround(v * 1e12));
+    }
     std::mt19937_64 g(h);
     std::normal_distribution<double> chaos(0, chaos_sd);
     for (int t = 0; t < kTests; ++t)
@@ -76,9 +95,9 @@ struct TwoFidelity {
         if (cheap) {
           std::vector<double> v = u;
           for (int j = 0; j < 3; ++j) v[j] = v[j] + shift[j];
-          y = cheap_gain * Curve(v, t, x) + Packing(seed, t, x, cheap_sd);
+          y = cheap_gain * Curve(v, t, x, form) + Packing(seed, t, x, cheap_sd);
         } else {
-          y = (flat_target ? Curve(truth, t, x) : Curve(u, t, x)) + Packing(seed, t, x, target_sd);
+          y = Curve(flat_target ? truth : u, t, x, form) + Packing(seed, t, x, target_sd);
         }
         y += chaos(g);
         r.push_back((y - lab[t][k]) / lab[t][kPoints - 1]);
@@ -196,6 +215,129 @@ TEST_CASE("scale bridge: a decrease inside the noise is not taken as progress", 
   CHECK(undetermined >= 1);
 }
 
+TEST_CASE("scale bridge: a valley the start's Jacobian cannot see is found by the probe",
+          "[bridge]") {
+  // The cheap fit ended on the plateau of strong bonds (bond strength 0.85:
+  // no bond breaks, the friction-like strength compensating), the truth has
+  // weak bonds (0.3) and more friction (0.45). At the start the bond's
+  // column is zero, so a linearisation stays on the plateau with a misfit
+  // far above the noise and an interval for the strength that misses the
+  // truth (what the DEM's known answer showed); the probe finds the valley.
+  TwoFidelity m;
+  m.form = Form::kBonded;
+  m.truth = {0.45, 0.3, 0.45};
+  m.target_sd = 0.01;
+  m.Record();
+  const std::vector<double> plateau = {0.04, 0.85, 0.42};  // the cheap scale's plateau optimum
+  ScaleBridgeOptions o;
+  o.max_target_evaluations = 8;
+  o.probe_points = 0;
+  const ScaleBridgeSummary blind = BridgeScales(m.Problem(plateau), o);
+  CHECK(blind.best_unit[1] > 0.6);
+  CHECK(blind.objective_best > 2 * blind.noise_objective);
+  CHECK_FALSE((blind.intervals[0].low_unit <= 0.45 && 0.45 <= blind.intervals[0].high_unit));
+
+  o.probe_points = 5;
+  const ScaleBridgeSummary s = BridgeScales(m.Problem(plateau), o);
+  INFO("objective " << s.objective_start << " -> " << s.objective_best << " (blind "
+                    << blind.objective_best << "), noise objective " << s.noise_objective
+                    << ", target evaluations " << s.target_evaluations << ", cheap "
+                    << s.cheap_evaluations);
+  REQUIRE(s.probed == std::vector<size_t>{1});
+  int jumps = 0;
+  for (const auto& it : s.iterations) jumps += it.note == "other valley (probe)";
+  CHECK(jumps == 1);
+  CHECK(s.target_evaluations <= 8);
+  CHECK(s.objective_best < 2 * s.noise_objective);
+  for (int j = 0; j < 3; ++j) {
+    const auto& iv = s.intervals[j];
+    INFO("parameter " << j << ": " << s.best_unit[j] << " in [" << iv.low_unit << ", "
+                      << iv.high_unit << "], truth " << m.truth[j]);
+    CHECK(std::fabs(s.best_unit[j] - m.truth[j]) < 0.1);
+    CHECK(iv.low_unit <= m.truth[j]);
+    CHECK(m.truth[j] <= iv.high_unit);
+  }
+  // The plateau it left fits far worse than the noise: not an alternative.
+  REQUIRE(s.alternatives.size() == 1);
+  CHECK_FALSE(s.alternatives[0].within_noise);
+}
+
+TEST_CASE("scale bridge: two valleys the curves cannot tell apart are both inside the intervals",
+          "[bridge]") {
+  // On the ridge strong bonds with less friction fit exactly as well as the
+  // truth's weak bonds with more: the bond strength is not determined, and
+  // the strength's interval must be marginal over it (cover the truth's
+  // 0.45), not conditional on the plateau's bond (0.33 there).
+  TwoFidelity m;
+  m.form = Form::kRidge;
+  m.truth = {0.45, 0.3, 0.45};
+  m.target_sd = 0.01;
+  m.Record();
+  const std::vector<double> plateau = {0.02, 0.85, 0.37};  // a cheap-scale optimum on the ridge
+  ScaleBridgeOptions o;
+  o.max_target_evaluations = 8;
+  o.probe_points = 0;
+  const ScaleBridgeSummary blind = BridgeScales(m.Problem(plateau), o);
+  CHECK_FALSE((blind.intervals[0].low_unit <= 0.45 && 0.45 <= blind.intervals[0].high_unit));
+  o.probe_points = 5;
+  const ScaleBridgeSummary s = BridgeScales(m.Problem(plateau), o);
+  INFO("objective " << s.objective_start << " -> " << s.objective_best << ", noise objective "
+                    << s.noise_objective << ", target evaluations " << s.target_evaluations
+                    << ", strength " << s.best_unit[0] << " in [" << s.intervals[0].low_unit << ", "
+                    << s.intervals[0].high_unit << "]");
+  REQUIRE(s.probed == std::vector<size_t>{1});
+  REQUIRE_FALSE(s.alternatives.empty());
+  CHECK(s.alternatives.back().within_noise);
+  CHECK(s.intervals[0].covers_other_valley);
+  CHECK(s.intervals[0].low_unit <= 0.45);
+  CHECK(0.45 <= s.intervals[0].high_unit);
+  CHECK_FALSE(s.intervals[1].determined);
+  CHECK(s.target_evaluations <= 8);
+}
+
+TEST_CASE(
+    "scale bridge: with two valleys the intervals still cover the truth about 95% of the time",
+    "[bridge]") {
+  // The plateau and the ridge over 100 recordings each: the probe's jump
+  // and its widening must leave intervals that are right, not only wide
+  // (the bond strength spans its range on the ridge, as it must).
+  for (Form form : {Form::kBonded, Form::kRidge}) {
+    int covered[3] = {0, 0, 0};
+    double width[3] = {0, 0, 0};
+    const int n = 100;
+    for (int rep = 0; rep < n; ++rep) {
+      TwoFidelity m;
+      m.form = form;
+      m.truth = {0.45, 0.3, 0.45};
+      m.target_sd = 0.01;
+      m.lab_seed = 5000 + 3 * rep;
+      m.path_seed = 5001 + 3 * rep;
+      m.replicate_seed = 5002 + 3 * rep;
+      m.Record();
+      ScaleBridgeOptions o;
+      o.max_target_evaluations = 8;
+      const std::vector<double> start = form == Form::kBonded
+                                            ? std::vector<double>{0.04, 0.85, 0.42}
+                                            : std::vector<double>{0.02, 0.85, 0.37};
+      const ScaleBridgeSummary s = BridgeScales(m.Problem(start), o);
+      for (int j = 0; j < 3; ++j) {
+        const auto& iv = s.intervals[j];
+        covered[j] += iv.low_unit <= m.truth[j] && m.truth[j] <= iv.high_unit;
+        width[j] += (iv.high_unit - iv.low_unit) / n;
+      }
+    }
+    for (int j = 0; j < 3; ++j) {
+      INFO((form == Form::kBonded ? "plateau" : "ridge")
+           << ", parameter " << j << ": coverage " << double(covered[j]) / n << ", mean width "
+           << width[j]);
+      // Measured: plateau 0.93 / 0.98 / 0.99, ridge 1.0 / 1.0 / 0.99 (the
+      // ridge's strength 0.71 before a probed valley was compared at its
+      // refitted bottom, not at the probe point).
+      CHECK(covered[j] >= 88);
+    }
+  }
+}
+
 TEST_CASE("scale bridge: bad options and mismatched models are errors that say what to do",
           "[bridge]") {
   ScaleBridgeOptions o;
@@ -207,6 +349,10 @@ TEST_CASE("scale bridge: bad options and mismatched models are errors that say w
   o = {};
   o.min_radius = 1;
   CHECK_FALSE(o.IsValid(&err));
+  o = {};
+  o.probe_points = -1;
+  CHECK_FALSE(o.IsValid(&err));
+  CHECK_THAT(err, Contains("probe_points"));
   TwoFidelity m;
   m.Record();
   ScaleBridgeProblem p = m.Problem(kStart);

@@ -270,11 +270,13 @@ std::string CalibrationConfig::Describe() const {
           b.jacobian_step == bd.jacobian_step && b.initial_radius == bd.initial_radius &&
           b.min_radius == bd.min_radius && b.progress_z == bd.progress_z &&
           b.broyden_updates == bd.broyden_updates && b.interval_level == bd.interval_level &&
-          b.undetermined_fraction == bd.undetermined_fraction)
+          b.undetermined_fraction == bd.undetermined_fraction && b.probe_points == bd.probe_points)
         continue;
       s << "bridge " << name << ":" << b.max_target_evaluations << "," << b.jacobian_step << ","
         << b.initial_radius << "," << b.min_radius << "," << b.progress_z << ","
         << b.broyden_updates << "," << b.interval_level << "," << b.undetermined_fraction << ";";
+      // Only when set, so journals made before the valley probe stay valid.
+      if (b.probe_points != bd.probe_points) s << "probe=" << b.probe_points << ";";
     }
     s << "stage " << name << ":";
     for (const auto& f : st.free) s << f << ";";

@@ -418,8 +418,8 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
            Requests(config, probe, packing_clay, tests, config.packing_seeds, config.scale))
         rq.push_back(r);
     }
-    Say(log, Format("stage %s: the cheap Jacobian, %zu runs at scale %g", st.name.c_str(),
-                    rq.size(), config.scale));
+    Say(log, Format("stage %s: %zu runs at the cheap scale %g (a Jacobian or the valley probe)",
+                    st.name.c_str(), rq.size(), config.scale));
     const auto runs = run(rq, &cheap_time, &cheap_made);
     std::vector<PointEvaluation> pe(pts.size());
     for (size_t i = 0; i < pts.size(); ++i) {
@@ -494,11 +494,18 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
     bp.high = space.FromUnit(u)[i];
     bp.dof = iv.dof;
     bp.determined = iv.determined;
+    bp.covers_other_valley = iv.covers_other_valley;
     out.parameters.push_back(bp);
   }
+  for (const BridgeAlternative& a : b.alternatives)
+    out.alternatives.push_back({space.FromUnit(a.unit), a.objective, a.within_noise});
+  for (size_t k : b.probed) out.probed.push_back(names[k]);
+  // The valley probe made the intervals marginal over the parameters it ran.
   std::vector<std::string> undetermined;
-  for (const auto& bp : out.parameters)
-    if (!bp.determined) undetermined.push_back(bp.name);
+  for (size_t i = 0; i < out.parameters.size(); ++i)
+    if (!out.parameters[i].determined &&
+        std::find(b.probed.begin(), b.probed.end(), i) == b.probed.end())
+      undetermined.push_back(out.parameters[i].name);
   for (auto& bp : out.parameters)
     if (bp.determined) bp.conditional_on = undetermined;
   out.target_wall_time_s = target_time;

@@ -55,11 +55,13 @@ struct BridgedParameter {
   double value = 0, low = 0, high = 0;  // estimate and interval_level interval
   double dof = 0;
   bool determined = true;
-  // The parameters not determined, when this one is and others are not:
-  // its interval is a linearisation with those at their values, not
-  // marginal over them (a far value of an insensitive parameter can open
-  // another valley; measured in studies/bridge_known_answer.md).
+  // The parameters not determined and not probed, when this one is
+  // determined: its interval is a linearisation with those at their values,
+  // not marginal over them (a far value of an insensitive parameter can
+  // open another valley; measured in studies/bridge_known_answer.md).
   std::vector<std::string> conditional_on;
+  // Widened to cover another valley that fits as well within the noise.
+  bool covers_other_valley = false;
 };
 
 // The bridge stage's result: its parameters at the target scale with
@@ -70,6 +72,16 @@ struct BridgeOutput {
   CalibrationStageSummary summary;
   ScaleBridgeSummary numerics;
   std::vector<BridgedParameter> parameters;
+  // Other valleys the probe checked at the target scale: the free values
+  // (in parameters' order), the objective, and whether the noise cannot tell
+  // it from the best (then every interval covers it).
+  struct Alternative {
+    std::vector<double> values;
+    double objective = 0;
+    bool within_noise = false;
+  };
+  std::vector<Alternative> alternatives;
+  std::vector<std::string> probed;    // the parameters the valley probe ran
   std::vector<TestFit> cheap_start;   // cheap scale at the start
   std::vector<TestFit> target_start;  // target scale at the start (the discrepancy)
   std::vector<TestFit> target;        // target scale at the bridged point

@@ -146,6 +146,7 @@ bool ScaleBridgeOptions::IsValid(std::string* error) const {
   if (!(initial_radius > 0) || !(min_radius > 0) || min_radius > initial_radius)
     return fail("bridge radii must be positive with min_radius <= initial_radius");
   if (!(progress_z >= 0)) return fail("bridge progress_z must be >= 0");
+  if (probe_points < 0) return fail("bridge probe_points must be >= 0 (0: no valley probe)");
   if (!(interval_level > 0 && interval_level < 1))
     return fail("bridge interval_level must be in (0, 1)");
   if (!(undetermined_fraction > 0 && undetermined_fraction <= 1))
@@ -232,33 +233,56 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
     s.iterations.push_back(it);
     if (progress) progress(it);
   };
-
-  // 1. The cheap model's Jacobian at the start: central differences (one-
-  //    sided at a bound), one batch, with the start itself.
-  std::vector<std::vector<double>> pts = {p.start_unit};
-  for (size_t k = 0; k < n; ++k) {
-    std::vector<double> a = p.start_unit, b = p.start_unit;
-    a[k] = std::min(1.0, a[k] + o.jacobian_step);
-    b[k] = std::max(0.0, b[k] - o.jacobian_step);
-    pts.push_back(a);
-    pts.push_back(b);
-  }
-  const auto cheap = Residuals(p.cheap(pts), "cheap-scale");
-  s.cheap_evaluations = static_cast<int>(pts.size());
-  s.cheap_start_residuals = cheap[0];
-  s.cheap_objective_start = Squared(cheap[0]);
-  const size_t m = cheap[0].size();
   size_t total = 0;
   for (size_t b : p.blocks) total += b;
-  if (total != m)
-    throw std::invalid_argument("scale bridge: the test blocks cover " + std::to_string(total) +
-                                " residuals of " + std::to_string(m));
-  MatrixXd J(m, n);
-  for (size_t k = 0; k < n; ++k) {
-    const double h = pts[1 + 2 * k][k] - pts[2 + 2 * k][k];
-    if (cheap[1 + 2 * k].size() != m || cheap[2 + 2 * k].size() != m || h <= 0)
-      throw std::runtime_error("scale bridge: the cheap Jacobian's runs disagree in size");
-    for (size_t i = 0; i < m; ++i) J(i, k) = (cheap[1 + 2 * k][i] - cheap[2 + 2 * k][i]) / h;
+  size_t m = 0;  // residuals per point, set by the first cheap batch
+  auto cheap_batch = [&](const std::vector<std::vector<double>>& pts) {
+    s.cheap_evaluations += static_cast<int>(pts.size());
+    auto r = Residuals(p.cheap(pts), "cheap-scale");
+    if (m == 0 && !r.empty()) {
+      m = r[0].size();
+      if (total != m)
+        throw std::invalid_argument("scale bridge: the test blocks cover " + std::to_string(total) +
+                                    " residuals of " + std::to_string(m));
+    }
+    for (const auto& v : r)
+      if (v.size() != m)
+        throw std::runtime_error("scale bridge: the cheap runs disagree in residual count");
+    return r;
+  };
+  // The cheap model's Jacobian at u: central differences (one-sided at a
+  // bound), one batch; u itself first when `with_centre`.
+  auto cheap_jacobian = [&](const VectorXd& u, bool with_centre) {
+    std::vector<std::vector<double>> pts;
+    if (with_centre) pts.push_back(ToStd(u));
+    for (size_t k = 0; k < n; ++k) {
+      std::vector<double> a = ToStd(u), b = ToStd(u);
+      a[k] = std::min(1.0, a[k] + o.jacobian_step);
+      b[k] = std::max(0.0, b[k] - o.jacobian_step);
+      pts.push_back(a);
+      pts.push_back(b);
+    }
+    return std::make_pair(cheap_batch(pts), pts);
+  };
+  auto jacobian_of = [&](const std::vector<std::vector<double>>& r,
+                         const std::vector<std::vector<double>>& pts, size_t o0) {
+    MatrixXd J(m, n);
+    for (size_t k = 0; k < n; ++k) {
+      const double h = pts[o0 + 2 * k][k] - pts[o0 + 1 + 2 * k][k];
+      if (h <= 0) throw std::runtime_error("scale bridge: a zero-width parameter range");
+      for (size_t i = 0; i < m; ++i) J(i, k) = (r[o0 + 2 * k][i] - r[o0 + 1 + 2 * k][i]) / h;
+    }
+    ++s.jacobians;
+    return J;
+  };
+
+  // 1. The cheap Jacobian at the start, with the start.
+  MatrixXd J;
+  {
+    const auto [r, pts] = cheap_jacobian(ToVector(p.start_unit), true);
+    J = jacobian_of(r, pts, 1);
+    s.cheap_start_residuals = r[0];
+    s.cheap_objective_start = Squared(r[0]);
   }
 
   // 2. The start at the target scale on the calibration's packing and on
@@ -270,6 +294,7 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
   s.noise_difference.resize(m);
   for (size_t i = 0; i < m; ++i) s.noise_difference[i] = start[1][i] - start[0][i];
   const double noise_norm = std::sqrt(Squared(s.noise_difference));
+  s.noise_objective = Squared(s.noise_difference);
   s.start_residuals = start[0];
   s.objective_start = Squared(start[0]);
   VectorXd u = ToVector(p.start_unit), r = ToVector(start[0]);
@@ -277,48 +302,184 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
   double radius = o.initial_radius;
   note({1, p.start_unit, f, f, radius, true, false, "start"});
   note({2, p.start_unit, Squared(start[1]), f, radius, false, false, "replicate packing"});
+  auto sd_diff_at = [&](const VectorXd& res) {
+    return std::sqrt(2.0) * ObjectiveNoiseSd(ToStd(res), s.noise_difference, p.blocks);
+  };
 
-  // 3. Noise-aware trust-region iterations, one target evaluation each.
-  s.message = "target-scale budget spent";
-  while (s.target_evaluations < o.max_target_evaluations) {
-    const std::vector<double> rs = ToStd(r);
-    const double sd_diff = std::sqrt(2.0) * ObjectiveNoiseSd(rs, s.noise_difference, p.blocks);
-    const VectorXd step = TrustRegionStep(u, r, J, radius);
-    const double predicted = (r + J * step).squaredNorm();
-    if (f - predicted <= o.progress_z * sd_diff) {
-      s.message = "the linear model predicts less than the noise";
-      break;
+  // The columns that move the residuals by less than the noise over half
+  // the range: parameters the bridge cannot see where it stands (a
+  // plateau: bonds too strong to break).
+  auto flat_columns = [&](const MatrixXd& Jm) {
+    std::vector<size_t> flat;
+    for (size_t k = 0; k < n; ++k)
+      if (0.5 * Jm.col(static_cast<Eigen::Index>(k)).norm() < noise_norm) flat.push_back(k);
+    return flat;
+  };
+  bool fresh = true;  // J is the cheap model's at u (no Broyden update since)
+  VectorXd rc_u = ToVector(s.cheap_start_residuals);  // cheap residuals where J was made
+  auto refresh = [&]() {
+    const auto [rj, pj] = cheap_jacobian(u, true);
+    J = jacobian_of(rj, pj, 1);
+    rc_u = ToVector(rj[0]);
+    fresh = true;
+  };
+
+  // The valley probe, where the bridge has converged: each flat parameter
+  // is run at the cheap scale at values spread over its range, corrected
+  // by the cheap-to-target difference at u (output space mapping), the
+  // other parameters refitted on the linear model. A candidate clearly
+  // better than u, or (for the intervals) as good within the noise, is
+  // checked at the cheap scale and then once at the target scale. Returns
+  // true when the bridge moved to another valley.
+  int probes = 0;
+  auto probe = [&]() {
+    if (flat_columns(J).empty()) return false;
+    if (!fresh) refresh();
+    const std::vector<size_t> flat = flat_columns(J);
+    if (flat.empty()) return false;
+    ++probes;
+    for (size_t k : flat)
+      if (std::find(s.probed.begin(), s.probed.end(), k) == s.probed.end()) s.probed.push_back(k);
+    const VectorXd delta = r - rc_u;
+    MatrixXd Jo = J;  // the others' columns: the probed ones held
+    for (size_t k : flat) Jo.col(static_cast<Eigen::Index>(k)).setZero();
+    std::vector<std::vector<double>> pts;
+    for (size_t k : flat)
+      for (int i = 0; i < o.probe_points; ++i) {
+        const double v = (i + 0.5) / o.probe_points;
+        if (std::fabs(v - u(static_cast<Eigen::Index>(k))) < o.jacobian_step) continue;
+        std::vector<double> q = ToStd(u);
+        q[k] = v;
+        pts.push_back(q);
+      }
+    if (pts.empty()) return false;
+    const auto rc = cheap_batch(pts);
+    std::vector<VectorXd> cands;
+    std::vector<double> preds;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const VectorXd q = ToVector(pts[i]), c = ToVector(rc[i]) + delta;
+      const VectorXd st = TrustRegionStep(q, c, Jo, 2 * o.initial_radius);
+      cands.push_back(q + st);
+      preds.push_back((c + Jo * st).squaredNorm());
     }
-    const VectorXd trial = u + step;
-    const auto pe = Residuals(p.target({{ToStd(trial), 0}}), "target-scale");
+    const double sd = sd_diff_at(r), tol = o.progress_z * sd;
+    const size_t ib =
+        static_cast<size_t>(std::min_element(preds.begin(), preds.end()) - preds.begin());
+    size_t pick = ib;
+    if (preds[ib] >= f - tol) {
+      // No better valley in sight: the farthest one as good within the
+      // noise, which the intervals must cover if the target agrees.
+      double far = -1;
+      for (size_t i = 0; i < cands.size(); ++i)
+        if (preds[i] <= f + tol && (cands[i] - u).norm() > far) {
+          far = (cands[i] - u).norm();
+          pick = i;
+        }
+      if (far < 0) return false;
+    }
+    const VectorXd cand = cands[pick];
+    const auto rcand = cheap_batch({ToStd(cand)});
+    const double corrected = (ToVector(rcand[0]) + delta).squaredNorm();
+    if (corrected > f + tol || s.target_evaluations >= o.max_target_evaluations) return false;
+    const auto pe = Residuals(p.target({{ToStd(cand), 0}}), "target-scale");
     ++s.target_evaluations;
     const VectorXd rt = ToVector(pe[0]);
     const double ft = rt.squaredNorm();
-    BridgeIteration it{s.target_evaluations, ToStd(trial), ft, predicted, radius, false, false, ""};
-    // Broyden: the secant along the step, when the change it saw is above
-    // the noise (below it the update would write noise into J).
-    const VectorXd y = rt - r;
-    if (o.broyden_updates && y.norm() > noise_norm) {
-      J += (y - J * step) * step.transpose() / step.squaredNorm();
-      it.broyden = true;
-    }
-    if (f - ft > o.progress_z * sd_diff) {
-      const double ratio = (f - ft) / std::max(f - predicted, 1e-300);
-      u = trial;
+    BridgeIteration it{s.target_evaluations, ToStd(cand), ft, corrected, radius, false, false, ""};
+    bool moved = false;
+    if (f - ft > tol) {
+      s.alternatives.push_back({ToStd(u), f, f, false});
+      u = cand;
       r = rt;
       f = ft;
+      refresh();
+      radius = o.initial_radius;
       it.accepted = true;
-      it.note = "progress";
-      if (ratio > 0.75) radius = std::min(2 * radius, 1.0);
+      it.note = "other valley (probe)";
+      moved = true;
     } else {
-      it.note = ft < f ? "within the noise" : "worse";
-      radius *= 0.5;
+      // One probe point is not that valley's bottom: the others refitted
+      // there on the linear model say where it is and how well it fits,
+      // and that is what the best must be compared with.
+      const VectorXd sa = TrustRegionStep(cand, rt, Jo, 2 * o.initial_radius);
+      const double fa = std::min(ft, (rt + Jo * sa).squaredNorm());
+      s.alternatives.push_back({ToStd(VectorXd(cand + sa)), ft, fa, false});
+      it.note = fa < f + tol ? "probed valley, within the noise" : "probed valley, worse";
     }
     note(it);
-    if (radius < o.min_radius) {
-      s.message = "trust region below its minimum";
-      break;
+    return moved;
+  };
+
+  // 3. Noise-aware trust-region iterations, one target evaluation each;
+  //    one evaluation kept for the valley probe while a column is flat.
+  s.message = "target-scale budget spent";
+  const int max_probes = o.probe_points > 0 ? 2 : 0;
+  for (;;) {
+    const int reserve = probes < max_probes && !flat_columns(J).empty() ? 1 : 0;
+    bool converged = false;
+    if (s.target_evaluations >= o.max_target_evaluations - reserve) {
+      converged = reserve > 0;  // the budget's last one is the probe's
+    } else {
+      const double sd_diff = sd_diff_at(r);
+      const VectorXd step = TrustRegionStep(u, r, J, radius);
+      const double predicted = (r + J * step).squaredNorm();
+      if (f - predicted <= o.progress_z * sd_diff) {
+        // Above the noise floor with a Jacobian from elsewhere: look again
+        // where the bridge stands before giving up.
+        if (!fresh && f - s.noise_objective > o.progress_z * sd_diff) {
+          refresh();
+          continue;
+        }
+        s.message = "the linear model predicts less than the noise";
+        converged = true;
+      } else {
+        const VectorXd trial = u + step;
+        const auto pe = Residuals(p.target({{ToStd(trial), 0}}), "target-scale");
+        ++s.target_evaluations;
+        const VectorXd rt = ToVector(pe[0]);
+        const double ft = rt.squaredNorm();
+        BridgeIteration it{
+            s.target_evaluations, ToStd(trial), ft, predicted, radius, false, false, ""};
+        // Broyden: the secant along the step, when the change it saw is
+        // above the noise (below it the update would write noise into J).
+        const VectorXd y = rt - r;
+        if (o.broyden_updates && y.norm() > noise_norm) {
+          J += (y - J * step) * step.transpose() / step.squaredNorm();
+          it.broyden = true;
+          fresh = false;
+        }
+        if (f - ft > o.progress_z * sd_diff) {
+          const double ratio = (f - ft) / std::max(f - predicted, 1e-300);
+          u = trial;
+          r = rt;
+          f = ft;
+          it.accepted = true;
+          it.note = "progress";
+          fresh = false;
+          if (ratio > 0.75) radius = std::min(2 * radius, 1.0);
+        } else {
+          it.note = ft < f ? "within the noise" : "worse";
+          radius *= 0.5;
+        }
+        note(it);
+        if (radius < o.min_radius) {
+          s.message = "trust region below its minimum";
+          converged = true;
+        }
+      }
     }
+    if (!converged) {
+      if (s.target_evaluations >= o.max_target_evaluations) break;
+      continue;
+    }
+    if (probes < max_probes && s.target_evaluations < o.max_target_evaluations && probe()) {
+      s.message = "target-scale budget spent";
+      continue;  // another valley: iterate there
+    }
+    if (reserve > 0 && s.message == "target-scale budget spent" &&
+        s.target_evaluations < o.max_target_evaluations)
+      s.message = "target-scale budget spent (the last evaluation kept for a valley probe)";
+    break;
   }
 
   s.best_unit = ToStd(u);
@@ -326,9 +487,25 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
   s.objective_best = f;
   s.jacobian = ToStd(J);
   s.objective_noise_sd = ObjectiveNoiseSd(s.best_residuals, s.noise_difference, p.blocks);
-  s.noise_objective = Squared(s.noise_difference);
   s.intervals = BridgeIntervals(s.best_unit, s.jacobian, s.best_residuals, s.noise_difference,
                                 p.blocks, o, &s.misfit_inflation);
+  // Marginal over the valleys: another valley whose objective the noise
+  // cannot tell from the best one's (a two-sided test on the difference of
+  // two evaluations at the interval's level) is as likely, so each interval
+  // is widened to cover it.
+  const double zq = gsl_cdf_ugaussian_Pinv(0.5 + 0.5 * o.interval_level);
+  const double sd_best = sd_diff_at(r);
+  for (BridgeAlternative& a : s.alternatives) {
+    a.within_noise = a.refitted_objective - f <= zq * sd_best;
+    if (!a.within_noise) continue;
+    for (size_t i = 0; i < n; ++i) {
+      BridgeParameterInterval& iv = s.intervals[i];
+      if (a.unit[i] < iv.low_unit || a.unit[i] > iv.high_unit) iv.covers_other_valley = true;
+      iv.low_unit = std::min(iv.low_unit, a.unit[i]);
+      iv.high_unit = std::max(iv.high_unit, a.unit[i]);
+      iv.determined = (iv.high_unit - iv.low_unit) <= o.undetermined_fraction;
+    }
+  }
   return s;
 }
 

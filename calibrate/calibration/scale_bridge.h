@@ -11,7 +11,15 @@
 // a step is progress (a decrease smaller than the objective's noise s.d. is
 // not) and that sizes the parameter intervals (a cluster-robust sandwich
 // with the tests as independent clusters, Student t on Satterthwaite's
-// degrees of freedom). Pure numerics behind two callbacks: the calibration
+// degrees of freedom). Two guards against the linearisation's blind spots:
+// a parameter the cheap Jacobian does not see where the bridge starts (a
+// bond strength no bond reaches: a plateau) is probed across its range at
+// the cheap scale with the others refitted, and a better valley found there
+// is checked with one target evaluation and taken (or, if it fits as well
+// within the noise, kept as an alternative that the intervals cover); and a
+// stop for "the linear model predicts less than the noise" above the noise
+// floor first recomputes the cheap Jacobian where the bridge stands. Pure
+// numerics behind two callbacks: the calibration
 // stage (calibration_stages.cpp) puts the DEM behind them, a test puts an
 // analytic model.
 #pragma once
@@ -38,6 +46,11 @@ struct ScaleBridgeOptions {
   // many noise s.d. of the difference of two evaluations.
   double progress_z = 1.0;
   bool broyden_updates = true;
+  // The valley probe: each parameter whose cheap Jacobian column moves the
+  // residuals by less than the replicate's noise over half its range is
+  // run at this many values spread over its range at the cheap scale, the
+  // others refitted on the linear model (0: no probe).
+  int probe_points = 5;
   double interval_level = 0.95;
   // A parameter whose interval spans more than this fraction of its range
   // (unit coordinates) is reported as not determined by the recordings.
@@ -77,6 +90,20 @@ struct BridgeParameterInterval {
   double unit = 0, low_unit = 0, high_unit = 0, se_unit = 0;
   double dof = 0;  // Satterthwaite's degrees of freedom of the variance
   bool determined = true;
+  // The interval was widened to cover another valley that fits as well
+  // within the noise (a target-scale evaluation the recordings cannot tell
+  // from the best).
+  bool covers_other_valley = false;
+};
+
+// Another valley than the best (from the valley probe, or where the bridge
+// was before it jumped): its objective as evaluated at the target scale,
+// and its bottom and objective there after the other parameters are
+// refitted on the linear model (a probe point is not its valley's bottom).
+struct BridgeAlternative {
+  std::vector<double> unit;  // the bottom
+  double objective = 0, refitted_objective = 0;
+  bool within_noise = false;  // the noise cannot tell it from the best
 };
 
 struct ScaleBridgeSummary {
@@ -95,6 +122,11 @@ struct ScaleBridgeSummary {
   std::vector<double> jacobian;          // final, row-major residuals x free
   std::vector<BridgeParameterInterval> intervals;
   std::vector<BridgeIteration> iterations;
+  std::vector<BridgeAlternative> alternatives;
+  // Parameters the valley probe ran (indices of the free ones), and how
+  // often the cheap Jacobian was computed (the start's included).
+  std::vector<size_t> probed;
+  int jacobians = 0;
   int target_evaluations = 0, cheap_evaluations = 0;
   std::string message;  // why it stopped
 };

@@ -27,6 +27,7 @@ struct CalibrateArgs {
 };
 
 int CmdCalibrate(CalibrateArgs a) {
+  SayHowToResumeWhenStopped();
   CalibrationConfig config =
       a.config.empty()
           ? DefaultCalibrationConfig()

@@ -5,6 +5,7 @@
 
 #include "runs/campaign/campaign_runner.h"
 #include "runs/cli/subcommand.h"
+#include "runs/executor/rank_dispatch.h"
 #include "runs/files/lab_files.h"
 #include "runs/files/toml_input.h"
 
@@ -13,6 +14,7 @@ namespace demcal {
 namespace {
 
 int CmdCampaign(const std::string& file, CampaignOptions o) {
+  SayHowToResumeWhenStopped();
   const CampaignSpec spec = ParseCampaignToml(ReadTextFile(file, "campaign file"), file);
   const CampaignSummary s = MpiAvailable() ? RunCampaignMpi(spec, o) : RunCampaignLocal(spec, o);
   if (s.ranks > 1 && s.total == 0) return 0;  // a worker rank

@@ -18,6 +18,7 @@ namespace demcal {
 namespace {
 
 int CmdDiagnose(DiagnoseArgs a) {
+  SayHowToResumeWhenStopped();
   if (a.params.empty())
     throw std::invalid_argument(
         "diagnose needs --params: the calibrated micro-parameters (calibrated.toml from "

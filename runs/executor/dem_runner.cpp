@@ -294,26 +294,56 @@ size_t DemRunner::ImportRuns(const std::string& path) {
 
 DemRunner::~DemRunner() = default;
 
+namespace {
+// A request's key and, for a triaxial one, its kernel inputs (built once:
+// the key, the packing and the run read them). A request that cannot be
+// built (an effect out of its bounds) carries the error instead and is a
+// failed run.
+struct PreparedRequest {
+  std::string key, error;
+  TriaxialRun run;
+  bool triaxial = false;
+};
+PreparedRequest Prepare(const DemRequest& rq) {
+  PreparedRequest p;
+  if (rq.kind == DemRunKind::kTriaxial) {
+    try {
+      p.run = TriaxialRunFor(rq);
+      p.key = RunKey(rq, p.run.packing.Key());
+      p.triaxial = true;
+      return p;
+    } catch (const std::exception& e) {
+      p.error = e.what();
+    }
+  }
+  p.key = RunKey(rq);
+  return p;
+}
+DemResult RunPrepared(const DemRequest& rq, const PreparedRequest& p, const std::string& cache_dir,
+                      int threads, const ProgressFn& progress = {}) {
+  if (!p.error.empty()) {
+    DemResult r;
+    r.error = p.error;
+    return r;
+  }
+  return RunDemRequest(rq, p.triaxial ? &p.run : nullptr, cache_dir, threads, progress);
+}
+}  // namespace
+
+void DemRunner::Finish(const std::string& key, DemResult r, const std::string& line) {
+  journal_->Append(line);
+  ++stats_.dem_runs;
+  stats_.failed += !r.ok;
+  stats_.run_time_s += r.wall_time_s;
+  done_[key] = std::move(r);
+}
+
 std::vector<DemResult> DemRunner::RunAsWorkerRank(const std::vector<DemRequest>& requests) {
   DispatchToRanks({},
                   [&](size_t i) {
-                    const DemRequest& rq = requests[i];
-                    DemResult r;
-                    std::string key;
-                    if (rq.kind == DemRunKind::kTriaxial) {
-                      try {
-                        const TriaxialRun prepared = TriaxialRunFor(rq);
-                        key = RunKey(rq, prepared.packing.Key());
-                        r = RunDemRequest(rq, &prepared, cache_dir_, threads_per_run_);
-                      } catch (const std::exception& e) {
-                        key = RunKey(rq);
-                        r.error = e.what();
-                      }
-                    } else {
-                      key = RunKey(rq);
-                      r = RunDemRequest(rq, nullptr, cache_dir_, threads_per_run_);
-                    }
-                    return RunLine(key, rq, r);
+                    const PreparedRequest p = Prepare(requests[i]);
+                    return RunLine(p.key, requests[i],
+                                   RunPrepared(requests[i], p, cache_dir_, threads_per_run_));
                   },
                   {});
   std::string all;
@@ -343,24 +373,10 @@ std::vector<DemResult> DemRunner::Run(const std::vector<DemRequest>& requests) {
   std::vector<std::string> keys;
   std::vector<size_t> pending;  // first request of each key not yet run
   std::set<std::string> queued;
-  // Each triaxial request's kernel inputs, built once: its key, the packing
-  // made below and the run read them. A request that cannot be built (an
-  // effect out of its bounds) is a failed run with that error.
-  std::vector<TriaxialRun> prepared(requests.size());
-  std::vector<std::string> prepare_error(requests.size());
+  std::vector<PreparedRequest> prepared(requests.size());
   for (size_t i = 0; i < requests.size(); ++i) {
-    const DemRequest& rq = requests[i];
-    if (rq.kind == DemRunKind::kTriaxial) {
-      try {
-        prepared[i] = TriaxialRunFor(rq);
-        keys.push_back(RunKey(rq, prepared[i].packing.Key()));
-      } catch (const std::exception& e) {
-        prepare_error[i] = e.what();
-        keys.push_back(RunKey(rq));
-      }
-    } else {
-      keys.push_back(RunKey(rq));
-    }
+    prepared[i] = Prepare(requests[i]);
+    keys.push_back(prepared[i].key);
     if (auto d = done_.find(keys[i]); d != done_.end()) {
       ++stats_.journal_hits;
       if (d->second.from_journal && resumed_used_.insert(keys[i]).second) {
@@ -398,8 +414,8 @@ std::vector<DemResult> DemRunner::Run(const std::vector<DemRequest>& requests) {
   // generate the same one.
   std::set<std::string> packed;
   for (size_t i : pending) {
-    if (requests[i].kind != DemRunKind::kTriaxial || !prepare_error[i].empty()) continue;
-    PackingOptions po = prepared[i].packing;
+    if (!prepared[i].triaxial) continue;
+    PackingOptions po = prepared[i].run.packing;
     po.threads = cores;
     if (packed.insert(po.Key()).second) LoadOrGeneratePacking(po, cache_dir_, {}, nullptr);
   }
@@ -419,16 +435,12 @@ std::vector<DemResult> DemRunner::Run(const std::vector<DemRequest>& requests) {
         throw std::runtime_error("a rank sent a result that is not the run it was given (" +
                                  line.substr(0, 40) + "...)");
       r.from_journal = false;
-      journal_->Append(line);
       ++finished;
       if (verbose_)
         std::fprintf(stderr,
                      "           DEM runs of this batch on %d ranks: %zu/%zu done (%.0f s)\n",
                      RankCount() - 1, finished, pending.size(), since());
-      ++stats_.dem_runs;
-      stats_.failed += !r.ok;
-      stats_.run_time_s += r.wall_time_s;
-      done_[keys[i]] = std::move(r);
+      Finish(keys[i], std::move(r), line);
     });
   } else {
     RunPool(
@@ -448,13 +460,7 @@ std::vector<DemResult> DemRunner::Run(const std::vector<DemRequest>& requests) {
                            p.stage.c_str(), 100 * p.fraction);
             };
           }
-          const size_t i = pending[k];
-          if (!prepare_error[i].empty()) {
-            fresh[k].error = prepare_error[i];
-            return;
-          }
-          fresh[k] = RunDemRequest(rq, rq.kind == DemRunKind::kTriaxial ? &prepared[i] : nullptr,
-                                   cache_dir_, threads, heartbeat);
+          fresh[k] = RunPrepared(rq, prepared[pending[k]], cache_dir_, threads, heartbeat);
         },
         [&](size_t k) {
           ++finished;
@@ -466,13 +472,8 @@ std::vector<DemResult> DemRunner::Run(const std::vector<DemRequest>& requests) {
                          "           DEM runs of this evaluation batch: %zu/%zu done (%.0f s)\n",
                          finished, pending.size(), since());
           }
-          const DemRequest& rq = requests[pending[k]];
-          const DemResult& r = fresh[k];
-          journal_->Append(RunLine(keys[pending[k]], rq, r));
-          done_[keys[pending[k]]] = r;
-          ++stats_.dem_runs;
-          stats_.failed += !r.ok;
-          stats_.run_time_s += r.wall_time_s;
+          const size_t i = pending[k];
+          Finish(keys[i], fresh[k], RunLine(keys[i], requests[i], fresh[k]));
         });
   }
   std::vector<DemResult> out;

@@ -69,6 +69,8 @@ class DemRunner : public ModelEvaluator {
   // A worker rank under mpirun (no journal): runs what rank 0 sends, then
   // returns the batch's results as rank 0 broadcasts them.
   std::vector<DemResult> RunAsWorkerRank(const std::vector<DemRequest>& requests);
+  // A run made now (here or on a rank): journaled as `line`, counted, kept.
+  void Finish(const std::string& key, DemResult r, const std::string& line);
 
   std::unique_ptr<AppendJournal> journal_;
   std::map<std::string, DemResult> done_;

@@ -17,6 +17,20 @@
 
 namespace demcal {
 
+namespace {
+// A stop by a signal (a killed session, Ctrl-C; mpirun ends every rank
+// with SIGTERM when one dies): rank 0 says what is kept and how to go on
+// (write(2) only: a signal handler).
+void OnTerminate(int sig) {
+  const char* m =
+      "demcal: stopped by a signal (a kill, Ctrl-C, or under mpirun a rank that died); every "
+      "run finished before is in the journal: start the same command with --resume to go on\n";
+  ssize_t ignored = write(2, m, std::strlen(m));
+  (void)ignored;
+  _exit(128 + sig);
+}
+}  // namespace
+
 #ifdef DEMCAL_WITH_MPI
 namespace {
 constexpr int kTagWork = 11, kTagResult = 12;
@@ -24,17 +38,6 @@ constexpr int kTagWork = 11, kTagResult = 12;
 bool StartedByMpirun() {
   // Only when started by mpirun: a plain run must not initialise MPI.
   return std::getenv("OMPI_COMM_WORLD_SIZE") != nullptr || std::getenv("PMI_SIZE") != nullptr;
-}
-
-// mpirun ends every rank with SIGTERM when one dies: rank 0 says what is
-// kept and how to go on (write(2) only: a signal handler).
-void OnTerminate(int) {
-  const char* m =
-      "demcal: the MPI job was stopped (a rank died, or mpirun was interrupted); every run "
-      "finished before is in the journal: start the same command with --resume to go on\n";
-  ssize_t ignored = write(2, m, std::strlen(m));
-  (void)ignored;
-  _exit(143);
 }
 
 // Fault injection for the tests: DEMCAL_FAULT_KILL_RANK=R and
@@ -157,5 +160,11 @@ void DispatchToRanks(const std::vector<size_t>&, const std::function<std::string
 void BroadcastText(std::string*) {}
 
 #endif
+
+void SayHowToResumeWhenStopped() {
+  if (RankIndex() != 0) return;
+  std::signal(SIGTERM, OnTerminate);
+  std::signal(SIGINT, OnTerminate);
+}
 
 }  // namespace demcal

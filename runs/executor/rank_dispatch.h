@@ -30,6 +30,10 @@ void DispatchToRanks(const std::vector<size_t>& ids, const std::function<std::st
 // Rank 0's text on every rank.
 void BroadcastText(std::string* text);
 
+// For the commands that journal their runs: a SIGTERM or SIGINT makes rank
+// 0 say that the finished runs are kept and how to go on (--resume).
+void SayHowToResumeWhenStopped();
+
 // Ends every rank with `code` after an error on one of them (the others may
 // be waiting for it); nothing without MPI.
 void AbortRanks(int code);

@@ -165,7 +165,8 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
                  "initial_radius",
                  "min_radius",
                  "progress_z",
-                 "interval_level"},
+                 "interval_level",
+                 "probe_points"},
                 w);
       // A new stage starts from the settings of the built-in stage its kind
       // names (tests, optimiser, free list); a built-in stage keeps its kind.
@@ -226,7 +227,8 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
         ScaleBridgeOptions& b = st.bridge;
         const bool bridge_key = key == "max_target_evaluations" || key == "jacobian_step" ||
                                 key == "initial_radius" || key == "min_radius" ||
-                                key == "progress_z" || key == "interval_level";
+                                key == "progress_z" || key == "interval_level" ||
+                                key == "probe_points";
         if (bridge_key && st.kind != StageKind::kBridge)
           throw std::invalid_argument(what + " is a setting of a bridge stage (kind = \"bridge\")");
         if (key == "max_target_evaluations")
@@ -236,6 +238,7 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
         if (key == "min_radius") b.min_radius = Number(sv, what);
         if (key == "progress_z") b.progress_z = Number(sv, what);
         if (key == "interval_level") b.interval_level = Number(sv, what);
+        if (key == "probe_points") b.probe_points = static_cast<int>(Number(sv, what));
       }
     }
   }

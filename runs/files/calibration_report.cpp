@@ -391,6 +391,8 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
           det += (k ? ", " : "") + p.conditional_on[k];
         det += " at the bridged values (not marginal over them)";
       }
+      if (p.covers_other_valley)
+        det += "; widened to cover another valley as good within the noise";
       std::fprintf(f, "| %s | %s | %.5g | %.5g | %.4g – %.4g | %.1f | %s |\n", p.name.c_str(),
                    p.unit.c_str(), p.cheap_value, p.value, p.low, p.high, p.dof, det.c_str());
     }
@@ -403,6 +405,25 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
                  "(exact for demcal's own recordings).\n\n",
                  static_cast<unsigned long long>(config.target_replicate_seed), n.noise_objective,
                  n.objective_best, n.misfit_inflation);
+    if (!b.probed.empty()) {
+      std::string names;
+      for (size_t k = 0; k < b.probed.size(); ++k) names += (k ? ", " : "") + b.probed[k];
+      std::fprintf(f,
+                   "The valley probe ran %s across its range at scale %g (the curves did not "
+                   "respond to it where the bridge stood), the others refitted; other valleys "
+                   "checked at scale %g:",
+                   names.c_str(), b.cheap_scale, b.target_scale);
+      if (b.alternatives.empty()) std::fprintf(f, " none (no candidate fitted as well).");
+      for (const auto& a : b.alternatives) {
+        std::fprintf(f, "\n- objective %.4g (%s):", a.objective,
+                     a.within_noise ? "as good within the noise: the intervals cover it"
+                                    : "worse than the best beyond the noise");
+        for (size_t k = 0; k < a.values.size() && k < b.parameters.size(); ++k)
+          std::fprintf(f, " %s %.4g%s", b.parameters[k].name.c_str(), a.values[k],
+                       k + 1 < a.values.size() ? "," : "");
+      }
+      std::fprintf(f, "\n\n");
+    }
     std::fprintf(f,
                  "| sigma3 | layers | RMSE/peak scale %g | RMSE/peak scale %g before | RMSE/peak "
                  "scale %g bridged | peak lab | peak %g | peak %g before | peak %g bridged "
@@ -518,7 +539,12 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
                         {"interval", {p.low, p.high}},
                         {"interval_dof", p.dof},
                         {"determined", p.determined},
-                        {"conditional_on", p.conditional_on}});
+                        {"conditional_on", p.conditional_on},
+                        {"covers_other_valley", p.covers_other_valley}});
+    nlohmann::json alts = nlohmann::json::array();
+    for (const auto& a : b.alternatives)
+      alts.push_back(
+          {{"values", a.values}, {"objective", a.objective}, {"within_noise", a.within_noise}});
     nlohmann::json iters = nlohmann::json::array();
     for (const auto& it : b.numerics.iterations)
       iters.push_back({{"target_evaluation", it.target_evaluation},
@@ -540,6 +566,9 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
                    {"noise_objective", b.numerics.noise_objective},
                    {"misfit_inflation", b.numerics.misfit_inflation},
                    {"iterations", iters},
+                   {"probed", b.probed},
+                   {"alternatives", alts},
+                   {"cheap_jacobians", b.numerics.jacobians},
                    {"stop", b.numerics.message},
                    {"target_runs", b.target_runs},
                    {"target_runs_made", b.target_runs_made},
