@@ -31,5 +31,7 @@ target_compile_definitions(demcal_tests PRIVATE DEMCAL_BINARY="$<TARGET_FILE:dem
 include(Catch)
 # Labels: "slow" for the end-to-end runs tagged [slow] in Catch (seconds to
 # minutes each), "fast" for the rest (ctest -L fast; the sanitizer gate).
-catch_discover_tests(demcal_tests TEST_SPEC "~[slow]" PROPERTIES LABELS fast)
-catch_discover_tests(demcal_tests TEST_SPEC "[slow]" PROPERTIES LABELS slow)
+# "-w NoTests": a ctest entry whose name Catch cannot match (a ';' in a
+# test's name splits it in CMake's lists) fails instead of passing empty.
+catch_discover_tests(demcal_tests TEST_SPEC "~[slow]" EXTRA_ARGS -w NoTests PROPERTIES LABELS fast)
+catch_discover_tests(demcal_tests TEST_SPEC "[slow]" EXTRA_ARGS -w NoTests PROPERTIES LABELS slow)

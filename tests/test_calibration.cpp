@@ -468,7 +468,7 @@ TEST_CASE("a stage's own packing_seeds average its curves over those packings, a
                     Contains("packing_seeds must list whole, non-negative seeds"));
 }
 
-TEST_CASE("a resumed calibration replays a failed run as failed; retry_failed runs it again",
+TEST_CASE("a resumed calibration replays a failed run as failed, and retry_failed runs it again",
           "[calibration][resume]") {
   const fs::path dir = Fresh("calibration_retry_failed");
   const std::string cache = (dir / "cache").string();
@@ -585,7 +585,7 @@ TEST_CASE("a runner serves another journal's finished runs by key and copies the
 }
 
 TEST_CASE(
-    "calibrate under mpirun: bit-identical to a local run; a rank killed mid-batch loses "
+    "calibrate under mpirun: bit-identical to a local run, and a rank killed mid-batch loses "
     "nothing",
     "[calibration][mpi][resume][slow]") {
 #ifndef DEMCAL_WITH_MPI

@@ -273,7 +273,7 @@ TEST_CASE("grid tensions stay at zero in an unloaded specimen", "[geogrid]") {
   CHECK(worst < 1e-9);
 }
 
-TEST_CASE("grid_interface_adhesion: a soil-grid bond breaks at ratio x sigma_c; neutral adds none",
+TEST_CASE("grid_interface_adhesion: a soil-grid bond breaks at ratio x sigma_c, neutral adds none",
           "[geogrid][effects]") {
   MicroParameters clay;
   clay.bond_effective_modulus = 1e6;
@@ -349,8 +349,8 @@ TEST_CASE("grid_interface_adhesion: a soil-grid bond breaks at ratio x sigma_c; 
 }
 
 TEST_CASE(
-    "grid_interface_suction: a soil and a grid sphere attract with s pi min(R)^2; soil "
-    "pairs keep their own suction; neutral changes nothing",
+    "grid_interface_suction: a soil and a grid sphere attract with s pi min(R)^2, soil "
+    "pairs keep their own suction, neutral changes nothing",
     "[geogrid][effects]") {
   MicroParameters clay;
   clay.effective_modulus = 1e6;

@@ -46,8 +46,9 @@ TEST_CASE("params TOML: values, unknown keys and sections, bad values", "[inputs
   CHECK(FormatParamsToml(p).find("effects") == std::string::npos);
 }
 
-TEST_CASE("params TOML: [geogrid] rib_radius sets the ribs' width; the grid's defaults follow it",
-          "[inputs][geogrid]") {
+TEST_CASE(
+    "params TOML: [geogrid] rib_radius sets the ribs' width and the grid's defaults follow it",
+    "[inputs][geogrid]") {
   const ModelParameters p = ParseParamsToml("[geogrid]\nrib_radius = \"2 mm\"\n", "r.toml");
   CHECK(p.grid_rib_radius == Approx(2e-3));
   CHECK(p.geogrid.bond_tensile_strength ==
