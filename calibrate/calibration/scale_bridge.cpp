@@ -387,7 +387,13 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
     const double ft = rt.squaredNorm();
     BridgeIteration it{s.target_evaluations, ToStd(cand), ft, corrected, radius, false, false, ""};
     bool moved = false;
-    if (f - ft > tol) {
+    // Move when clearly better; and also when merely lower while the misfit
+    // is still above the noise floor: the valley here is exhausted (the
+    // linear model promises nothing), so the budget left is better spent
+    // iterating in the other one than stopping (the best objective never
+    // rises: the bridge only ever moves down).
+    const bool above_floor = f - s.noise_objective > tol;
+    if (f - ft > tol || (ft < f && above_floor)) {
       s.alternatives.push_back({ToStd(u), f, f, false});
       u = cand;
       r = rt;
