@@ -134,6 +134,27 @@ struct TwoFidelity {
 
 const std::vector<double> kStart = {0.28, 0.6, 0.35};  // where a cheap fit left it
 
+// The two-valley models (Form::kBonded, Form::kRidge), recorded: the truth
+// has weak bonds (0.3) and more friction (0.45); `rep` picks the packings.
+TwoFidelity TwoValleys(Form form, uint64_t rep = 0) {
+  TwoFidelity m;
+  m.form = form;
+  m.truth = {0.45, 0.3, 0.45};
+  m.target_sd = 0.01;
+  if (rep > 0) {
+    m.lab_seed = 5000 + 3 * rep;
+    m.path_seed = 5001 + 3 * rep;
+    m.replicate_seed = 5002 + 3 * rep;
+  }
+  m.Record();
+  return m;
+}
+// Where a cheap fit on the strong-bond plateau left each of them.
+std::vector<double> PlateauStart(Form form) {
+  return form == Form::kBonded ? std::vector<double>{0.04, 0.85, 0.42}
+                               : std::vector<double>{0.02, 0.85, 0.37};
+}
+
 }  // namespace
 
 TEST_CASE("scale bridge: finds the target scale's parameters in few target evaluations",
@@ -223,12 +244,8 @@ TEST_CASE("scale bridge: a valley the start's Jacobian cannot see is found by th
   // column is zero, so a linearisation stays on the plateau with a misfit
   // far above the noise and an interval for the strength that misses the
   // truth (what the DEM's known answer showed); the probe finds the valley.
-  TwoFidelity m;
-  m.form = Form::kBonded;
-  m.truth = {0.45, 0.3, 0.45};
-  m.target_sd = 0.01;
-  m.Record();
-  const std::vector<double> plateau = {0.04, 0.85, 0.42};  // the cheap scale's plateau optimum
+  const TwoFidelity m = TwoValleys(Form::kBonded);
+  const std::vector<double> plateau = PlateauStart(Form::kBonded);
   ScaleBridgeOptions o;
   o.max_target_evaluations = 8;
   o.probe_points = 0;
@@ -268,12 +285,8 @@ TEST_CASE("scale bridge: two valleys the curves cannot tell apart are both insid
   // truth's weak bonds with more: the bond strength is not determined, and
   // the strength's interval must be marginal over it (cover the truth's
   // 0.45), not conditional on the plateau's bond (0.33 there).
-  TwoFidelity m;
-  m.form = Form::kRidge;
-  m.truth = {0.45, 0.3, 0.45};
-  m.target_sd = 0.01;
-  m.Record();
-  const std::vector<double> plateau = {0.02, 0.85, 0.37};  // a cheap-scale optimum on the ridge
+  const TwoFidelity m = TwoValleys(Form::kRidge);
+  const std::vector<double> plateau = PlateauStart(Form::kRidge);
   ScaleBridgeOptions o;
   o.max_target_evaluations = 8;
   o.probe_points = 0;
@@ -306,20 +319,10 @@ TEST_CASE(
     double width[3] = {0, 0, 0};
     const int n = 100;
     for (int rep = 0; rep < n; ++rep) {
-      TwoFidelity m;
-      m.form = form;
-      m.truth = {0.45, 0.3, 0.45};
-      m.target_sd = 0.01;
-      m.lab_seed = 5000 + 3 * rep;
-      m.path_seed = 5001 + 3 * rep;
-      m.replicate_seed = 5002 + 3 * rep;
-      m.Record();
+      const TwoFidelity m = TwoValleys(form, static_cast<uint64_t>(rep) + 1);
       ScaleBridgeOptions o;
       o.max_target_evaluations = 8;
-      const std::vector<double> start = form == Form::kBonded
-                                            ? std::vector<double>{0.04, 0.85, 0.42}
-                                            : std::vector<double>{0.02, 0.85, 0.37};
-      const ScaleBridgeSummary s = BridgeScales(m.Problem(start), o);
+      const ScaleBridgeSummary s = BridgeScales(m.Problem(PlateauStart(form)), o);
       for (int j = 0; j < 3; ++j) {
         const auto& iv = s.intervals[j];
         covered[j] += iv.low_unit <= m.truth[j] && m.truth[j] <= iv.high_unit;
@@ -330,7 +333,7 @@ TEST_CASE(
       INFO((form == Form::kBonded ? "plateau" : "ridge")
            << ", parameter " << j << ": coverage " << double(covered[j]) / n << ", mean width "
            << width[j]);
-      // Measured: plateau 0.93 / 0.98 / 0.99, ridge 1.0 / 1.0 / 0.99 (the
+      // Measured: plateau 0.95 / 0.98 / 0.99, ridge 1.0 / 1.0 / 0.99 (the
       // ridge's strength 0.71 before a probed valley was compared at its
       // refitted bottom, not at the probe point).
       CHECK(covered[j] >= 88);
