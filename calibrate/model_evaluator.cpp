@@ -1,8 +1,30 @@
 #include "model_evaluator.h"
 
+#include <algorithm>
+#include <functional>
+#include <queue>
 #include <stdexcept>
 
 namespace demcal {
+
+double EstimatedWallTime(const std::vector<std::vector<double>>& batches, int workers) {
+  if (workers < 1) throw std::invalid_argument("EstimatedWallTime: workers must be >= 1");
+  double total = 0;
+  for (std::vector<double> b : batches) {
+    std::sort(b.begin(), b.end(), std::greater<double>());
+    std::priority_queue<double, std::vector<double>, std::greater<double>> load;
+    for (int w = 0; w < workers && w < static_cast<int>(b.size()); ++w) load.push(0.0);
+    double end = 0;
+    for (double t : b) {
+      const double start = load.top();
+      load.pop();
+      load.push(start + t);
+      end = std::max(end, start + t);
+    }
+    total += end;
+  }
+  return total;
+}
 
 std::vector<DemRequest> TestRequests(const LabData& tests, const std::vector<uint64_t>& seeds,
                                      const ModelParameters& params,

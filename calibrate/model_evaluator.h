@@ -64,7 +64,18 @@ struct RunnerStats {
   // when they were made.
   size_t imported_runs = 0;
   double imported_run_time_s = 0;
+  // Per Run() call (a batch: every worker waits at its end), the wall time
+  // of each distinct run in it, made now or taken from a journal: what the
+  // calibration's cost on other numbers of workers is estimated from.
+  std::vector<std::vector<double>> batches;
 };
+
+// Wall time of `batches` on `workers` parallel workers, each batch's runs
+// dealt longest first to the least loaded worker (as the executor's pool
+// and MPI dispatch do: an estimate of the time on `workers` cores or on
+// workers + 1 MPI ranks, rank 0 dispatching). Packing generation and start-
+// up are not in it.
+double EstimatedWallTime(const std::vector<std::vector<double>>& batches, int workers);
 
 // Runs batches of model runs. Results come back in request order; a failed
 // run comes back with ok = false and its error (Run does not throw for it).

@@ -92,3 +92,15 @@ TEST_CASE("calibration stages: Calibrate runs the stages in order, with robustne
       Contains("reinforced tests"));
   CHECK(unused.stats().dem_runs == 0);
 }
+
+TEST_CASE("the cost estimate deals each batch's runs longest first to the least loaded worker",
+          "[calibration][cost]") {
+  // {3, 2, 2, 1} on two workers: 3 | 2 + 2, then the 1 after the 3: 4.
+  CHECK(EstimatedWallTime({{3, 2, 2, 1}}, 2) == 4);
+  CHECK(EstimatedWallTime({{3, 2, 2, 1}}, 1) == 8);   // one worker: the sum
+  CHECK(EstimatedWallTime({{3, 2, 2, 1}}, 10) == 3);  // more workers than runs: the longest
+  // Batches do not overlap: every worker waits at a batch's end.
+  CHECK(EstimatedWallTime({{3, 2, 2, 1}, {5}}, 2) == 9);
+  CHECK(EstimatedWallTime({}, 4) == 0);
+  CHECK_THROWS_WITH(EstimatedWallTime({{1}}, 0), Contains("workers"));
+}

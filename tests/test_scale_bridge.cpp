@@ -425,6 +425,16 @@ TEST_CASE("scale bridge on the DEM: scale 4 to 3, truth inside the intervals, re
   CHECK(target_runs <= 4 * 2);  // the budget: four evaluations of two tests
   REQUIRE(j["rmse_relative"].size() == 2);
   REQUIRE(j["rmse_relative_cheap_scale"].size() == 2);
+  // Its cost per stage, from the runs' times: more ranks never take longer,
+  // and the stages that made runs took run time.
+  for (const auto& st : j["stages"]) {
+    const auto& est = st["estimated_wall_s_on_ranks"];
+    REQUIRE(est.size() == 3);
+    CHECK(est["12"].get<double>() >= est["48"].get<double>());
+    CHECK(est["48"].get<double>() >= est["192"].get<double>());
+    CHECK(st["estimated_wall_s_here"].get<double>() >= est["12"].get<double>());
+    CHECK(st["run_time_s"].get<double>() > 0);
+  }
   const auto& b = j["bridge"];
   CHECK(b["objective"].get<double>() <=
         b["objective_start"].get<double>() + 2 * b["objective_noise_sd"].get<double>());

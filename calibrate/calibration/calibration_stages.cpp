@@ -6,6 +6,7 @@
 #include <cstdarg>
 #include <cstdio>
 #include <stdexcept>
+#include <thread>
 
 #include "calibrate/model_parameters.h"
 
@@ -559,6 +560,7 @@ CalibrationSummary Calibrate(const CalibrationConfig& config, const LabData& lab
   ParameterSpace space = config.space;
   for (const auto& name : stages) {
     const StageConfig& st = config.stage.at(name);
+    const size_t batches_before = evaluator.stats().batches.size();
     if (st.kind == StageKind::kBridge) {
       const std::vector<std::string> before(stages.begin(), stages.begin() + summary.stages.size());
       BridgeOutput b = RunBridge(config, st, before, lab, space, packing_clay, evaluator, log);
@@ -598,6 +600,19 @@ CalibrationSummary Calibrate(const CalibrationConfig& config, const LabData& lab
           }
         }
       }
+    }
+    {
+      const RunnerStats rs = evaluator.stats();
+      const std::vector<std::vector<double>> mine(rs.batches.begin() + batches_before,
+                                                  rs.batches.end());
+      CalibrationStageSummary& ss = summary.stages.back();
+      ss.batches = mine.size();
+      for (const auto& b : mine)
+        for (double t : b) ss.run_time_s += t;
+      const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+      ss.estimated_wall_s_here = EstimatedWallTime(mine, cores);
+      for (int r : kRankEstimates)
+        ss.estimated_wall_s_on_ranks.push_back(EstimatedWallTime(mine, r - 1));
     }
     summary.calibrated = space;
     summary.wall_time_s = Since(t0);

@@ -31,7 +31,16 @@ struct CalibrationStageSummary {
   std::vector<TestFit> fits;  // the stage's tests at its best point
   bool tensile = false;
   DemResult tensile_run;
+  // Its cost: batches and summed run time (made now or from the journal),
+  // and its wall time estimated from those runs' times on this machine's
+  // cores and on kRankEstimates MPI ranks (EstimatedWallTime).
+  size_t batches = 0;
+  double run_time_s = 0, estimated_wall_s_here = 0;
+  std::vector<double> estimated_wall_s_on_ranks;
 };
+
+// The MPI rank counts the cost is estimated for (rank 0 dispatches).
+inline constexpr int kRankEstimates[] = {12, 48, 192};
 
 struct RobustnessRow {
   double sigma3_kpa = 0;

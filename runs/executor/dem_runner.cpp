@@ -478,6 +478,10 @@ std::vector<DemResult> DemRunner::Run(const std::vector<DemRequest>& requests) {
   }
   std::vector<DemResult> out;
   for (const auto& k : keys) out.push_back(done_.at(k));
+  std::vector<double>& batch = stats_.batches.emplace_back();
+  std::set<std::string> distinct;
+  for (size_t i = 0; i < keys.size(); ++i)
+    if (distinct.insert(keys[i]).second) batch.push_back(out[i].wall_time_s);
   if (DistributedRanks()) {
     // Every rank takes its next decision from the same results.
     std::string all;

@@ -2,12 +2,15 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <thread>
 
 #include "runs/files/gnuplot_figure.h"
 #include "runs/files/lab_files.h"
@@ -265,6 +268,33 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
                  st.journal_hits, st.wall_time_s, st.objective_start, st.objective, noise.c_str(),
                  st.global_message.c_str(), st.local_message.c_str());
   }
+  // The cost on a cluster, from the runs' measured times (docs/calibration.md,
+  // "Across MPI ranks").
+  std::fprintf(f,
+               "\n### Cost here and on MPI ranks\n\nEstimated from each run's measured wall "
+               "time (made now or in the journal), batch by batch, longest run first to the "
+               "least loaded worker; rank 0 dispatches, so N ranks are N - 1 workers. Packing "
+               "generation and start-up are not in it.\n\n| stage | batches | run time (core-s) "
+               "| wall time (s) | estimated here (%u cores)",
+               std::max(1u, std::thread::hardware_concurrency()));
+  for (int r : kRankEstimates) std::fprintf(f, " | %d ranks", r);
+  std::fprintf(f, " |\n|---|---|---|---|---");
+  for (size_t k = 0; k < std::size(kRankEstimates); ++k) std::fprintf(f, "|---");
+  std::fprintf(f, "|\n");
+  double tot[3] = {0, 0, 0}, here = 0, run = 0;
+  for (const auto& st : s.stages) {
+    std::fprintf(f, "| %s | %zu | %.0f | %.0f | %.0f", st.name.c_str(), st.batches, st.run_time_s,
+                 st.wall_time_s, st.estimated_wall_s_here);
+    run += st.run_time_s;
+    here += st.estimated_wall_s_here;
+    for (size_t k = 0; k < st.estimated_wall_s_on_ranks.size() && k < 3; ++k) {
+      std::fprintf(f, " | %.0f", st.estimated_wall_s_on_ranks[k]);
+      tot[k] += st.estimated_wall_s_on_ranks[k];
+    }
+    std::fprintf(f, " |\n");
+  }
+  std::fprintf(f, "| all | | %.0f | %.0f | %.0f | %.0f | %.0f | %.0f |\n", run, s.wall_time_s, here,
+               tot[0], tot[1], tot[2]);
   std::fprintf(f,
                "\n![convergence](convergence.png)\n\n## Parameters\n\n| parameter | unit | "
                "start | calibrated | bounds |\n|---|---|---|---|---|\n");
@@ -593,7 +623,13 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
                         {"objective_noise_sd", st.objective_noise_sd},
                         {"noise_probe_objectives", st.noise_objectives},
                         {"global", st.global_message},
-                        {"local", st.local_message}};
+                        {"local", st.local_message},
+                        {"batches", st.batches},
+                        {"run_time_s", st.run_time_s},
+                        {"estimated_wall_s_here", st.estimated_wall_s_here}};
+    for (size_t k = 0; k < st.estimated_wall_s_on_ranks.size(); ++k)
+      e["estimated_wall_s_on_ranks"][std::to_string(kRankEstimates[k])] =
+          st.estimated_wall_s_on_ranks[k];
     if (st.tensile && st.tensile_run.ok)
       e["tensile"] = {{"ultimate_tension_kN_per_m", st.tensile_run.peak},
                       {"strain_at_ultimate", st.tensile_run.strain_at_peak}};
