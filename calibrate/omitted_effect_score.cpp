@@ -2,6 +2,7 @@
 
 #include <gsl/gsl_cdf.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -115,6 +116,14 @@ OmittedEffectScore ScoreOmittedEffect(const Eigen::VectorXd& r, const Eigen::Mat
   const double rr = t.projected_residual.squaredNorm();
   t.explained_fraction = rr > 0 ? (z * z / aa) / rr : 0;
   return t;
+}
+
+double DetectionLimit(const OmittedEffectScore& s, double alpha, double power) {
+  if (!(alpha > 0 && alpha < 1) || !(power > 0 && power < 1))
+    throw std::invalid_argument("DetectionLimit: alpha and power must be in (0, 1)");
+  if (!s.identifiable || !(s.strength_se > 0)) return HUGE_VAL;
+  const double nu = std::max(s.effective_dof, 1.0);
+  return (gsl_cdf_tdist_Pinv(1 - alpha / 2, nu) + gsl_cdf_tdist_Pinv(power, nu)) * s.strength_se;
 }
 
 }  // namespace demcal

@@ -60,6 +60,14 @@ double MarginalStandardError(const Eigen::MatrixXd& J, Eigen::Index k,
                              const std::vector<Eigen::VectorXd>& noise,
                              const Eigen::VectorXd& white_variance);
 
+// The smallest strength (in the fingerprint step's units, from neutral)
+// that the score test above detects at significance `alpha` with
+// probability `power`, for the same design and noise: (t_{1-alpha/2} +
+// t_{power}) x strength_se on the score's degrees of freedom (its
+// statistic's square root is that t under the alternative, linearised).
+// Infinite when the free parameters reproduce the fingerprint.
+double DetectionLimit(const OmittedEffectScore& score, double alpha, double power);
+
 // The residual with Jp's span removed: M r.
 Eigen::VectorXd ProjectOut(const Eigen::MatrixXd& Jp, const Eigen::VectorXd& r);
 

@@ -203,6 +203,43 @@ TEST_CASE("omitted-effect score test: under the null the rejection rate is alpha
 }
 
 TEST_CASE(
+    "omitted-effect score test: at its detection limit an effect is detected with the limit's "
+    "power",
+    "[diagnosis]") {
+  // The limit from the null's scores (its mean over draws: each draw's
+  // variance is estimated from four realisations), then 2000 recordings
+  // with the effect at that strength: the share the test flags at alpha
+  // must be the power the limit was computed for.
+  LinearCase c;
+  const Eigen::VectorXd white = Eigen::VectorXd::Constant(c.n, 0.02 * 0.02);
+  auto draw = [&](double theta) {
+    Eigen::VectorXd r = -theta * c.je + 0.5 * c.Jp.col(1) + c.Noise() + c.White();
+    std::vector<Eigen::VectorXd> noise;
+    for (int s = 0; s < 4; ++s) noise.push_back(c.Noise());
+    return ScoreOmittedEffect(r, c.Jp, c.je, noise, white);
+  };
+  const double alpha = 0.05, power = 0.8;
+  double limit = 0;
+  for (int k = 0; k < 400; ++k) limit += DetectionLimit(draw(0), alpha, power) / 400;
+  int detected = 0;
+  const int reps = 2000;
+  for (int k = 0; k < reps; ++k) detected += draw(limit).p_value < alpha;
+  const double rate = detected / static_cast<double>(reps);
+  INFO("limit " << limit << " (fingerprint steps), detected " << rate);
+  CHECK(rate > power - 0.06);
+  CHECK(rate < power + 0.06);
+  // Half the limit is detected far less often, and a reproduced fingerprint
+  // has none.
+  int half = 0;
+  for (int k = 0; k < 500; ++k) half += draw(limit / 2).p_value < alpha;
+  CHECK(half / 500.0 < 0.5);
+  OmittedEffectScore unseen;
+  unseen.identifiable = false;
+  CHECK(std::isinf(DetectionLimit(unseen, alpha, power)));
+  CHECK_THROWS_WITH(DetectionLimit(unseen, 0, power), Contains("alpha"));
+}
+
+TEST_CASE(
     "omitted-effect score test: a fingerprint the free parameters reproduce is not identifiable",
     "[diagnosis]") {
   LinearCase c;
@@ -434,6 +471,10 @@ TEST_CASE("diagnose on recordings without a concealed effect reports nothing mis
     CHECK(c.fingerprint_method ==
           (c.effect == "platen_friction" ? "finite_difference" : "linearised"));
     CHECK(c.above_chaos);
+    // Every scored candidate has a detection limit beyond neutral, and an
+    // effect said to be unobservable says why.
+    if (c.identifiable) CHECK(c.detection_limit > 0);
+    CHECK(c.observable == c.not_observable.empty());
   }
   REQUIRE(s.before.size() == 2);
   CHECK(s.after[0].rmse_kpa == s.before[0].rmse_kpa);

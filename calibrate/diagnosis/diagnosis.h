@@ -47,7 +47,10 @@ struct DiagnosisOptions {
   int grid_points = 31;    // residual points per test
   double free_step = 0.1;  // finite-difference step of the free parameters (unit coordinates)
   double alpha = 0.01;     // significance of the score test
-  int max_effects = 2;     // effects added at most
+  // Power of the detection limits: the smallest strength each candidate's
+  // score test detects at alpha with this probability.
+  double detection_power = 0.8;
+  int max_effects = 2;  // effects added at most
   // Significant candidates refitted at each model step, best-ranked first;
   // the step takes the one whose refit has the lowest BIC. 1 = the
   // best-ranked only.
@@ -128,6 +131,14 @@ struct CandidateScore {
   // fingerprint_rms_kpa and signal_to_chaos are then those tests').
   std::string fingerprint_method = "finite_difference";
   std::vector<std::string> explains;  // "sigma3 50 kPa, 0 layers, peak", ...
+  // The smallest strength these recordings detect (score test at alpha,
+  // DiagnosisOptions::detection_power; linearised at the fingerprint), as
+  // the parameter's value (neutral + limit; infinite when the free
+  // parameters reproduce the effect), and whether any admissible strength
+  // reaches it: when none does, `not_observable` says why.
+  double detection_limit = HUGE_VAL;
+  bool observable = true;
+  std::string not_observable;
 };
 
 struct ModelStep {

@@ -42,6 +42,8 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (grid_points < 4) return fail("grid_points must be at least 4");
   if (!(free_step > 0 && free_step <= 0.25)) return fail("free_step must be in (0, 0.25]");
   if (!(alpha > 0 && alpha < 0.5)) return fail("alpha must be in (0, 0.5)");
+  if (!(detection_power > 0.5 && detection_power < 1))
+    return fail("detection_power must be in (0.5, 1)");
   if (max_effects < 0 || max_effects > 4) return fail("max_effects must be 0 to 4");
   if (refit_candidates < 1 || refit_candidates > 8)
     return fail("refit_candidates = " + std::to_string(refit_candidates) +

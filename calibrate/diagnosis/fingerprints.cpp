@@ -279,6 +279,10 @@ std::vector<CandidateScore> ScoreCandidates(const DiagnosisProblem& pr, const Lo
       cs.signal_to_chaos = fp.prescreen_ratio[c];
       cs.above_chaos = false;
       cs.admissible = false;
+      cs.observable = false;
+      cs.not_observable =
+          "at its typical strength its response on the pre-screen's tests is within the packing "
+          "chaos (not scored further)";
       out.push_back(cs);
       continue;
     }
@@ -299,6 +303,23 @@ std::vector<CandidateScore> ScoreCandidates(const DiagnosisProblem& pr, const Lo
     cs.fingerprint_method = fp.linearised[c].size() > 0 ? "linearised" : "finite_difference";
     cs.above_chaos = fp.linearised[c].size() > 0 || cs.signal_to_chaos >= o.min_signal_to_chaos;
     cs.admissible = t.identifiable && t.strength > 0 && cs.above_chaos;
+    const double limit = DetectionLimit(t, o.alpha, o.detection_power);
+    const double reach = q.upper - q.neutral;  // the strongest admissible effect
+    cs.detection_limit =
+        std::isfinite(limit) ? q.neutral + limit * std::fabs(fp.step_value[c]) : HUGE_VAL;
+    if (!t.identifiable) {
+      cs.observable = false;
+      cs.not_observable = "the free parameters reproduce its response on these recordings";
+    } else if (!cs.above_chaos) {
+      cs.observable = false;
+      cs.not_observable = "its response at the step is within the packing chaos";
+    } else if (limit * std::fabs(fp.step_value[c]) > reach) {
+      cs.observable = false;
+      cs.not_observable = "even its strongest admissible value (" + ExactNumber(q.upper) +
+                          ") stays below the detection limit: its response on these tests is "
+                          "smaller than their noise (e.g. a rate effect in single-rate, "
+                          "quasi-static tests)";
+    }
     if (t.identifiable)
       for (size_t k = 0; k < located.noise.cells.size(); ++k) {
         double before = 0, after = 0;

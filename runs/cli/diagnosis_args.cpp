@@ -26,6 +26,9 @@ void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effec
   c->add_option("--noise-seeds", nseeds, "other packing seeds: the noise floor")
       ->capture_default_str();
   c->add_option("--alpha", o.alpha, "significance of the score test")->capture_default_str();
+  c->add_option("--detection-power", o.detection_power,
+                "power of the detection limits (the smallest strength detected at --alpha)")
+      ->capture_default_str();
   c->add_option("--max-effects", o.max_effects, "effects added at most")->capture_default_str();
   c->add_option("--refit-candidates", o.refit_candidates,
                 "significant candidates refitted at each model step, best-ranked first; the "

@@ -69,24 +69,29 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
   }
   j["ranking"] = nlohmann::json::array();
   for (const auto& c : s.ranking)
-    j["ranking"].push_back({{"effect", c.effect},
-                            {"parameter", c.parameter},
-                            {"unit", c.unit},
-                            {"statistic", c.statistic},
-                            {"p_value", c.p_value},
-                            {"explained_fraction", c.explained_fraction},
-                            {"estimate", c.estimate},
-                            {"estimate_se", c.estimate_se},
-                            {"fingerprint_step", c.step},
-                            {"fingerprint_rms_kPa", c.fingerprint_rms_kpa},
-                            {"signal_to_chaos", c.signal_to_chaos},
-                            {"fingerprint_method", c.fingerprint_method},
-                            {"above_chaos", c.above_chaos},
-                            {"identifiable", c.identifiable},
-                            {"admissible", c.admissible},
-                            {"fingerprint_ok", c.ok},
-                            {"error", c.error},
-                            {"explains", c.explains}});
+    j["ranking"].push_back(
+        {{"effect", c.effect},
+         {"parameter", c.parameter},
+         {"unit", c.unit},
+         {"statistic", c.statistic},
+         {"p_value", c.p_value},
+         {"explained_fraction", c.explained_fraction},
+         {"estimate", c.estimate},
+         {"estimate_se", c.estimate_se},
+         {"fingerprint_step", c.step},
+         {"fingerprint_rms_kPa", c.fingerprint_rms_kpa},
+         {"signal_to_chaos", c.signal_to_chaos},
+         {"fingerprint_method", c.fingerprint_method},
+         {"above_chaos", c.above_chaos},
+         {"identifiable", c.identifiable},
+         {"admissible", c.admissible},
+         {"fingerprint_ok", c.ok},
+         {"error", c.error},
+         {"explains", c.explains},
+         {"detection_limit", std::isfinite(c.detection_limit) ? nlohmann::json(c.detection_limit)
+                                                              : nlohmann::json(nullptr)},
+         {"observable", c.observable},
+         {"not_observable", c.not_observable}});
   if (s.verdict.empty()) {
     j["verdict"] = {{"effect", nullptr}};
   } else {
@@ -130,6 +135,7 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
                    {"packing_seeds", o.packing_seeds},
                    {"noise_seeds", o.noise_seeds},
                    {"alpha", o.alpha},
+                   {"detection_power", o.detection_power},
                    {"free_step", o.free_step},
                    {"ceres_iterations", o.ceres_iterations},
                    {"null_refit", o.null_refit},
@@ -281,6 +287,26 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
                  k + 1, c.effect.c_str(), c.statistic, c.p_value, 100 * c.explained_fraction,
                  c.parameter.c_str(), c.estimate, c.estimate_se, c.unit.c_str(),
                  c.fingerprint_rms_kpa, note.c_str());
+  }
+  // What these recordings can and cannot reveal: the power side of the test.
+  std::fprintf(f,
+               "\n### Detection limits: what these recordings can reveal\n\nThe smallest "
+               "strength each candidate's score test detects at alpha = %.3g with %.0f%% "
+               "power, from the measured noise and its fingerprint with the free parameters "
+               "projected out (linearised at the fingerprint step).\n\n| effect | detection "
+               "limit | admissible up to | observable |\n|---|---|---|---|\n",
+               o.alpha, 100 * o.detection_power);
+  for (const auto& c : s.ranking) {
+    const EffectDefinition* d = FindEffect(c.effect);
+    const std::string limit =
+        std::isfinite(c.detection_limit)
+            ? fmt::format("{} = {:.3g} {}", c.parameter, c.detection_limit, c.unit)
+            : "none (no strength detected)";
+    std::fprintf(f, "| %s | %s | %s | %s |\n", c.effect.c_str(), limit.c_str(),
+                 d ? fmt::format("{:.3g} {}", d->parameters.front().upper, c.unit).c_str() : "-",
+                 c.observable
+                     ? "yes"
+                     : ("**not observable in these recordings**: " + c.not_observable).c_str());
   }
   std::fprintf(f, "\n## 3. Model: candidates switched on and refitted (Ceres)\n\n");
   if (s.steps.empty())
