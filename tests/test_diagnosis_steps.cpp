@@ -137,6 +137,9 @@ TEST_CASE("diagnosis steps: the model step keeps the effect, refits it and lower
   CHECK(st.value == Approx(0.2).epsilon(0.1));
   CHECK(st.bic_after < st.bic_before - 2);
   CHECK(st.bic_after < st.bic_null - 2);
+  // And in the user's terms: the curves improve with it.
+  CHECK(st.mean_rmse_relative_after < st.mean_rmse_relative_before);
+  CHECK(st.disagreement.empty());
   REQUIRE(m.verdict.size() == 1);
   CHECK(m.verdict[0].name == "rolling_resistance");
   // The refitted friction returns to the truth the effect had displaced.
@@ -158,4 +161,23 @@ TEST_CASE(
   const DiagnosisSummary n = Diagnose(FakeRecordings(0, 0), AtTruth(), FakeOptions(), model0, {});
   CHECK(n.verdict.empty());
   CHECK_THAT(n.plain_words, Contains("Nothing is missing"));
+}
+
+TEST_CASE("diagnosis steps: an effect is kept only if the curves do not get worse on average") {
+  auto fits = [](std::vector<double> rel) {
+    std::vector<TestFit> f(rel.size());
+    for (size_t i = 0; i < rel.size(); ++i) f[i].rmse_relative = rel[i];
+    return f;
+  };
+  ModelStep st;
+  st.fits = fits({0.05, 0.30});  // one curve better, one worse, worse on average
+  CHECK_FALSE(CurvesImprove(fits({0.10, 0.20}), &st));
+  CHECK(st.mean_rmse_relative_before == Approx(0.15));
+  CHECK(st.mean_rmse_relative_after == Approx(0.175));
+  CHECK(st.curves_worse == 1);
+  st.fits = fits({0.05, 0.22});  // worse on one curve, better on average
+  CHECK(CurvesImprove(fits({0.10, 0.20}), &st));
+  CHECK(st.curves_worse == 1);
+  st.fits = fits({0.05});
+  CHECK_THROWS(CurvesImprove(fits({0.10, 0.20}), &st));
 }

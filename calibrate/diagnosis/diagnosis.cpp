@@ -75,6 +75,10 @@ std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& 
            G(options.alpha);
       if (top) t += " (the strongest, " + top->effect + ", has p = " + G(top->p_value) + ")";
       t += ".";
+    } else if (!summary.steps.empty() && !summary.steps.front().disagreement.empty()) {
+      const ModelStep& st = summary.steps.front();
+      t += top->effect + " is significant by the score test (p = " + G(top->p_value) +
+           ") and lowers BIC, but it is not kept: " + st.disagreement + ".";
     } else {
       t += top->effect + " is significant by the score test (p = " + G(top->p_value) +
            "), but refitting it does not lower BIC by " + G(options.min_bic_drop) +
@@ -94,7 +98,9 @@ std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& 
     t += (k == 0 ? "The physics most likely missing is " : "A second effect is also missing: ") +
          st.effect + " (" + d->description + "): " + st.parameter + " = " + G(st.value) + " " +
          st.unit + " (s.e. " + G(st.se) + ") lowers BIC from " + G(st.bic_before) + " to " +
-         G(st.bic_after) + ". ";
+         G(st.bic_after) + " and the mean RMSE / peak of the curves from " +
+         G(100 * st.mean_rmse_relative_before) + "% to " + G(100 * st.mean_rmse_relative_after) +
+         "%. ";
     if (c && !c->explains.empty()) {
       t += "It explains ";
       for (size_t i = 0; i < c->explains.size() && i < 6; ++i)

@@ -156,6 +156,13 @@ struct ModelStep {
   bool kept = false;
   int evaluations = 0;
   std::vector<TestFit> fits;  // at the refitted point
+  // In the user's terms: the mean RMSE / recorded peak over the tests before
+  // the step and at the refitted point, and on how many curves it rose. An
+  // effect the window statistic (BIC) asks for is kept only if the curves do
+  // not get worse on average; otherwise `disagreement` says so.
+  double mean_rmse_relative_before = 0, mean_rmse_relative_after = 0;
+  int curves_worse = 0;
+  std::string disagreement;
   std::string optimizer_message;
   // The other contenders refitted at this step (refit_candidates > 1), whose
   // BIC was higher than this effect's.

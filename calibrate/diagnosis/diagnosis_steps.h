@@ -173,4 +173,9 @@ ModelResult ModelMissing(const DiagnosisProblem& problem, const LocateResult& lo
 // The verdict in a sentence or three.
 std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& options);
 
+// The step's curves against `before` (the same tests, in order) in the
+// user's terms: fills the step's mean RMSE / peak before and after and the
+// number of curves that got worse; true when the mean did not rise.
+bool CurvesImprove(const std::vector<TestFit>& before, ModelStep* step);
+
 }  // namespace demcal

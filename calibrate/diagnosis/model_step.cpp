@@ -294,11 +294,26 @@ class ModelStepper {
       // against both the start and the null refit, not on any drop: a refit
       // that only trades one test's misfit for another's moves BIC by a
       // fraction of a unit.
-      st.kept = st.bic_after <= std::min(st.bic_before, st.bic_null) - o.min_bic_drop &&
-                st.value > q.neutral;
+      const bool bic_keeps =
+          st.bic_after <= std::min(st.bic_before, st.bic_null) - o.min_bic_drop &&
+          st.value > q.neutral;
+      // The curves must agree: BIC weighs window means by their noise, and
+      // can fall while the curves a user checks get worse.
+      const bool curves_keep = CurvesImprove(res.after, &st);
+      if (bic_keeps && !curves_keep)
+        st.disagreement =
+            "the window statistic and the curves disagree: BIC " + G(st.bic_before) + " -> " +
+            G(st.bic_after) + " asks for it, but the mean RMSE / peak rises " +
+            G(100 * st.mean_rmse_relative_before) + "% -> " + G(100 * st.mean_rmse_relative_after) +
+            "% (worse on " + std::to_string(st.curves_worse) + " of " +
+            std::to_string(st.fits.size()) +
+            " curves): BIC rewards the noise-weighted windows it improves, the "
+            "curves count every point alike; not kept";
+      st.kept = bic_keeps && curves_keep;
       Log("model: " + st.effect + " " + q.name + " = " + G(st.value) + " " + q.unit + ", BIC " +
           G(st.bic_before) + " (null refit " + G(st.bic_null) + ") -> " + G(st.bic_after) +
-          (st.kept ? " (kept)" : " (not kept)"));
+          (st.kept ? " (kept)" : " (not kept)") +
+          (st.disagreement.empty() ? "" : "; " + st.disagreement));
       res.steps.push_back(st);
       if (!st.kept) break;
       const auto fit_names = fit.FreeNames();
@@ -346,6 +361,21 @@ class ModelStepper {
 };
 
 }  // namespace
+
+bool CurvesImprove(const std::vector<TestFit>& before, ModelStep* st) {
+  if (before.size() != st->fits.size())
+    throw std::logic_error("CurvesImprove: " + std::to_string(before.size()) + " tests before, " +
+                           std::to_string(st->fits.size()) + " after");
+  st->mean_rmse_relative_before = st->mean_rmse_relative_after = 0;
+  st->curves_worse = 0;
+  const double n = static_cast<double>(std::max<size_t>(before.size(), 1));
+  for (size_t t = 0; t < before.size(); ++t) {
+    st->mean_rmse_relative_before += before[t].rmse_relative / n;
+    st->mean_rmse_relative_after += st->fits[t].rmse_relative / n;
+    st->curves_worse += st->fits[t].rmse_relative > before[t].rmse_relative;
+  }
+  return st->mean_rmse_relative_after <= st->mean_rmse_relative_before;
+}
 
 ModelResult ModelMissing(const DiagnosisProblem& problem, const LocateResult& located,
                          const Fingerprints& fingerprints,

@@ -115,6 +115,10 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
                           {"null_refit_evaluations", st.null_evaluations},
                           {"rmse_null_refit_kPa", RmseList(st.fits_null)},
                           {"kept", st.kept},
+                          {"mean_rmse_relative_before", st.mean_rmse_relative_before},
+                          {"mean_rmse_relative_after", st.mean_rmse_relative_after},
+                          {"curves_worse", st.curves_worse},
+                          {"disagreement", st.disagreement},
                           {"evaluations", st.evaluations},
                           {"optimizer", st.optimizer_message},
                           {"rmse_kPa", RmseList(st.fits)},
@@ -315,12 +319,37 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
     std::fprintf(
         f,
         "| effect | fitted value | s.e. (how) | BIC before | BIC of the null refit (without "
-        "it) | BIC after | kept |\n|---|---|---|---|---|---|---|\n");
+        "it) | BIC after | mean RMSE / peak before → after (curves worse) | kept "
+        "|\n|---|---|---|---|---|---|---|---|\n");
   for (const auto& st : s.steps)
-    std::fprintf(f, "| %s | %s = %.4g %s | %.2g (%s) | %.2f | %.2f | %.2f | %s |\n",
+    std::fprintf(f,
+                 "| %s | %s = %.4g %s | %.2g (%s) | %.2f | %.2f | %.2f | %.1f%% → %.1f%% (%d of "
+                 "%zu) | %s |\n",
                  st.effect.c_str(), st.parameter.c_str(), st.value, st.unit.c_str(), st.se,
                  st.se_method.c_str(), st.bic_before, st.bic_null, st.bic_after,
-                 st.kept ? "yes" : "no");
+                 100 * st.mean_rmse_relative_before, 100 * st.mean_rmse_relative_after,
+                 st.curves_worse, st.fits.size(), st.kept ? "yes" : "no");
+  for (const auto& st : s.steps)
+    if (!st.disagreement.empty())
+      std::fprintf(f, "\n**%s:** %s.\n", st.effect.c_str(), st.disagreement.c_str());
+  if (!s.steps.empty()) {
+    // Per curve, in the user's terms: before the diagnosis and after each step.
+    std::fprintf(f, "\n| test | RMSE / peak before");
+    for (const auto& st : s.steps) std::fprintf(f, " | with %s", st.effect.c_str());
+    std::fprintf(f, " |\n|---|---");
+    for (size_t k = 0; k < s.steps.size(); ++k) std::fprintf(f, "|---");
+    std::fprintf(f, "|\n");
+    for (size_t t = 0; t < s.before.size(); ++t) {
+      std::fprintf(f, "| %g kPa, %d layer(s) | %.1f%%", s.before[t].sigma3_kpa, s.before[t].layers,
+                   100 * s.before[t].rmse_relative);
+      for (const auto& st : s.steps)
+        std::fprintf(f, " | %s",
+                     t < st.fits.size()
+                         ? fmt::format("{:.1f}%", 100 * st.fits[t].rmse_relative).c_str()
+                         : "–");
+      std::fprintf(f, " |\n");
+    }
+  }
   for (const auto& st : s.steps)
     for (const auto& a : st.alternatives)
       std::fprintf(f,
