@@ -101,6 +101,7 @@ std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& 
          G(st.bic_after) + " and the mean RMSE / peak of the curves from " +
          G(100 * st.mean_rmse_relative_before) + "% to " + G(100 * st.mean_rmse_relative_after) +
          "%. ";
+    if (!st.disagreement.empty()) t += "But " + st.disagreement + ". ";
     if (c && !c->explains.empty()) {
       t += "It explains ";
       for (size_t i = 0; i < c->explains.size() && i < 6; ++i)

@@ -299,8 +299,21 @@ class ModelStepper {
           st.value > q.neutral;
       // The curves must agree: BIC weighs window means by their noise, and
       // can fall while the curves a user checks get worse.
+      // With q alone recorded the q curves are the whole evidence and must
+      // agree; with the volume change too, the q curves may pay for a fit
+      // of the volume change the effect was found in, so BIC (over both)
+      // decides and the disagreement is said, not acted on.
+      const bool q_only = pr.volumetric_tests.empty();
       const bool curves_keep = CurvesImprove(res.after, &st);
-      if (bic_keeps && !curves_keep)
+      if (bic_keeps && !curves_keep && !q_only)
+        st.disagreement =
+            "the q curves get worse with it: mean RMSE / peak " +
+            G(100 * st.mean_rmse_relative_before) + "% -> " + G(100 * st.mean_rmse_relative_after) +
+            "% (worse on " + std::to_string(st.curves_worse) + " of " +
+            std::to_string(st.fits.size()) +
+            " curves), while BIC over q and the recorded volume change falls " + G(st.bic_before) +
+            " -> " + G(st.bic_after) + ": kept for the volume change, which q alone does not show";
+      else if (bic_keeps && !curves_keep)
         st.disagreement =
             "the window statistic and the curves disagree: BIC " + G(st.bic_before) + " -> " +
             G(st.bic_after) + " asks for it, but the mean RMSE / peak rises " +
@@ -309,7 +322,7 @@ class ModelStepper {
             std::to_string(st.fits.size()) +
             " curves): BIC rewards the noise-weighted windows it improves, the "
             "curves count every point alike; not kept";
-      st.kept = bic_keeps && curves_keep;
+      st.kept = bic_keeps && (curves_keep || !q_only);
       Log("model: " + st.effect + " " + q.name + " = " + G(st.value) + " " + q.unit + ", BIC " +
           G(st.bic_before) + " (null refit " + G(st.bic_null) + ") -> " + G(st.bic_after) +
           (st.kept ? " (kept)" : " (not kept)") +
