@@ -479,6 +479,23 @@ TEST_CASE("a bridge to a scale no finer than the calibration's is refused", "[br
   // The bridge's keys belong to a bridge stage.
   CHECK_THROWS_WITH(ParseCalibrationToml("[stages.clay]\nmax_target_evaluations = 3\n", "c.toml"),
                     Contains("bridge stage"));
+  CHECK_THROWS_WITH(ParseCalibrationToml("[stages.clay]\nprobe_points = 3\n", "c.toml"),
+                    Contains("bridge stage"));
+  // The valley probe's setting: read, checked, and part of the journal's
+  // configuration only when not the default (older journals stay valid).
+  const CalibrationConfig off = ParseCalibrationToml(
+      "[calibration]\nstages = [\"clay\", \"bridge\"]\n[stages.bridge]\nprobe_points = 0\n",
+      "c.toml");
+  CHECK(off.stage.at("bridge").bridge.probe_points == 0);
+  CalibrationConfig dflt = off;
+  dflt.stage.at("bridge").bridge.probe_points = ScaleBridgeOptions{}.probe_points;
+  CHECK(off.Describe() != dflt.Describe());
+  CHECK(dflt.Describe().find("probe=") == std::string::npos);
+  CHECK_THROWS_WITH(
+      ParseCalibrationToml(
+          "[calibration]\nstages = [\"clay\", \"bridge\"]\n[stages.bridge]\nprobe_points = -1\n",
+          "c.toml"),
+      Contains("probe_points"));
 }
 
 TEST_CASE("scale bridge: a parameter the curves do not respond to is not determined", "[bridge]") {
