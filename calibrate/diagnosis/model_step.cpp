@@ -323,6 +323,14 @@ class ModelStepper {
             " curves): BIC rewards the noise-weighted windows it improves, the "
             "curves count every point alike; not kept";
       st.kept = bic_keeps && (curves_keep || !q_only);
+      // Better on average but worse on most curves: kept, and said.
+      if (st.kept && st.disagreement.empty() &&
+          2 * st.curves_worse > static_cast<int>(st.fits.size()))
+        st.disagreement = "the mean RMSE / peak falls " + G(100 * st.mean_rmse_relative_before) +
+                          "% -> " + G(100 * st.mean_rmse_relative_after) + "%, but " +
+                          std::to_string(st.curves_worse) + " of " +
+                          std::to_string(st.fits.size()) +
+                          " curves get worse with it: the gain is concentrated on the others";
       Log("model: " + st.effect + " " + q.name + " = " + G(st.value) + " " + q.unit + ", BIC " +
           G(st.bic_before) + " (null refit " + G(st.bic_null) + ") -> " + G(st.bic_after) +
           (st.kept ? " (kept)" : " (not kept)") +
