@@ -297,40 +297,32 @@ class ModelStepper {
       const bool bic_keeps =
           st.bic_after <= std::min(st.bic_before, st.bic_null) - o.min_bic_drop &&
           st.value > q.neutral;
-      // The curves must agree: BIC weighs window means by their noise, and
-      // can fall while the curves a user checks get worse.
-      // With q alone recorded the q curves are the whole evidence and must
-      // agree; with the volume change too, the q curves may pay for a fit
-      // of the volume change the effect was found in, so BIC (over both)
-      // decides and the disagreement is said, not acted on.
+      // The curves must agree: BIC weighs window means by their noise and can
+      // fall while the curves a user checks get worse. With q alone recorded
+      // the q curves are the whole evidence and must not get worse on
+      // average; with the volume change too, q may pay for a fit of the
+      // volume change the effect was found in, so BIC (over both) decides
+      // and the disagreement is said, not acted on.
       const bool q_only = pr.volumetric_tests.empty();
       const bool curves_keep = CurvesImprove(res.after, &st);
-      if (bic_keeps && !curves_keep && !q_only)
-        st.disagreement =
-            "the q curves get worse with it: mean RMSE / peak " +
-            G(100 * st.mean_rmse_relative_before) + "% -> " + G(100 * st.mean_rmse_relative_after) +
-            "% (worse on " + std::to_string(st.curves_worse) + " of " +
-            std::to_string(st.fits.size()) +
-            " curves), while BIC over q and the recorded volume change falls " + G(st.bic_before) +
-            " -> " + G(st.bic_after) + ": kept for the volume change, which q alone does not show";
-      else if (bic_keeps && !curves_keep)
-        st.disagreement =
-            "the window statistic and the curves disagree: BIC " + G(st.bic_before) + " -> " +
-            G(st.bic_after) + " asks for it, but the mean RMSE / peak rises " +
-            G(100 * st.mean_rmse_relative_before) + "% -> " + G(100 * st.mean_rmse_relative_after) +
-            "% (worse on " + std::to_string(st.curves_worse) + " of " +
-            std::to_string(st.fits.size()) +
-            " curves): BIC rewards the noise-weighted windows it improves, the "
-            "curves count every point alike; not kept";
+      const std::string curves = "mean RMSE / peak " + G(100 * st.mean_rmse_relative_before) +
+                                 "% -> " + G(100 * st.mean_rmse_relative_after) + "%, worse on " +
+                                 std::to_string(st.curves_worse) + " of " +
+                                 std::to_string(st.fits.size()) + " curves";
       st.kept = bic_keeps && (curves_keep || !q_only);
-      // Better on average but worse on most curves: kept, and said.
-      if (st.kept && st.disagreement.empty() &&
-          2 * st.curves_worse > static_cast<int>(st.fits.size()))
-        st.disagreement = "the mean RMSE / peak falls " + G(100 * st.mean_rmse_relative_before) +
-                          "% -> " + G(100 * st.mean_rmse_relative_after) + "%, but " +
-                          std::to_string(st.curves_worse) + " of " +
-                          std::to_string(st.fits.size()) +
-                          " curves get worse with it: the gain is concentrated on the others";
+      if (bic_keeps && !curves_keep && !q_only)
+        st.disagreement = "the q curves get worse with it (" + curves +
+                          ") while BIC over q and the recorded volume change falls " +
+                          G(st.bic_before) + " -> " + G(st.bic_after) +
+                          ": kept for the volume change, which q alone does not show";
+      else if (bic_keeps && !curves_keep)
+        st.disagreement = "the window statistic and the curves disagree: BIC " + G(st.bic_before) +
+                          " -> " + G(st.bic_after) + " asks for it, but " + curves +
+                          ": BIC rewards the noise-weighted windows it improves, the curves "
+                          "count every point alike; not kept";
+      else if (st.kept && 2 * st.curves_worse > static_cast<int>(st.fits.size()))
+        st.disagreement = "most curves get worse with it (" + curves +
+                          "): the gain is concentrated on the others";
       Log("model: " + st.effect + " " + q.name + " = " + G(st.value) + " " + q.unit + ", BIC " +
           G(st.bic_before) + " (null refit " + G(st.bic_null) + ") -> " + G(st.bic_after) +
           (st.kept ? " (kept)" : " (not kept)") +
