@@ -7,6 +7,7 @@ add_library(demcal_calibrate
   parameter_space.cpp
   optimizer.cpp
   omitted_effect_score.cpp
+  profile_interval.cpp
   model_parameters.cpp
   model_evaluator.cpp
   calibration/calibration_config.cpp

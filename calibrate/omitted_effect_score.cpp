@@ -29,28 +29,27 @@ double GaussianBic(double rss, int n, int k) {
   return n * std::log(std::max(rss, floor) / n) + k * std::log(static_cast<double>(n));
 }
 
-namespace {
-// Variance of a'e for noise e: the realisations' mean square along a (the
-// estimated part) and the white part a' diag(w) a (known).
-struct VarianceAlong {
-  double estimated = 0, known = 0;
-};
-VarianceAlong NoiseVarianceAlong(const Eigen::VectorXd& a,
+NoiseVarianceAlong VarianceAlong(const Eigen::VectorXd& a,
                                  const std::vector<Eigen::VectorXd>& noise,
                                  const Eigen::VectorXd& white_variance, const char* who) {
   const Eigen::Index n = a.size();
   if (white_variance.size() != 0 && white_variance.size() != n)
     throw std::invalid_argument(std::string(who) + ": white_variance has the wrong length");
-  VarianceAlong v;
+  NoiseVarianceAlong v;
   for (const auto& d : noise) {
     if (d.size() != n) throw std::invalid_argument(std::string(who) + ": noise of wrong length");
     const double p = a.dot(d);
     v.estimated += p * p / noise.size();
   }
   if (white_variance.size() == n) v.known = a.cwiseProduct(a).dot(white_variance);
+  // Welch-Satterthwaite: K degrees of freedom for the estimated part, the
+  // known white part exact; F(1, K) alone would be far too conservative
+  // when the white part dominates.
+  const double var = v.estimated + v.known, k = static_cast<double>(noise.size());
+  v.effective_dof =
+      v.estimated > 0 ? std::min(1e6, var * var / (v.estimated * v.estimated / k)) : 1e6;
   return v;
 }
-}  // namespace
 
 double MarginalStandardError(const Eigen::MatrixXd& J, Eigen::Index k,
                              const std::vector<Eigen::VectorXd>& noise,
@@ -67,7 +66,7 @@ double MarginalStandardError(const Eigen::MatrixXd& J, Eigen::Index k,
   const double aa = a.squaredNorm();
   // Reproduced to rounding (1e-10 of its length): no information on it.
   if (!(aa > 1e-20 * J.col(k).squaredNorm())) return HUGE_VAL;
-  const VarianceAlong v = NoiseVarianceAlong(a, noise, white_variance, "MarginalStandardError");
+  const NoiseVarianceAlong v = VarianceAlong(a, noise, white_variance, "MarginalStandardError");
   return std::sqrt(v.estimated + v.known) / aa;
 }
 
@@ -96,15 +95,10 @@ OmittedEffectScore ScoreOmittedEffect(const Eigen::VectorXd& r, const Eigen::Mat
     return t;
   }
   const double z = a.dot(r);
-  const VarianceAlong v = NoiseVarianceAlong(a, noise, white_variance, "ScoreOmittedEffect");
-  const double estimated = v.estimated;
-  double var = estimated + v.known;
+  const NoiseVarianceAlong v = VarianceAlong(a, noise, white_variance, "ScoreOmittedEffect");
+  double var = v.estimated + v.known;
   if (!(var > 0)) var = 1e-300;
-  // Welch-Satterthwaite: K degrees of freedom for the estimated part, the
-  // known white part exact; F(1, K) alone would be far too conservative
-  // when the white part dominates.
-  const double k = static_cast<double>(noise.size());
-  t.effective_dof = estimated > 0 ? std::min(1e6, var * var / (estimated * estimated / k)) : 1e6;
+  t.effective_dof = v.effective_dof;
   t.statistic = z * z / var;
   t.p_value = FUpperTail(t.statistic, 1, t.effective_dof);
   // r + a s = min  =>  s = -a'r / a'a (the residual is simulation - data, so

@@ -68,6 +68,18 @@ double MarginalStandardError(const Eigen::MatrixXd& J, Eigen::Index k,
 // Infinite when the free parameters reproduce the fingerprint.
 double DetectionLimit(const OmittedEffectScore& score, double alpha, double power);
 
+// The variance of a'e for the noise above: the realisations' mean square
+// along a (estimated, on K = noise.size() degrees of freedom) plus the known
+// white part a' diag(white) a, and the Welch-Satterthwaite degrees of
+// freedom of their sum. `who` names the caller in the errors (sizes).
+struct NoiseVarianceAlong {
+  double estimated = 0, known = 0, effective_dof = 1e6;
+  double total() const { return estimated + known; }
+};
+NoiseVarianceAlong VarianceAlong(const Eigen::VectorXd& a,
+                                 const std::vector<Eigen::VectorXd>& noise,
+                                 const Eigen::VectorXd& white_variance, const char* who);
+
 // The residual with Jp's span removed: M r.
 Eigen::VectorXd ProjectOut(const Eigen::MatrixXd& Jp, const Eigen::VectorXd& r);
 

@@ -770,6 +770,18 @@ TEST_CASE(
   CHECK(st.kept);
   REQUIRE(s.verdict.size() == 1);
   CHECK(st.value == Approx(truth).epsilon(0.25));
+  // The interval from the profile holds the truth and excludes no pore
+  // pressure at all; the report and diagnosis.json carry it.
+  INFO("interval " << DescribeInterval(st));
+  CHECK(st.interval_method == "profile");
+  CHECK(st.profile.size() >= 5);
+  CHECK(st.interval_lo <= truth);
+  CHECK(truth <= st.interval_hi);
+  CHECK(!st.interval_includes_neutral);
+  const auto json = nlohmann::json::parse(Slurp(dir / "diagnose" / "diagnosis.json"));
+  CHECK(json["steps"][0]["interval"]["lo"].get<double>() == st.interval_lo);
+  CHECK(json["steps"][0]["interval"]["method"] == "profile");
+  CHECK_THAT(Slurp(dir / "diagnose" / "report.md"), Contains("Pa from the profile"));
   // params_after.toml holds the kept effect at the refitted value.
   const ModelParameters after =
       ParseParamsToml(Slurp(dir / "diagnose" / "params_after.toml"), "params_after.toml");

@@ -137,6 +137,15 @@ TEST_CASE("diagnosis steps: the model step keeps the effect, refits it and lower
   CHECK(st.value == Approx(0.2).epsilon(0.1));
   CHECK(st.bic_after < st.bic_before - 2);
   CHECK(st.bic_after < st.bic_null - 2);
+  // Its interval from the profile holds the truth and excludes neutral.
+  INFO(DescribeInterval(st));
+  CHECK(st.interval_method == "profile");
+  CHECK(st.profile.size() >= 7);  // null, refit, 5 over the range (+ the ends)
+  CHECK(st.interval_lo <= 0.2);
+  CHECK(0.2 <= st.interval_hi);
+  CHECK(!st.interval_includes_neutral);
+  CHECK(!st.interval_open_above);
+  CHECK_THAT(DescribeInterval(st), Contains("95% interval") && Contains("from the profile"));
   // And in the user's terms: the curves improve with it.
   CHECK(st.mean_rmse_relative_after < st.mean_rmse_relative_before);
   CHECK(st.disagreement.empty());
@@ -180,4 +189,27 @@ TEST_CASE("diagnosis steps: an effect is kept only if the curves do not get wors
   CHECK(st.curves_worse == 1);
   st.fits = fits({0.05});
   CHECK_THROWS(CurvesImprove(fits({0.10, 0.20}), &st));
+}
+
+TEST_CASE("diagnosis steps: the profile's options, and no profile when asked for none") {
+  DiagnosisOptions o = FakeOptions();
+  std::string error;
+  o.profile_points = -1;
+  CHECK_FALSE(o.IsValid(&error));
+  CHECK_THAT(error, Contains("profile_points"));
+  o.profile_points = 5;
+  o.interval_level = 1.0;
+  CHECK_FALSE(o.IsValid(&error));
+  CHECK_THAT(error, Contains("interval_level"));
+  o.interval_level = 0.9;
+  o.profile_points = 0;
+  REQUIRE(o.IsValid(&error));
+  FakeModel model;
+  ModelParameters calibrated = AtTruth();
+  calibrated.clay.friction = 0.40;
+  const DiagnosisSummary s = Diagnose(FakeRecordings(0.2, 0), calibrated, o, model, {});
+  REQUIRE(!s.steps.empty());
+  CHECK(s.steps[0].profile.empty());
+  CHECK(s.steps[0].profile_evaluations == 0);
+  CHECK_THAT(DescribeInterval(s.steps[0]), Contains("no 90% interval: profile_points = 0"));
 }

@@ -61,6 +61,23 @@ DiagnosisSummary Diagnose(const DiagnosisProblem& problem, ModelEvaluator& model
   return s;
 }
 
+std::string DescribeInterval(const ModelStep& st) {
+  const std::string level = G(100 * st.interval_level) + "% interval";
+  if (st.interval_method.rfind("none: ", 0) == 0)
+    return "no " + level + ": " + st.interval_method.substr(6);
+  if (st.interval_method != "profile") return "no " + level + ": " + st.interval_method;
+  std::string t = level + " " + G(st.interval_lo) + " to " + G(st.interval_hi) + " " + st.unit +
+                  " from the profile";
+  if (st.interval_includes_neutral && st.interval_open_above)
+    return t + ": every strength in its range fits, including none at all";
+  if (st.interval_includes_neutral)
+    t += ", which includes the neutral value: these recordings do not exclude its absence";
+  else if (st.interval_open_above)
+    t += ", open above: the curves hardly change over the top of its range, so these "
+         "recordings do not bound it";
+  return t;
+}
+
 std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& options) {
   std::string t;
   const CandidateScore* top = summary.ranking.empty() ? nullptr : &summary.ranking.front();
@@ -97,7 +114,7 @@ std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& 
     const EffectDefinition* d = FindEffect(st.effect);
     t += (k == 0 ? "The physics most likely missing is " : "A second effect is also missing: ") +
          st.effect + " (" + d->description + "): " + st.parameter + " = " + G(st.value) + " " +
-         st.unit + " (s.e. " + G(st.se) + ") lowers BIC from " + G(st.bic_before) + " to " +
+         st.unit + ", " + DescribeInterval(st) + ", lowers BIC from " + G(st.bic_before) + " to " +
          G(st.bic_after) + " and the mean RMSE / peak of the curves from " +
          G(100 * st.mean_rmse_relative_before) + "% to " + G(100 * st.mean_rmse_relative_after) +
          "%. ";

@@ -64,6 +64,13 @@ struct DiagnosisOptions {
   // (docs/diagnosis_selftest.md, "Session 16"). 0 = none.
   int polish_iterations = 0;
   double min_bic_drop = 2;  // an effect is kept when BIC falls by this much
+  // The refitted effect's interval from its profile (profile_interval.h):
+  // the model at this many more values of it over its range (the others
+  // predicted by a Gauss-Newton step on the frozen Jacobian, one batch),
+  // with the null refit and the refit as two more points. 0 = none (only the
+  // linearised standard error, which misses a response that saturates).
+  int profile_points = 5;
+  double interval_level = 0.95;
   // Compare each candidate's refit with the same refit without it (doubles
   // the model step's cost); false = against the starting point only.
   bool null_refit = true;
@@ -143,9 +150,26 @@ struct CandidateScore {
 
 struct ModelStep {
   std::string effect, parameter, unit;
-  double value = 0, se = 0;
-  // "refit Jacobian" (a polished refit's own linearisation at its point) or
-  // "linearised at the start" (the score test's estimate at the neutral value).
+  double value = 0;
+  // The interval of `value` at DiagnosisOptions::interval_level from the
+  // profile (interval_method "profile"; "none: ..." when it could not be
+  // taken, "not bounded: ..." when the free parameters reproduce the
+  // profiled response): every strength the recordings do not reject. Open
+  // at an end that is the range's (neutral: the recordings do not exclude
+  // the effect's absence; the top: they do not bound it above).
+  double interval_lo = 0, interval_hi = 0, interval_level = 0.95;
+  bool interval_includes_neutral = false, interval_open_above = false;
+  std::string interval_method = "none";
+  struct ProfileValue {
+    double value = 0, z = 0;  // s(theta) / sd at the point (profile_interval.h)
+  };
+  std::vector<ProfileValue> profile;
+  int profile_evaluations = 0;
+  // Secondary: a linearised standard error, "refit Jacobian" (a polished
+  // refit's own linearisation at its point) or "linearised at the start"
+  // (the score test's estimate at the neutral value; too small where the
+  // response saturates, docs/diagnosis_selftest.md).
+  double se = 0;
   std::string se_method;
   double bic_before = 0, bic_after = 0;
   // The same refit without this effect (the free parameters and the effects
@@ -213,6 +237,10 @@ DiagnosisSummary Diagnose(const LabData& lab, const ModelParameters& params,
 struct DiagnosisProblem;
 DiagnosisSummary Diagnose(const DiagnosisProblem& problem, ModelEvaluator& evaluator,
                           const DiagnosisLog& log);
+
+// A step's interval in words: "95% interval 3.1e+06 to 8.2e+06 Pa from the
+// profile", with what an open end means, or why there is none.
+std::string DescribeInterval(const ModelStep& step);
 
 // The default free list for `lab` (see DiagnosisOptions::free).
 std::vector<std::string> DefaultDiagnosisFree(const LabData& lab);

@@ -50,6 +50,10 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
                 " must be 1 (the best-ranked candidate only) to 8");
   if (ceres_iterations < 1) return fail("ceres_iterations must be at least 1");
   if (polish_iterations < 0) return fail("polish_iterations must be 0 (no polish) or more");
+  if (profile_points < 0 || profile_points > 50)
+    return fail("profile_points must be 0 (no profile) to 50");
+  if (!(interval_level > 0.5 && interval_level < 1))
+    return fail("interval_level must be in (0.5, 1), e.g. 0.95");
   if (!(min_signal_to_chaos >= 0)) return fail("min_signal_to_chaos must be 0 (no screen) or more");
   if (!(prescreen_signal_to_chaos >= 0))
     return fail("prescreen_signal_to_chaos must be 0 (no pre-screen) or more");

@@ -8,6 +8,7 @@
 #include "calibrate/diagnosis/diagnosis_steps.h"
 #include "calibrate/omitted_effect_score.h"
 #include "calibrate/optimizer.h"
+#include "calibrate/profile_interval.h"
 #include "objectives/number_text.h"
 
 namespace demcal {
@@ -60,6 +61,27 @@ class ModelStepper {
     return it->second;
   }
 
+  // The Jacobian of step 2 (free parameters and fingerprints, per unit
+  // coordinate, whitened) for the free parameters of `ms`.
+  Eigen::MatrixXd WhitenedJacobian(const ParameterSpace& ms) {
+    const auto names = ms.FreeNames();
+    Eigen::MatrixXd J(fp.free_jacobian.rows(), static_cast<Eigen::Index>(names.size()));
+    for (size_t j = 0; j < names.size(); ++j) {
+      const auto fit = std::find(pr.free.begin(), pr.free.end(), names[j]);
+      if (fit != pr.free.end()) {
+        J.col(j) = fp.free_jacobian.col(fit - pr.free.begin());
+      } else {
+        size_t c = 0;
+        while (c < pr.candidates.size() &&
+               names[j] != "effect." + pr.candidates[c]->name + "." +
+                               pr.candidates[c]->parameters.front().name)
+          ++c;
+        J.col(j) = RefitColumn(c) / fp.unit_step.at(c);  // per unit coordinate
+      }
+    }
+    return located.noise.weight.asDiagonal() * J;
+  }
+
   // One Ceres refit of `ms`'s free parameters from the current point.
   struct Refitted {
     OptimizerSummary summary;
@@ -81,25 +103,8 @@ class ModelStepper {
     // left a concealed effect's refit at half its strength in three
     // iterations (docs/diagnosis.md).
     oo.initial_trust_region_radius = 1e3;
-    // The Jacobian is the one of step 2 (free parameters and fingerprints,
-    // per unit coordinate, whitened), frozen: one batch per iteration.
     {
-      const auto names = ms.FreeNames();
-      Eigen::MatrixXd J(fp.free_jacobian.rows(), static_cast<Eigen::Index>(names.size()));
-      for (size_t j = 0; j < names.size(); ++j) {
-        const auto fit = std::find(pr.free.begin(), pr.free.end(), names[j]);
-        if (fit != pr.free.end()) {
-          J.col(j) = fp.free_jacobian.col(fit - pr.free.begin());
-        } else {
-          size_t c = 0;
-          while (c < pr.candidates.size() &&
-                 names[j] != "effect." + pr.candidates[c]->name + "." +
-                                 pr.candidates[c]->parameters.front().name)
-            ++c;
-          J.col(j) = RefitColumn(c) / fp.unit_step.at(c);  // per unit coordinate
-        }
-      }
-      const Eigen::MatrixXd Jw = located.noise.weight.asDiagonal() * J;
+      const Eigen::MatrixXd Jw = WhitenedJacobian(ms);
       oo.frozen_jacobian.resize(Jw.size());
       for (Eigen::Index i = 0; i < Jw.rows(); ++i)
         for (Eigen::Index j = 0; j < Jw.cols(); ++j)
@@ -195,6 +200,121 @@ class ModelStepper {
     return se_unit * std::fabs(dvdu);
   }
 
+  // The interval of effect parameter `name` of the refit `w` from its
+  // profile (profile_interval.h): the model at profile_points more values
+  // over the parameter's range, the others moved by the Gauss-Newton step
+  // of the frozen Jacobian (one batch: the score along the profiled
+  // direction is orthogonal to their errors), plus the refit itself and,
+  // at the neutral value, the null refit (`null_r`, whitened; empty = run
+  // that point too).
+  void Profile(const Refitted& w, const std::string& name, const Eigen::VectorXd& null_r,
+               ModelStep* st) {
+    st->interval_level = o.interval_level;
+    if (o.profile_points == 0) {
+      st->interval_method = "none: profile_points = 0";
+      return;
+    }
+    const auto names = w.fit.FreeNames();
+    const auto k =
+        static_cast<Eigen::Index>(std::find(names.begin(), names.end(), name) - names.begin());
+    const Eigen::MatrixXd J = WhitenedJacobian(w.fit);
+    Eigen::MatrixXd others(J.rows(), J.cols() - 1);
+    for (Eigen::Index j = 0, c = 0; j < J.cols(); ++j)
+      if (j != k) others.col(c++) = J.col(j);
+    // The others' response to a unit move of the parameter, to first order.
+    const Eigen::VectorXd follow =
+        others.cols() > 0
+            ? Eigen::VectorXd(-others.completeOrthogonalDecomposition().solve(J.col(k)))
+            : Eigen::VectorXd();
+    const std::vector<double>& best = w.summary.best_unit;
+    const Eigen::VectorXd& wt = located.noise.weight;
+    auto value_at = [&](double u) {
+      std::vector<double> x = best;
+      x[k] = u;
+      return w.fit.FromUnit(x)[k];
+    };
+    std::vector<ProfilePoint> points = {{value_at(best[k]), w.best.r.cwiseProduct(wt)}};
+    std::vector<double> taken = {best[k]};  // unit coordinates of the points
+    if (null_r.size() > 0) {
+      points.push_back({value_at(0), null_r});
+      taken.push_back(0);
+    }
+    int failed = 0;
+    // Runs the points at unit coordinates `grid` (one batch), the others
+    // moved with the parameter to first order; skips those at a point
+    // already taken.
+    auto run = [&](const std::vector<double>& grid) {
+      std::vector<ParameterSpace> pts;
+      std::vector<double> units;
+      for (double g : grid) {
+        bool near = false;
+        for (double u : taken) near = near || std::fabs(g - u) < 1e-3;
+        if (near) continue;
+        std::vector<double> x = best;
+        x[k] = g;
+        for (Eigen::Index j = 0, c = 0; j < static_cast<Eigen::Index>(x.size()); ++j)
+          if (j != k) x[j] = std::clamp(best[j] + follow[c++] * (g - best[k]), 0.0, 1.0);
+        ParameterSpace p = w.fit;
+        p.SetFreeValues(p.FromUnit(x));
+        pts.push_back(p);
+        units.push_back(g);
+        taken.push_back(g);
+      }
+      if (pts.empty()) return;
+      Log("model: profile of " + name + " at " + std::to_string(pts.size()) +
+          " more strengths (one batch)");
+      const auto ev = evaluator_.Evaluate(pts, o.packing_seeds);
+      st->profile_evaluations += static_cast<int>(pts.size());
+      for (size_t i = 0; i < ev.size(); ++i) {
+        if (ev[i].ok)
+          points.push_back({value_at(units[i]), ev[i].r.cwiseProduct(wt)});
+        else
+          ++failed;
+      }
+    };
+    // A coarse profile over the whole range, then one run at each end the
+    // coarse one interpolated, so that an end inside a wide gap of the grid
+    // rests on a run near it.
+    std::vector<double> grid;
+    if (null_r.size() == 0) grid.push_back(0);
+    for (int i = 1; i <= o.profile_points; ++i)
+      grid.push_back(static_cast<double>(i) / o.profile_points);
+    run(grid);
+    ProfileIntervalOptions po;
+    po.level = o.interval_level;
+    ProfileInterval pi;
+    const double v0 = value_at(0), v1 = value_at(1);
+    for (int pass = 0; pass < 2; ++pass) {
+      if (points.size() < 3) {
+        st->interval_method = "none: " + std::to_string(failed) + " of the profile's runs failed";
+        return;
+      }
+      pi = ProfileIntervalOf(points, others, located.noise.WhitenedIndependent(),
+                             located.noise.WhiteWhitened(), po);
+      if (pass == 1 || !pi.ok) break;
+      std::vector<double> ends;
+      if (!pi.lo_at_range_end) ends.push_back((pi.lo - v0) / (v1 - v0));
+      if (!pi.hi_at_range_end) ends.push_back((pi.hi - v0) / (v1 - v0));
+      const int before = st->profile_evaluations;
+      run(ends);
+      if (st->profile_evaluations == before) break;
+    }
+    for (size_t i = 0; i < pi.values.size(); ++i) st->profile.push_back({pi.values[i], pi.z[i]});
+    st->interval_lo = pi.lo;
+    st->interval_hi = pi.hi;
+    st->interval_includes_neutral = pi.ok && pi.lo_at_range_end;
+    st->interval_open_above = pi.ok && pi.hi_at_range_end;
+    if (pi.ok)
+      st->interval_method = "profile";
+    else if (pi.lo_at_range_end && pi.hi_at_range_end)
+      st->interval_method = "not bounded: " + pi.message;
+    else
+      st->interval_method = "none: " + pi.message;
+    Log("model: " + name + " " + G(o.interval_level * 100) + "% interval " + G(st->interval_lo) +
+        " .. " + G(st->interval_hi) + " (" + st->interval_method +
+        (failed ? ", " + std::to_string(failed) + " runs failed" : "") + ")");
+  }
+
   // 3. Switch on the best significant candidate, refit, keep if BIC falls;
   // then the next. The comparison is against the same refit without the
   // candidate (the null refit), not against the starting point: on a chaotic
@@ -227,6 +347,7 @@ class ModelStepper {
       double bic_null = bic;
       int null_evaluations = 0;
       std::vector<TestFit> fits_null;
+      Eigen::VectorXd null_r;  // whitened, for the profile's neutral point
       if (o.null_refit) {
         const ParameterSpace ns = ModelSpace(pr, at, effects);
         std::string names;
@@ -237,6 +358,7 @@ class ModelStepper {
         null_evaluations = null_fit.summary.evaluations;
         bic_null = located.noise.Bic(null_fit.best.r, k_null);
         fits_null = null_fit.best.fits;
+        null_r = null_fit.best.r.cwiseProduct(located.noise.weight);
         Log("model: null refit BIC " + G(bic) + " -> " + G(bic_null));
       }
       // Each contender's refit; the step takes the one with the lowest BIC
@@ -290,6 +412,7 @@ class ModelStepper {
       const ParameterSpace& fit = with.fit;
       const Evaluated& best_eval = with.best;
       const EffectParameter& q = pr.candidates[ci]->parameters.front();
+      Profile(with, "effect." + st.effect + "." + q.name, null_r, &st);
       // Kept on positive evidence (Kass & Raftery: a BIC drop of 2 or more)
       // against both the start and the null refit, not on any drop: a refit
       // that only trades one test's misfit for another's moves BIC by a

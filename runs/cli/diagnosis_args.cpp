@@ -40,6 +40,13 @@ void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effec
                 "LM iterations with finite-difference Jacobians at the refit's own point "
                 "after each refit (n + 1 batches each; 0 = none)")
       ->capture_default_str();
+  c->add_option("--profile-points", o.profile_points,
+                "runs of the refitted effect at this many more strengths over its range (one "
+                "batch) for its interval from the profile; 0 = the linearised s.e. only")
+      ->capture_default_str();
+  c->add_option("--interval-level", o.interval_level,
+                "level of the refitted effect's interval (0.5-1)")
+      ->capture_default_str();
   c->add_option("--min-signal-to-chaos", o.min_signal_to_chaos,
                 "a candidate is tested only if its fingerprint is this many times the "
                 "divergence of a 1e-9 move (rms); 0 = no screen")

@@ -26,6 +26,22 @@ std::string TestName(double s3, int layers) {
 }
 
 // The other contenders a model step refitted (refit_candidates > 1).
+// The step's interval (ModelStep: from the profile) and the profile itself.
+nlohmann::json Interval(const ModelStep& st) {
+  nlohmann::json profile = nlohmann::json::array();
+  for (const auto& p : st.profile) profile.push_back({{"value", p.value}, {"z", p.z}});
+  const bool ok = st.interval_method == "profile";
+  return {{"level", st.interval_level},
+          {"lo", ok ? nlohmann::json(st.interval_lo) : nlohmann::json(nullptr)},
+          {"hi", ok ? nlohmann::json(st.interval_hi) : nlohmann::json(nullptr)},
+          {"includes_neutral", st.interval_includes_neutral},
+          {"open_above", st.interval_open_above},
+          {"method", st.interval_method},
+          {"words", DescribeInterval(st)},
+          {"evaluations", st.profile_evaluations},
+          {"profile", profile}};
+}
+
 nlohmann::json Alternatives(const ModelStep& st) {
   nlohmann::json a = nlohmann::json::array();
   for (const auto& x : st.alternatives)
@@ -106,6 +122,7 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
     j["steps"].push_back({{"effect", st.effect},
                           {"parameter", st.parameter},
                           {"value", st.value},
+                          {"interval", Interval(st)},
                           {"standard_error", st.se},
                           {"standard_error_method", st.se_method},
                           {"bic_before", st.bic_before},
@@ -143,6 +160,8 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
                    {"free_step", o.free_step},
                    {"ceres_iterations", o.ceres_iterations},
                    {"null_refit", o.null_refit},
+                   {"profile_points", o.profile_points},
+                   {"interval_level", o.interval_level},
                    {"min_signal_to_chaos", o.min_signal_to_chaos},
                    {"prescreen_signal_to_chaos", o.prescreen_signal_to_chaos},
                    {"linearised_boundary", o.linearised_boundary}};
@@ -316,19 +335,20 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
   if (s.steps.empty())
     std::fprintf(f, "No candidate was significant; nothing refitted.\n");
   else
-    std::fprintf(
-        f,
-        "| effect | fitted value | s.e. (how) | BIC before | BIC of the null refit (without "
-        "it) | BIC after | mean RMSE / peak before → after (curves worse) | kept "
-        "|\n|---|---|---|---|---|---|---|---|\n");
+    std::fprintf(f,
+                 "| effect | fitted value | interval | linearised s.e. (how) | BIC before | BIC of "
+                 "the null refit (without "
+                 "it) | BIC after | mean RMSE / peak before → after (curves worse) | kept "
+                 "|\n|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& st : s.steps)
     std::fprintf(f,
-                 "| %s | %s = %.4g %s | %.2g (%s) | %.2f | %.2f | %.2f | %.1f%% → %.1f%% (%d of "
-                 "%zu) | %s |\n",
-                 st.effect.c_str(), st.parameter.c_str(), st.value, st.unit.c_str(), st.se,
-                 st.se_method.c_str(), st.bic_before, st.bic_null, st.bic_after,
-                 100 * st.mean_rmse_relative_before, 100 * st.mean_rmse_relative_after,
-                 st.curves_worse, st.fits.size(), st.kept ? "yes" : "no");
+                 "| %s | %s = %.4g %s | %s | %.2g (%s) | %.2f | %.2f | %.2f | %.1f%% → %.1f%% (%d "
+                 "of %zu) | %s |\n",
+                 st.effect.c_str(), st.parameter.c_str(), st.value, st.unit.c_str(),
+                 DescribeInterval(st).c_str(), st.se, st.se_method.c_str(), st.bic_before,
+                 st.bic_null, st.bic_after, 100 * st.mean_rmse_relative_before,
+                 100 * st.mean_rmse_relative_after, st.curves_worse, st.fits.size(),
+                 st.kept ? "yes" : "no");
   for (const auto& st : s.steps)
     if (!st.disagreement.empty())
       std::fprintf(f, "\n**%s:** %s.\n", st.effect.c_str(), st.disagreement.c_str());

@@ -118,7 +118,11 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
          {"recovered_se",
           c.named.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.recovered_se)},
          {"se_method", c.named.empty() ? nlohmann::json(nullptr) : nlohmann::json(c.se_method)},
-         {"truth_within_2se", c.truth_within_2se},
+         {"interval", c.named.empty() ? nlohmann::json(nullptr)
+                                      : nlohmann::json({{"lo", c.interval_lo},
+                                                        {"hi", c.interval_hi},
+                                                        {"words", c.interval_words}})},
+         {"truth_in_interval", c.truth_in_interval},
          {"rmse_before_kPa", c.rmse_before_kpa},
          {"rmse_after_kPa", c.rmse_after_kpa},
          {"named_right", c.named_right},
@@ -189,21 +193,22 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
   }
   std::fprintf(
       f,
-      "\n## Recovery\n\n| concealed | parameter | true | recovered ± s.e. | error | truth "
-      "within 2 s.e. | RMSE before (kPa) | RMSE after (kPa) | top-ranked (LM, p) | named | "
+      "\n## Recovery\n\n| concealed | parameter | true | recovered [interval] | error | truth "
+      "inside the interval | RMSE before (kPa) | RMSE after (kPa) | top-ranked (LM, p) | named | "
       "halved | within 25%% | pass |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& c : s.cases) {
     const bool right = !c.concealed.empty() && c.named == c.concealed;
     const std::string err =
         right ? fmt::format("{:+.0f}%", 100 * (c.recovered / c.truth_value - 1)) : "–";
-    const std::string rec =
-        c.named.empty() ? "–" : fmt::format("{:.4g} ± {:.2g}", c.recovered, c.recovered_se);
+    const std::string rec = c.named.empty() ? "–"
+                                            : fmt::format("{:.4g} [{:.3g}, {:.3g}]", c.recovered,
+                                                          c.interval_lo, c.interval_hi);
     std::fprintf(
         f,
         "| %s | %s | %.4g | %s | %s | %s | %.2f | %.2f | %s (%.3g, %.2g) | %s | %s | %s | "
         "%s |\n",
         label(c.concealed).c_str(), c.parameter.c_str(), c.truth_value, rec.c_str(), err.c_str(),
-        right ? (c.truth_within_2se ? "yes" : "no") : "–", c.rmse_before_kpa, c.rmse_after_kpa,
+        right ? (c.truth_in_interval ? "yes" : "no") : "–", c.rmse_before_kpa, c.rmse_after_kpa,
         c.top_ranked.c_str(), c.top_statistic, c.top_p, c.named_right ? "yes" : "no",
         c.concealed.empty() ? "–" : (c.rmse_halved ? "yes" : "no"),
         c.concealed.empty() ? "–" : (c.recovered_ok ? "yes" : "no"), c.passed ? "**yes**" : "no");
@@ -212,7 +217,7 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
   for (const auto& c : s.cases)
     if (!c.se_method.empty()) methods.insert(c.se_method);
   if (!methods.empty())
-    std::fprintf(f, "\nStandard errors: %s.\n",
+    std::fprintf(f, "\nIntervals from the profile (ModelStep); linearised standard errors: %s.\n",
                  fmt::format("{}", fmt::join(methods, "; ")).c_str());
   std::fclose(f);
 }
@@ -290,10 +295,13 @@ SelftestSummary RunDiagnosisSelftest(const SelftestOptions& o) {
         if (st.kept && st.effect == c.named) {
           c.recovered_se = st.se;
           c.se_method = st.se_method;
+          c.interval_lo = st.interval_lo;
+          c.interval_hi = st.interval_hi;
+          c.interval_words = DescribeInterval(st);
+          c.truth_in_interval = st.interval_method == "profile" &&
+                                st.interval_lo <= c.truth_value && c.truth_value <= st.interval_hi;
           break;
         }
-      c.truth_within_2se =
-          c.named == c.concealed && std::fabs(c.recovered - c.truth_value) <= 2 * c.recovered_se;
     }
     c.named_right = c.named == c.concealed;
     c.rmse_halved = c.rmse_after_kpa <= 0.5 * c.rmse_before_kpa;

@@ -61,12 +61,15 @@ struct SelftestCase {
   double truth_value = 0;
   std::string named;  // the verdict's first effect, "" = nothing missing
   double recovered = 0;
-  // The refit's standard error of `recovered` (DiagnosisOptions'
-  // se_method says how it was taken) and whether the truth lies within two
-  // of them: a recovery outside 25% that the data do not resolve says so.
+  // The kept step's interval of `recovered` (ModelStep: from the profile)
+  // and whether the truth lies inside it: a recovery outside 25% that the
+  // data do not resolve says so. The linearised standard error is kept as a
+  // secondary figure (se_method says how it was taken).
+  double interval_lo = 0, interval_hi = 0;
+  std::string interval_words;
+  bool truth_in_interval = false;
   double recovered_se = 0;
   std::string se_method;
-  bool truth_within_2se = false;
   double rmse_before_kpa = 0, rmse_after_kpa = 0;  // over all points of all tests
   bool named_right = false, rmse_halved = false, recovered_ok = false, passed = false;
   std::string top_ranked;

@@ -1,0 +1,68 @@
+// The interval of one fitted parameter (a refitted effect's strength) from
+// a profile: the model run at several values of it with the other free
+// parameters refitted (or predicted by a Gauss-Newton step) at each, the
+// interval being every value the recordings do not reject at the chosen
+// level. No I/O, no runs: the points come from the caller.
+//
+// The test at each value theta is the score test of ScoreOmittedEffect
+// inverted: with u the profiled response's direction (the regression slope
+// of the whitened residuals on theta over the points, the others' Jacobian
+// span removed, unit length), s(theta) = u'r(theta) is the part of the
+// residual the parameter could still remove; at the best value it is zero,
+// and under the noise it has variance var(u'e) (the realisations plus the
+// white part, Welch-Satterthwaite degrees of freedom nu). theta is inside
+// the interval when |s(theta)| <= t_{(1+level)/2, nu} sd(u'e).
+//   - Why not the objective's rise: with correlated (packing) noise and a
+//     chaotic model, ||r||^2 jumps between neighbouring runs by far more
+//     than a chi^2_1 quantile; s(theta) sees only the part along u. In the
+//     linear case the two agree exactly (the rise is s^2, the threshold
+//     t^2 var(u'e)); tests/test_profile_interval.cpp shows both.
+//   - Why the others need not be refitted exactly: u is orthogonal to the
+//     others' Jacobian, so an error in their values changes s only to
+//     second order.
+//   - A response that saturates keeps |s| under the threshold up to the end
+//     of the range: the interval is then open there (`hi_at_range_end`), as
+//     the recordings cannot bound it, where a linearised standard error at
+//     the start would report a narrow interval.
+#pragma once
+#include <Eigen/Dense>
+#include <string>
+#include <vector>
+
+namespace demcal {
+
+struct ProfilePoint {
+  double value = 0;   // the parameter, in its unit
+  Eigen::VectorXd r;  // whitened residuals there, the others refitted
+};
+
+struct ProfileIntervalOptions {
+  double level = 0.95;
+  bool IsValid(std::string* error) const;
+};
+
+struct ProfileInterval {
+  bool ok = false;
+  std::string message;  // why not ok, in a user's words
+  double level = 0.95;
+  // Where s(theta) crosses zero (nearest the point with the smallest |s|
+  // when it does not cross), and the interval's ends.
+  double estimate = 0, lo = 0, hi = 0;
+  // The interval reaches the profile's lowest / highest value (the range's
+  // ends when the points span it): it is open there.
+  bool lo_at_range_end = false, hi_at_range_end = false;
+  double score_sd = 0, effective_dof = 0, critical = 0;  // sd(u'e), nu, t
+  // Per point, ascending in value: s(theta) / sd(u'e).
+  std::vector<double> values, z;
+};
+
+// Throws std::invalid_argument for fewer than three points, two at the same
+// value, residuals of different lengths, no noise, or options not valid.
+// `others`: the whitened Jacobian of the other free parameters (any column
+// scale; may have zero columns).
+ProfileInterval ProfileIntervalOf(std::vector<ProfilePoint> points, const Eigen::MatrixXd& others,
+                                  const std::vector<Eigen::VectorXd>& noise,
+                                  const Eigen::VectorXd& white_variance,
+                                  const ProfileIntervalOptions& options = {});
+
+}  // namespace demcal

@@ -1,0 +1,249 @@
+// The profile interval (calibrate/profile_interval.h) on analytic models
+// with DEM-like noise: a packing's share that is a smooth random curve per
+// test (correlated along the curve), the recordings' white scatter, and, for
+// the chaotic case, a fresh divergence at every run. Two other free
+// parameters (an offset and a slope per test) are refitted at each profile
+// point. Checks that the 95% interval covers the truth about 95% of the
+// time (an overconfident interval fails here), that it agrees with the
+// objective's profile where the model is linear, that a response that
+// saturates gives an interval open at the range's end (where a standard
+// error at the start would be narrow), and its bad input.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <random>
+
+#include "calibrate/omitted_effect_score.h"
+#include "calibrate/profile_interval.h"
+
+using namespace demcal;
+using Catch::Matchers::Contains;
+
+namespace {
+
+constexpr int kTests = 3, kPoints = 20, kN = kTests * kPoints;
+
+double X(int g) { return (g + 1.0) / kPoints; }
+
+// The effect's response at strength theta (range [0, 1]); `tau` > 0 makes
+// it saturate: tau (1 - exp(-theta / tau)) instead of theta.
+Eigen::VectorXd Response(double theta, double tau) {
+  Eigen::VectorXd v(kN);
+  const double m = tau > 0 ? tau * (1 - std::exp(-theta / tau)) : theta;
+  for (int t = 0; t < kTests; ++t)
+    for (int g = 0; g < kPoints; ++g)
+      v[t * kPoints + g] = 60.0 * m * (1 + t) * X(g) * (1 - X(g)) * std::exp(-X(g));
+  return v;
+}
+
+// The other free parameters: an offset and a slope per test, shared (two
+// columns), which the effect's response is not in the span of.
+Eigen::MatrixXd Others() {
+  Eigen::MatrixXd J(kN, 2);
+  for (int t = 0; t < kTests; ++t)
+    for (int g = 0; g < kPoints; ++g) {
+      J(t * kPoints + g, 0) = 1.0;
+      J(t * kPoints + g, 1) = X(g);
+    }
+  return J;
+}
+
+// A packing's share (a + b x per test, a, b ~ N(0, sd)) plus white scatter.
+Eigen::VectorXd Noise(std::mt19937_64& g, double packing_sd, double white_sd) {
+  std::normal_distribution<double> n(0, 1);
+  Eigen::VectorXd e(kN);
+  for (int t = 0; t < kTests; ++t) {
+    const double a = packing_sd * n(g), b = packing_sd * n(g);
+    for (int k = 0; k < kPoints; ++k) e[t * kPoints + k] = a + b * X(k) + white_sd * n(g);
+  }
+  return e;
+}
+
+struct Case {
+  double tau = 0;          // saturation (0: linear)
+  double chaos_sd = 0;     // a fresh packing-like divergence per run
+  double refit_error = 0;  // error of the others' refit at each point
+  int realisations = 4;    // noise reruns behind the variance
+};
+
+struct Recording {
+  double truth;
+  Eigen::VectorXd y;
+};
+
+// The residuals at theta with the others refitted by least squares (plus
+// `refit_error` x N(0, 1) in each), model - recording, whitened (unit
+// white sd).
+Eigen::VectorXd Residual(const Case& c, const Recording& rec, double theta, std::mt19937_64& g) {
+  const Eigen::MatrixXd J = Others();
+  Eigen::VectorXd m = Response(theta, c.tau);
+  if (c.chaos_sd > 0) m += Noise(g, c.chaos_sd, 0);
+  const Eigen::VectorXd d = m - rec.y;
+  Eigen::VectorXd x = -J.colPivHouseholderQr().solve(d);
+  std::normal_distribution<double> n(0, c.refit_error);
+  if (c.refit_error > 0) x += Eigen::Vector2d(n(g), n(g));
+  return d + J * x;
+}
+
+ProfileInterval Interval(const Case& c, const Recording& rec, std::mt19937_64& g,
+                         const std::vector<double>& grid, double level = 0.95) {
+  std::vector<ProfilePoint> pts;
+  for (double v : grid) pts.push_back({v, Residual(c, rec, v, g)});
+  // The noise of the residual, measured as the diagnosis does: reruns on
+  // other packings (their differences from the model, chaos included), and
+  // the white part known.
+  std::vector<Eigen::VectorXd> noise;
+  for (int k = 0; k < c.realisations; ++k)
+    noise.push_back(Noise(g, std::hypot(0.8, c.chaos_sd), 0));
+  ProfileIntervalOptions o;
+  o.level = level;
+  return ProfileIntervalOf(pts, Others(), noise, Eigen::VectorXd::Ones(kN), o);
+}
+
+Recording Record(const Case& c, double truth, std::mt19937_64& g) {
+  return {truth, Response(truth, c.tau) + Noise(g, 0.8, 1.0)};
+}
+
+std::vector<double> Grid(int points) {
+  std::vector<double> v;
+  for (int i = 0; i < points; ++i) v.push_back(static_cast<double>(i) / (points - 1));
+  return v;
+}
+
+double Coverage(const Case& c, double truth, int recordings, uint64_t seed) {
+  std::mt19937_64 g(seed);
+  int in = 0;
+  for (int k = 0; k < recordings; ++k) {
+    const Recording rec = Record(c, truth, g);
+    const ProfileInterval p = Interval(c, rec, g, Grid(7));
+    in += p.ok && p.lo <= truth && truth <= p.hi;
+  }
+  return static_cast<double>(in) / recordings;
+}
+
+}  // namespace
+
+TEST_CASE("profile interval: 95% coverage on a linear model with correlated noise", "[profile]") {
+  const double c = Coverage(Case{}, 0.35, 1000, 11);
+  INFO("coverage " << c);
+  CHECK(c >= 0.92);
+  CHECK(c <= 0.985);  // not so wide that it says nothing
+}
+
+TEST_CASE("profile interval: in the linear case it is the objective's profile, exactly",
+          "[profile]") {
+  // The objective's rise along the profile, min ||r||^2 over the others at
+  // each theta, is s(theta)^2: the interval {rise <= t^2 var(u'e)} on a
+  // fine grid has the score interval's ends.
+  std::mt19937_64 g(3);
+  const Case c;
+  const Recording rec = Record(c, 0.4, g);
+  const ProfileInterval p = Interval(c, rec, g, Grid(5));
+  REQUIRE(p.ok);
+  double fmin = HUGE_VAL, lo = HUGE_VAL, hi = -HUGE_VAL;
+  std::vector<double> f;
+  const int fine = 20001;
+  for (int i = 0; i < fine; ++i) {
+    f.push_back(Residual(c, rec, static_cast<double>(i) / (fine - 1), g).squaredNorm());
+    fmin = std::min(fmin, f.back());
+  }
+  for (int i = 0; i < fine; ++i)
+    if (f[i] - fmin <= p.critical * p.critical * p.score_sd * p.score_sd) {
+      lo = std::min(lo, static_cast<double>(i) / (fine - 1));
+      hi = std::max(hi, static_cast<double>(i) / (fine - 1));
+    }
+  INFO("score [" << p.lo << ", " << p.hi << "], objective's profile [" << lo << ", " << hi << "]");
+  CHECK(p.lo == Approx(lo).margin(1e-4));
+  CHECK(p.hi == Approx(hi).margin(1e-4));
+  // And its half-width is t x the marginal standard error of the linear
+  // fit (calibrate/omitted_effect_score.h) for the same noise.
+  std::mt19937_64 g2(4);
+  std::vector<Eigen::VectorXd> noise;
+  for (int k = 0; k < 4; ++k) noise.push_back(Noise(g2, 0.8, 0));
+  std::vector<ProfilePoint> pts;
+  for (double v : Grid(5)) pts.push_back({v, Residual(c, rec, v, g)});
+  const Eigen::VectorXd white = Eigen::VectorXd::Ones(kN);
+  const ProfileInterval q = ProfileIntervalOf(pts, Others(), noise, white);
+  REQUIRE(q.ok);
+  REQUIRE(!q.lo_at_range_end);
+  REQUIRE(!q.hi_at_range_end);
+  Eigen::MatrixXd J(kN, 3);
+  J << Others(), Response(1.0, 0);
+  CHECK((q.hi - q.lo) / 2 ==
+        Approx(q.critical * MarginalStandardError(J, 2, noise, white)).epsilon(1e-9));
+}
+
+TEST_CASE("profile interval: coverage holds with chaos at every run and others refitted roughly",
+          "[profile]") {
+  Case c;
+  c.chaos_sd = 0.4;     // half the packing noise, fresh at every point
+  c.refit_error = 0.3;  // the others' predicted values off by 0.3 s.d.-units
+  const double cov = Coverage(c, 0.35, 1000, 12);
+  INFO("coverage " << cov);
+  CHECK(cov >= 0.92);
+}
+
+TEST_CASE("profile interval: a saturating response is open at the range's end, and covers",
+          "[profile]") {
+  // Response tau (1 - exp(-theta / tau)) with tau = 0.15: above ~0.45 the
+  // curves hardly move, so a truth of 0.6 cannot be told from 1.0.
+  Case c;
+  c.tau = 0.15;
+  std::mt19937_64 g(21);
+  int open = 0, in = 0;
+  const int n = 400;
+  for (int k = 0; k < n; ++k) {
+    const Recording rec = Record(c, 0.6, g);
+    const ProfileInterval p = Interval(c, rec, g, Grid(7));
+    open += p.ok && p.hi_at_range_end;
+    in += p.ok && p.lo <= 0.6 && 0.6 <= p.hi;
+  }
+  INFO("open at the top " << open << " of " << n << ", covering " << in);
+  CHECK(open >= 0.9 * n);
+  CHECK(in >= 0.92 * n);
+  // A truth on the rising part is bounded on both sides most of the time.
+  Case lin = c;
+  lin.tau = 0;
+  std::mt19937_64 g3(22);
+  int bounded = 0;
+  for (int k = 0; k < 100; ++k) {
+    const Recording rec = Record(lin, 0.3, g3);
+    const ProfileInterval p = Interval(lin, rec, g3, Grid(7));
+    bounded += p.ok && !p.hi_at_range_end && !p.lo_at_range_end;
+  }
+  CHECK(bounded >= 90);
+}
+
+TEST_CASE("profile interval: a mismatch no value explains, and bad input", "[profile]") {
+  std::mt19937_64 g(5);
+  const Case c;
+  // Recordings far outside what the effect can produce (the effect's whole
+  // range is 0..1, the recording needs 6): no value is accepted.
+  const Recording far = {6.0, Response(6.0, 0) + Noise(g, 0.8, 1.0)};
+  const ProfileInterval p = Interval(c, far, g, Grid(5));
+  CHECK(!p.ok);
+  CHECK_THAT(p.message, Contains("no value from 0 to 1"));
+  // Bad input.
+  const Eigen::VectorXd r = Eigen::VectorXd::Zero(kN);
+  const std::vector<Eigen::VectorXd> noise = {Eigen::VectorXd::Ones(kN)};
+  CHECK_THROWS_WITH(ProfileIntervalOf({{0, r}, {1, r}}, Others(), noise, {}),
+                    Contains("three points or more"));
+  CHECK_THROWS_WITH(ProfileIntervalOf({{0, r}, {1, r}, {1, r}}, Others(), noise, {}),
+                    Contains("same value"));
+  CHECK_THROWS_WITH(
+      ProfileIntervalOf({{0, r}, {0.5, Eigen::VectorXd::Zero(3)}, {1, r}}, Others(), noise, {}),
+      Contains("differ in length"));
+  CHECK_THROWS_WITH(ProfileIntervalOf({{0, r}, {0.5, r}, {1, r}}, Others(), {}, {}),
+                    Contains("no noise"));
+  ProfileIntervalOptions o;
+  o.level = 1.2;
+  CHECK_THROWS_WITH(ProfileIntervalOf({{0, r}, {0.5, r}, {1, r}}, Others(), noise, {}, o),
+                    Contains("level must be in (0, 1)"));
+  // A response the others reproduce: not bounded, said so.
+  std::vector<ProfilePoint> flat;
+  for (double v : {0.0, 0.5, 1.0}) flat.push_back({v, Others().col(0) * v});
+  const ProfileInterval q = ProfileIntervalOf(flat, Others(), noise, {});
+  CHECK(!q.ok);
+  CHECK(q.lo_at_range_end);
+  CHECK(q.hi_at_range_end);
+  CHECK_THAT(q.message, Contains("reproduce"));
+}
