@@ -1,5 +1,7 @@
 #include "parameter_space.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -140,6 +142,21 @@ const SearchRange kSearchRanges[] = {
     {"geogrid.bond_cohesion", 5e7, 2e9, true},
     {"interface.grid_soil_friction", 0.05, 1.5, false},
 };
+// Plausible ranges narrower than the search range, with the reason.
+struct PlausibleRange {
+  const char* name;
+  double lower, upper;
+  const char* why;
+};
+const PlausibleRange kPlausibleRanges[] = {
+    {"clay.friction", 0.05, 1.0,
+     "a contact friction coefficient above 1 (45 degrees) is more than mineral surfaces give "
+     "(clay minerals 0.1-0.6); a DEM fit reaches it when friction stands in for particle shape "
+     "or rolling resistance"},
+    {"interface.grid_soil_friction", 0.05, 1.0,
+     "a soil-grid friction coefficient above 1 (45 degrees) is more than a PET surface gives; "
+     "it stands in for interlocking or adhesion"},
+};
 }  // namespace
 
 bool LookupParameter(const std::string& name, CalibrationParameter* out) {
@@ -199,6 +216,14 @@ bool LookupParameter(const std::string& name, CalibrationParameter* out) {
       p.log_scale = r.log_scale;
     }
   if (p.log_scale && p.lower <= 0) p.lower = std::max(p.value * 1e-3, 1e-12);
+  p.plausible_lower = p.lower;
+  p.plausible_upper = p.upper;
+  for (const auto& r : kPlausibleRanges)
+    if (name == r.name) {
+      p.plausible_lower = std::max(p.lower, r.lower);
+      p.plausible_upper = std::min(p.upper, r.upper);
+      p.plausible_why = r.why;
+    }
   *out = p;
   return true;
 }
@@ -222,6 +247,36 @@ ParameterSpace DefaultParameterSpace() {
       ps.push_back(p);
     }
   return ParameterSpace(ps);
+}
+
+}  // namespace demcal
+
+namespace demcal {
+
+std::vector<CompensationFlag> CompensationFlags(const ParameterSpace& space, double margin) {
+  std::vector<CompensationFlag> out;
+  const auto names = space.FreeNames();
+  const std::vector<double> u = space.ToUnit(space.FreeValues());
+  for (size_t k = 0; k < names.size(); ++k) {
+    const CalibrationParameter& p = *space.Find(names[k]);
+    CompensationFlag f{p.name, p.value, p.lower, p.upper, ""};
+    auto g = [](double v) { return fmt::format("{:.3g}", v); };
+    const std::string unit = p.unit == "-" ? "" : " " + p.unit;
+    if (u[k] <= margin)
+      f.reason = "at the lower bound of its search range (" + g(p.lower) + unit + ")";
+    else if (u[k] >= 1 - margin)
+      f.reason = "at the upper bound of its search range (" + g(p.upper) + unit + ")";
+    if (p.plausible_upper > p.plausible_lower &&
+        (p.value > p.plausible_upper || p.value < p.plausible_lower)) {
+      const bool above = p.value > p.plausible_upper;
+      f.reason += std::string(f.reason.empty() ? "" : ", and ") +
+                  (above ? "above its plausible " + g(p.plausible_upper)
+                         : "below its plausible " + g(p.plausible_lower)) +
+                  unit + (p.plausible_why.empty() ? "" : ": " + p.plausible_why);
+    }
+    if (!f.reason.empty()) out.push_back(f);
+  }
+  return out;
 }
 
 }  // namespace demcal

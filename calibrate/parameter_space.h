@@ -17,6 +17,12 @@ struct CalibrationParameter {
   bool log_scale = false;
   bool free = false;
   std::string description;
+  // The range a physicist would accept (inside [lower, upper]; the search
+  // range where nothing narrower is known) and why: a calibrated value
+  // outside it, like one at a search bound, is a clue that the parameter
+  // stands in for physics the model leaves out (CompensationFlags).
+  double plausible_lower = 0, plausible_upper = 0;
+  std::string plausible_why;
   // Set by ParameterSpace::PinFreeValues: FromUnit maps exactly pinned_unit
   // back to pinned_value, so a point read from a file survives the unit
   // round trip bit for bit (its runs are the very runs that file's
@@ -59,6 +65,18 @@ class ParameterSpace {
  private:
   std::vector<CalibrationParameter> parameters_;
 };
+
+// A free parameter at a bound of its search range (within `margin` of it
+// in unit coordinates) or outside its plausible range: the calibration's
+// optimum pressed against a limit, which is how a free parameter absorbs
+// an effect the model leaves out (a friction of 1.2 for a rolling
+// resistance). `reason` says which limit, in words.
+struct CompensationFlag {
+  std::string parameter;
+  double value = 0, lower = 0, upper = 0;
+  std::string reason;
+};
+std::vector<CompensationFlag> CompensationFlags(const ParameterSpace& space, double margin = 0.02);
 
 // The grid's rib particle radius [m]: geometry a config sets, never frees.
 inline constexpr const char* kGridRibRadiusParameter = "geogrid.rib_radius";

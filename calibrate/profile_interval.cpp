@@ -46,20 +46,27 @@ ProfileInterval ProfileIntervalOf(std::vector<ProfilePoint> points, const Eigen:
   out.level = options.level;
   const double first = points.front().value, last = points.back().value;
   for (const auto& p : points) out.values.push_back(p.value);
-  // The profiled response's direction: the least-squares slope of the
-  // residuals on the value over every point (the chaos of single runs
-  // averages out), the others' span removed.
+  // The profile's centre: the point of the smallest objective. The
+  // profiled response's direction there: the least-squares slope of the
+  // residuals on the value over the centre and its neighbours on each side
+  // (local: far from the centre the response may turn, e.g. where the
+  // others' predicted values reach their bounds), the others' span removed.
+  size_t centre = 0;
+  for (size_t j = 1; j < points.size(); ++j)
+    if (points[j].r.squaredNorm() < points[centre].r.squaredNorm()) centre = j;
+  const size_t from = centre == 0 ? 0 : centre == points.size() - 1 ? centre - 2 : centre - 1;
+  const size_t to = std::min(from + 3, points.size());
   double mean_value = 0;
   Eigen::VectorXd mean_r = Eigen::VectorXd::Zero(n);
-  for (const auto& p : points) {
-    mean_value += p.value / points.size();
-    mean_r += p.r / static_cast<double>(points.size());
+  for (size_t j = from; j < to; ++j) {
+    mean_value += points[j].value / static_cast<double>(to - from);
+    mean_r += points[j].r / static_cast<double>(to - from);
   }
   Eigen::VectorXd slope = Eigen::VectorXd::Zero(n);
   double sxx = 0;
-  for (const auto& p : points) {
-    slope += (p.value - mean_value) * (p.r - mean_r);
-    sxx += (p.value - mean_value) * (p.value - mean_value);
+  for (size_t j = from; j < to; ++j) {
+    slope += (points[j].value - mean_value) * (points[j].r - mean_r);
+    sxx += (points[j].value - mean_value) * (points[j].value - mean_value);
   }
   slope /= sxx;
   const Eigen::VectorXd a = ProjectOut(others, slope);
@@ -80,50 +87,65 @@ ProfileInterval ProfileIntervalOf(std::vector<ProfilePoint> points, const Eigen:
   out.critical = gsl_cdf_tdist_Pinv(0.5 + options.level / 2, std::max(out.effective_dof, 1.0));
   for (const auto& p : points) out.z.push_back(u.dot(p.r) / out.score_sd);
 
-  // The accepted set {|z| <= t} of the piecewise-linear z(value); its hull.
+  // The accepted set {|z| <= t} of the piecewise-linear z(value): its
+  // piece around the centre (another piece far away is where the response
+  // has turned, not a fit), and the zero crossing in it nearest the centre.
   const double t = out.critical;
-  double lo = HUGE_VAL, hi = -HUGE_VAL;
-  auto take = [&](double x) {
-    lo = std::min(lo, x);
-    hi = std::max(hi, x);
+  const size_t m = points.size();
+  out.estimate = out.values[centre];
+  auto cross = [&](size_t j, double level) {  // on segment j..j+1
+    const double z0 = out.z[j], z1 = out.z[j + 1];
+    return out.values[j] + (level - z0) / (z1 - z0) * (out.values[j + 1] - out.values[j]);
   };
-  for (size_t j = 0; j < points.size(); ++j)
-    if (std::fabs(out.z[j]) <= t) take(out.values[j]);
-  std::vector<double> crossings;
-  for (size_t j = 0; j + 1 < points.size(); ++j) {
-    const double x0 = out.values[j], x1 = out.values[j + 1], z0 = out.z[j], z1 = out.z[j + 1];
-    for (double level : {-t, t, 0.0}) {
-      if ((z0 - level) * (z1 - level) >= 0 || z0 == z1) continue;
-      const double x = x0 + (level - z0) / (z1 - z0) * (x1 - x0);
-      if (level == 0.0)
-        crossings.push_back(x);
-      else
-        take(x);
-    }
-  }
-  size_t best = 0;
-  for (size_t j = 1; j < points.size(); ++j)
-    if (std::fabs(out.z[j]) < std::fabs(out.z[best])) best = j;
-  out.estimate = out.values[best];
+  // On the segments next to the centre only: a crossing farther away is
+  // where the response turned.
   double nearest = HUGE_VAL;
-  for (double x : crossings)
-    if (std::fabs(x - out.values[best]) < nearest) {
-      nearest = std::fabs(x - out.values[best]);
-      out.estimate = x;
+  for (size_t j = centre == 0 ? 0 : centre - 1; j <= centre && j + 1 < m; ++j)
+    if (out.z[centre] != 0 && out.z[j] * out.z[j + 1] < 0) {
+      const double x = cross(j, 0.0);
+      if (std::fabs(x - out.values[centre]) < nearest) {
+        nearest = std::fabs(x - out.values[centre]);
+        out.estimate = x;
+      }
     }
-  if (lo > hi) {
+  // Per segment the sub-interval where |z| <= t; merged where they touch;
+  // the piece holding the estimate.
+  std::vector<std::pair<double, double>> pieces;
+  for (size_t j = 0; j + 1 < m; ++j) {
+    const double z0 = out.z[j], z1 = out.z[j + 1], x0 = out.values[j], x1 = out.values[j + 1];
+    double a = 0, b = 1;
+    if (z1 == z0) {
+      if (std::fabs(z0) > t) continue;
+    } else {
+      a = (-t - z0) / (z1 - z0);
+      b = (t - z0) / (z1 - z0);
+      if (a > b) std::swap(a, b);
+      a = std::max(a, 0.0);
+      b = std::min(b, 1.0);
+      if (a > b) continue;
+    }
+    const double xa = x0 + a * (x1 - x0), xb = x0 + b * (x1 - x0);
+    if (!pieces.empty() && pieces.back().second >= xa)
+      pieces.back().second = std::max(pieces.back().second, xb);
+    else
+      pieces.emplace_back(xa, xb);
+  }
+  const std::pair<double, double>* piece = nullptr;
+  for (const auto& q : pieces)
+    if (q.first <= out.estimate && out.estimate <= q.second) piece = &q;
+  if (!piece) {
     out.lo = out.hi = out.estimate;
     out.message = fmt::format(
         "no value from {:.4g} to {:.4g} is consistent with the recordings: the residual along "
-        "the parameter's response is at least {:.3g} noise s.d. everywhere",
-        first, last, std::fabs(out.z[best]));
+        "the parameter's response is {:.3g} noise s.d. at the best point of the profile",
+        first, last, std::fabs(out.z[centre]));
     return out;
   }
+  out.lo = piece->first;
+  out.hi = piece->second;
+  out.lo_at_range_end = out.lo == first;
+  out.hi_at_range_end = out.hi == last;
   out.ok = true;
-  out.lo = lo;
-  out.hi = hi;
-  out.lo_at_range_end = std::fabs(out.z.front()) <= t;
-  out.hi_at_range_end = std::fabs(out.z.back()) <= t;
   return out;
 }
 

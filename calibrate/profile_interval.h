@@ -5,13 +5,16 @@
 // level. No I/O, no runs: the points come from the caller.
 //
 // The test at each value theta is the score test of ScoreOmittedEffect
-// inverted: with u the profiled response's direction (the regression slope
-// of the whitened residuals on theta over the points, the others' Jacobian
-// span removed, unit length), s(theta) = u'r(theta) is the part of the
-// residual the parameter could still remove; at the best value it is zero,
-// and under the noise it has variance var(u'e) (the realisations plus the
-// white part, Welch-Satterthwaite degrees of freedom nu). theta is inside
-// the interval when |s(theta)| <= t_{(1+level)/2, nu} sd(u'e).
+// inverted: with u the profiled response's direction at the profile's
+// centre (its point of the smallest objective: the regression slope of the
+// whitened residuals on theta over the centre and its neighbours, the
+// others' Jacobian span removed, unit length), s(theta) = u'r(theta) is the
+// part of the residual the parameter could still remove; at the best value
+// it is zero, and under the noise it has variance var(u'e) (the
+// realisations plus the white part, Welch-Satterthwaite degrees of freedom
+// nu). theta is inside the interval when |s(theta)| <= t_{(1+level)/2, nu}
+// sd(u'e); the interval is the piece of that set around the centre (far
+// from it the response can turn and s cross zero again without a fit).
 //   - Why not the objective's rise: with correlated (packing) noise and a
 //     chaotic model, ||r||^2 jumps between neighbouring runs by far more
 //     than a chi^2_1 quantile; s(theta) sees only the part along u. In the
@@ -45,8 +48,8 @@ struct ProfileInterval {
   bool ok = false;
   std::string message;  // why not ok, in a user's words
   double level = 0.95;
-  // Where s(theta) crosses zero (nearest the point with the smallest |s|
-  // when it does not cross), and the interval's ends.
+  // Where s(theta) crosses zero nearest the centre (the centre when it
+  // does not cross), and the interval's ends.
   double estimate = 0, lo = 0, hi = 0;
   // The interval reaches the profile's lowest / highest value (the range's
   // ends when the points span it): it is open there.

@@ -52,19 +52,22 @@ inline double FakeQ(double sigma3, double mu, double modulus, double mu_r, doubl
 
 class FakeModel : public ModelEvaluator {
  public:
+  // q [kPa] of request rq at axial strain e (a test's own model overrides it).
+  virtual double Q(const DemRequest& rq, double e) const {
+    return FakeQ(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus,
+                 EffectValue(rq.effects, "rolling_resistance"),
+                 EffectValue(rq.effects, "platen_friction"), rq.seed, e);
+  }
   std::vector<DemResult> Run(const std::vector<DemRequest>& requests) override {
     std::vector<DemResult> out;
     for (const DemRequest& rq : requests) {
       DemResult r;
       r.ok = true;
       r.particles = 1000;
-      const double mu_r = EffectValue(rq.effects, "rolling_resistance");
-      const double mu_p = EffectValue(rq.effects, "platen_friction");
       for (int k = 0; k < 76; ++k) {
         const double e = rq.strain * k / 75.0;
         r.strain.push_back(e);
-        r.value.push_back(FakeQ(rq.sigma3_kpa, rq.params.clay.friction,
-                                rq.params.clay.effective_modulus, mu_r, mu_p, rq.seed, e));
+        r.value.push_back(Q(rq, e));
       }
       r.peak = *std::max_element(r.value.begin(), r.value.end());
       out.push_back(r);

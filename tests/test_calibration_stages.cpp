@@ -93,6 +93,31 @@ TEST_CASE("calibration stages: Calibrate runs the stages in order, with robustne
   CHECK(unused.stats().dem_runs == 0);
 }
 
+TEST_CASE("calibration stages: a parameter the fit presses against a bound is flagged and said") {
+  // The friction's search range ends below the truth: the fit stops at the
+  // bound, as a calibration does when the friction stands in for physics
+  // the model leaves out.
+  CalibrationConfig c = FakeConfig();
+  c.space.Find("clay.friction")->upper = 0.7 * kTrueFriction;
+  c.space.Find("clay.friction")->value = 0.5 * kTrueFriction;
+  FakeModel model;
+  std::vector<std::string> said;
+  const CalibrationSummary s = Calibrate(c, FakeRecordings(0, 0), TensileTarget{}, {"clay"}, model,
+                                         [&](const std::string& m) { said.push_back(m); }, {});
+  REQUIRE(s.stages.size() == 1);
+  REQUIRE(s.stages[0].compensation.size() >= 1);
+  CHECK(s.stages[0].compensation[0].parameter == "clay.friction");
+  CHECK_THAT(s.stages[0].compensation[0].reason, Contains("at the upper bound"));
+  bool logged = false;
+  for (const auto& m : said) logged = logged || m.find("may stand in for physics") != m.npos;
+  CHECK(logged);
+  // At the truth, inside its range: nothing flagged.
+  FakeModel model2;
+  const CalibrationSummary ok =
+      Calibrate(FakeConfig(), FakeRecordings(0, 0), TensileTarget{}, {"clay"}, model2, {}, {});
+  CHECK(ok.stages[0].compensation.empty());
+}
+
 TEST_CASE("the cost estimate deals each batch's runs longest first to the least loaded worker",
           "[calibration][cost]") {
   // {3, 2, 2, 1} on two workers: 3 | 2 + 2, then the 1 after the 3: 4.

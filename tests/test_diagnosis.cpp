@@ -110,6 +110,9 @@ struct WrongFrictionCase {
     d.alpha = 0.49;
     d.min_signal_to_chaos = 0;
     d.ceres_iterations = 2;
+    // These tests check the refits' bookkeeping; the profile's interval is
+    // checked on the concealed pore pressure (and saves 7+ runs a step here).
+    d.profile_points = 0;
     lab = ParseLabCsv(MakeSyntheticLab(ModelParameters{}, SmallPlainLab(d.cache_dir)).csv,
                       "synthetic");
     start.clay.friction = 0.45;

@@ -4,8 +4,10 @@
 // "packing" perturbation. The steps see it exactly as they see the DEM
 // (calibrate/model_evaluator.h), so these tests pin the statistics and the
 // bookkeeping without a DEM run.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <random>
 
 #include "calibrate/diagnosis/diagnosis.h"
 #include "calibrate/diagnosis/diagnosis_steps.h"
@@ -212,4 +214,97 @@ TEST_CASE("diagnosis steps: the profile's options, and no profile when asked for
   CHECK(s.steps[0].profile.empty());
   CHECK(s.steps[0].profile_evaluations == 0);
   CHECK_THAT(DescribeInterval(s.steps[0]), Contains("no 90% interval: profile_points = 0"));
+}
+
+TEST_CASE("compensation: a free parameter at a bound or implausible is flagged, and said") {
+  ParameterSpace s = DefaultParameterSpace();
+  s.SetFree({"clay.friction", "clay.effective_modulus", "clay.bond_cohesion"});
+  s.Find("clay.friction")->value = 1.19;          // above the plausible 1
+  s.Find("clay.effective_modulus")->value = 5e8;  // its upper search bound
+  s.Find("clay.bond_cohesion")->value = 5e4;      // inside, plausible
+  const auto flags = CompensationFlags(s);
+  REQUIRE(flags.size() == 2);
+  CHECK(flags[0].parameter == "clay.friction");
+  CHECK_THAT(flags[0].reason, Contains("above its plausible 1") && Contains("rolling resistance"));
+  CHECK(flags[1].parameter == "clay.effective_modulus");
+  CHECK_THAT(flags[1].reason, Contains("at the upper bound of its search range (5e+08 Pa)"));
+  s.Find("clay.friction")->value = 0.6;
+  s.Find("clay.effective_modulus")->value = 5e7;
+  CHECK(CompensationFlags(s).empty());
+  // The diagnosis says it in its verdict, not only in a table.
+  FakeModel model;
+  ModelParameters calibrated = AtTruth();
+  calibrated.clay.friction = 1.2;
+  const DiagnosisSummary d = Diagnose(FakeRecordings(0.2, 0), calibrated, FakeOptions(), model, {});
+  REQUIRE(d.compensation.size() == 1);
+  CHECK(d.compensation[0].parameter == "clay.friction");
+  CHECK_THAT(d.plain_words, Contains("The calibration left clay.friction = 1.2, above its "
+                                     "plausible 1") &&
+                                Contains("stands in for physics the model leaves out"));
+}
+
+namespace {
+
+// A model where rolling resistance acts almost only as more friction
+// (mu + 2 mu_r, and a hump of a twentieth of the fake's): a calibration
+// with the friction free absorbs it in an implausible friction.
+class MimicModel : public FakeModel {
+ public:
+  double Q(const DemRequest& rq, double e) const override {
+    return Curve(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus,
+                 EffectValue(rq.effects, "rolling_resistance"),
+                 EffectValue(rq.effects, "platen_friction"), rq.seed, e);
+  }
+  static double Curve(double s3, double mu, double modulus, double mu_r, double mu_p, uint64_t seed,
+                      double e) {
+    return FakeQ(s3, mu + 2 * mu_r, modulus, mu_r / 20, mu_p, seed, e);
+  }
+};
+
+LabData MimicRecordings(double mu, double mu_r) {
+  LabData lab = FakeRecordings(0, 0);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0, 0.3);
+  for (auto& t : lab.tests)
+    for (size_t k = 0; k < t.axial_strain.size(); ++k)
+      t.deviator_stress_kpa[k] =
+          MimicModel::Curve(t.sigma3_kpa, mu, kTrueModulus, mu_r, 0, 101, t.axial_strain[k]) +
+          noise(rng);
+  return lab;
+}
+
+}  // namespace
+
+TEST_CASE("compensation: an effect the friction absorbed is found with the friction held") {
+  // Truth: friction 0.9 with a rolling resistance of 0.1, i.e. an apparent
+  // friction of 1.1, which the calibration found (above the plausible 1).
+  const LabData lab = MimicRecordings(0.9, 0.1);
+  ModelParameters calibrated = AtTruth();
+  calibrated.clay.friction = 1.1;
+  MimicModel model;
+  const DiagnosisSummary s = Diagnose(lab, calibrated, FakeOptions(), model, {});
+  INFO(s.plain_words);
+  REQUIRE(s.compensation.size() == 1);
+  // At the calibrated point the friction mimics it: nothing to find there.
+  CHECK(std::find(s.mimicked.begin(), s.mimicked.end(), "rolling_resistance") != s.mimicked.end());
+  REQUIRE(s.held.size() == 1);
+  CHECK(s.held[0].first == "clay.friction");
+  CHECK(s.held[0].second == 1.0);
+  REQUIRE(s.held_pass.size() == 1);
+  CHECK(s.held_taken);
+  REQUIRE(s.verdict.size() == 1);
+  CHECK(s.verdict[0].name == "rolling_resistance");
+  // With the friction at 1, mu_r = (1.1 - 1) / 2 gives the apparent friction.
+  CHECK(s.verdict[0].values.at("friction") == Approx(0.05).epsilon(0.2));
+  CHECK(s.params_after.clay.friction == 1.0);
+  CHECK_THAT(s.plain_words, Contains("Diagnosed again with clay.friction at 1") &&
+                                Contains("This is the verdict"));
+  // Not asked for: said, not tested.
+  DiagnosisOptions o = FakeOptions();
+  o.hold_implausible = false;
+  MimicModel model2;
+  const DiagnosisSummary n = Diagnose(lab, calibrated, o, model2, {});
+  CHECK(n.held_pass.empty());
+  CHECK(n.verdict.empty());
+  CHECK_THAT(n.plain_words, Contains("the free parameters can mimic rolling_resistance"));
 }

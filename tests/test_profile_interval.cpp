@@ -213,6 +213,28 @@ TEST_CASE("profile interval: a saturating response is open at the range's end, a
   CHECK(bounded >= 90);
 }
 
+TEST_CASE("profile interval: the piece around the best point, not where the response turns",
+          "[profile]") {
+  // s(theta) = -10, 0, 10 around the best point, then the response turns
+  // and crosses zero again far from it (z -0.5 at 0.75, where the objective
+  // is not at its smallest): the interval is the piece around 0.25.
+  const Eigen::Index n = 10;
+  const Eigen::VectorXd e1 = Eigen::VectorXd::Unit(n, 0);
+  const std::vector<Eigen::VectorXd> noise = {e1, -e1, e1, -e1};  // sd 1 along e1, 4 dof
+  std::vector<ProfilePoint> pts;
+  const double z[] = {-10, 0, 10, -0.5, 8};
+  for (int j = 0; j < 5; ++j) pts.push_back({0.25 * j, z[j] * e1});
+  const ProfileInterval p = ProfileIntervalOf(pts, Eigen::MatrixXd(n, 0), noise, {});
+  REQUIRE(p.ok);
+  const double t = p.critical;
+  CHECK(t == Approx(2.776).epsilon(1e-3));  // t_{0.975, 4}
+  CHECK(p.estimate == Approx(0.25));
+  CHECK(p.lo == Approx(0.25 - 0.25 * t / 10));
+  CHECK(p.hi == Approx(0.25 + 0.25 * t / 10));
+  CHECK(!p.lo_at_range_end);
+  CHECK(!p.hi_at_range_end);
+}
+
 TEST_CASE("profile interval: a mismatch no value explains, and bad input", "[profile]") {
   std::mt19937_64 g(5);
   const Case c;

@@ -613,6 +613,16 @@ CalibrationSummary Calibrate(const CalibrationConfig& config, const LabData& lab
       ss.estimated_wall_s_here = EstimatedWallTime(mine, cores);
       for (int r : kRankEstimates)
         ss.estimated_wall_s_on_ranks.push_back(EstimatedWallTime(mine, r - 1));
+      if (!ss.free.empty()) {
+        ParameterSpace fitted = space;
+        fitted.SetFree(ss.free);
+        ss.compensation = CompensationFlags(fitted);
+        for (const auto& c : ss.compensation)
+          Say(log, "stage " + ss.name + ": " + c.parameter + " = " + Format("%.4g", c.value) +
+                       " is " + c.reason +
+                       "; it may stand in for physics the model leaves out (demcal diagnose "
+                       "tests which)");
+      }
     }
     summary.calibrated = space;
     summary.wall_time_s = Since(t0);

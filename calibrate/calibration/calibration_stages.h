@@ -37,6 +37,9 @@ struct CalibrationStageSummary {
   size_t batches = 0;
   double run_time_s = 0, estimated_wall_s_here = 0;
   std::vector<double> estimated_wall_s_on_ranks;
+  // The stage's free parameters it left at a search bound or outside their
+  // plausible range (CompensationFlags): a clue of missing physics.
+  std::vector<CompensationFlag> compensation;
 };
 
 // The MPI rank counts the cost is estimated for (rank 0 dispatches).

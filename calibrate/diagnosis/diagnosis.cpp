@@ -10,6 +10,8 @@ namespace demcal {
 
 namespace {
 std::string G(double v) { return fmt::format("{:.3g}", v); }
+// " Pa" after a value; nothing for a dimensionless one ("-").
+std::string Unit(const std::string& u) { return u.empty() || u == "-" ? "" : " " + u; }
 }  // namespace
 
 DiagnosisSummary Diagnose(const LabData& lab, const ModelParameters& params,
@@ -18,8 +20,73 @@ DiagnosisSummary Diagnose(const LabData& lab, const ModelParameters& params,
   return Diagnose(PrepareDiagnosis(lab, params, options), model, log);
 }
 
+namespace {
+
+DiagnosisSummary DiagnoseOnce(const DiagnosisProblem& problem, ModelEvaluator& model,
+                              const DiagnosisLog& log);
+
+// The held pass: the implausible free parameters at their nearest
+// plausible value, out of the free list; several candidates refitted (the
+// held point is away from the calibrated optimum, where the score test's
+// ranking misleads).
+void HoldImplausible(const DiagnosisProblem& problem, ModelEvaluator& model,
+                     const DiagnosisLog& log, DiagnosisSummary* s) {
+  ParameterSpace held = problem.space;
+  DiagnosisOptions o = problem.options;
+  o.hold_implausible = false;
+  o.refit_candidates = std::max(o.refit_candidates, 3);
+  o.free = problem.free;
+  for (const CompensationFlag& f : s->compensation) {
+    CalibrationParameter* c = held.Find(f.parameter);
+    if (!(c->plausible_upper > c->plausible_lower)) continue;
+    const double v = std::clamp(c->value, c->plausible_lower, c->plausible_upper);
+    if (v == c->value) continue;  // at a search bound only: no plausible value to hold
+    c->value = v;
+    c->pinned = false;
+    s->held.emplace_back(f.parameter, v);
+    o.free.erase(std::remove(o.free.begin(), o.free.end(), f.parameter), o.free.end());
+  }
+  if (s->held.empty()) return;
+  ModelParameters p = ParamsFromSpace(held);
+  p.effects = problem.params.effects;
+  if (log) {
+    std::string what;
+    for (const auto& [name, v] : s->held) what += (what.empty() ? "" : ", ") + name + " = " + G(v);
+    log("hold: nothing found at the calibrated point; again with " + what +
+        " (plausible), out of the free parameters");
+  }
+  s->held_pass.push_back(DiagnoseOnce(PrepareDiagnosis(*problem.lab, p, o), model, log));
+  const DiagnosisSummary& h = s->held_pass.front();
+  s->held_taken = !h.verdict.empty() && h.bic_after <= s->bic_before + o.min_bic_drop;
+  if (s->held_taken) {  // the steps stay the calibrated point's; held_pass has its own
+    s->verdict = h.verdict;
+    s->after = h.after;
+    s->bic_after = h.bic_after;
+    s->params_after = h.params_after;
+  }
+}
+
+}  // namespace
+
 DiagnosisSummary Diagnose(const DiagnosisProblem& problem, ModelEvaluator& model,
                           const DiagnosisLog& log) {
+  const auto t0 = std::chrono::steady_clock::now();
+  DiagnosisSummary s = DiagnoseOnce(problem, model, log);
+  if (problem.options.hold_implausible && s.verdict.empty() && !s.compensation.empty())
+    HoldImplausible(problem, model, log, &s);
+  s.plain_words = PlainWords(s, problem.options);
+  const RunnerStats st = model.stats();
+  s.dem_runs = st.dem_runs;
+  s.journal_hits = st.journal_hits;
+  s.imported_runs = st.imported_runs;
+  s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return s;
+}
+
+namespace {
+
+DiagnosisSummary DiagnoseOnce(const DiagnosisProblem& problem, ModelEvaluator& model,
+                              const DiagnosisLog& log) {
   const auto t0 = std::chrono::steady_clock::now();
   const DiagnosisOptions& options = problem.options;
   ResidualEvaluator evaluator(problem, model);
@@ -39,6 +106,13 @@ DiagnosisSummary Diagnose(const DiagnosisProblem& problem, ModelEvaluator& model
   const Fingerprints fp = TakeFingerprints(problem, located, evaluator, log);
   s.chaos_rms_kpa = fp.chaos_rms_kpa;
   s.ranking = ScoreCandidates(problem, located, fp, located.base.r, {});
+  {
+    ParameterSpace calibrated = problem.space;
+    calibrated.SetFree(problem.free);
+    s.compensation = CompensationFlags(calibrated);
+    for (const auto& c : s.ranking)
+      if (!c.identifiable) s.mimicked.push_back(c.effect);
+  }
   if (!s.ranking.empty() && log) {
     const auto& b = s.ranking.front();
     log("name: best candidate " + b.effect + " (LM " + std::to_string(b.statistic) + ", p " +
@@ -61,12 +135,14 @@ DiagnosisSummary Diagnose(const DiagnosisProblem& problem, ModelEvaluator& model
   return s;
 }
 
+}  // namespace
+
 std::string DescribeInterval(const ModelStep& st) {
   const std::string level = G(100 * st.interval_level) + "% interval";
   if (st.interval_method.rfind("none: ", 0) == 0)
     return "no " + level + ": " + st.interval_method.substr(6);
   if (st.interval_method != "profile") return "no " + level + ": " + st.interval_method;
-  std::string t = level + " " + G(st.interval_lo) + " to " + G(st.interval_hi) + " " + st.unit +
+  std::string t = level + " " + G(st.interval_lo) + " to " + G(st.interval_hi) + Unit(st.unit) +
                   " from the profile";
   if (st.interval_includes_neutral && st.interval_open_above)
     return t + ": every strength in its range fits, including none at all";
@@ -78,7 +154,77 @@ std::string DescribeInterval(const ModelStep& st) {
   return t;
 }
 
+namespace {
+
+// What the calibration may have absorbed, in words (empty when nothing).
+std::string CompensationWords(const DiagnosisSummary& s) {
+  std::string t;
+  auto list = [](const std::vector<std::string>& v) {
+    std::string out;
+    for (size_t i = 0; i < v.size(); ++i)
+      out += (i == 0 ? "" : i + 1 == v.size() ? " and " : ", ") + v[i];
+    return out;
+  };
+  if (!s.compensation.empty()) {
+    t += "The calibration left ";
+    for (size_t i = 0; i < s.compensation.size(); ++i) {
+      const CompensationFlag& c = s.compensation[i];
+      t += (i == 0 ? "" : "; ") + c.parameter + " = " + G(c.value) + ", " + c.reason;
+    }
+    t += ". A free parameter pressed against a limit often stands in for physics the model "
+         "leaves out. ";
+  }
+  if (!s.mimicked.empty()) {
+    t += "On these recordings the free parameters can mimic " + list(s.mimicked) +
+         ", so the diagnosis cannot tell " + (s.mimicked.size() == 1 ? "it" : "them") +
+         " from a change of those parameters";
+    if (!s.compensation.empty() && s.held.empty())
+      t += ": to test " + std::string(s.mimicked.size() == 1 ? "it" : "them") +
+           ", hold the flagged parameter at a plausible value (in --params, and out of --free) "
+           "or record what the free parameters cannot mimic (the volume change, another "
+           "sigma3, reinforced tests)";
+    t += ".";
+  }
+  return t;
+}
+
+}  // namespace
+
 std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& options) {
+  auto add = [](std::string* t, const std::string& more) {
+    if (!more.empty()) *t += (t->empty() || t->back() == ' ' ? "" : " ") + more;
+  };
+  std::string t;
+  if (summary.held_taken) {  // the calibrated point's own words, then the held pass's
+    DiagnosisSummary at_calibrated = summary;
+    at_calibrated.verdict.clear();
+    at_calibrated.held_pass.clear();
+    t = VerdictWords(at_calibrated, options);
+  } else {
+    t = VerdictWords(summary, options);
+  }
+  add(&t, CompensationWords(summary));
+  if (!summary.held_pass.empty()) {
+    const DiagnosisSummary& h = summary.held_pass.front();
+    std::string what;
+    for (const auto& [name, v] : summary.held)
+      what += (what.empty() ? "" : ", ") + name + " at " + G(v);
+    add(&t, "Diagnosed again with " + what +
+                " (plausible, held out of the free parameters): " + VerdictWords(h, options));
+    if (summary.held_taken)
+      add(&t,
+          "This is the verdict: with the held value the model fits as well as at the "
+          "calibrated point or better (BIC " +
+              G(h.bic_after) + " against " + G(summary.bic_before) +
+              "), with physics instead of an implausible parameter.");
+    else if (!h.verdict.empty())
+      add(&t, "Not taken: its BIC " + G(h.bic_after) + " is worse than the calibrated point's " +
+                  G(summary.bic_before) + " by more than " + G(options.min_bic_drop) + ".");
+  }
+  return t;
+}
+
+std::string VerdictWords(const DiagnosisSummary& summary, const DiagnosisOptions& options) {
   std::string t;
   const CandidateScore* top = summary.ranking.empty() ? nullptr : &summary.ranking.front();
   int located = 0;
@@ -113,9 +259,9 @@ std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& 
       if (r.effect == st.effect) c = &r;
     const EffectDefinition* d = FindEffect(st.effect);
     t += (k == 0 ? "The physics most likely missing is " : "A second effect is also missing: ") +
-         st.effect + " (" + d->description + "): " + st.parameter + " = " + G(st.value) + " " +
-         st.unit + ", " + DescribeInterval(st) + ", lowers BIC from " + G(st.bic_before) + " to " +
-         G(st.bic_after) + " and the mean RMSE / peak of the curves from " +
+         st.effect + " (" + d->description + "): " + st.parameter + " = " + G(st.value) +
+         Unit(st.unit) + ", " + DescribeInterval(st) + ", lowers BIC from " + G(st.bic_before) +
+         " to " + G(st.bic_after) + " and the mean RMSE / peak of the curves from " +
          G(100 * st.mean_rmse_relative_before) + "% to " + G(100 * st.mean_rmse_relative_after) +
          "%. ";
     if (!st.disagreement.empty()) t += "But " + st.disagreement + ". ";

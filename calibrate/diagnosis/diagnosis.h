@@ -64,6 +64,13 @@ struct DiagnosisOptions {
   // (docs/diagnosis_selftest.md, "Session 16"). 0 = none.
   int polish_iterations = 0;
   double min_bic_drop = 2;  // an effect is kept when BIC falls by this much
+  // When nothing is found and --params has free parameters outside their
+  // plausible range (CompensationFlags), diagnose again with each of them
+  // held at its nearest plausible value and out of the free list, refitting
+  // up to 3 significant candidates: what the implausible value absorbed can
+  // then show. Its verdict is taken when its BIC is not worse than the
+  // calibrated point's by min_bic_drop. false = say so, do not test.
+  bool hold_implausible = true;
   // The refitted effect's interval from its profile (profile_interval.h):
   // the model at this many more values of it over its range (the others
   // predicted by a Gauss-Newton step on the frozen Jacobian, one batch),
@@ -208,6 +215,18 @@ struct DiagnosisSummary {
   std::vector<CandidateScore> ranking;  // best first
   std::vector<ModelStep> steps;
   std::vector<EffectRequest> verdict;  // effects kept (empty: nothing missing)
+  // The free parameters --params left at a search bound or outside their
+  // plausible range (CompensationFlags), and the candidates whose response
+  // the free parameters reproduce on these recordings: together, what the
+  // calibration may have absorbed. The verdict's words say both.
+  std::vector<CompensationFlag> compensation;
+  std::vector<std::string> mimicked;
+  // The held pass (DiagnosisOptions::hold_implausible): the parameters held
+  // and at what value, and that pass's own summary (0 or 1 of them);
+  // `held_taken` when its verdict became this one's.
+  std::vector<std::pair<std::string, double>> held;
+  std::vector<DiagnosisSummary> held_pass;
+  bool held_taken = false;
   ModelParameters params_before, params_after;
   double bic_before = 0, bic_after = 0;
   std::string plain_words;  // the verdict in a sentence or three

@@ -170,8 +170,11 @@ ModelResult ModelMissing(const DiagnosisProblem& problem, const LocateResult& lo
                          const std::vector<CandidateScore>& ranking, ResidualEvaluator& evaluator,
                          const DiagnosisLog& log);
 
-// The verdict in a sentence or three.
+// The verdict in a sentence or three, then what the calibration may have
+// absorbed (DiagnosisSummary::compensation, mimicked).
 std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& options);
+// The verdict's part alone.
+std::string VerdictWords(const DiagnosisSummary& summary, const DiagnosisOptions& options);
 
 // The step's curves against `before` (the same tests, in order) in the
 // user's terms: fills the step's mean RMSE / peak before and after and the

@@ -65,6 +65,9 @@ void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effec
   c->add_flag("!--no-null-refit", o.null_refit,
               "judge a candidate's refit against the start only, not also against the same "
               "refit without it (halves the model step's cost)");
+  c->add_flag("!--no-hold", o.hold_implausible,
+              "when nothing is found, do not diagnose again with the free parameters outside "
+              "their plausible range held at a plausible value");
   c->add_flag("--resume", o.resume, "continue the journal in --out");
   c->add_flag("--retry-failed", o.retry_failed,
               "with --resume: run again the runs the journal records as failed");

@@ -307,6 +307,13 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
     std::fprintf(f, "| %s | %s | %.4g | **%.4g** | [%g, %g] %s |\n", p.name.c_str(), p.unit.c_str(),
                  p0 ? p0->value : NAN, p.value, p.lower, p.upper, p.log_scale ? "log" : "linear");
   }
+  for (const auto& st : s.stages)
+    for (const auto& c : st.compensation)
+      std::fprintf(f,
+                   "\n**Pressed against a limit (stage %s):** %s = %.4g is %s. A free parameter "
+                   "at a bound or an implausible value often stands in for physics the model "
+                   "leaves out: `demcal diagnose` tests which.\n",
+                   st.name.c_str(), c.parameter.c_str(), c.value, c.reason.c_str());
   std::fprintf(f,
                "\nFixed as in the study: kappa* = kappa-bar* = %g, lambda-bar = %g. The "
                "full set is calibrated.toml (use it as --params).\n",
@@ -488,6 +495,17 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
 }
 }  // namespace
 
+nlohmann::json CompensationJson(const std::vector<CompensationFlag>& flags) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& c : flags)
+    out.push_back({{"parameter", c.parameter},
+                   {"value", c.value},
+                   {"lower", c.lower},
+                   {"upper", c.upper},
+                   {"reason", c.reason}});
+  return out;
+}
+
 void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab,
                              const TensileTarget& tensile, const CalibrationSummary& s,
                              const std::string& dir, bool report) {
@@ -630,6 +648,7 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
     for (size_t k = 0; k < st.estimated_wall_s_on_ranks.size(); ++k)
       e["estimated_wall_s_on_ranks"][std::to_string(kRankEstimates[k])] =
           st.estimated_wall_s_on_ranks[k];
+    e["compensation"] = CompensationJson(st.compensation);
     if (st.tensile && st.tensile_run.ok)
       e["tensile"] = {{"ultimate_tension_kN_per_m", st.tensile_run.peak},
                       {"strain_at_ultimate", st.tensile_run.strain_at_peak}};

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "runs/files/calibration_report.h"
 #include "runs/files/gnuplot_figure.h"
 #include "runs/files/lab_files.h"
 #include "runs/files/output_file.h"
@@ -145,6 +146,37 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
   j["bic_before"] = s.bic_before;
   j["bic_after"] = s.bic_after;
   j["plain_words"] = s.plain_words;
+  j["compensation"] = CompensationJson(s.compensation);
+  j["mimicked_by_free_parameters"] = s.mimicked;
+  if (s.held_pass.empty()) {
+    j["held"] = nullptr;
+  } else {
+    const DiagnosisSummary& h = s.held_pass.front();
+    nlohmann::json held = nlohmann::json::array(), steps = nlohmann::json::array();
+    for (const auto& [name, v] : s.held) held.push_back({{"parameter", name}, {"value", v}});
+    for (const auto& st : h.steps)
+      steps.push_back({{"effect", st.effect},
+                       {"parameter", st.parameter},
+                       {"value", st.value},
+                       {"interval", Interval(st)},
+                       {"bic_before", st.bic_before},
+                       {"bic_null_refit", st.bic_null},
+                       {"bic_after", st.bic_after},
+                       {"kept", st.kept},
+                       {"disagreement", st.disagreement}});
+    nlohmann::json verdict = nlohmann::json::array();
+    for (const auto& e : h.verdict)
+      verdict.push_back({{"effect", e.name}, {"parameters", e.values}});
+    j["held"] = {{"parameters", held},
+                 {"taken", s.held_taken},
+                 {"bic_before", h.bic_before},
+                 {"bic_after", h.bic_after},
+                 {"verdict", verdict},
+                 {"steps", steps},
+                 {"rmse_before_kPa", RmseList(h.before)},
+                 {"rmse_after_kPa", RmseList(h.after)},
+                 {"plain_words", h.plain_words}};
+  }
   j["free"] = s.free;
   j["candidates"] = s.candidates;
   j["model_effects"] = s.model_effects;
@@ -161,6 +193,7 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
                    {"ceres_iterations", o.ceres_iterations},
                    {"null_refit", o.null_refit},
                    {"profile_points", o.profile_points},
+                   {"hold_implausible", o.hold_implausible},
                    {"interval_level", o.interval_level},
                    {"min_signal_to_chaos", o.min_signal_to_chaos},
                    {"prescreen_signal_to_chaos", o.prescreen_signal_to_chaos},
@@ -243,6 +276,40 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
                "journal, %zu of them from a reused journal), %.0f s.\n\n",
                o.scale, o.packing_seeds.size(), o.noise_seeds.size(), s.evaluations, s.dem_runs,
                s.journal_hits, s.imported_runs, s.wall_time_s);
+  if (!s.compensation.empty() || !s.mimicked.empty()) {
+    std::fprintf(f, "## What the calibration may have absorbed\n\n");
+    if (!s.compensation.empty()) {
+      std::fprintf(f, "| free parameter | value | search range | limit |\n|---|---|---|---|\n");
+      for (const auto& c : s.compensation)
+        std::fprintf(f, "| %s | %.4g | [%g, %g] | %s |\n", c.parameter.c_str(), c.value, c.lower,
+                     c.upper, c.reason.c_str());
+      std::fprintf(f, "\n");
+    }
+    if (!s.mimicked.empty())
+      std::fprintf(f,
+                   "Candidates whose response the free parameters reproduce on these "
+                   "recordings (not testable here): %s.\n\n",
+                   fmt::format("{}", fmt::join(s.mimicked, ", ")).c_str());
+  }
+  if (!s.held_pass.empty()) {
+    const DiagnosisSummary& h = s.held_pass.front();
+    std::fprintf(f, "## Diagnosed again with the implausible parameters held\n\n");
+    for (const auto& [name, v] : s.held) std::fprintf(f, "- %s held at %.4g\n", name.c_str(), v);
+    std::fprintf(f,
+                 "\nBIC at the held point %.2f, after its model steps %.2f (the calibrated "
+                 "point: %.2f); %s.\n\n%s\n\n",
+                 h.bic_before, h.bic_after, s.bic_before,
+                 s.held_taken ? "**taken as the verdict**" : "not taken", h.plain_words.c_str());
+    if (!h.steps.empty())
+      std::fprintf(f,
+                   "| effect | fitted value | interval | BIC null refit | BIC after | kept "
+                   "|\n|---|---|---|---|---|---|\n");
+    for (const auto& st : h.steps)
+      std::fprintf(f, "| %s | %s = %.4g %s | %s | %.2f | %.2f | %s |\n", st.effect.c_str(),
+                   st.parameter.c_str(), st.value, st.unit.c_str(), DescribeInterval(st).c_str(),
+                   st.bic_null, st.bic_after, st.kept ? "yes" : "no");
+    std::fprintf(f, "\n");
+  }
   std::fprintf(f, "## 1. Where the simulation and the recordings differ\n\n");
   if (figures) std::fprintf(f, "![residual map](residual_map.png)\n\n");
   std::fprintf(f,
