@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Issue 30's user workflow, as a new user would run it: three plain curves
+# (sigma3 50, 100, 200 kPa, q only, 1 kPa noise) made by demcal with a
+# concealed effect at about a third of its range, `demcal calibrate --stages
+# clay` on them, then `demcal diagnose` with its defaults. Four cases:
+# rolling resistance, membrane restraint, suction cohesion, none. About an
+# hour a case on 2 cores; every step resumes from its journal after a stop.
+# From the repository root, after runs/setup.sh:
+#   bash docs/studies/diagnosis_user_workflow/run.sh [CASE...]
+#   DEMCAL=path runs another binary (e.g. a copy, so that a rebuild is safe)
+set -euo pipefail
+d=docs/studies/diagnosis_user_workflow
+bin="${DEMCAL:-./build/demcal}"
+cache=/tmp/demcal_user_workflow_cache
+declare -A effect=(
+  [rolling]="rolling_resistance:friction=0.3"
+  [membrane]="membrane_restraint:modulus_thickness=1500"
+  [suction]="suction_cohesion:suction=300000"
+  [none]=""
+)
+cases=("$@")
+[ ${#cases[@]} -eq 0 ] && cases=(rolling membrane suction none)
+for c in "${cases[@]}"; do
+  [ -v "effect[$c]" ] || { echo "unknown case '$c' (rolling, membrane, suction, none)" >&2; exit 2; }
+  o="$d/$c"
+  mkdir -p "$o"
+  if [ ! -f "$o/lab.csv" ]; then
+    args=()
+    [ -n "${effect[$c]}" ] && args=(--effect "${effect[$c]}")
+    "$bin" synthetic-lab --sigma3 50,100,200 --layers 0 --noise 1 "${args[@]}" \
+      --cache "$cache" --out "$o/lab.csv.part"
+    mv "$o/lab.csv.part" "$o/lab.csv"
+  fi
+  resume=()
+  [ -f "$o/calibration/journal.csv" ] && resume=(--resume)
+  # A finished calibration replays from its journal in seconds.
+  "$bin" calibrate --lab "$o/lab.csv" --stages clay --cache "$cache" --out "$o/calibration" "${resume[@]}"
+  resume=()
+  [ -f "$o/diagnose/journal.csv" ] && resume=(--resume)
+  "$bin" diagnose --params "$o/calibration/calibrated.toml" --lab "$o/lab.csv" --cache "$cache" \
+    --out "$o/diagnose" "${resume[@]}"
+done
