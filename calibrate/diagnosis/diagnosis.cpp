@@ -57,8 +57,12 @@ void HoldImplausible(const DiagnosisProblem& problem, ModelEvaluator& model,
   }
   s->held_pass.push_back(DiagnoseOnce(PrepareDiagnosis(*problem.lab, p, o), model, log));
   const DiagnosisSummary& h = s->held_pass.front();
-  s->held_taken = !h.verdict.empty() && h.bic_after <= s->bic_before + o.min_bic_drop;
+  // Against the calibrated point's own result (its start when it found
+  // nothing): an effect with plausible parameters is preferred unless it
+  // fits clearly worse.
+  s->held_taken = !h.verdict.empty() && h.bic_after <= s->bic_after + o.min_bic_drop;
   if (s->held_taken) {  // the steps stay the calibrated point's; held_pass has its own
+    s->verdict_at_calibrated = s->verdict;
     s->verdict = h.verdict;
     s->after = h.after;
     s->bic_after = h.bic_after;
@@ -72,7 +76,10 @@ DiagnosisSummary Diagnose(const DiagnosisProblem& problem, ModelEvaluator& model
                           const DiagnosisLog& log) {
   const auto t0 = std::chrono::steady_clock::now();
   DiagnosisSummary s = DiagnoseOnce(problem, model, log);
-  if (problem.options.hold_implausible && s.verdict.empty() && !s.compensation.empty())
+  // Also when something was found: an implausible parameter may have taken
+  // the effect's place and left a residual another candidate fits
+  // (docs/diagnosis.md, "Held at a plausible value").
+  if (problem.options.hold_implausible && !s.compensation.empty())
     HoldImplausible(problem, model, log, &s);
   s.plain_words = PlainWords(s, problem.options);
   const RunnerStats st = model.stats();
@@ -191,13 +198,20 @@ std::string CompensationWords(const DiagnosisSummary& s) {
 }  // namespace
 
 std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& options) {
+  // The calibrated point's own final BIC (its start when it kept nothing).
+  auto at_calibrated_bic = [](const DiagnosisSummary& s) {
+    double b = s.bic_before;
+    for (const auto& st : s.steps)
+      if (st.kept) b = st.bic_after;
+    return b;
+  };
   auto add = [](std::string* t, const std::string& more) {
     if (!more.empty()) *t += (t->empty() || t->back() == ' ' ? "" : " ") + more;
   };
   std::string t;
   if (summary.held_taken) {  // the calibrated point's own words, then the held pass's
     DiagnosisSummary at_calibrated = summary;
-    at_calibrated.verdict.clear();
+    at_calibrated.verdict = summary.verdict_at_calibrated;
     at_calibrated.held_pass.clear();
     t = VerdictWords(at_calibrated, options);
   } else {
@@ -213,13 +227,13 @@ std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& 
                 " (plausible, held out of the free parameters): " + VerdictWords(h, options));
     if (summary.held_taken)
       add(&t,
-          "This is the verdict: with the held value the model fits as well as at the "
+          "This is the verdict: with the held value the model fits as well as from the "
           "calibrated point or better (BIC " +
-              G(h.bic_after) + " against " + G(summary.bic_before) +
+              G(h.bic_after) + " against " + G(at_calibrated_bic(summary)) +
               "), with physics instead of an implausible parameter.");
     else if (!h.verdict.empty())
       add(&t, "Not taken: its BIC " + G(h.bic_after) + " is worse than the calibrated point's " +
-                  G(summary.bic_before) + " by more than " + G(options.min_bic_drop) + ".");
+                  G(summary.bic_after) + " by more than " + G(options.min_bic_drop) + ".");
   }
   return t;
 }

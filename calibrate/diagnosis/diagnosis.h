@@ -64,12 +64,13 @@ struct DiagnosisOptions {
   // (docs/diagnosis_selftest.md, "Session 16"). 0 = none.
   int polish_iterations = 0;
   double min_bic_drop = 2;  // an effect is kept when BIC falls by this much
-  // When nothing is found and --params has free parameters outside their
-  // plausible range (CompensationFlags), diagnose again with each of them
-  // held at its nearest plausible value and out of the free list, refitting
-  // up to 3 significant candidates: what the implausible value absorbed can
-  // then show. Its verdict is taken when its BIC is not worse than the
-  // calibrated point's by min_bic_drop. false = say so, do not test.
+  // When --params has free parameters outside their plausible range
+  // (CompensationFlags), diagnose again with each of them held at its
+  // nearest plausible value and out of the free list, refitting up to 3
+  // significant candidates: what the implausible value absorbed can then
+  // show. Its verdict is taken when its BIC is not worse than the calibrated
+  // point's result (its start when it found nothing) by min_bic_drop.
+  // false = say so, do not test.
   bool hold_implausible = true;
   // The refitted effect's interval from its profile (profile_interval.h):
   // the model at this many more values of it over its range (the others
@@ -223,10 +224,12 @@ struct DiagnosisSummary {
   std::vector<std::string> mimicked;
   // The held pass (DiagnosisOptions::hold_implausible): the parameters held
   // and at what value, and that pass's own summary (0 or 1 of them);
-  // `held_taken` when its verdict became this one's.
+  // `held_taken` when its verdict became this one's (the calibrated
+  // point's own is then in verdict_at_calibrated).
   std::vector<std::pair<std::string, double>> held;
   std::vector<DiagnosisSummary> held_pass;
   bool held_taken = false;
+  std::vector<EffectRequest> verdict_at_calibrated;
   ModelParameters params_before, params_after;
   double bic_before = 0, bic_after = 0;
   std::string plain_words;  // the verdict in a sentence or three
