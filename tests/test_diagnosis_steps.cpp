@@ -308,3 +308,19 @@ TEST_CASE("compensation: an effect the friction absorbed is found with the frict
   CHECK(n.verdict.empty());
   CHECK_THAT(n.plain_words, Contains("the free parameters can mimic rolling_resistance"));
 }
+
+TEST_CASE("diagnosis: an effect that does not act on the recordings is not called mimicked") {
+  // The closed form ignores suction: its fingerprint is zero.
+  DiagnosisOptions o = FakeOptions();
+  o.effects.push_back("suction_cohesion");
+  o.prescreen_signal_to_chaos = 0;  // scored in full, not stopped by the pre-screen
+  FakeModel model;
+  const DiagnosisSummary s = Diagnose(FakeRecordings(0.2, 0), AtTruth(), o, model, {});
+  const CandidateScore* suction = nullptr;
+  for (const auto& c : s.ranking)
+    if (c.effect == "suction_cohesion") suction = &c;
+  REQUIRE(suction);
+  CHECK(!suction->observable);
+  CHECK_THAT(suction->not_observable, Contains("does not act on these recordings"));
+  CHECK(std::find(s.mimicked.begin(), s.mimicked.end(), "suction_cohesion") == s.mimicked.end());
+}

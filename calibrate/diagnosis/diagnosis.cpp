@@ -118,7 +118,7 @@ DiagnosisSummary DiagnoseOnce(const DiagnosisProblem& problem, ModelEvaluator& m
     calibrated.SetFree(problem.free);
     s.compensation = CompensationFlags(calibrated);
     for (const auto& c : s.ranking)
-      if (!c.identifiable) s.mimicked.push_back(c.effect);
+      if (!c.identifiable && c.fingerprint_rms_kpa > 0) s.mimicked.push_back(c.effect);
   }
   if (!s.ranking.empty() && log) {
     const auto& b = s.ranking.front();

@@ -218,7 +218,8 @@ struct DiagnosisSummary {
   std::vector<EffectRequest> verdict;  // effects kept (empty: nothing missing)
   // The free parameters --params left at a search bound or outside their
   // plausible range (CompensationFlags), and the candidates whose response
-  // the free parameters reproduce on these recordings: together, what the
+  // (not zero: an effect that does not act here is not mimicked) the free
+  // parameters reproduce on these recordings: together, what the
   // calibration may have absorbed. The verdict's words say both.
   std::vector<CompensationFlag> compensation;
   std::vector<std::string> mimicked;

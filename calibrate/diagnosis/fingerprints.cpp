@@ -307,7 +307,12 @@ std::vector<CandidateScore> ScoreCandidates(const DiagnosisProblem& pr, const Lo
     const double reach = q.upper - q.neutral;  // the strongest admissible effect
     cs.detection_limit =
         std::isfinite(limit) ? q.neutral + limit * std::fabs(fp.step_value[c]) : HUGE_VAL;
-    if (!t.identifiable) {
+    if (!(cs.fingerprint_rms_kpa > 0)) {
+      cs.observable = false;
+      cs.not_observable =
+          "it does not act on these recordings (no response at all, e.g. a grid effect on plain "
+          "tests)";
+    } else if (!t.identifiable) {
       cs.observable = false;
       cs.not_observable = "the free parameters reproduce its response on these recordings";
     } else if (!cs.above_chaos) {
