@@ -52,7 +52,7 @@ void HoldImplausible(const DiagnosisProblem& problem, ModelEvaluator& model,
   if (log) {
     std::string what;
     for (const auto& [name, v] : s->held) what += (what.empty() ? "" : ", ") + name + " = " + G(v);
-    log("hold: nothing found at the calibrated point; again with " + what +
+    log("hold: a free parameter is implausible; diagnosing again with " + what +
         " (plausible), out of the free parameters");
   }
   s->held_pass.push_back(DiagnoseOnce(PrepareDiagnosis(*problem.lab, p, o), model, log));
