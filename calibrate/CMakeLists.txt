@@ -18,6 +18,7 @@ add_library(demcal_calibrate
   diagnosis/locate.cpp
   diagnosis/fingerprints.cpp
   diagnosis/model_step.cpp
+  diagnosis/next_test.cpp
   diagnosis/diagnosis.cpp
 )
 demcal_include_root(demcal_calibrate calibrate)

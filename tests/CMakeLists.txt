@@ -23,6 +23,7 @@ add_executable(demcal_tests
   test_energy_balance.cpp
   test_scale_bridge.cpp
   test_profile_interval.cpp
+  test_next_test.cpp
 )
 target_link_libraries(demcal_tests PRIVATE demcal_runs Catch2::Catch2)
 # The runner tests start the real program (kill/resume, mpirun).

@@ -58,6 +58,8 @@ class FakeModel : public ModelEvaluator {
                  EffectValue(rq.effects, "rolling_resistance"),
                  EffectValue(rq.effects, "platen_friction"), rq.seed, e);
   }
+  // Volumetric strain of request rq at e; NaN = not simulated (the default).
+  virtual double V(const DemRequest& /*rq*/, double /*e*/) const { return NAN; }
   std::vector<DemResult> Run(const std::vector<DemRequest>& requests) override {
     std::vector<DemResult> out;
     for (const DemRequest& rq : requests) {
@@ -68,6 +70,8 @@ class FakeModel : public ModelEvaluator {
         const double e = rq.strain * k / 75.0;
         r.strain.push_back(e);
         r.value.push_back(Q(rq, e));
+        const double v = V(rq, e);
+        if (!std::isnan(v)) r.volumetric.push_back(v);
       }
       r.peak = *std::max_element(r.value.begin(), r.value.end());
       out.push_back(r);

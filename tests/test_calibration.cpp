@@ -31,13 +31,14 @@ using demcal::testing::Slurp;
 namespace {
 namespace fs = std::filesystem;
 
-// Small and quick: ~400 particles, 5% strain, four packings averaged. At
+// Small and quick: ~400 particles, 5% strain, two packings averaged (four
+// for the calibration on other packings than the recordings'). At
 // this size one packing's peak differs from another's by ~10% (s.d.), which
 // is what limits recovery here (docs/calibration.md).
 const char* kKnownAnswerConfig = R"([calibration]
 scale = 4
 strain = 0.05
-packing_seeds = [1, 2, 3, 4]
+packing_seeds = [1, 2]
 robustness_seeds = []
 stages = ["clay", "validation"]
 [stages.clay]
@@ -302,7 +303,8 @@ namespace {
 // Recordings by demcal of plain tests at 50/100/200 kPa to 5% strain with a
 // truth stiffer and more frictional than the start (Table 5), on `seeds`,
 // written to dir/lab.csv with kKnownAnswerConfig beside it.
-std::string KnownAnswerLab(const fs::path& dir, const std::vector<uint64_t>& seeds) {
+// The calibration's packings are the recordings' (own) or 1-4 (other).
+std::string KnownAnswerLab(const fs::path& dir, const std::vector<uint64_t>& seeds, bool own) {
   ModelParameters truth;
   truth.clay.friction = 0.45;
   truth.clay.effective_modulus = 20e6;
@@ -315,7 +317,12 @@ std::string KnownAnswerLab(const fs::path& dir, const std::vector<uint64_t>& see
   so.tensile = false;
   so.quiet = true;
   std::ofstream(dir / "lab.csv") << MakeSyntheticLab(truth, so).csv;
-  std::ofstream(dir / "cal.toml") << kKnownAnswerConfig;
+  std::string cfg = kKnownAnswerConfig;
+  if (!own) {
+    const std::string two = "packing_seeds = [1, 2]";
+    cfg.replace(cfg.find(two), two.size(), "packing_seeds = [1, 2, 3, 4]");
+  }
+  std::ofstream(dir / "cal.toml") << cfg;
   std::ofstream(dir / "truth.toml") << FormatParamsToml(truth);
   return std::string(DEMCAL_BINARY) + " calibrate --quiet --no-plots --lab " +
          (dir / "lab.csv").string() + " --config " + (dir / "cal.toml").string();
@@ -329,7 +336,7 @@ TEST_CASE("known answers are fitted back, and a killed calibration resumes to th
   // pipeline's doing, not the packings' (measured: mu +0.5%, E* -2.2%, RMSE
   // <= 0.5% of the peaks; docs/calibration.md "Known answers").
   const fs::path dir = Fresh("calibration_known");
-  const std::string cal = KnownAnswerLab(dir, {1, 2, 3, 4}), args = cal + " --out ";
+  const std::string cal = KnownAnswerLab(dir, {1, 2}, true), args = cal + " --out ";
   REQUIRE(Shell(args + (dir / "ref").string() + " > /dev/null") == 0);
   const auto j = nlohmann::json::parse(Slurp(dir / "ref" / "summary.json"));
   const double mu = j["parameters"]["clay.friction"], e = j["parameters"]["clay.effective_modulus"];
@@ -379,7 +386,7 @@ TEST_CASE("known answers on other packings: the fit is at least as good as the t
   // -19.3%). What it must do is fit the recordings at least as well as the
   // truth does on its packings.
   const fs::path dir = Fresh("calibration_known_other");
-  const std::string cal = KnownAnswerLab(dir, {101, 102, 103, 104});
+  const std::string cal = KnownAnswerLab(dir, {101, 102, 103, 104}, false);
   REQUIRE(Shell(cal + " --out " + (dir / "fit").string() + " > /dev/null") == 0);
   REQUIRE(Shell(cal + " --params " + (dir / "truth.toml").string() + " --stages validation --out " +
                 (dir / "truth").string() + " > /dev/null") == 0);

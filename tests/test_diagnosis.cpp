@@ -10,6 +10,7 @@
 
 #include "calibrate/calibration/calibration_config.h"
 #include "calibrate/diagnosis/boundary_fingerprint.h"
+#include "calibrate/diagnosis/next_test.h"
 #include "calibrate/omitted_effect_score.h"
 #include "kernel/effects/membrane_restraint.h"
 #include "objectives/lab_data.h"
@@ -589,6 +590,28 @@ TEST_CASE("diagnose: refit_candidates refits every significant candidate and tak
   CHECK(!mt.kept);  // still nothing in the recordings
   const nlohmann::json jm = nlohmann::json::parse(Slurp(dir / "diagnose" / "diagnosis.json"));
   CHECK(jm["steps"][0]["alternatives"].size() == mt.alternatives.size());
+  // Not kept: the top two (two contenders within 2 of BIC, or the effect
+  // and no effect) are not separated, and the advice simulates the menu's
+  // further tests on the DEM at both.
+  Explanation a, b;
+  std::string why;
+  if (ConfusablePair(m.steps, d.min_bic_drop, &a, &b, &why)) {
+    REQUIRE(m.next_test.size() == 1);
+    const NextTestAdvice& adv = m.next_test.front();
+    CHECK(adv.a == a.effect);
+    CHECK(adv.b == b.effect);
+    REQUIRE(!adv.rows.empty());
+    for (const auto& r : adv.rows) {
+      INFO(r.words << ": " << r.error);
+      CHECK(r.ok);
+      CHECK(std::isfinite(r.separation));
+      CHECK(r.separation <= r.separation_before_refit + 1e-9);
+    }
+    CHECK(jm["next_test"]["tests"].size() == adv.rows.size());
+    CHECK_THAT(m.plain_words, Contains("These recordings do not separate"));
+  } else {
+    CHECK(m.next_test.empty());
+  }
   // Out of range: refused by name.
   d.refit_candidates = 0;
   std::string error;

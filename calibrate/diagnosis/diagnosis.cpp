@@ -5,6 +5,7 @@
 #include <chrono>
 
 #include "calibrate/diagnosis/diagnosis_steps.h"
+#include "calibrate/diagnosis/next_test.h"
 
 namespace demcal {
 
@@ -132,6 +133,13 @@ DiagnosisSummary DiagnoseOnce(const DiagnosisProblem& problem, ModelEvaluator& m
   s.after = m.after;
   s.bic_after = m.bic_after;
   s.params_after = m.params_after;
+  // 4. the next test, when the top two explanations are not separated
+  if (!options.next_tests.empty()) {
+    Explanation a, b;
+    std::string why;
+    if (ConfusablePair(s.steps, options.min_bic_drop, &a, &b, &why))
+      s.next_test.push_back(RecommendNextTest(problem, located, fp, a, b, why, model, log));
+  }
   s.plain_words = PlainWords(s, options);
   const RunnerStats st = model.stats();
   s.dem_runs = st.dem_runs;
@@ -235,6 +243,9 @@ std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& 
       add(&t, "Not taken: its BIC " + G(h.bic_after) + " is worse than the calibrated point's " +
                   G(summary.bic_after) + " by more than " + G(options.min_bic_drop) + ".");
   }
+  // The next test for the verdict's own pass.
+  const DiagnosisSummary& own = summary.held_taken ? summary.held_pass.front() : summary;
+  if (!own.next_test.empty()) add(&t, NextTestWords(own.next_test.front()));
   return t;
 }
 

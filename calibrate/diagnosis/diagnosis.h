@@ -79,6 +79,10 @@ struct DiagnosisOptions {
   // linearised standard error, which misses a response that saturates).
   int profile_points = 5;
   double interval_level = 0.95;
+  // The next test to run when the top two explanations are not separated
+  // (next_test.h): the kinds of further lab test offered, any of
+  // NextTestKinds(); empty = no recommendation (no runs for it).
+  std::vector<std::string> next_tests = {"volume_change", "sigma3", "reinforced", "strain_rate"};
   // Compare each candidate's refit with the same refit without it (doubles
   // the model step's cost); false = against the starting point only.
   bool null_refit = true;
@@ -188,6 +192,9 @@ struct ModelStep {
   bool kept = false;
   int evaluations = 0;
   std::vector<TestFit> fits;  // at the refitted point
+  // The refitted point and the null refit's (empty space when none): what
+  // the next-test advice simulates.
+  ParameterSpace point, null_point;
   // In the user's terms: the mean RMSE / recorded peak over the tests before
   // the step and at the refitted point, and on how many curves it rose. An
   // effect the window statistic (BIC) asks for is kept only if the curves do
@@ -204,8 +211,30 @@ struct ModelStep {
     int evaluations = 0;
     double se = 0;  // as ModelStep's
     std::string se_method;
+    ParameterSpace point;  // its refitted point
   };
   std::vector<Alternative> alternatives;
+};
+
+// One further lab test of the menu (next_test.h) and how far it would set
+// the two explanations apart.
+struct NextTestRow {
+  std::string kind, words;
+  // sqrt(sum over the test's windows of (difference of the window means /
+  // their noise s.d.)^2) after the free parameters moved to absorb what
+  // they can of the difference without spoiling the present fit; and
+  // before that move (an upper bound).
+  double separation = 0, separation_before_refit = 0;
+  int windows = 0, runs = 0;
+  bool ok = true;
+  std::string error;
+};
+struct NextTestAdvice {
+  std::string a, b;               // the two explanations' effects; "" = the free parameters alone
+  std::string why;                // why they are not separated
+  std::vector<NextTestRow> rows;  // best first
+  std::vector<std::string> not_offered;  // "kind: reason"
+  int runs = 0;                          // model runs made for the advice
 };
 
 struct DiagnosisSummary {
@@ -231,6 +260,9 @@ struct DiagnosisSummary {
   std::vector<DiagnosisSummary> held_pass;
   bool held_taken = false;
   std::vector<EffectRequest> verdict_at_calibrated;
+  // The next test to run (0 or 1): when the last model step's top two
+  // explanations are not separated (DiagnosisOptions::next_tests).
+  std::vector<NextTestAdvice> next_test;
   ModelParameters params_before, params_after;
   double bic_before = 0, bic_after = 0;
   std::string plain_words;  // the verdict in a sentence or three

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "calibrate/diagnosis/next_test.h"
 #include "calibrate/omitted_effect_score.h"
 #include "diagnosis_steps.h"
 #include "objectives/curve_metrics.h"
@@ -58,6 +59,13 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (!(prescreen_signal_to_chaos >= 0))
     return fail("prescreen_signal_to_chaos must be 0 (no pre-screen) or more");
   if (recording_replicates < 1) return fail("recording_replicates must be at least 1");
+  for (const auto& k : next_tests)
+    if (std::find(NextTestKinds().begin(), NextTestKinds().end(), k) == NextTestKinds().end()) {
+      std::string known;
+      for (const auto& n : NextTestKinds()) known += (known.empty() ? "" : ", ") + n;
+      return fail("unknown next test '" + k + "'; known: " + known +
+                  " (or none, for no recommendation)");
+    }
   return true;
 }
 
@@ -98,6 +106,18 @@ std::vector<double> NoiseModel::CellMeans(const Eigen::VectorXd& v) const {
     m[c] /= cells[c].points.size();
   }
   return m;
+}
+
+std::vector<double> NoiseModel::CellNoise() const {
+  std::vector<std::vector<double>> mn;
+  for (const auto& d : realisations) mn.push_back(CellMeans(d));
+  std::vector<double> sd(cells.size(), 0);
+  for (size_t c = 0; c < cells.size(); ++c) {
+    double var = white_kpa2[cells[c].points.front()] / cells[c].points.size();
+    for (const auto& v : mn) var += v[c] * v[c] / mn.size();
+    sd[c] = std::sqrt(var);
+  }
+  return sd;
 }
 
 // On the whitened window means: the same weighting as the refit's
@@ -229,7 +249,6 @@ std::vector<Evaluated> ResidualEvaluator::Evaluate(const std::vector<ParameterSp
 std::vector<Evaluated> ResidualEvaluator::EvaluateOn(const std::vector<ParameterSpace>& pts,
                                                      const std::vector<const LabData*>& labs,
                                                      const std::vector<uint64_t>& seeds) {
-  const LabData& lab = *p_.lab;
   std::vector<DemRequest> rq;
   std::vector<size_t> first;  // point i's runs start at first[i]
   for (size_t i = 0; i < pts.size(); ++i) {
@@ -241,46 +260,51 @@ std::vector<Evaluated> ResidualEvaluator::EvaluateOn(const std::vector<Parameter
   first.push_back(rq.size());
   const auto runs = model_.Run(rq);
   std::vector<Evaluated> out(pts.size());
-  ObjectiveOptions oo;
-  oo.grid_points = p_.options.grid_points;
-  for (size_t i = 0; i < pts.size(); ++i) {
-    std::vector<DemResult> mine(runs.begin() + first[i], runs.begin() + first[i + 1]);
-    Evaluated& e = out[i];
-    e.error = FirstRunError(mine.begin(), mine.end());
-    e.ok = e.error.empty();
-    if (!e.ok) continue;
-    try {
-      e.fits = CompareCurves(*labs[i], MeanCurves(*labs[i], mine, seeds.size()), oo).tests;
-    } catch (const std::exception& ex) {
-      e.ok = false;
-      e.error = ex.what();
-      continue;
-    }
-    if (labs[i] != &lab) continue;
-    std::vector<double> r;
-    for (const auto& f : e.fits)
-      for (size_t k = 0; k < f.grid.size(); ++k) r.push_back(f.sim[k] - f.lab[k]);
-    // Then the volumetric blocks, after all of q's (so q's offsets stay).
-    for (size_t t : p_.volumetric_tests) {
-      const TestFit& f = e.fits[t];
-      const TriaxialRecord& rec = lab.tests[t];
-      if (f.sim_volumetric.size() != f.grid.size()) {
-        e.ok = false;
-        e.error =
-            "a run has no volumetric strain (a journal of an older demcal?); choose "
-            "another --out";
-        break;
-      }
-      for (size_t k = 0; k < f.grid.size(); ++k)
-        r.push_back(kVolumetricUnit *
-                    (f.sim_volumetric[k] -
-                     Interpolate(rec.axial_strain, rec.volumetric_strain, f.grid[k])));
-    }
-    if (!e.ok) continue;
-    e.r = Eigen::Map<Eigen::VectorXd>(r.data(), r.size());
-  }
+  for (size_t i = 0; i < pts.size(); ++i)
+    out[i] = ResidualsOf(
+        p_, *labs[i], std::vector<DemResult>(runs.begin() + first[i], runs.begin() + first[i + 1]),
+        seeds.size());
   evaluations_ += static_cast<int>(pts.size());
   return out;
+}
+
+Evaluated ResidualsOf(const DiagnosisProblem& p, const LabData& on,
+                      const std::vector<DemResult>& runs, size_t seeds) {
+  Evaluated e;
+  e.error = FirstRunError(runs.begin(), runs.end());
+  e.ok = e.error.empty();
+  if (!e.ok) return e;
+  ObjectiveOptions oo;
+  oo.grid_points = p.options.grid_points;
+  try {
+    e.fits = CompareCurves(on, MeanCurves(on, runs, seeds), oo).tests;
+  } catch (const std::exception& ex) {
+    e.ok = false;
+    e.error = ex.what();
+    return e;
+  }
+  if (&on != p.lab) return e;
+  std::vector<double> r;
+  for (const auto& f : e.fits)
+    for (size_t k = 0; k < f.grid.size(); ++k) r.push_back(f.sim[k] - f.lab[k]);
+  // Then the volumetric blocks, after all of q's (so q's offsets stay).
+  for (size_t t : p.volumetric_tests) {
+    const TestFit& f = e.fits[t];
+    const TriaxialRecord& rec = on.tests[t];
+    if (f.sim_volumetric.size() != f.grid.size()) {
+      e.ok = false;
+      e.error =
+          "a run has no volumetric strain (a journal of an older demcal?); choose "
+          "another --out";
+      return e;
+    }
+    for (size_t k = 0; k < f.grid.size(); ++k)
+      r.push_back(
+          kVolumetricUnit *
+          (f.sim_volumetric[k] - Interpolate(rec.axial_strain, rec.volumetric_strain, f.grid[k])));
+  }
+  e.r = Eigen::Map<Eigen::VectorXd>(r.data(), static_cast<Eigen::Index>(r.size()));
+  return e;
 }
 
 // Each effect's range [neutral, min(upper, typical / free_step)], so that

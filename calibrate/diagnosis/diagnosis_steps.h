@@ -58,6 +58,12 @@ struct Evaluated {
   Eigen::VectorXd r;
 };
 
+// One point's runs on the tests of `on` (laid out as TestRequests orders
+// them, `seeds` per test) as curves, and as residuals when `on` is the
+// problem's own recordings.
+Evaluated ResidualsOf(const DiagnosisProblem& problem, const LabData& on,
+                      const std::vector<DemResult>& runs, size_t seeds);
+
 class ResidualEvaluator {
  public:
   ResidualEvaluator(const DiagnosisProblem& problem, ModelEvaluator& model)
@@ -102,6 +108,9 @@ struct NoiseModel {
   std::vector<ResidualCell> cells;
   // Per-cell mean of a residual-like vector.
   std::vector<double> CellMeans(const Eigen::VectorXd& v) const;
+  // Per-cell s.d. of a residual's cell mean under the noise: the
+  // realisations' cell means and the white scatter over the cell's points.
+  std::vector<double> CellNoise() const;
   // BIC on the whitened window means with k fitted parameters.
   double Bic(const Eigen::VectorXd& r, int k) const;
   // The realisations whitened, without the fingerprint seed's own (not
@@ -109,6 +118,14 @@ struct NoiseModel {
   std::vector<Eigen::VectorXd> WhitenedIndependent() const;
   Eigen::VectorXd WhiteWhitened() const;
 };
+
+// The noise model of the residuals at `base` (the model on the packing
+// seeds) from the reruns' residuals on the noise seeds (rescaled for
+// DiagnosisOptions::recording_replicates), the recordings' white scatter and
+// the floor; the mean point noise of each test's q into *noise_sd_kpa.
+NoiseModel MeasureNoise(const DiagnosisProblem& problem, const Evaluated& base,
+                        const std::vector<Eigen::VectorXd>& reruns,
+                        std::vector<double>* noise_sd_kpa);
 
 struct LocateResult {
   Evaluated base;  // the model on its packing seeds

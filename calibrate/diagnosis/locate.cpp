@@ -40,6 +40,41 @@ double AddBlock(const TestFit& f, size_t t, double white, double floor, Eigen::I
 
 }  // namespace
 
+NoiseModel MeasureNoise(const DiagnosisProblem& p, const Evaluated& base,
+                        const std::vector<Eigen::VectorXd>& reruns,
+                        std::vector<double>* noise_sd_kpa) {
+  const DiagnosisOptions& o = p.options;
+  const LabData& lab = *p.lab;
+  NoiseModel nm;
+  // One rerun minus the model's mean has variance s^2 (1 + 1/ns); the
+  // residual has s^2 (1/nrec + 1/ns) when each recorded curve is the mean
+  // of nrec specimens (1 for a lab test): rescale to the latter.
+  const double ns = static_cast<double>(o.packing_seeds.size());
+  const double f = std::sqrt((1.0 / o.recording_replicates + 1.0 / ns) / (1.0 + 1.0 / ns));
+  for (const Eigen::VectorXd& r : reruns) nm.realisations.push_back(f * (r - base.r));
+  const Eigen::Index n = base.r.size();
+  nm.white_kpa2 = Eigen::VectorXd::Zero(n);
+  nm.weight = Eigen::VectorXd::Zero(n);
+  Eigen::Index k0 = 0;
+  for (size_t t = 0; t < base.fits.size(); ++t) {
+    const TestFit& ft = base.fits[t];
+    const double sd = AddBlock(ft, t, WhiteVariance(lab.tests[t].deviator_stress_kpa),
+                               o.noise_floor_relative * ft.peak_lab_kpa, k0, false, &nm);
+    if (noise_sd_kpa) noise_sd_kpa->push_back(sd);
+    k0 += static_cast<Eigen::Index>(ft.grid.size());
+  }
+  for (size_t t : p.volumetric_tests) {
+    const TestFit& ft = base.fits[t];
+    std::vector<double> lab_ev;
+    for (double v : lab.tests[t].volumetric_strain) lab_ev.push_back(kVolumetricUnit * v);
+    double top = 0;
+    for (double v : lab_ev) top = std::max(top, std::fabs(v));
+    AddBlock(ft, t, WhiteVariance(lab_ev), o.noise_floor_relative * top, k0, true, &nm);
+    k0 += static_cast<Eigen::Index>(ft.grid.size());
+  }
+  return nm;
+}
+
 LocateResult Locate(const DiagnosisProblem& p, ResidualEvaluator& ev, const DiagnosisLog& log) {
   const DiagnosisOptions& o = p.options;
   const LabData& lab = *p.lab;
@@ -54,48 +89,28 @@ LocateResult Locate(const DiagnosisProblem& p, ResidualEvaluator& ev, const Diag
   if (!base[0].ok)
     throw std::runtime_error("the model at --params failed on a recorded test: " + base[0].error);
   out.base = base[0];
-  NoiseModel& nm = out.noise;
-  // Noise realisations: each rerun seed's curves minus the model's mean.
+  std::vector<Eigen::VectorXd> reruns;
   for (uint64_t seed : o.noise_seeds) {
     const auto e = ev.Evaluate({p.space}, {seed});
     if (!e[0].ok) throw std::runtime_error("a noise rerun failed: " + e[0].error);
-    // One rerun minus the model's mean has variance s^2 (1 + 1/ns); the
-    // residual has s^2 (1/nrec + 1/ns) when each recorded curve is the mean
-    // of nrec specimens (1 for a lab test): rescale to the latter.
-    const double ns = static_cast<double>(o.packing_seeds.size());
-    const double f = std::sqrt((1.0 / o.recording_replicates + 1.0 / ns) / (1.0 + 1.0 / ns));
-    nm.realisations.push_back(f * (e[0].r - out.base.r));
+    reruns.push_back(e[0].r);
     if (seed == o.noise_seeds.front()) {
       out.fingerprint_base_r = e[0].r;
       out.fingerprint_base_fits = e[0].fits;
     }
   }
-  const Eigen::Index n = out.base.r.size();
-  nm.white_kpa2 = Eigen::VectorXd::Zero(n);
-  nm.weight = Eigen::VectorXd::Zero(n);
-  Eigen::Index k0 = 0;
-  for (size_t t = 0; t < out.base.fits.size(); ++t) {
-    const TestFit& f = out.base.fits[t];
-    const double floor = o.noise_floor_relative * f.peak_lab_kpa;
-    out.noise_sd_kpa.push_back(
-        AddBlock(f, t, WhiteVariance(lab.tests[t].deviator_stress_kpa), floor, k0, false, &nm));
-    std::vector<double> rt;
-    for (size_t k = 0; k < f.grid.size(); ++k) rt.push_back(out.base.r[k0 + k]);
-    out.residual_kpa.push_back(rt);
-    k0 += f.grid.size();
+  out.noise = MeasureNoise(p, out.base, reruns, &out.noise_sd_kpa);
+  const NoiseModel& nm = out.noise;
+  {
+    Eigen::Index k0 = 0;
+    for (const TestFit& f : out.base.fits) {
+      std::vector<double> rt;
+      for (size_t k = 0; k < f.grid.size(); ++k) rt.push_back(out.base.r[k0 + k]);
+      out.residual_kpa.push_back(rt);
+      k0 += static_cast<Eigen::Index>(f.grid.size());
+    }
   }
-  for (size_t t : p.volumetric_tests) {
-    const TestFit& f = out.base.fits[t];
-    std::vector<double> lab_ev;
-    for (double v : lab.tests[t].volumetric_strain) lab_ev.push_back(kVolumetricUnit * v);
-    double top = 0;
-    for (double v : lab_ev) top = std::max(top, std::fabs(v));
-    AddBlock(f, t, WhiteVariance(lab_ev), o.noise_floor_relative * top, k0, true, &nm);
-    k0 += f.grid.size();
-  }
-  const std::vector<double> m = nm.CellMeans(out.base.r);
-  std::vector<std::vector<double>> mn;
-  for (const auto& d : nm.realisations) mn.push_back(nm.CellMeans(d));
+  const std::vector<double> m = nm.CellMeans(out.base.r), sd = nm.CellNoise();
   for (size_t c = 0; c < nm.cells.size(); ++c) {
     const ResidualCell& cell = nm.cells[c];
     const TestFit& f = out.base.fits[cell.test];
@@ -108,9 +123,7 @@ LocateResult Locate(const DiagnosisProblem& p, ResidualEvaluator& ev, const Diag
     lw.strain_from = f.grid[first - cell.offset];
     lw.strain_to = f.grid[last - cell.offset];
     lw.mean_residual_kpa = m[c];
-    double var = nm.white_kpa2[first] / cell.points.size();
-    for (const auto& v : mn) var += v[c] * v[c] / mn.size();
-    lw.noise_kpa = std::sqrt(var);
+    lw.noise_kpa = sd[c];
     lw.exceeds = std::fabs(lw.mean_residual_kpa) > o.locate_z * lw.noise_kpa;
     out.windows.push_back(lw);
   }

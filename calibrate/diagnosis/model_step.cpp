@@ -345,6 +345,7 @@ class ModelStepper {
       const int k_null = static_cast<int>(pr.free.size() + on.size());
       // One null refit for all contenders: it does not depend on them.
       double bic_null = bic;
+      ParameterSpace null_point;
       int null_evaluations = 0;
       std::vector<TestFit> fits_null;
       Eigen::VectorXd null_r;  // whitened, for the profile's neutral point
@@ -359,6 +360,7 @@ class ModelStepper {
         bic_null = located.noise.Bic(null_fit.best.r, k_null);
         fits_null = null_fit.best.fits;
         null_r = null_fit.best.r.cwiseProduct(located.noise.weight);
+        null_point = null_fit.fit;
         Log("model: null refit BIC " + G(bic) + " -> " + G(bic_null));
       }
       // Each contender's refit; the step takes the one with the lowest BIC
@@ -386,7 +388,7 @@ class ModelStepper {
         const double se =
             own ? RefitStandardError(w, "effect." + c->effect + "." + q.name) : c->estimate_se;
         const std::string se_method = own ? "refit Jacobian" : "linearised at the start";
-        tried.push_back({c->effect, value, bic_w, w.summary.evaluations, se, se_method});
+        tried.push_back({c->effect, value, bic_w, w.summary.evaluations, se, se_method, w.fit});
         if (tried.size() == 1 || bic_w < st.bic_after) {
           st = ModelStep{};
           st.effect = c->effect;
@@ -407,6 +409,8 @@ class ModelStepper {
       st.bic_null = bic_null;
       st.null_evaluations = null_evaluations;
       st.fits_null = fits_null;
+      st.point = with.fit;
+      st.null_point = null_point;
       for (const auto& t : tried)
         if (t.effect != st.effect) st.alternatives.push_back(t);
       const ParameterSpace& fit = with.fit;

@@ -68,6 +68,14 @@ void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effec
   c->add_flag("!--no-hold", o.hold_implausible,
               "when nothing is found, do not diagnose again with the free parameters outside "
               "their plausible range held at a plausible value");
+  c->add_option_function<std::string>(
+      "--next-tests",
+      [&o](const std::string& t) {
+        o.next_tests = t == "none" ? std::vector<std::string>{} : NameList(t);
+      },
+      "further lab tests the advice may recommend when the top two explanations are not "
+      "separated, comma-separated: volume_change, sigma3, reinforced, strain_rate (default: "
+      "all); none = no advice");
   c->add_flag("--resume", o.resume, "continue the journal in --out");
   c->add_flag("--retry-failed", o.retry_failed,
               "with --resume: run again the runs the journal records as failed");

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "calibrate/diagnosis/next_test.h"
 #include "runs/files/calibration_report.h"
 #include "runs/files/gnuplot_figure.h"
 #include "runs/files/lab_files.h"
@@ -41,6 +42,29 @@ nlohmann::json Interval(const ModelStep& st) {
           {"words", DescribeInterval(st)},
           {"evaluations", st.profile_evaluations},
           {"profile", profile}};
+}
+
+// The next-test advice of a pass (null when there is none).
+nlohmann::json NextTestJson(const DiagnosisSummary& s) {
+  if (s.next_test.empty()) return nullptr;
+  const NextTestAdvice& a = s.next_test.front();
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& r : a.rows)
+    rows.push_back({{"kind", r.kind},
+                    {"test", r.words},
+                    {"separation_sd", r.ok ? nlohmann::json(r.separation) : nlohmann::json()},
+                    {"separation_before_refit_sd",
+                     r.ok ? nlohmann::json(r.separation_before_refit) : nlohmann::json()},
+                    {"windows", r.windows},
+                    {"runs", r.runs},
+                    {"error", r.error}});
+  return {{"a", a.a.empty() ? nlohmann::json() : nlohmann::json(a.a)},
+          {"b", a.b.empty() ? nlohmann::json() : nlohmann::json(a.b)},
+          {"why", a.why},
+          {"tests", rows},
+          {"not_offered", a.not_offered},
+          {"runs", a.runs},
+          {"words", NextTestWords(a)}};
 }
 
 nlohmann::json Alternatives(const ModelStep& st) {
@@ -146,6 +170,7 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
   j["bic_before"] = s.bic_before;
   j["bic_after"] = s.bic_after;
   j["plain_words"] = s.plain_words;
+  j["next_test"] = NextTestJson(s);
   j["compensation"] = CompensationJson(s.compensation);
   j["mimicked_by_free_parameters"] = s.mimicked;
   if (s.held_pass.empty()) {
@@ -175,6 +200,7 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
                  {"steps", steps},
                  {"rmse_before_kPa", RmseList(h.before)},
                  {"rmse_after_kPa", RmseList(h.after)},
+                 {"next_test", NextTestJson(h)},
                  {"plain_words", h.plain_words}};
   }
   j["free"] = s.free;
@@ -194,6 +220,7 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
                    {"null_refit", o.null_refit},
                    {"profile_points", o.profile_points},
                    {"hold_implausible", o.hold_implausible},
+                   {"next_tests", o.next_tests},
                    {"interval_level", o.interval_level},
                    {"min_signal_to_chaos", o.min_signal_to_chaos},
                    {"prescreen_signal_to_chaos", o.prescreen_signal_to_chaos},
@@ -309,6 +336,31 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
                    st.parameter.c_str(), st.value, st.unit.c_str(), DescribeInterval(st).c_str(),
                    st.bic_null, st.bic_after, st.kept ? "yes" : "no");
     std::fprintf(f, "\n");
+  }
+  {
+    const DiagnosisSummary& own = s.held_taken ? s.held_pass.front() : s;
+    if (!own.next_test.empty()) {
+      const NextTestAdvice& a = own.next_test.front();
+      std::fprintf(f, "## The next test to run\n\n%s\n\n", NextTestWords(a).c_str());
+      std::fprintf(f,
+                   "Each further test simulated at both explanations' refitted points; the "
+                   "separation is sqrt(sum over its strain windows of (difference of the window "
+                   "means / their noise s.d.)^2), after the free parameters absorb what they can "
+                   "of it without spoiling the present fit (%d runs).\n\n"
+                   "| further test | separation (noise s.d.) | before the free parameters adjust "
+                   "| windows |\n|---|---|---|---|\n",
+                   a.runs);
+      for (const auto& r : a.rows) {
+        if (r.ok)
+          std::fprintf(f, "| %s | %.3g | %.3g | %d |\n", r.words.c_str(), r.separation,
+                       r.separation_before_refit, r.windows);
+        else
+          std::fprintf(f, "| %s | failed: %s | | |\n", r.words.c_str(), r.error.c_str());
+      }
+      std::fprintf(f, "\n");
+      for (const auto& m : a.not_offered) std::fprintf(f, "- not offered: %s\n", m.c_str());
+      std::fprintf(f, "\n");
+    }
   }
   std::fprintf(f, "## 1. Where the simulation and the recordings differ\n\n");
   if (figures) std::fprintf(f, "![residual map](residual_map.png)\n\n");

@@ -1,0 +1,71 @@
+// The next test to run: when the diagnosis' top two explanations are not
+// separated (their refits' BIC within min_bic_drop, or the kept effect's
+// interval includes its neutral value, so "the effect" and "no effect" are
+// the two), which further lab test would tell them apart? Each test of a
+// small menu is simulated at both explanations' refitted points; the
+// difference, in the test's strain windows, over the noise of the window
+// means (reruns on the noise seeds at the calibrated point, the recordings'
+// white scatter and the floor, as the locate step measures it), after the
+// free parameters have moved to absorb what they can of it without
+// spoiling the fit of the present recordings (frozen Jacobians on the
+// present windows and the new ones), is the expected separation in noise
+// s.d.; the menu ranks by it. A test that needs what the kernel cannot do
+// (an unload-reload loop) or that the recordings already hold is listed as
+// not offered, with the reason.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "calibrate/diagnosis/diagnosis.h"
+
+namespace demcal {
+
+struct DiagnosisProblem;
+struct LocateResult;
+struct Fingerprints;
+class ModelEvaluator;
+
+// One further lab test: its DEM tests (one for a new sigma3, the recorded
+// tests for a channel they lack), which channels of them count
+// (deviator_stress, volumetric_strain) and at what loading rate.
+struct NextTestOption {
+  std::string kind;                           // volume_change | sigma3 | reinforced | strain_rate
+  std::string words;                          // "record the volume change at 50, 100 and 200 kPa"
+  std::vector<std::pair<double, int>> tests;  // (sigma3 kPa, layers)
+  bool q = true, volumetric = false;
+  double rate_factor = 1;  // x the diagnosis' inertial number (its strain rate)
+};
+
+// The menu for these recordings (DiagnosisOptions::next_tests: the kinds
+// offered), and the kinds not offered with why, "kind: reason".
+std::vector<NextTestOption> NextTestMenu(const LabData& lab, const DiagnosisOptions& options,
+                                         std::vector<std::string>* not_offered);
+// The kinds a menu may hold (DiagnosisOptions::next_tests).
+const std::vector<std::string>& NextTestKinds();
+
+// One of the two explanations: an effect refitted with the free parameters,
+// or the free parameters alone (effect empty).
+struct Explanation {
+  std::string effect;
+  ParameterSpace point;
+  double bic = 0;
+};
+
+// A confusable pair in the diagnosis' last model step, or false: the step's
+// effect and its best alternative when their BIC are within min_bic_drop,
+// else the step's effect and its null refit when its interval includes the
+// neutral value or its BIC does not beat the null refit's by min_bic_drop.
+bool ConfusablePair(const std::vector<ModelStep>& steps, double min_bic_drop, Explanation* a,
+                    Explanation* b, std::string* why);
+
+// Each option of the menu simulated at both explanations; rows best first.
+// Failed runs make a row with its error, not an exception.
+NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateResult& located,
+                                 const Fingerprints& fingerprints, const Explanation& a,
+                                 const Explanation& b, const std::string& why,
+                                 ModelEvaluator& model, const DiagnosisLog& log);
+
+// The advice in a sentence (empty when there is none).
+std::string NextTestWords(const NextTestAdvice& advice);
+
+}  // namespace demcal

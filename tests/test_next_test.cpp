@@ -1,0 +1,181 @@
+// The next-test advice (calibrate/diagnosis/next_test.h) on a closed-form
+// model where two effects are the same on q (rolling resistance and platen
+// friction add the same hump) and only rolling resistance changes the
+// volume: the menu must put recording the volume change first, the tests
+// that record q alone near zero, and recording the volume change must then
+// separate the two (BIC gap >= 6) where q alone did not.
+#include <algorithm>
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <random>
+
+#include "calibrate/diagnosis/diagnosis.h"
+#include "calibrate/diagnosis/next_test.h"
+#include "fake_model.h"
+
+using namespace demcal;
+using namespace demcal::fake;
+using Catch::Matchers::Contains;
+
+namespace {
+
+class ConfusableModel : public FakeModel {
+ public:
+  double Q(const DemRequest& rq, double e) const override {
+    return Curve(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus,
+                 EffectValue(rq.effects, "rolling_resistance"),
+                 EffectValue(rq.effects, "platen_friction"), rq.seed, e);
+  }
+  double V(const DemRequest& rq, double e) const override {
+    return Volume(rq.sigma3_kpa, rq.params.clay.friction,
+                  EffectValue(rq.effects, "rolling_resistance"), rq.seed, e);
+  }
+  // Both effects add the fake's rolling hump, in their sum.
+  static double Curve(double s3, double mu, double modulus, double mu_r, double mu_p, uint64_t seed,
+                      double e) {
+    return FakeQ(s3, mu, modulus, mu_r + mu_p, 0, seed, e);
+  }
+  // Compression then dilation; more friction and rolling resistance dilate
+  // more; a packing share of ~1e-4.
+  static double Volume(double s3, double mu, double mu_r, uint64_t seed, double e) {
+    return 0.004 * (1 - std::exp(-e / 0.01)) - 0.03 * mu * e - 0.08 * mu_r * e +
+           0.02 * PackingNoise(s3, seed + 1000, e) / s3;
+  }
+};
+
+// Truth: the fake's friction and modulus with a rolling resistance of 0.1,
+// recorded on packing 101 (q with 0.3 kPa of white noise; the volume change
+// with 2e-5 when `volume`).
+LabData Recordings(bool volume) {
+  LabData lab = FakeRecordings(0, 0);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> nq(0, 0.3), nv(0, 2e-5);
+  for (auto& t : lab.tests) {
+    t.volumetric_strain.clear();
+    for (size_t k = 0; k < t.axial_strain.size(); ++k) {
+      const double e = t.axial_strain[k];
+      t.deviator_stress_kpa[k] =
+          ConfusableModel::Curve(t.sigma3_kpa, kTrueFriction, kTrueModulus, 0.1, 0, 101, e) +
+          nq(rng);
+      if (volume)
+        t.volumetric_strain.push_back(
+            ConfusableModel::Volume(t.sigma3_kpa, kTrueFriction, 0.1, 101, e) + nv(rng));
+    }
+  }
+  return lab;
+}
+
+ModelParameters AtTruth() {
+  ModelParameters p;
+  p.clay.friction = kTrueFriction;
+  p.clay.effective_modulus = kTrueModulus;
+  return p;
+}
+
+DiagnosisOptions Options() {
+  DiagnosisOptions o;
+  o.free = {"clay.friction", "clay.effective_modulus"};
+  o.effects = {"rolling_resistance", "platen_friction"};
+  o.refit_candidates = 2;  // both contenders refitted: their BIC is what ties
+  o.max_effects = 1;
+  return o;
+}
+
+const NextTestRow* Row(const NextTestAdvice& a, const std::string& kind) {
+  for (const auto& r : a.rows)
+    if (r.kind == kind) return &r;
+  return nullptr;
+}
+
+}  // namespace
+
+TEST_CASE("next test: the volume change separates two effects that q alone cannot") {
+  ConfusableModel model;
+  const LabData q_only = Recordings(false);
+  const DiagnosisSummary s = Diagnose(q_only, AtTruth(), Options(), model, {});
+  INFO(s.plain_words);
+  REQUIRE(s.steps.size() == 1);
+  REQUIRE(s.steps[0].alternatives.size() == 1);
+  const double gap_q = std::fabs(s.steps[0].alternatives[0].bic_after - s.steps[0].bic_after);
+  CHECK(gap_q < 2);  // the two are not separated by q
+  REQUIRE(s.next_test.size() == 1);
+  const NextTestAdvice& adv = s.next_test.front();
+  CHECK(((adv.a == "rolling_resistance" && adv.b == "platen_friction") ||
+         (adv.a == "platen_friction" && adv.b == "rolling_resistance")));
+  CHECK_THAT(adv.why, Contains("BIC differ by"));
+  // Every kind asked for is on the menu (reinforced: none recorded), and
+  // the two the kernel cannot do are said.
+  REQUIRE(adv.rows.size() == 5);
+  for (const auto& r : adv.rows) CHECK(r.ok);
+  CHECK(adv.rows.front().kind == "volume_change");
+  CHECK(adv.rows.front().windows == 12);  // four windows of each test's volume change
+  // The difference is 0.08 x 0.1 x strain of dilation against ~1e-4 of
+  // packing noise: many s.d.; the friction could take up part of it only by
+  // spoiling q.
+  CHECK(adv.rows.front().separation > 10);
+  CHECK(adv.rows.front().separation <= adv.rows.front().separation_before_refit + 1e-9);
+  // q alone at another sigma3, with a grid or at another rate: the same
+  // for both effects (the model ignores layers and rate).
+  for (const char* k : {"sigma3", "reinforced", "strain_rate"}) {
+    const NextTestRow* r = Row(adv, k);
+    REQUIRE(r);
+    CHECK(r->separation < 1);
+  }
+  CHECK(std::count_if(adv.not_offered.begin(), adv.not_offered.end(),
+                      [](const std::string& m) { return m.rfind("unload_reload:", 0) == 0; }) == 1);
+  CHECK_THAT(s.plain_words, Contains("record the volume change of the tests at 50 kPa, 100 kPa "
+                                     "and 200 kPa: expected separation"));
+  // Do what it says: with the volume change recorded, the refits are apart.
+  ConfusableModel model2;
+  const DiagnosisSummary v = Diagnose(Recordings(true), AtTruth(), Options(), model2, {});
+  INFO(v.plain_words);
+  REQUIRE(v.steps.size() == 1);
+  CHECK(v.steps[0].effect == "rolling_resistance");
+  CHECK(v.steps[0].kept);
+  // Platen friction is either refitted and 6 or more BIC worse, or (as
+  // here) no longer a contender (its estimate from the volume change's
+  // residual is below neutral): the score test itself tells them apart.
+  const CandidateScore* platen = nullptr;
+  for (const auto& c : v.ranking)
+    if (c.effect == "platen_friction") platen = &c;
+  REQUIRE(platen);
+  INFO("platen friction's p " << platen->p_value << ", estimate " << platen->estimate);
+  if (v.steps[0].alternatives.empty())
+    CHECK(!(platen->admissible && platen->p_value < Options().alpha));
+  else
+    CHECK(v.steps[0].alternatives[0].bic_after - v.steps[0].bic_after >= 6);
+  // Now separated: no advice, and none offered for the volume change.
+  CHECK(v.next_test.empty());
+}
+
+TEST_CASE("next test: the menu follows the recordings, and a kind not on it is refused") {
+  DiagnosisOptions o = Options();
+  std::vector<std::string> refused;
+  const auto plain = NextTestMenu(Recordings(false), o, &refused);
+  REQUIRE(plain.size() == 5);
+  CHECK(plain[0].tests.size() == 3);
+  CHECK(plain[1].tests[0].first == 25);   // half the lowest sigma3
+  CHECK(plain[2].tests[0].first == 400);  // twice the highest
+  CHECK(!plain[1].volumetric);            // recorded as the others are: q only
+  CHECK(plain[4].rate_factor == 4);
+  refused.clear();
+  const auto with_volume = NextTestMenu(Recordings(true), o, &refused);
+  CHECK(with_volume.size() == 4);  // the volume change is recorded
+  CHECK(with_volume[0].volumetric);
+  CHECK(std::find(refused.begin(), refused.end(),
+                  "volume_change: every recorded test has its volume change") != refused.end());
+  o.next_tests = {"sigma3"};
+  CHECK(NextTestMenu(Recordings(false), o, nullptr).size() == 2);
+  o.next_tests = {"unload"};
+  std::string err;
+  CHECK(!o.IsValid(&err));
+  CHECK_THAT(err, Contains("unknown next test 'unload'") && Contains("volume_change"));
+  ConfusableModel model;
+  CHECK_THROWS_WITH(Diagnose(Recordings(false), AtTruth(), o, model, {}),
+                    Contains("unknown next test"));
+  // No menu: no advice and no runs for it.
+  o.next_tests = {};
+  ConfusableModel quiet;
+  const DiagnosisSummary s = Diagnose(Recordings(false), AtTruth(), o, quiet, {});
+  CHECK(s.next_test.empty());
+}
