@@ -114,6 +114,9 @@ struct WrongFrictionCase {
     // These tests check the refits' bookkeeping; the profile's interval is
     // checked on the concealed pore pressure (and saves 7+ runs a step here).
     d.profile_points = 0;
+    // The next-test advice (~35 runs when the step's two explanations are
+    // not separated) is checked in the refit_candidates test only.
+    d.next_tests.clear();
     lab = ParseLabCsv(MakeSyntheticLab(ModelParameters{}, SmallPlainLab(d.cache_dir)).csv,
                       "synthetic");
     start.clay.friction = 0.45;
@@ -564,6 +567,7 @@ TEST_CASE("diagnose: refit_candidates refits every significant candidate and tak
   // bit, and the step takes the lowest BIC of the refits.
   d.resume = true;
   d.refit_candidates = 3;
+  d.next_tests = DiagnosisOptions{}.next_tests;
   const DiagnosisSummary m = RunDiagnosis(w.lab, w.start, d);
   std::vector<std::string> significant;
   for (const auto& c : m.ranking)
@@ -602,7 +606,7 @@ TEST_CASE("diagnose: refit_candidates refits every significant candidate and tak
     CHECK(adv.b == b.effect);
     REQUIRE(!adv.rows.empty());
     for (const auto& r : adv.rows) {
-      INFO(r.words << ": " << r.error);
+      INFO(r.test.words << ": " << r.error);
       CHECK(r.ok);
       CHECK(std::isfinite(r.separation));
       CHECK(r.separation <= r.separation_before_refit + 1e-9);

@@ -83,7 +83,7 @@ DiagnosisOptions Options() {
 
 const NextTestRow* Row(const NextTestAdvice& a, const std::string& kind) {
   for (const auto& r : a.rows)
-    if (r.kind == kind) return &r;
+    if (r.test.kind == kind) return &r;
   return nullptr;
 }
 
@@ -105,18 +105,18 @@ TEST_CASE("next test: the volume change separates two effects that q alone canno
   CHECK_THAT(adv.why, Contains("BIC differ by"));
   // Every kind asked for is on the menu (reinforced: none recorded), and
   // the two the kernel cannot do are said.
-  REQUIRE(adv.rows.size() == 5);
+  REQUIRE(adv.rows.size() == 4);
   for (const auto& r : adv.rows) CHECK(r.ok);
-  CHECK(adv.rows.front().kind == "volume_change");
+  CHECK(adv.rows.front().test.kind == "volume_change");
   CHECK(adv.rows.front().windows == 12);  // four windows of each test's volume change
   // The difference is 0.08 x 0.1 x strain of dilation against ~1e-4 of
   // packing noise: many s.d.; the friction could take up part of it only by
   // spoiling q.
   CHECK(adv.rows.front().separation > 10);
   CHECK(adv.rows.front().separation <= adv.rows.front().separation_before_refit + 1e-9);
-  // q alone at another sigma3, with a grid or at another rate: the same
-  // for both effects (the model ignores layers and rate).
-  for (const char* k : {"sigma3", "reinforced", "strain_rate"}) {
+  // q alone at another sigma3 or with a grid: the same for both effects
+  // (the model ignores layers).
+  for (const char* k : {"sigma3", "reinforced"}) {
     const NextTestRow* r = Row(adv, k);
     REQUIRE(r);
     CHECK(r->separation < 1);
@@ -152,15 +152,15 @@ TEST_CASE("next test: the menu follows the recordings, and a kind not on it is r
   DiagnosisOptions o = Options();
   std::vector<std::string> refused;
   const auto plain = NextTestMenu(Recordings(false), o, &refused);
-  REQUIRE(plain.size() == 5);
+  REQUIRE(plain.size() == 4);
   CHECK(plain[0].tests.size() == 3);
   CHECK(plain[1].tests[0].first == 25);   // half the lowest sigma3
   CHECK(plain[2].tests[0].first == 400);  // twice the highest
   CHECK(!plain[1].volumetric);            // recorded as the others are: q only
-  CHECK(plain[4].rate_factor == 4);
+  CHECK(plain[3].tests[0] == std::pair<double, int>(100, 3));
   refused.clear();
   const auto with_volume = NextTestMenu(Recordings(true), o, &refused);
-  CHECK(with_volume.size() == 4);  // the volume change is recorded
+  CHECK(with_volume.size() == 3);  // the volume change is recorded
   CHECK(with_volume[0].volumetric);
   CHECK(std::find(refused.begin(), refused.end(),
                   "volume_change: every recorded test has its volume change") != refused.end());

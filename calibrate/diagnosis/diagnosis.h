@@ -82,7 +82,7 @@ struct DiagnosisOptions {
   // The next test to run when the top two explanations are not separated
   // (next_test.h): the kinds of further lab test offered, any of
   // NextTestKinds(); empty = no recommendation (no runs for it).
-  std::vector<std::string> next_tests = {"volume_change", "sigma3", "reinforced", "strain_rate"};
+  std::vector<std::string> next_tests = {"volume_change", "sigma3", "reinforced"};
   // Compare each candidate's refit with the same refit without it (doubles
   // the model step's cost); false = against the starting point only.
   bool null_refit = true;
@@ -216,10 +216,20 @@ struct ModelStep {
   std::vector<Alternative> alternatives;
 };
 
-// One further lab test of the menu (next_test.h) and how far it would set
-// the two explanations apart.
+// One further lab test (next_test.h): its DEM tests (one for a new sigma3,
+// the recorded tests for a channel they lack) and which channels of them
+// count (deviator_stress, volumetric_strain).
+struct NextTestOption {
+  std::string kind;   // volume_change | sigma3 | reinforced
+  std::string words;  // "record the volume change of the tests at 50 kPa, ..."
+  std::vector<std::pair<double, int>> tests;  // (sigma3 kPa, layers)
+  bool q = true, volumetric = false;
+};
+
+// One further lab test of the menu and how far it would set the two
+// explanations apart.
 struct NextTestRow {
-  std::string kind, words;
+  NextTestOption test;
   // sqrt(sum over the test's windows of (difference of the window means /
   // their noise s.d.)^2) after the free parameters moved to absorb what
   // they can of the difference without spoiling the present fit; and
@@ -231,6 +241,7 @@ struct NextTestRow {
 };
 struct NextTestAdvice {
   std::string a, b;               // the two explanations' effects; "" = the free parameters alone
+  double bic_a = 0, bic_b = 0;    // their BIC on these recordings
   std::string why;                // why they are not separated
   std::vector<NextTestRow> rows;  // best first
   std::vector<std::string> not_offered;  // "kind: reason"

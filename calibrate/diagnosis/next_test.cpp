@@ -16,10 +16,6 @@ namespace {
 
 std::string G(double v) { return fmt::format("{:.3g}", v); }
 
-// A further test is run 4 times faster: the lab's usual second rate is a
-// factor of a few, and a faster DEM test is the cheaper one.
-constexpr double kRateFactor = 4;
-
 std::string TestWords(double s3, int layers) {
   return ExactNumber(s3) + " kPa" +
          (layers > 0 ? " with " + std::to_string(layers) + " layer" + (layers > 1 ? "s" : "") : "");
@@ -55,8 +51,7 @@ double RelativeWhiteScatter(const LabData& lab, bool volumetric) {
 }  // namespace
 
 const std::vector<std::string>& NextTestKinds() {
-  static const std::vector<std::string> k = {"volume_change", "sigma3", "reinforced",
-                                             "strain_rate"};
+  static const std::vector<std::string> k = {"volume_change", "sigma3", "reinforced"};
   return k;
 }
 
@@ -129,16 +124,9 @@ std::vector<NextTestOption> NextTestMenu(const LabData& lab, const DiagnosisOpti
       menu.push_back(v);
     }
   }
-  if (asked("strain_rate")) {
-    NextTestOption v;
-    v.kind = "strain_rate";
-    v.volumetric = new_ev;
-    v.tests = {{mid, layers}};
-    v.rate_factor = kRateFactor;
-    v.words = "repeat the test at " + TestWords(mid, layers) + " at " + G(kRateFactor) +
-              " times the strain rate";
-    menu.push_back(v);
-  }
+  refuse(
+      "strain_rate: the recordings' format holds one test per sigma3 and layer count, so a "
+      "second rate of the same test could not be diagnosed with the others");
   refuse("unload_reload: the DEM protocol loads monotonically (no unload-reload stage)");
   refuse(
       "drained: the model's drainage is a candidate effect (undrained_pore_pressure), not a "
@@ -182,6 +170,8 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
   NextTestAdvice adv;
   adv.a = a.effect;
   adv.b = b.effect;
+  adv.bic_a = a.bic;
+  adv.bic_b = b.bic;
   adv.why = why;
   const std::vector<NextTestOption> menu = NextTestMenu(*problem.lab, o, &adv.not_offered);
   if (menu.empty()) return adv;
@@ -196,7 +186,7 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
   // lab would record it if a were true (with the recordings' own white
   // scatter, so the noise model sees it), then the problem on them.
   std::vector<LabData> labs(n);
-  std::vector<TestRunSettings> settings(n, problem.settings);
+
   for (size_t i = 0; i < n; ++i) {
     labs[i].source = "next test (" + menu[i].kind + ")";
     for (const auto& [s3, layers] : menu[i].tests) {
@@ -206,14 +196,13 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
       t.source = labs[i].source;
       labs[i].tests.push_back(t);
     }
-    settings[i].inertial_number *= menu[i].rate_factor;
   }
   std::vector<DemRequest> rq;
   std::vector<size_t> first;
   auto add = [&](size_t i, const ParameterSpace& pt, const std::vector<uint64_t>& seeds) {
     first.push_back(rq.size());
     for (auto& r :
-         TestRequests(labs[i], seeds, ParamsFromSpace(pt), EffectsFromSpace(pt), settings[i]))
+         TestRequests(labs[i], seeds, ParamsFromSpace(pt), EffectsFromSpace(pt), problem.settings))
       rq.push_back(r);
   };
   for (size_t i = 0; i < n; ++i) add(i, a.point, o.packing_seeds);
@@ -227,8 +216,7 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
   std::normal_distribution<double> unit_noise(0, 1);
   for (size_t i = 0; i < n; ++i) {
     NextTestRow& row = adv.rows[i];
-    row.kind = menu[i].kind;
-    row.words = menu[i].words;
+    row.test = menu[i];
     const std::vector<DemResult> mine(runs_a.begin() + first_a[i], runs_a.begin() + first_a[i + 1]);
     row.error = FirstRunError(mine.begin(), mine.end());
     if (!row.error.empty()) continue;
@@ -276,7 +264,6 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
   for (size_t i = 0; i < n; ++i) {
     DiagnosisProblem& p = pp[i];
     p.lab = &labs[i];
-    p.settings = settings[i];
     p.volumetric_tests.clear();
     if (menu[i].volumetric)
       for (size_t t = 0; t < labs[i].tests.size(); ++t) p.volumetric_tests.push_back(t);
@@ -370,7 +357,7 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
                      return x.separation > y.separation;
                    });
   if (!adv.rows.empty() && adv.rows.front().ok)
-    say("next test: best " + adv.rows.front().words + " (separation " +
+    say("next test: best " + adv.rows.front().test.words + " (separation " +
         G(adv.rows.front().separation) + " noise s.d.)");
   return adv;
 }
@@ -385,14 +372,14 @@ std::string NextTestWords(const NextTestAdvice& adv) {
                   ExplanationWords(adv.b) + " (" + adv.why + "). ";
   if (best.separation < 2) {
     t += "None of the further tests simulated would tell " + pair +
-         " by 2 noise s.d. or more; the best, to " + best.words + ", sets them " +
+         " by 2 noise s.d. or more; the best, to " + best.test.words + ", sets them " +
          G(best.separation) + " s.d. apart.";
     return t;
   }
-  t += "To tell " + pair + ", " + best.words + ": expected separation " + G(best.separation) +
+  t += "To tell " + pair + ", " + best.test.words + ": expected separation " + G(best.separation) +
        " noise s.d. (" + G(best.separation_before_refit) + " before the free parameters adjust)";
   if (adv.rows.size() > 1 && adv.rows[1].ok)
-    t += "; next best, " + adv.rows[1].words + " (" + G(adv.rows[1].separation) + ")";
+    t += "; next best, " + adv.rows[1].test.words + " (" + G(adv.rows[1].separation) + ")";
   return t + ".";
 }
 

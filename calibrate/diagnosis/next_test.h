@@ -10,8 +10,9 @@
 // spoiling the fit of the present recordings (frozen Jacobians on the
 // present windows and the new ones), is the expected separation in noise
 // s.d.; the menu ranks by it. A test that needs what the kernel cannot do
-// (an unload-reload loop) or that the recordings already hold is listed as
-// not offered, with the reason.
+// (an unload-reload loop), that the recordings' format cannot hold (a
+// second strain rate of the same test) or that the recordings already hold
+// is listed as not offered, with the reason.
 #pragma once
 #include <string>
 #include <vector>
@@ -24,17 +25,6 @@ struct DiagnosisProblem;
 struct LocateResult;
 struct Fingerprints;
 class ModelEvaluator;
-
-// One further lab test: its DEM tests (one for a new sigma3, the recorded
-// tests for a channel they lack), which channels of them count
-// (deviator_stress, volumetric_strain) and at what loading rate.
-struct NextTestOption {
-  std::string kind;                           // volume_change | sigma3 | reinforced | strain_rate
-  std::string words;                          // "record the volume change at 50, 100 and 200 kPa"
-  std::vector<std::pair<double, int>> tests;  // (sigma3 kPa, layers)
-  bool q = true, volumetric = false;
-  double rate_factor = 1;  // x the diagnosis' inertial number (its strain rate)
-};
 
 // The menu for these recordings (DiagnosisOptions::next_tests: the kinds
 // offered), and the kinds not offered with why, "kind: reason".

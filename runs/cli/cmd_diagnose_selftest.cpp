@@ -88,6 +88,9 @@ Subcommand AddDiagnoseSelftestCommand(CLI::App& app) {
                   "Ceres iterations of the calibration without the effect")
       ->capture_default_str();
   stc->add_flag("--no-null", s->st.no_null, "skip the case without an effect");
+  stc->add_flag("!--no-follow-next-test", s->st.o.follow_next_test,
+                "when a case's diagnosis advises a further test, do not record it and diagnose "
+                "again with it");
   stc->add_flag("--no-calibrate", s->st.no_calibrate, "diagnose at the true parameters");
   AddDiagnosisOptions(stc, s->st.o.diagnosis, s->st.candidates, s->st.free, s->st.packing_seeds,
                       s->st.noise_seeds, s->st.no_plots);

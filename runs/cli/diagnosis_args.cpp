@@ -74,7 +74,7 @@ void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effec
         o.next_tests = t == "none" ? std::vector<std::string>{} : NameList(t);
       },
       "further lab tests the advice may recommend when the top two explanations are not "
-      "separated, comma-separated: volume_change, sigma3, reinforced, strain_rate (default: "
+      "separated, comma-separated: volume_change, sigma3, reinforced (default: "
       "all); none = no advice");
   c->add_flag("--resume", o.resume, "continue the journal in --out");
   c->add_flag("--retry-failed", o.retry_failed,

@@ -50,8 +50,8 @@ nlohmann::json NextTestJson(const DiagnosisSummary& s) {
   const NextTestAdvice& a = s.next_test.front();
   nlohmann::json rows = nlohmann::json::array();
   for (const auto& r : a.rows)
-    rows.push_back({{"kind", r.kind},
-                    {"test", r.words},
+    rows.push_back({{"kind", r.test.kind},
+                    {"test", r.test.words},
                     {"separation_sd", r.ok ? nlohmann::json(r.separation) : nlohmann::json()},
                     {"separation_before_refit_sd",
                      r.ok ? nlohmann::json(r.separation_before_refit) : nlohmann::json()},
@@ -352,10 +352,10 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
                    a.runs);
       for (const auto& r : a.rows) {
         if (r.ok)
-          std::fprintf(f, "| %s | %.3g | %.3g | %d |\n", r.words.c_str(), r.separation,
+          std::fprintf(f, "| %s | %.3g | %.3g | %d |\n", r.test.words.c_str(), r.separation,
                        r.separation_before_refit, r.windows);
         else
-          std::fprintf(f, "| %s | failed: %s | | |\n", r.words.c_str(), r.error.c_str());
+          std::fprintf(f, "| %s | failed: %s | | |\n", r.test.words.c_str(), r.error.c_str());
       }
       std::fprintf(f, "\n");
       for (const auto& m : a.not_offered) std::fprintf(f, "- not offered: %s\n", m.c_str());

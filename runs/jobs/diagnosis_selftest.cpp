@@ -132,6 +132,19 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
          {"top_ranked", c.top_ranked},
          {"top_statistic", c.top_statistic},
          {"top_p_value", c.top_p},
+         {"next_test",
+          c.advised ? nlohmann::json(
+                          {{"a", c.next_a},
+                           {"b", c.next_b.empty() ? nlohmann::json() : nlohmann::json(c.next_b)},
+                           {"test", c.next_test},
+                           {"expected_separation_sd", c.next_expected_sd},
+                           {"bic_gap_before", c.gap_before},
+                           {"followed", c.followed},
+                           {"bic_gap_after", std::isnan(c.gap_after) ? nlohmann::json()
+                                                                     : nlohmann::json(c.gap_after)},
+                           {"named_after", c.next_named},
+                           {"error", c.next_error}})
+                    : nlohmann::json()},
          {"dem_runs", c.dem_runs},
          {"wall_time_s", c.wall_time_s}});
   j["passed"] = s.passed;
@@ -213,6 +226,25 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
         c.concealed.empty() ? "–" : (c.rmse_halved ? "yes" : "no"),
         c.concealed.empty() ? "–" : (c.recovered_ok ? "yes" : "no"), c.passed ? "**yes**" : "no");
   }
+  if (std::any_of(s.cases.begin(), s.cases.end(), [](const auto& c) { return c.advised; })) {
+    std::fprintf(f,
+                 "\n## The next test, followed\n\nWhere the top two explanations were not "
+                 "separated, the advised test recorded at the truth and added, the pair refitted "
+                 "on it. BIC gap: b's BIC - a's (positive prefers a; separated at |gap| >= 6).\n\n"
+                 "| concealed | a | b | advised test | expected separation (s.d.) | BIC gap "
+                 "before | BIC gap with it | named with it |\n|---|---|---|---|---|---|---|---|\n");
+    for (const auto& c : s.cases) {
+      if (!c.advised) continue;
+      const std::string after =
+          !c.followed ? (o.follow_next_test ? "failed: " + c.next_error : "not followed")
+          : std::isnan(c.gap_after) ? c.next_error
+                                    : fmt::format("{:.2f}", c.gap_after);
+      std::fprintf(f, "| %s | %s | %s | %s | %.3g | %.2f | %s | %s |\n", label(c.concealed).c_str(),
+                   c.next_a.c_str(), c.next_b.empty() ? "(no effect)" : c.next_b.c_str(),
+                   c.next_test.c_str(), c.next_expected_sd, c.gap_before, after.c_str(),
+                   label(c.next_named).c_str());
+    }
+  }
   std::set<std::string> methods;
   for (const auto& c : s.cases)
     if (!c.se_method.empty()) methods.insert(c.se_method);
@@ -220,6 +252,93 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
     std::fprintf(f, "\nIntervals from the profile (ModelStep); linearised standard errors: %s.\n",
                  fmt::format("{}", fmt::join(methods, "; ")).c_str());
   std::fclose(f);
+}
+
+// Follows the case's advice: the advised recording at the truth (the
+// recorded tests again with the volume change, or the new test appended),
+// then a diagnosis on it with the pair as the only candidates, both
+// refitted. Fills the case's gaps.
+void FollowAdvice(const SelftestOptions& o, const SyntheticLabOptions& so, const LabData& lab,
+                  const ModelParameters& start, const DiagnosisJobOptions& d,
+                  const DiagnosisSummary& ds, const std::string& dir, SelftestCase* c) {
+  const DiagnosisSummary& own = ds.held_taken ? ds.held_pass.front() : ds;
+  if (own.next_test.empty()) return;
+  const NextTestAdvice& adv = own.next_test.front();
+  if (adv.rows.empty() || !adv.rows.front().ok) return;
+  const NextTestOption& t = adv.rows.front().test;
+  c->advised = true;
+  c->next_a = adv.a;
+  c->next_b = adv.b;
+  c->next_test = t.words;
+  c->next_expected_sd = adv.rows.front().separation;
+  c->gap_before = adv.bic_b - adv.bic_a;
+  if (!o.follow_next_test) return;
+  SyntheticLabOptions sx = so;
+  LabData more;
+  if (t.kind == "volume_change") {
+    sx.volumetric = true;
+    more = ParseLabCsv(MakeSyntheticLab(o.truth, sx).csv, dir + "/lab_next.csv");
+  } else {
+    sx.sigma3_kpa.clear();
+    sx.layers.clear();
+    for (const auto& [s3, layers] : t.tests) {
+      sx.sigma3_kpa.push_back(s3);
+      sx.layers.push_back(layers);
+    }
+    sx.noise_seed = so.noise_seed + 1000;  // the new test's own noise
+    const SyntheticLab extra = MakeSyntheticLab(o.truth, sx);
+    {
+      std::ofstream f(dir + "/lab_next_extra.csv");
+      f << extra.csv;
+    }
+    more = lab;
+    for (const auto& rec : ParseLabCsv(extra.csv, dir + "/lab_next_extra.csv").tests)
+      more.tests.push_back(rec);
+  }
+  DiagnosisJobOptions d2 = d;
+  d2.out_dir = dir + "/diagnose_next";
+  d2.effects = {adv.a};
+  if (!adv.b.empty()) d2.effects.push_back(adv.b);
+  d2.alpha = 0.49;
+  d2.refit_candidates = 2;
+  d2.max_effects = 1;
+  d2.next_tests.clear();
+  d2.hold_implausible = false;  // the pair at the same start as the advice's
+  d2.free.clear();              // the default for the new recordings (grid friction with a grid)
+  if (!d.free.empty()) {
+    d2.free = d.free;
+    const bool grid = std::any_of(more.tests.begin(), more.tests.end(),
+                                  [](const auto& r) { return r.layers > 0; });
+    if (grid &&
+        std::find(d2.free.begin(), d2.free.end(), "interface.grid_soil_friction") == d2.free.end())
+      d2.free.push_back("interface.grid_soil_friction");
+  }
+  d2.data_identity = d.data_identity + "\nnext test: " + t.words;
+  try {
+    const DiagnosisSummary f = RunDiagnosis(more, start, d2);
+    c->followed = true;
+    c->next_named = f.verdict.empty() ? "" : f.verdict.front().name;
+    if (f.steps.empty()) {
+      c->next_error = "neither of the pair is admissible on the new recordings";
+      return;
+    }
+    const ModelStep& st = f.steps.front();
+    double bic_a = NAN, bic_b = NAN;
+    auto take = [&](const std::string& e, double bic) {
+      if (e == adv.a) bic_a = bic;
+      if (!adv.b.empty() && e == adv.b) bic_b = bic;
+    };
+    take(st.effect, st.bic_after);
+    for (const auto& x : st.alternatives) take(x.effect, x.bic_after);
+    if (adv.b.empty()) bic_b = st.bic_null;
+    c->gap_after = bic_b - bic_a;
+    if (std::isnan(c->gap_after))
+      c->next_error = (std::isnan(bic_a) ? adv.a : adv.b) +
+                      " is not admissible on the new recordings (its estimate is at or below "
+                      "neutral): the data reject it";
+  } catch (const std::exception& e) {
+    c->next_error = e.what();
+  }
 }
 
 }  // namespace
@@ -281,6 +400,7 @@ SelftestSummary RunDiagnosisSelftest(const SelftestOptions& o) {
     d.recording_replicates = static_cast<int>(o.truth_seeds.size());
     d.data_identity = sl.csv + "\n" + FormatParamsToml(start);
     const DiagnosisSummary ds = RunDiagnosis(lab, start, d);
+    FollowAdvice(o, so, lab, start, d, ds, dir, &c);
     c.rmse_before_kpa = PooledRmse(ds.before);
     c.rmse_after_kpa = PooledRmse(ds.after);
     c.named = ds.verdict.empty() ? "" : ds.verdict.front().name;

@@ -51,6 +51,12 @@ struct SelftestOptions {
     d.polish_iterations = 2;
     return d;
   }();
+  // When a case's diagnosis advises a further test (its top two
+  // explanations not separated: DiagnosisSummary::next_test), make that
+  // recording too, at the truth and with this protocol, and diagnose again
+  // on the recordings with it, the pair's effects the only candidates and
+  // both refitted (alpha 0.49): the BIC gap the advice promised, measured.
+  bool follow_next_test = true;
   std::string out_dir = "results/diagnose-selftest";
   bool IsValid(std::string* error) const;
 };
@@ -74,6 +80,14 @@ struct SelftestCase {
   bool named_right = false, rmse_halved = false, recovered_ok = false, passed = false;
   std::string top_ranked;
   double top_statistic = 0, top_p = 1;
+  // The advice, when there was one: the pair (b "" = no effect), the
+  // further test and its expected separation; when followed, the pair's
+  // BIC gap (b's BIC - a's: positive prefers a) on the recordings and with
+  // the advised test added, and the follow-up's verdict.
+  bool advised = false, followed = false;
+  std::string next_a, next_b, next_test, next_error, next_named;
+  double next_expected_sd = 0;
+  double gap_before = NAN, gap_after = NAN;
   double wall_time_s = 0;
   size_t dem_runs = 0;
 };
