@@ -12,10 +12,15 @@
 #include "calibrate/diagnosis/diagnosis.h"
 #include "calibrate/diagnosis/next_test.h"
 #include "fake_model.h"
+#include "runs/files/diagnosis_report.h"
+#include "test_files.h"
 
 using namespace demcal;
 using namespace demcal::fake;
 using Catch::Matchers::Contains;
+using demcal::testing::Fresh;
+using demcal::testing::Slurp;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -178,4 +183,72 @@ TEST_CASE("next test: the menu follows the recordings, and a kind not on it is r
   ConfusableModel quiet;
   const DiagnosisSummary s = Diagnose(Recordings(false), AtTruth(), o, quiet, {});
   CHECK(s.next_test.empty());
+}
+
+TEST_CASE("next test: the advice is read back, and following it needs the advised recording") {
+  ConfusableModel model;
+  const LabData q_only = Recordings(false);
+  const DiagnosisSummary s = Diagnose(q_only, AtTruth(), Options(), model, {});
+  REQUIRE(s.next_test.size() == 1);
+  const NextTestAdvice& adv = s.next_test.front();
+  const fs::path dir = Fresh("next_test_follow");
+  WriteDiagnosisReport(q_only, Options(), s, dir.string(), false);
+  const NextTestAdvice r = ReadNextTestAdvice((dir / "diagnosis.json").string());
+  CHECK(r.a == adv.a);
+  CHECK(r.b == adv.b);
+  CHECK(r.bic_a == adv.bic_a);
+  CHECK(r.bic_b == adv.bic_b);
+  REQUIRE(r.rows.size() == adv.rows.size());
+  CHECK(r.rows[0].test.tests == adv.rows[0].test.tests);
+  CHECK(r.rows[0].test.volumetric);
+  CHECK(!r.rows[0].test.q);
+  CHECK(r.rows[0].separation == Approx(adv.rows[0].separation));
+  CHECK_THAT(Slurp(dir / "report.md"), Contains("## The next test to run"));
+  // Recordings without what the advice needs are refused, naming it.
+  CHECK_THAT(MissingForAdvisedTest(q_only, r.rows[0].test),
+             Contains("with its volume change") && Contains("volumetric_strain column"));
+  CHECK(MissingForAdvisedTest(Recordings(true), r.rows[0].test).empty());
+  const NextTestRow* high = nullptr;
+  for (const auto& row : r.rows)
+    if (row.test.kind == "sigma3" && row.test.tests[0].first == 400) high = &row;
+  REQUIRE(high);
+  CHECK_THAT(MissingForAdvisedTest(q_only, high->test),
+             Contains("sigma3 = 400 kPa") && Contains("do not have: add it"));
+  // Followed: the pair alone, both offered for a refit; platen friction's
+  // estimate from the volume change is below neutral, so the data reject it.
+  const DiagnosisOptions fo = FollowAdviceOptions(Options(), r.a, r.b);
+  CHECK(fo.effects.size() == 2);
+  CHECK(fo.next_tests.empty());
+  ConfusableModel model2;
+  const DiagnosisSummary f = Diagnose(Recordings(true), AtTruth(), fo, model2, {});
+  std::string why;
+  const double gap = PairBicGap(f, "rolling_resistance", "platen_friction", &why);
+  INFO(why);
+  if (std::isnan(gap))
+    CHECK_THAT(why, Contains("platen_friction is not admissible"));
+  else
+    CHECK(gap >= 6);
+  // On the command line, before any run.
+  {
+    std::ofstream csv(dir / "q_only.csv");
+    csv << "sigma3_kPa,layers,axial_strain,deviator_stress_kPa\n";
+    for (const auto& t : q_only.tests)
+      for (size_t k = 0; k < t.axial_strain.size(); ++k)
+        csv << t.sigma3_kpa << "," << t.layers << "," << t.axial_strain[k] << ","
+            << t.deviator_stress_kpa[k] << "\n";
+  }
+  std::ofstream(dir / "p.toml") << "[clay]\nfriction = 0.35\n";
+  const int rc = demcal::testing::Shell(
+      std::string(DEMCAL_BINARY) + " diagnose --quiet --lab " + (dir / "q_only.csv").string() +
+      " --params " + (dir / "p.toml").string() + " --follow " + (dir / "diagnosis.json").string() +
+      " --out " + (dir / "o").string() + " > " + (dir / "log").string() + " 2>&1");
+  CHECK(rc != 0);
+  CHECK_THAT(Slurp(dir / "log"),
+             Contains("diagnose --follow") && Contains("volumetric_strain column"));
+  CHECK(!fs::exists(dir / "o" / "journal.csv"));
+  // Files without advice.
+  std::ofstream(dir / "none.json") << "{\"next_test\": null}\n";
+  CHECK_THROWS_WITH(ReadNextTestAdvice((dir / "none.json").string()),
+                    Contains("has no next-test advice"));
+  CHECK_THROWS_WITH(ReadNextTestAdvice((dir / "missing.json").string()), Contains("cannot read"));
 }

@@ -362,6 +362,58 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
   return adv;
 }
 
+std::string MissingForAdvisedTest(const LabData& lab, const NextTestOption& t) {
+  for (const auto& [s3, layers] : t.tests) {
+    const TriaxialRecord* r = lab.Find(s3, layers);
+    const std::string what =
+        "the advised test (" + t.words + ") needs the test at sigma3 = " + TestWords(s3, layers);
+    if (!r)
+      return what + ", which the recordings " + lab.source + " do not have: add it (sigma3_kPa " +
+             ExactNumber(s3) + ", layers " + std::to_string(layers) + ")";
+    if (t.volumetric && r->volumetric_strain.empty())
+      return what + " with its volume change, which " +
+             (r->source.empty() ? lab.source : r->source) +
+             " does not record: add the volumetric_strain column for that test";
+  }
+  return "";
+}
+
+DiagnosisOptions FollowAdviceOptions(DiagnosisOptions o, const std::string& a,
+                                     const std::string& b) {
+  o.effects = {a};
+  if (!b.empty()) o.effects.push_back(b);
+  o.alpha = 0.49;
+  o.refit_candidates = 2;
+  o.max_effects = 1;
+  o.next_tests.clear();
+  o.hold_implausible = false;  // the pair at the start the advice simulated them from
+  return o;
+}
+
+double PairBicGap(const DiagnosisSummary& s, const std::string& a, const std::string& b,
+                  std::string* why) {
+  if (s.steps.empty()) {
+    if (why) *why = "neither of the pair is admissible on these recordings";
+    return NAN;
+  }
+  const ModelStep& st = s.steps.front();
+  double bic_a = NAN, bic_b = b.empty() ? st.bic_null : NAN;
+  auto take = [&](const std::string& e, double bic) {
+    if (e == a) bic_a = bic;
+    if (!b.empty() && e == b) bic_b = bic;
+  };
+  take(st.effect, st.bic_after);
+  for (const auto& x : st.alternatives) take(x.effect, x.bic_after);
+  if (std::isnan(bic_a) || std::isnan(bic_b)) {
+    if (why)
+      *why = (std::isnan(bic_a) ? a : b) +
+             " is not admissible on these recordings (its estimate is at or below neutral): "
+             "the data reject it";
+    return NAN;
+  }
+  return bic_b - bic_a;
+}
+
 std::string NextTestWords(const NextTestAdvice& adv) {
   if (adv.rows.empty() || !adv.rows.front().ok) return "";
   const std::string pair = adv.b.empty()

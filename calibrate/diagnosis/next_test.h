@@ -55,6 +55,22 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
                                  const Explanation& b, const std::string& why,
                                  ModelEvaluator& model, const DiagnosisLog& log);
 
+// Before following the advice: whether `lab` holds every test of `t` with
+// the channel it needs; "" or what is missing and what to do.
+std::string MissingForAdvisedTest(const LabData& lab, const NextTestOption& t);
+// The options of a diagnosis that follows the advice on recordings with
+// the advised test: the pair's effects the only candidates (b "" = no
+// effect: a alone, against its null refit), both refitted at alpha 0.49,
+// one model step, no further advice.
+DiagnosisOptions FollowAdviceOptions(DiagnosisOptions options, const std::string& a,
+                                     const std::string& b);
+
+// After following it: the pair's BIC gap (b's BIC - a's, positive prefers
+// a) in the first model step of `s`; NaN with *why when one of the pair was
+// not refitted (not admissible: its estimate at or below neutral).
+double PairBicGap(const DiagnosisSummary& s, const std::string& a, const std::string& b,
+                  std::string* why);
+
 // The advice in a sentence (empty when there is none).
 std::string NextTestWords(const NextTestAdvice& advice);
 

@@ -3,13 +3,16 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
 
+#include "calibrate/diagnosis/next_test.h"
 #include "runs/cli/diagnosis_args.h"
 #include "runs/cli/subcommand.h"
 #include "runs/executor/rank_dispatch.h"
+#include "runs/files/diagnosis_report.h"
 #include "runs/files/params_file.h"
 #include "runs/files/toml_input.h"
 
@@ -44,6 +47,20 @@ int CmdDiagnose(DiagnoseArgs a) {
         "and [interface] sections; it does not match these recordings (calibrate "
         "with the reinforced tests, or drop them from the lab file)");
   a.o.data_identity = LabDataIdentity(files) + "\n" + params_text;
+  // Following an earlier diagnosis' advice: the advised test must be in
+  // these recordings, and the pair it could not separate is what is tested.
+  if (!a.follow.empty()) {
+    const NextTestAdvice adv = ReadNextTestAdvice(a.follow);
+    const NextTestRow& best = adv.rows.front();
+    if (const std::string miss = MissingForAdvisedTest(lab, best.test); !miss.empty())
+      throw std::invalid_argument("diagnose --follow " + a.follow + ": " + miss);
+    static_cast<DiagnosisOptions&>(a.o) = FollowAdviceOptions(a.o, adv.a, adv.b);
+    if (!a.o.quiet)
+      std::fprintf(stderr,
+                   "diagnose: following %s: %s, then refitting %s and %s (BIC gap there %.3g)\n",
+                   a.follow.c_str(), best.test.words.c_str(), adv.a.c_str(),
+                   adv.b.empty() ? "no effect" : adv.b.c_str(), adv.bic_b - adv.bic_a);
+  }
   // By default the journal beside calibrated.toml (the calibration's) is
   // offered: its validation and robustness runs are the base and noise-seed
   // runs here (the diagnosis pins the file's values, so the keys match:
@@ -74,6 +91,19 @@ int CmdDiagnose(DiagnoseArgs a) {
                 100 * s.ranking[k].explained_fraction,
                 s.ranking[k].admissible ? "" : "  (not admissible)");
   std::printf("verdict: %s\n", s.plain_words.c_str());
+  if (!a.follow.empty()) {
+    const NextTestAdvice adv = ReadNextTestAdvice(a.follow);
+    std::string why;
+    const double gap = PairBicGap(s, adv.a, adv.b, &why);
+    const std::string b = adv.b.empty() ? "no effect" : adv.b;
+    if (std::isnan(gap))
+      std::printf("followed: %s\n", why.c_str());
+    else
+      std::printf(
+          "followed: BIC of %s - BIC of %s = %.3g with the advised test (%.3g before): %s\n",
+          b.c_str(), adv.a.c_str(), gap, adv.bic_b - adv.bic_a,
+          std::fabs(gap) >= 6 ? "separated (|gap| >= 6)" : "still not separated");
+  }
   std::printf("results: %s/diagnosis.json, report.md, params_after.toml\n", a.o.out_dir.c_str());
   return 0;
 }
@@ -96,6 +126,9 @@ Subcommand AddDiagnoseCommand(CLI::App& app) {
   dgc->add_option("--params", s->dg.params, "calibrated micro-parameters (calibrated.toml)");
   AddDiagnosisOptions(dgc, s->dg.o, s->dg.effects, s->dg.free, s->dg.packing_seeds,
                       s->dg.noise_seeds, s->dg.no_plots);
+  dgc->add_option("--follow", s->dg.follow,
+                  "the diagnosis.json whose next-test advice these recordings follow: they must "
+                  "hold the advised test; the pair it could not separate is refitted on them");
   dgc->add_option("--reuse-runs", s->dg.reuse_runs,
                   "run journals (journal.csv) whose finished runs are served instead of rerun "
                   "(repeatable; default: the journal beside --params, if there is one)");

@@ -14,6 +14,7 @@ struct DiagnoseArgs {
   std::string params, effects, free, packing_seeds = "1", noise_seeds = "2,3,4,5";
   bool no_plots = false;
   std::vector<std::string> reuse_runs;
+  std::string follow;  // a diagnosis.json whose next-test advice these recordings follow
   bool no_reuse_runs = false;
   DiagnosisJobOptions o;
 };

@@ -49,17 +49,26 @@ nlohmann::json NextTestJson(const DiagnosisSummary& s) {
   if (s.next_test.empty()) return nullptr;
   const NextTestAdvice& a = s.next_test.front();
   nlohmann::json rows = nlohmann::json::array();
-  for (const auto& r : a.rows)
+  for (const auto& r : a.rows) {
+    nlohmann::json tests = nlohmann::json::array();
+    for (const auto& [s3, layers] : r.test.tests)
+      tests.push_back({{"sigma3_kPa", s3}, {"layers", layers}});
     rows.push_back({{"kind", r.test.kind},
                     {"test", r.test.words},
+                    {"tests", tests},
+                    {"deviator_stress", r.test.q},
+                    {"volumetric_strain", r.test.volumetric},
                     {"separation_sd", r.ok ? nlohmann::json(r.separation) : nlohmann::json()},
                     {"separation_before_refit_sd",
                      r.ok ? nlohmann::json(r.separation_before_refit) : nlohmann::json()},
                     {"windows", r.windows},
                     {"runs", r.runs},
                     {"error", r.error}});
+  }
   return {{"a", a.a.empty() ? nlohmann::json() : nlohmann::json(a.a)},
           {"b", a.b.empty() ? nlohmann::json() : nlohmann::json(a.b)},
+          {"bic_a", a.bic_a},
+          {"bic_b", a.bic_b},
           {"why", a.why},
           {"tests", rows},
           {"not_offered", a.not_offered},
@@ -540,6 +549,59 @@ void WriteDiagnosisReport(const LabData& lab, const DiagnosisOptions& o, const D
   }
   if (figures) Figures(s, dir);
   WriteMarkdown(lab, o, s, dir, figures);
+}
+
+NextTestAdvice ReadNextTestAdvice(const std::string& path) {
+  std::ifstream in(path);
+  if (!in)
+    throw std::invalid_argument(
+        "cannot read " + path +
+        "; give the diagnosis.json of the diagnosis whose advice to follow");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw std::invalid_argument(path + " is not a diagnosis.json: " + e.what());
+  }
+  // The verdict's own pass: the held pass's when it was taken.
+  const nlohmann::json* own = &j;
+  if (j.contains("held") && j["held"].is_object() && j["held"].value("taken", false))
+    own = &j["held"];
+  if (!own->contains("next_test") || (*own)["next_test"].is_null())
+    throw std::invalid_argument(path +
+                                " has no next-test advice: that diagnosis separated its "
+                                "explanations, or ran with --next-tests none");
+  const nlohmann::json& n = (*own)["next_test"];
+  NextTestAdvice a;
+  try {
+    a.a = n.at("a").get<std::string>();
+    a.b = n.at("b").is_null() ? "" : n.at("b").get<std::string>();
+    a.bic_a = n.at("bic_a").get<double>();
+    a.bic_b = n.at("bic_b").get<double>();
+    a.why = n.at("why").get<std::string>();
+    for (const auto& r : n.at("tests")) {
+      NextTestRow row;
+      row.test.kind = r.at("kind").get<std::string>();
+      row.test.words = r.at("test").get<std::string>();
+      for (const auto& t : r.at("tests"))
+        row.test.tests.emplace_back(t.at("sigma3_kPa").get<double>(), t.at("layers").get<int>());
+      row.test.q = r.at("deviator_stress").get<bool>();
+      row.test.volumetric = r.at("volumetric_strain").get<bool>();
+      row.ok = !r.at("separation_sd").is_null();
+      if (row.ok) {
+        row.separation = r.at("separation_sd").get<double>();
+        row.separation_before_refit = r.at("separation_before_refit_sd").get<double>();
+      }
+      row.error = r.value("error", "");
+      a.rows.push_back(row);
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw std::invalid_argument(path + ": its next_test advice is incomplete (" + e.what() +
+                                "); rerun that diagnosis with this demcal");
+  }
+  if (a.rows.empty() || !a.rows.front().ok)
+    throw std::invalid_argument(path + ": its advice simulated no further test successfully");
+  return a;
 }
 
 }  // namespace demcal

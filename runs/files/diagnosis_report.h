@@ -15,4 +15,8 @@ void WriteDiagnosisReport(const LabData& lab, const DiagnosisOptions& options,
                           const DiagnosisSummary& summary, const std::string& dir,
                           bool figures = true);
 
+// The next-test advice a diagnosis.json holds (its verdict's pass), for
+// `diagnose --follow`. Throws naming the file when it has none.
+NextTestAdvice ReadNextTestAdvice(const std::string& path);
+
 }  // namespace demcal

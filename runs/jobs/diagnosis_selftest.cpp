@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "calibrate/calibration/calibration_config.h"
+#include "calibrate/diagnosis/next_test.h"
 #include "objectives/lab_data.h"
 #include "objectives/lab_import.h"
 #include "runs/files/output_file.h"
@@ -295,16 +296,14 @@ void FollowAdvice(const SelftestOptions& o, const SyntheticLabOptions& so, const
     for (const auto& rec : ParseLabCsv(extra.csv, dir + "/lab_next_extra.csv").tests)
       more.tests.push_back(rec);
   }
+  if (const std::string miss = MissingForAdvisedTest(more, t); !miss.empty()) {
+    c->next_error = miss;
+    return;
+  }
   DiagnosisJobOptions d2 = d;
+  static_cast<DiagnosisOptions&>(d2) = FollowAdviceOptions(d, adv.a, adv.b);
   d2.out_dir = dir + "/diagnose_next";
-  d2.effects = {adv.a};
-  if (!adv.b.empty()) d2.effects.push_back(adv.b);
-  d2.alpha = 0.49;
-  d2.refit_candidates = 2;
-  d2.max_effects = 1;
-  d2.next_tests.clear();
-  d2.hold_implausible = false;  // the pair at the same start as the advice's
-  d2.free.clear();              // the default for the new recordings (grid friction with a grid)
+  d2.free.clear();  // the default for the new recordings (grid friction with a grid)
   if (!d.free.empty()) {
     d2.free = d.free;
     const bool grid = std::any_of(more.tests.begin(), more.tests.end(),
@@ -318,24 +317,7 @@ void FollowAdvice(const SelftestOptions& o, const SyntheticLabOptions& so, const
     const DiagnosisSummary f = RunDiagnosis(more, start, d2);
     c->followed = true;
     c->next_named = f.verdict.empty() ? "" : f.verdict.front().name;
-    if (f.steps.empty()) {
-      c->next_error = "neither of the pair is admissible on the new recordings";
-      return;
-    }
-    const ModelStep& st = f.steps.front();
-    double bic_a = NAN, bic_b = NAN;
-    auto take = [&](const std::string& e, double bic) {
-      if (e == adv.a) bic_a = bic;
-      if (!adv.b.empty() && e == adv.b) bic_b = bic;
-    };
-    take(st.effect, st.bic_after);
-    for (const auto& x : st.alternatives) take(x.effect, x.bic_after);
-    if (adv.b.empty()) bic_b = st.bic_null;
-    c->gap_after = bic_b - bic_a;
-    if (std::isnan(c->gap_after))
-      c->next_error = (std::isnan(bic_a) ? adv.a : adv.b) +
-                      " is not admissible on the new recordings (its estimate is at or below "
-                      "neutral): the data reject it";
+    c->gap_after = PairBicGap(f, adv.a, adv.b, &c->next_error);
   } catch (const std::exception& e) {
     c->next_error = e.what();
   }
