@@ -333,8 +333,9 @@ TEST_CASE("known answers are fitted back, and a killed calibration resumes to th
           "[calibration][known-answer][resume][slow]") {
   // Recordings on the calibration's own packings (1-4): the truth is an
   // exact minimum, so what is recovered is the optimiser's and the
-  // pipeline's doing, not the packings' (measured: mu +0.5%, E* -2.2%, RMSE
-  // <= 0.5% of the peaks; docs/calibration.md "Known answers").
+  // pipeline's doing, not the packings' (measured with two packings: mu
+  // +0.05%, E* -1.5%, RMSE <= 0.4% of the peaks; docs/calibration.md "Known
+  // answers").
   const fs::path dir = Fresh("calibration_known");
   const std::string cal = KnownAnswerLab(dir, {1, 2}, true), args = cal + " --out ";
   REQUIRE(Shell(args + (dir / "ref").string() + " > /dev/null") == 0);
