@@ -324,3 +324,69 @@ TEST_CASE("diagnosis: an effect that does not act on the recordings is not calle
   CHECK_THAT(suction->not_observable, Contains("does not act on these recordings"));
   CHECK(std::find(s.mimicked.begin(), s.mimicked.end(), "suction_cohesion") == s.mimicked.end());
 }
+
+namespace {
+// Rolling resistance and platen friction add the same hump (in their sum).
+class SameHumpModel : public FakeModel {
+ public:
+  double Q(const DemRequest& rq, double e) const override {
+    return FakeQ(
+        rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus,
+        EffectValue(rq.effects, "rolling_resistance") + EffectValue(rq.effects, "platen_friction"),
+        0, rq.seed, e);
+  }
+};
+}  // namespace
+
+TEST_CASE("diagnosis: from a calibrated point at a limit, every admissible candidate is refitted") {
+  // The modulus at the top of its search range (5e8, flagged) and a hump
+  // too small for the score test: both candidates admissible, neither
+  // significant.
+  const double modulus = 4.99e8, hump = 0.002;
+  LabData lab = FakeRecordings(0, 0);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 0.3);
+  for (auto& t : lab.tests)
+    for (size_t k = 0; k < t.axial_strain.size(); ++k)
+      t.deviator_stress_kpa[k] =
+          FakeQ(t.sigma3_kpa, kTrueFriction, modulus, hump, 0, 101, t.axial_strain[k]) + noise(rng);
+  ModelParameters calibrated = AtTruth();
+  calibrated.clay.effective_modulus = modulus;
+  DiagnosisOptions o = FakeOptions();
+  o.hold_implausible = false;
+  o.next_tests.clear();
+  o.max_effects = 1;
+  SameHumpModel model;
+  const DiagnosisSummary s = Diagnose(lab, calibrated, o, model, {});
+  REQUIRE(s.compensation.size() == 1);
+  size_t admissible = 0, significant = 0;
+  for (const auto& c : s.ranking) {
+    admissible += c.admissible;
+    significant += c.admissible && c.p_value < o.alpha;
+  }
+  std::string scores;
+  for (const auto& c : s.ranking)
+    scores += c.effect + ": admissible " + std::to_string(c.admissible) + ", estimate " +
+              std::to_string(c.estimate) + ", p " + std::to_string(c.p_value) + "; ";
+  INFO(scores);
+  INFO(admissible << " admissible, " << significant << " significant");
+  REQUIRE(admissible == 2);
+  REQUIRE(significant == 0);
+  REQUIRE(s.steps.size() == 1);
+  CHECK(1 + s.steps[0].alternatives.size() ==
+        std::min<size_t>(admissible, static_cast<size_t>(o.flagged_refit_candidates)));
+  // Off: the significant ones only, up to refit_candidates (1).
+  o.flagged_refit_candidates = 0;
+  SameHumpModel model2;
+  const DiagnosisSummary n = Diagnose(lab, calibrated, o, model2, {});
+  if (significant == 0) {
+    CHECK(n.steps.empty());
+  } else {
+    REQUIRE(n.steps.size() == 1);
+    CHECK(n.steps[0].alternatives.empty());
+  }
+  o.flagged_refit_candidates = 9;
+  std::string err;
+  CHECK(!o.IsValid(&err));
+  CHECK_THAT(err, Contains("flagged_refit_candidates"));
+}

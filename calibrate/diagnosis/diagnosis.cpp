@@ -127,7 +127,8 @@ DiagnosisSummary DiagnoseOnce(const DiagnosisProblem& problem, ModelEvaluator& m
         std::to_string(b.p_value) + ")");
   }
   // 3. model
-  const ModelResult m = ModelMissing(problem, located, fp, s.ranking, evaluator, log);
+  const ModelResult m =
+      ModelMissing(problem, located, fp, s.ranking, evaluator, log, !s.compensation.empty());
   s.steps = m.steps;
   s.verdict = m.verdict;
   s.after = m.after;

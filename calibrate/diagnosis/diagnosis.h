@@ -55,6 +55,14 @@ struct DiagnosisOptions {
   // the step takes the one whose refit has the lowest BIC. 1 = the
   // best-ranked only.
   int refit_candidates = 1;
+  // When the calibrated point has free parameters at a search bound or
+  // outside their plausible range (CompensationFlags), the calibration did
+  // not reach an optimum the linear score test can start from (a large
+  // concealed suction ranked membrane restraint first, p 0.001, and suction
+  // second, p 0.02, unrefitted): the model step then refits up to this many
+  // admissible candidates, significant or not, best-ranked first, and keeps
+  // what BIC and the curves ask for as always. 0 = as refit_candidates.
+  int flagged_refit_candidates = 4;
   int ceres_iterations = 3;  // model step (frozen Jacobian: one batch each)
   // LM iterations with finite-difference Jacobians at the refit's own point
   // (n + 1 batches each), after the frozen-Jacobian refit; the null refit

@@ -49,6 +49,8 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (refit_candidates < 1 || refit_candidates > 8)
     return fail("refit_candidates = " + std::to_string(refit_candidates) +
                 " must be 1 (the best-ranked candidate only) to 8");
+  if (flagged_refit_candidates < 0 || flagged_refit_candidates > 8)
+    return fail("flagged_refit_candidates must be 0 (as refit_candidates) to 8");
   if (ceres_iterations < 1) return fail("ceres_iterations must be at least 1");
   if (polish_iterations < 0) return fail("polish_iterations must be 0 (no polish) or more");
   if (profile_points < 0 || profile_points > 50)

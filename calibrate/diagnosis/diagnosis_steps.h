@@ -182,10 +182,12 @@ struct ModelResult {
   double bic_after = 0;
   ModelParameters params_after;
 };
+// `flagged`: the calibrated point has CompensationFlags (see
+// DiagnosisOptions::flagged_refit_candidates).
 ModelResult ModelMissing(const DiagnosisProblem& problem, const LocateResult& located,
                          const Fingerprints& fingerprints,
                          const std::vector<CandidateScore>& ranking, ResidualEvaluator& evaluator,
-                         const DiagnosisLog& log);
+                         const DiagnosisLog& log, bool flagged = false);
 
 // The verdict in a sentence or three, then what the calibration may have
 // absorbed (DiagnosisSummary::compensation, mimicked).

@@ -24,8 +24,9 @@ class ModelStepper {
  public:
   ModelStepper(const DiagnosisProblem& problem, const LocateResult& located_in,
                const Fingerprints& fingerprints, ResidualEvaluator& evaluator,
-               const DiagnosisLog& log)
-      : pr(problem),
+               const DiagnosisLog& log, bool flagged)
+      : flagged_(flagged),
+        pr(problem),
         located(located_in),
         fp(fingerprints),
         o(problem.options),
@@ -333,13 +334,22 @@ class ModelStepper {
     res.bic_after = bic;
     res.params_after = pr.params;
     for (int step = 0; step < o.max_effects; ++step) {
-      // The significant candidates refitted at this step, best-ranked first.
+      // The significant candidates refitted at this step, best-ranked first;
+      // from a flagged calibrated point every admissible one up to
+      // flagged_refit_candidates (the first step only: after it the point
+      // is a refit's).
+      const bool wide = flagged_ && step == 0 && o.flagged_refit_candidates > 0;
+      const int cap =
+          wide ? std::max(o.refit_candidates, o.flagged_refit_candidates) : o.refit_candidates;
       std::vector<const CandidateScore*> contenders;
       for (const auto& c : ranking)
-        if (c.admissible && c.p_value < o.alpha &&
-            static_cast<int>(contenders.size()) < o.refit_candidates)
+        if (c.admissible && (c.p_value < o.alpha || wide) &&
+            static_cast<int>(contenders.size()) < cap)
           contenders.push_back(&c);
       if (contenders.empty()) break;
+      if (wide && contenders.size() > 1)
+        Log("model: the calibrated point has parameters at a limit; refitting " +
+            std::to_string(contenders.size()) + " admissible candidates, significant or not");
       std::vector<const EffectDefinition*> effects;
       for (size_t k : on) effects.push_back(pr.candidates[k]);
       const int k_null = static_cast<int>(pr.free.size() + on.size());
@@ -488,6 +498,7 @@ class ModelStepper {
   void Log(const std::string& m) const {
     if (log_) log_(m);
   }
+  bool flagged_;
   const DiagnosisProblem& pr;
   const LocateResult& located;
   const Fingerprints& fp;
@@ -520,8 +531,8 @@ bool CurvesImprove(const std::vector<TestFit>& before, ModelStep* st) {
 ModelResult ModelMissing(const DiagnosisProblem& problem, const LocateResult& located,
                          const Fingerprints& fingerprints,
                          const std::vector<CandidateScore>& ranking, ResidualEvaluator& evaluator,
-                         const DiagnosisLog& log) {
-  ModelStepper m(problem, located, fingerprints, evaluator, log);
+                         const DiagnosisLog& log, bool flagged) {
+  ModelStepper m(problem, located, fingerprints, evaluator, log, flagged);
   return m.Run(ranking);
 }
 

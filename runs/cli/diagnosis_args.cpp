@@ -34,6 +34,11 @@ void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effec
                 "significant candidates refitted at each model step, best-ranked first; the "
                 "step takes the lowest BIC (1 = the best-ranked only)")
       ->capture_default_str();
+  c->add_option("--flagged-refit-candidates", o.flagged_refit_candidates,
+                "when the calibration left parameters at a bound or implausible, admissible "
+                "candidates refitted at the first step, significant or not (0 = as "
+                "--refit-candidates)")
+      ->capture_default_str();
   c->add_option("--ceres-iterations", o.ceres_iterations, "LM iterations of each refit")
       ->capture_default_str();
   c->add_option("--refit-polish", o.polish_iterations,

@@ -230,6 +230,8 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
                    {"profile_points", o.profile_points},
                    {"hold_implausible", o.hold_implausible},
                    {"next_tests", o.next_tests},
+                   {"refit_candidates", o.refit_candidates},
+                   {"flagged_refit_candidates", o.flagged_refit_candidates},
                    {"interval_level", o.interval_level},
                    {"min_signal_to_chaos", o.min_signal_to_chaos},
                    {"prescreen_signal_to_chaos", o.prescreen_signal_to_chaos},
