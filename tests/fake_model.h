@@ -24,6 +24,14 @@ inline double EffectValue(const std::vector<EffectRequest>& effects, const std::
   return 0;
 }
 
+// The calibrated point at the truth (the effects off).
+inline ModelParameters AtTruth() {
+  ModelParameters p;
+  p.clay.friction = kTrueFriction;
+  p.clay.effective_modulus = kTrueModulus;
+  return p;
+}
+
 // The packing's share of q [kPa]: a sum of strain harmonics with phases
 // from the seed, rough on the scale of the effects' shapes (as DEM packing
 // noise is), so that no seed's realisation looks like an effect.

@@ -20,13 +20,6 @@ using Catch::Matchers::Contains;
 
 namespace {
 
-ModelParameters AtTruth() {
-  ModelParameters p;
-  p.clay.friction = kTrueFriction;
-  p.clay.effective_modulus = kTrueModulus;
-  return p;
-}
-
 DiagnosisOptions FakeOptions() {
   DiagnosisOptions o;
   o.free = {"clay.friction", "clay.effective_modulus"};

@@ -70,13 +70,6 @@ LabData Recordings(bool volume) {
   return lab;
 }
 
-ModelParameters AtTruth() {
-  ModelParameters p;
-  p.clay.friction = kTrueFriction;
-  p.clay.effective_modulus = kTrueModulus;
-  return p;
-}
-
 DiagnosisOptions Options() {
   DiagnosisOptions o;
   o.free = {"clay.friction", "clay.effective_modulus"};

@@ -164,6 +164,10 @@ struct Fingerprints {
   std::vector<double> prescreen_rms, prescreen_ratio;
   double chaos_rms_kpa = 0;  // 0 = not measured
 };
+// The free parameters' finite-difference points at the calibrated point: a
+// step of free_step in each unit coordinate (backwards where it would leave
+// [0, 1]); the steps into *steps.
+std::vector<ParameterSpace> FreeSteps(const DiagnosisProblem& problem, std::vector<double>* steps);
 Fingerprints TakeFingerprints(const DiagnosisProblem& problem, const LocateResult& located,
                               ResidualEvaluator& evaluator, const DiagnosisLog& log);
 

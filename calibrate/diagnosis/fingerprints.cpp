@@ -51,6 +51,25 @@ double PrescreenRms(const DiagnosisProblem& pr, const LocateResult& located,
 
 }  // namespace
 
+std::vector<ParameterSpace> FreeSteps(const DiagnosisProblem& pr, std::vector<double>* steps) {
+  ParameterSpace fs = pr.space;
+  fs.SetFree(pr.free);
+  const std::vector<double> u0 = UnitStart(fs, pr.unit);
+  std::vector<ParameterSpace> pts;
+  steps->clear();
+  for (size_t j = 0; j < pr.free.size(); ++j) {
+    std::vector<double> u = u0;
+    const double h =
+        u[j] + pr.options.free_step > 1.0 ? -pr.options.free_step : pr.options.free_step;
+    u[j] += h;
+    ParameterSpace p = fs;
+    p.SetFreeValues(p.FromUnit(u));
+    pts.push_back(p);
+    steps->push_back(h);
+  }
+  return pts;
+}
+
 // Fingerprints of the free parameters and candidates (one batch), with the
 // chaos probe and the pre-screen.
 Fingerprints TakeFingerprints(const DiagnosisProblem& pr, const LocateResult& located,
@@ -63,17 +82,8 @@ Fingerprints TakeFingerprints(const DiagnosisProblem& pr, const LocateResult& lo
   ParameterSpace fs = pr.space;
   fs.SetFree(pr.free);
   const std::vector<double> u0 = UnitStart(fs, pr.unit);
-  std::vector<ParameterSpace> pts;
   std::vector<double> steps;
-  for (size_t j = 0; j < pr.free.size(); ++j) {
-    std::vector<double> u = u0;
-    const double h = u[j] + o.free_step > 1.0 ? -o.free_step : o.free_step;
-    u[j] += h;
-    ParameterSpace p = fs;
-    p.SetFreeValues(p.FromUnit(u));
-    pts.push_back(p);
-    steps.push_back(h);
-  }
+  std::vector<ParameterSpace> pts = FreeSteps(pr, &steps);
   // Each candidate's point in pts (-1: linearised, no run; -2: in
   // sub_pts, the pre-screen's points on its tests only).
   std::vector<int> fd_point;

@@ -245,19 +245,8 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
   // (as TakeFingerprints takes them: on the recorded tests these are the
   // journal's runs).
   std::vector<DiagnosisProblem> pp(n, problem);
-  ParameterSpace fs = problem.space;
-  fs.SetFree(problem.free);
-  const std::vector<double> u0 = UnitStart(fs, problem.unit);
-  std::vector<ParameterSpace> steps;
   std::vector<double> h;
-  for (size_t j = 0; j < problem.free.size(); ++j) {
-    std::vector<double> u = u0;
-    h.push_back(u[j] + o.free_step > 1.0 ? -o.free_step : o.free_step);
-    u[j] += h.back();
-    ParameterSpace p = fs;
-    p.SetFreeValues(p.FromUnit(u));
-    steps.push_back(p);
-  }
+  const std::vector<ParameterSpace> steps = FreeSteps(problem, &h);
   rq.clear();
   first.clear();
   std::vector<size_t> item_first(n + 1, 0);
