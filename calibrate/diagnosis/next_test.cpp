@@ -410,7 +410,7 @@ std::string NextTestWords(const NextTestAdvice& adv) {
                                : ExplanationWords(adv.a) + " from " + ExplanationWords(adv.b);
   const NextTestRow& best = adv.rows.front();
   std::string t = "These recordings do not separate " + ExplanationWords(adv.a) + " and " +
-                  ExplanationWords(adv.b) + " (" + adv.why + "). ";
+                  (adv.b.empty() ? std::string("no effect") : adv.b) + " (" + adv.why + "). ";
   if (best.separation < 2) {
     t += "None of the further tests simulated would tell " + pair +
          " by 2 noise s.d. or more; the best, to " + best.test.words + ", sets them " +
