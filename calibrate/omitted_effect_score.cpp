@@ -112,6 +112,95 @@ OmittedEffectScore ScoreOmittedEffect(const Eigen::VectorXd& r, const Eigen::Mat
   return t;
 }
 
+Eigen::MatrixXd HeldOutPrediction(const Eigen::MatrixXd& Jp, const std::vector<bool>& held) {
+  const Eigen::Index n = static_cast<Eigen::Index>(held.size());
+  if (Jp.cols() > 0 && Jp.rows() != n)
+    throw std::invalid_argument("HeldOutPrediction: Jp and the held rows differ in length");
+  std::vector<Eigen::Index> fitted, out;
+  for (Eigen::Index i = 0; i < n; ++i) (held[i] ? out : fitted).push_back(i);
+  if (out.empty() || fitted.empty())
+    throw std::invalid_argument(
+        "held-out score test: hold out some rows and fit the others (held " +
+        std::to_string(out.size()) + " of " + std::to_string(n) + ")");
+  const Eigen::Index nh = static_cast<Eigen::Index>(out.size());
+  const Eigen::Index nf = static_cast<Eigen::Index>(fitted.size());
+  Eigen::MatrixXd P = Eigen::MatrixXd::Zero(nh, n);
+  for (Eigen::Index h = 0; h < nh; ++h) P(h, out[h]) = 1.0;
+  if (Jp.cols() == 0) return P;
+  Eigen::MatrixXd JF(nf, Jp.cols()), JH(nh, Jp.cols());
+  for (Eigen::Index f = 0; f < nf; ++f) JF.row(f) = Jp.row(fitted[f]);
+  for (Eigen::Index h = 0; h < nh; ++h) JH.row(h) = Jp.row(out[h]);
+  // The fitted rows' least-squares step, on the directions they determine;
+  // the others (rank-revealing, as ProjectOut) are left to the held rows.
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(JF, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::VectorXd sv = svd.singularValues();
+  const double tol = 1e-10 * (sv.size() > 0 ? sv[0] : 0.0);
+  Eigen::Index rank = 0;
+  while (rank < sv.size() && sv[rank] > tol) ++rank;
+  const Eigen::MatrixXd pinv = svd.matrixV().leftCols(rank) *
+                               sv.head(rank).cwiseInverse().asDiagonal() *
+                               svd.matrixU().leftCols(rank).transpose();
+  const Eigen::MatrixXd predict = JH * pinv;  // held x fitted
+  for (Eigen::Index f = 0; f < nf; ++f) P.col(fitted[f]) = -predict.col(f);
+  if (rank < Jp.cols()) {
+    const Eigen::MatrixXd undetermined = JH * svd.matrixV().rightCols(Jp.cols() - rank);
+    for (Eigen::Index j = 0; j < n; ++j) P.col(j) = ProjectOut(undetermined, P.col(j));
+  }
+  return P;
+}
+
+OmittedEffectScore ScoreOmittedEffectHeldOut(const Eigen::VectorXd& r, const Eigen::MatrixXd& Jp,
+                                             const std::vector<bool>& held,
+                                             const Eigen::VectorXd& je,
+                                             const std::vector<Eigen::VectorXd>& noise,
+                                             const Eigen::VectorXd& white_variance) {
+  const Eigen::Index n = r.size();
+  if (je.size() != n || static_cast<Eigen::Index>(held.size()) != n ||
+      (Jp.cols() > 0 && Jp.rows() != n))
+    throw std::invalid_argument("ScoreOmittedEffectHeldOut: residuals (" + std::to_string(n) +
+                                "), held rows, Jacobian and fingerprint differ in length");
+  if (noise.empty())
+    throw std::invalid_argument("ScoreOmittedEffectHeldOut: no noise realisations (rerun seeds)");
+  if (white_variance.size() != 0 && white_variance.size() != n)
+    throw std::invalid_argument("ScoreOmittedEffectHeldOut: white_variance has the wrong length");
+  const Eigen::MatrixXd P = HeldOutPrediction(Jp, held);
+  OmittedEffectScore t;
+  t.noise_dof = static_cast<int>(noise.size());
+  const Eigen::VectorXd e = P * r, g = P * je;
+  t.projected_residual = Eigen::VectorXd::Zero(n);
+  t.removed = Eigen::VectorXd::Zero(n);
+  for (Eigen::Index i = 0, h = 0; i < n; ++i)
+    if (held[i]) t.projected_residual[i] = e[h++];
+  // As the full test: not identifiable when the prediction reproduces all
+  // but 5% of the effect's own held response; an effect on the fitted rows
+  // only is measured against what their parameters carry over to the held
+  // ones (to rounding of the whole fingerprint: nothing).
+  Eigen::VectorXd je_held(e.size());
+  for (Eigen::Index i = 0, h = 0; i < n; ++i)
+    if (held[i]) je_held[h++] = je[i];
+  const double gg = g.squaredNorm(), tiny = 1e-20 * je.squaredNorm();
+  const double ref = je_held.squaredNorm() > tiny ? je_held.squaredNorm() : gg;
+  if (!(gg > tiny) || gg < 0.05 * ref) {
+    t.identifiable = false;
+    return t;
+  }
+  const double z = g.dot(e);
+  const Eigen::VectorXd a = P.transpose() * g;  // z = a'r; under the null a'n
+  const NoiseVarianceAlong v = VarianceAlong(a, noise, white_variance, "ScoreOmittedEffectHeldOut");
+  double var = v.estimated + v.known;
+  if (!(var > 0)) var = 1e-300;
+  t.effective_dof = v.effective_dof;
+  t.statistic = z * z / var;
+  t.p_value = FUpperTail(t.statistic, 1, t.effective_dof);
+  t.strength = -z / gg;
+  t.strength_se = std::sqrt(var) / gg;
+  for (Eigen::Index i = 0, h = 0; i < n; ++i)
+    if (held[i]) t.removed[i] = g[h++] * z / gg;
+  const double ee = e.squaredNorm();
+  t.explained_fraction = ee > 0 ? (z * z / gg) / ee : 0;
+  return t;
+}
+
 double DetectionLimit(const OmittedEffectScore& s, double alpha, double power) {
   if (!(alpha > 0 && alpha < 1) || !(power > 0 && power < 1))
     throw std::invalid_argument("DetectionLimit: alpha and power must be in (0, 1)");

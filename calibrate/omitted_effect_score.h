@@ -48,6 +48,27 @@ OmittedEffectScore ScoreOmittedEffect(const Eigen::VectorXd& r, const Eigen::Mat
                                       const std::vector<Eigen::VectorXd>& noise,
                                       const Eigen::VectorXd& white_variance);
 
+// The held-out (cross-validated) form: the free parameters are fitted to
+// the rows that are not `held` only (linearised: their least-squares step
+// on those rows of Jp), and the effect is tested on the held rows' errors
+// of that prediction. With P v = v_H - J_H J_F^+ v_F (then the directions of
+// Jp that the fitted rows do not determine projected out of the held rows,
+// as if fitted there), g = P je and e = P r, the statistic is
+// (g'e)^2 / var(g'P n), the variance measured along P'g as above; under the
+// null e = P n, whatever the free parameters' offset, so the rejection rate
+// is alpha. It asks what the fitted rows' parameters fail to predict: an
+// effect that acts on the fitted rows only is seen too (the parameters it
+// pulls mispredict the held ones). `removed` and `projected_residual` are
+// zero on the fitted rows. Throws std::invalid_argument as above, and when
+// `held` has the wrong length or no row or every row held.
+OmittedEffectScore ScoreOmittedEffectHeldOut(const Eigen::VectorXd& r, const Eigen::MatrixXd& Jp,
+                                             const std::vector<bool>& held,
+                                             const Eigen::VectorXd& je,
+                                             const std::vector<Eigen::VectorXd>& noise,
+                                             const Eigen::VectorXd& white_variance);
+// The operator P above (held rows x all rows).
+Eigen::MatrixXd HeldOutPrediction(const Eigen::MatrixXd& Jp, const std::vector<bool>& held);
+
 // The standard error of column k's coefficient in the linear model r = J x
 // + noise with every other column free (marginal, not conditional on them):
 // sqrt(var(a'noise)) / a'a with a = column k with the others' span removed,

@@ -13,6 +13,7 @@ add_library(demcal_objectives
   csv_table.cpp
   lab_data.cpp
   lab_import.cpp
+  hold_out.cpp
   seed_study.cpp
   duncan_chang.cpp
   duncan_chang_ode.cpp

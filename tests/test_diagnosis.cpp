@@ -247,6 +247,96 @@ TEST_CASE(
 }
 
 TEST_CASE(
+    "held-out score test: the prediction error of a fit to the other rows, alpha under the null",
+    "[diagnosis]") {
+  // Rows 0-39 fitted, 40-59 held out (the curves' late part, as a held-out
+  // sigma3 is an extrapolation).
+  LinearCase c;
+  std::vector<bool> held(c.n, false);
+  for (int i = 40; i < c.n; ++i) held[i] = true;
+  // P r is the held rows' residual after the free parameters' least-squares
+  // fit to the fitted rows alone.
+  const Eigen::VectorXd r = -1.5 * c.je + 0.4 * c.Jp.col(0) + c.Noise() + c.White();
+  const Eigen::MatrixXd P = HeldOutPrediction(c.Jp, held);
+  const Eigen::VectorXd beta = c.Jp.topRows(40).colPivHouseholderQr().solve(r.head(40));
+  const Eigen::VectorXd expected = r.tail(20) - c.Jp.bottomRows(20) * beta;
+  CHECK((P * r - expected).norm() < 1e-10 * expected.norm());
+  CHECK((P * c.Jp).norm() < 1e-10);  // any offset of the free parameters drops out
+  // Under the null (free parameters off, no effect) it rejects at alpha.
+  const Eigen::VectorXd white = Eigen::VectorXd::Constant(c.n, 0.02 * 0.02);
+  auto draw = [&](double theta, const Eigen::MatrixXd& J, const Eigen::VectorXd& je) {
+    Eigen::VectorXd rr = -theta * je + 0.5 * J.col(1) + c.Noise() + c.White();
+    std::vector<Eigen::VectorXd> noise;
+    for (int s = 0; s < 4; ++s) noise.push_back(c.Noise());
+    return ScoreOmittedEffectHeldOut(rr, J, held, je, noise, white);
+  };
+  int rejected = 0;
+  const int reps = 2000;
+  for (int k = 0; k < reps; ++k) rejected += draw(0, c.Jp, c.je).p_value < 0.05;
+  CHECK(rejected / double(reps) > 0.02);
+  CHECK(rejected / double(reps) < 0.07);
+  // A third parameter that only the held rows determine (a grid parameter
+  // with the reinforced tests held out): left free there, still alpha.
+  Eigen::MatrixXd J3(c.n, 3);
+  J3 << c.Jp, Eigen::VectorXd::Zero(c.n);
+  for (int i = 40; i < c.n; ++i) J3(i, 2) = std::cos(0.3 * i);
+  CHECK((HeldOutPrediction(J3, held) * J3).norm() < 1e-9);
+  rejected = 0;
+  for (int k = 0; k < reps; ++k) rejected += draw(0, J3, c.je).p_value < 0.05;
+  CHECK(rejected / double(reps) > 0.02);
+  CHECK(rejected / double(reps) < 0.07);
+  // With the effect: found, and its strength recovered within its error.
+  const OmittedEffectScore t = draw(2.0, c.Jp, c.je);
+  CHECK(t.identifiable);
+  CHECK(t.p_value < 1e-3);
+  CHECK(t.strength == Approx(2.0).margin(3 * t.strength_se));
+  for (int i = 0; i < 40; ++i) CHECK(t.removed[i] == 0);
+  // Bad input: every row held, none held, the wrong length.
+  const std::vector<Eigen::VectorXd> nz = {c.Noise(), c.Noise()};
+  CHECK_THROWS_WITH(ScoreOmittedEffectHeldOut(r, c.Jp, std::vector<bool>(c.n, true), c.je, nz, {}),
+                    Contains("hold out some rows and fit the others"));
+  CHECK_THROWS_WITH(ScoreOmittedEffectHeldOut(r, c.Jp, std::vector<bool>(c.n, false), c.je, nz, {}),
+                    Contains("hold out some rows and fit the others"));
+  CHECK_THROWS_AS(ScoreOmittedEffectHeldOut(r, c.Jp, std::vector<bool>(3, true), c.je, nz, {}),
+                  std::invalid_argument);
+}
+
+TEST_CASE("held-out score test: what the fitted rows' parameters mimic, the held rows show",
+          "[diagnosis]") {
+  // The effect looks exactly like the friction on the fitted rows (the
+  // full-sample projection of it is small there) and turns the other way on
+  // the held ones: the fit to the fitted rows absorbs it into the friction,
+  // whose prediction then misses the held rows.
+  LinearCase c;
+  std::vector<bool> held(c.n, false);
+  for (int i = 40; i < c.n; ++i) held[i] = true;
+  Eigen::VectorXd je = c.Jp.col(1);
+  for (int i = 40; i < c.n; ++i) je[i] = c.Jp(39, 1) - 0.5 * (c.Jp(i, 1) - c.Jp(39, 1));
+  const Eigen::VectorXd white = Eigen::VectorXd::Constant(c.n, 0.02 * 0.02);
+  Eigen::VectorXd r = -1.0 * je + c.Noise() + c.White();
+  std::vector<Eigen::VectorXd> noise;
+  for (int s = 0; s < 6; ++s) noise.push_back(c.Noise());
+  const OmittedEffectScore h = ScoreOmittedEffectHeldOut(r, c.Jp, held, je, noise, white);
+  CHECK(h.identifiable);
+  CHECK(h.p_value < 0.01);
+  CHECK(h.strength == Approx(1.0).margin(3 * h.strength_se));
+  // An effect only on the fitted rows that the free parameters there do not
+  // follow leaves the held prediction alone: nothing to test on them.
+  Eigen::VectorXd only_fitted = Eigen::VectorXd::Zero(c.n);
+  for (int i = 0; i < 40; ++i) only_fitted[i] = std::sin(0.9 * i);
+  only_fitted.head(40) = ProjectOut(c.Jp.topRows(40), only_fitted.head(40));
+  CHECK_FALSE(ScoreOmittedEffectHeldOut(r, c.Jp, held, only_fitted, noise, white).identifiable);
+  // One that pulls them (a friction-like response on the fitted rows only):
+  // their prediction of the held rows carries it, so it is tested there.
+  Eigen::VectorXd pulls = Eigen::VectorXd::Zero(c.n);
+  pulls.head(40) = c.Jp.col(1).head(40);
+  const Eigen::VectorXd rp = -1.0 * pulls + c.Noise() + c.White();
+  const OmittedEffectScore p = ScoreOmittedEffectHeldOut(rp, c.Jp, held, pulls, noise, white);
+  CHECK(p.identifiable);
+  CHECK(p.p_value < 0.01);
+}
+
+TEST_CASE(
     "omitted-effect score test: a fingerprint the free parameters reproduce is not identifiable",
     "[diagnosis]") {
   LinearCase c;
@@ -424,6 +514,22 @@ TEST_CASE("diagnose: bad input is refused before any run, naming the problem",
                           (dir / "log").string() + " 2>&1";
   CHECK(Shell(cmd) != 0);
   CHECK_THAT(Slurp(dir / "log"), Contains("[geogrid]") && Contains("does not match"));
+  // A hold-out that selects nothing, from the command line of both sides of
+  // a cross-validation, before any run.
+  std::ofstream(dir / "lab3.csv") << "sigma3_kPa,layers,axial_strain,deviator_stress_kPa\n"
+                                     "50,0,0,0\n50,0,0.05,40\n50,0,0.10,60\n50,0,0.15,70\n"
+                                     "100,0,0,0\n100,0,0.05,70\n100,0,0.10,90\n100,0,0.15,99\n";
+  for (const std::string sub : {"diagnose", "calibrate"}) {
+    const std::string c = std::string(DEMCAL_BINARY) + " " + sub + " --lab " +
+                          (dir / "lab3.csv").string() +
+                          (sub == "diagnose" ? " --params " + (dir / "clay.toml").string() : "") +
+                          " --hold-out sigma3=75 --out " + (dir / ("h" + sub)).string() + " > " +
+                          (dir / "log").string() + " 2>&1";
+    CHECK(Shell(c) != 0);
+    CHECK_THAT(Slurp(dir / "log"),
+               Contains("--hold-out sigma3=75 selects no recorded test") && Contains("50, 100"));
+    CHECK(!fs::exists(dir / ("h" + sub) / "journal.csv"));
+  }
 }
 
 TEST_CASE("diagnose-selftest: recordings on the model's packings only when asked for",

@@ -13,6 +13,7 @@
 #include "calibrate/diagnosis/diagnosis_steps.h"
 #include "calibrate/model_evaluator.h"
 #include "fake_model.h"
+#include "objectives/hold_out.h"
 
 using namespace demcal;
 using namespace demcal::fake;
@@ -382,4 +383,96 @@ TEST_CASE("diagnosis: from a calibrated point at a limit, every admissible candi
   std::string err;
   CHECK(!o.IsValid(&err));
   CHECK_THAT(err, Contains("flagged_refit_candidates"));
+}
+
+TEST_CASE("cross-validated diagnosis: located and tested on what the fit to the others predicts") {
+  // Rolling resistance concealed; the 200 kPa test held out: the friction
+  // and modulus fitted to 50 and 100 kPa take up what they can of the hump
+  // there, and their prediction of 200 kPa misses by what they cannot.
+  const LabData lab = FakeRecordings(0.2, 0);
+  DiagnosisOptions o = FakeOptions();
+  o.hold_out = {"sigma3=200"};
+  const DiagnosisProblem p = PrepareDiagnosis(lab, AtTruth(), o);
+  REQUIRE(p.cross_validated());
+  CHECK(p.held_tests == std::vector<bool>{false, false, true});
+  FakeModel model;
+  ResidualEvaluator ev(p, model);
+  LocateResult l = Locate(p, ev, {});
+  const Fingerprints fp = TakeFingerprints(p, l, ev, {});
+  const LocateResult at_point = l;
+  LocateHeldOut(p, fp.free_jacobian, &l);
+  // Each held window's mean is the held rows' error after the weighted
+  // least-squares fit of the free parameters to the other rows.
+  const Eigen::VectorXd& w = l.noise.weight;
+  const Eigen::MatrixXd Jw = w.asDiagonal() * fp.free_jacobian;
+  const Eigen::VectorXd rw = l.base.r.cwiseProduct(w);
+  const Eigen::Index nf = 2 * 31;
+  const Eigen::VectorXd beta = Jw.topRows(nf).colPivHouseholderQr().solve(rw.head(nf));
+  const Eigen::VectorXd predicted_error = l.base.r - fp.free_jacobian * beta;
+  int held_windows = 0;
+  for (size_t c = 0; c < l.windows.size(); ++c) {
+    const LocatedWindow& lw = l.windows[c];
+    CHECK(lw.held_out == (lw.sigma3_kpa == 200));
+    if (!lw.held_out) {
+      CHECK(lw.mean_residual_kpa == at_point.windows[c].mean_residual_kpa);
+      continue;
+    }
+    ++held_windows;
+    double mean = 0;
+    for (int k : l.noise.cells[c].points) mean += predicted_error[k];
+    mean /= l.noise.cells[c].points.size();
+    CHECK(lw.mean_residual_kpa == Approx(mean).margin(1e-9 * (1 + std::fabs(mean))));
+    CHECK(lw.noise_kpa > 0);
+  }
+  CHECK(held_windows >= 3);
+  // The score test on the held rows names it, and recovers it.
+  const std::vector<CandidateScore> ranking = ScoreCandidates(p, l, fp, l.base.r, {});
+  REQUIRE(!ranking.empty());
+  CHECK(ranking[0].effect == "rolling_resistance");
+  CHECK(ranking[0].p_value < 1e-3);
+  CHECK(std::fabs(ranking[0].estimate - 0.2) < 3 * ranking[0].estimate_se);
+  for (const auto& e : ranking[0].explains) CHECK_THAT(e, Contains("sigma3 200 kPa"));
+  // The whole diagnosis says what was fitted and what was held out.
+  FakeModel model2;
+  const DiagnosisSummary s = Diagnose(lab, AtTruth(), o, model2, {});
+  CHECK(s.fitted_recordings ==
+        std::vector<std::string>{"sigma3 50 kPa, 0 layer(s): q", "sigma3 100 kPa, 0 layer(s): q"});
+  CHECK(s.held_out_recordings == std::vector<std::string>{"sigma3 200 kPa, 0 layer(s): q"});
+  CHECK_THAT(s.plain_words, Contains("Cross-validated: the free parameters fitted to sigma3 50 "
+                                     "kPa, 0 layer(s): q; sigma3 100 kPa") &&
+                                Contains("(held out)"));
+  REQUIRE(!s.verdict.empty());
+  CHECK(s.verdict[0].name == "rolling_resistance");
+  // Without an effect, nothing is significant on the held-out test.
+  FakeModel model3;
+  const DiagnosisSummary n = Diagnose(FakeRecordings(0, 0), AtTruth(), o, model3, {});
+  for (const auto& c : n.ranking) CHECK(c.p_value > 0.01);
+  CHECK(n.verdict.empty());
+}
+
+TEST_CASE("cross-validated diagnosis: a hold-out that selects nothing or everything is refused") {
+  const LabData lab = FakeRecordings(0, 0);
+  DiagnosisOptions o = FakeOptions();
+  o.hold_out = {"sigma3=300"};
+  CHECK_THROWS_WITH(
+      PrepareDiagnosis(lab, AtTruth(), o),
+      Contains("--hold-out sigma3=300 selects no recorded test") && Contains("50, 100, 200 kPa"));
+  o.hold_out = {"layers=2"};
+  CHECK_THROWS_WITH(PrepareDiagnosis(lab, AtTruth(), o), Contains("layer counts: 0"));
+  o.hold_out = {"layers=0"};
+  CHECK_THROWS_WITH(PrepareDiagnosis(lab, AtTruth(), o), Contains("holds out every recorded test"));
+  o.hold_out = {"volumetric"};
+  CHECK_THROWS_WITH(PrepareDiagnosis(lab, AtTruth(), o), Contains("with --no-volumetric"));
+  o.use_volumetric = true;
+  CHECK_THROWS_WITH(PrepareDiagnosis(lab, AtTruth(), o), Contains("no recorded test carries"));
+  o.hold_out = {"sigma3=abc"};
+  std::string err;
+  CHECK(!o.IsValid(&err));
+  CHECK_THAT(err, Contains("unknown hold-out 'sigma3=abc'") && Contains("volumetric"));
+  // The calibration's side: the recordings without the held-out ones.
+  const HeldOut h = ResolveHoldOut(lab, {"sigma3=100"});
+  const LabData rest = WithoutHeldOut(lab, h);
+  REQUIRE(rest.tests.size() == 2);
+  CHECK(rest.tests[0].sigma3_kpa == 50);
+  CHECK(rest.tests[1].sigma3_kpa == 200);
 }

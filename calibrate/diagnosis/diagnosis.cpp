@@ -104,14 +104,28 @@ DiagnosisSummary DiagnoseOnce(const DiagnosisProblem& problem, ModelEvaluator& m
   s.model_effects = problem.model_effects;
   s.params_before = problem.params;
   // 1. locate
-  const LocateResult located = Locate(problem, evaluator, log);
+  LocateResult located = Locate(problem, evaluator, log);
   s.before = located.base.fits;
-  s.windows = located.windows;
   s.residual_kpa = located.residual_kpa;
   s.noise_sd_kpa = located.noise_sd_kpa;
   s.bic_before = located.bic_before;
   // 2. name
   const Fingerprints fp = TakeFingerprints(problem, located, evaluator, log);
+  if (problem.cross_validated()) {  // located again on what the fit did not see
+    LocateHeldOut(problem, fp.free_jacobian, &located);
+    DescribeHoldOut(problem, &s.fitted_recordings, &s.held_out_recordings);
+    if (log) {
+      int n = 0, of = 0;
+      for (const auto& w : located.windows) {
+        of += w.held_out;
+        n += w.held_out && w.exceeds;
+      }
+      log("locate: cross-validated; " + std::to_string(n) + " of " + std::to_string(of) +
+          " held-out windows differ from the fit to the others' prediction by more than the "
+          "noise");
+    }
+  }
+  s.windows = located.windows;
   s.chaos_rms_kpa = fp.chaos_rms_kpa;
   s.ranking = ScoreCandidates(problem, located, fp, located.base.r, {});
   {
@@ -253,10 +267,27 @@ std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& 
 std::string VerdictWords(const DiagnosisSummary& summary, const DiagnosisOptions& options) {
   std::string t;
   const CandidateScore* top = summary.ranking.empty() ? nullptr : &summary.ranking.front();
-  int located = 0;
-  for (const auto& w : summary.windows) located += w.exceeds;
-  t += std::to_string(located) + " of " + std::to_string(summary.windows.size()) +
-       " test windows differ from the recordings by more than the noise. ";
+  if (!summary.held_out_recordings.empty()) {
+    int located = 0, held = 0;
+    for (const auto& w : summary.windows) {
+      held += w.held_out;
+      located += w.held_out && w.exceeds;
+    }
+    auto list = [](const std::vector<std::string>& v) {
+      std::string out;
+      for (const auto& x : v) out += (out.empty() ? "" : "; ") + x;
+      return out;
+    };
+    t += "Cross-validated: the free parameters fitted to " + list(summary.fitted_recordings) +
+         "; located and tested on what that fit predicts for " + list(summary.held_out_recordings) +
+         " (held out). " + std::to_string(located) + " of " + std::to_string(held) +
+         " held-out windows differ from the prediction by more than the noise. ";
+  } else {
+    int located = 0;
+    for (const auto& w : summary.windows) located += w.exceeds;
+    t += std::to_string(located) + " of " + std::to_string(summary.windows.size()) +
+         " test windows differ from the recordings by more than the noise. ";
+  }
   if (summary.verdict.empty()) {
     if (!top || !(top->admissible && top->p_value < options.alpha)) {
       t += "Nothing is missing beyond the noise: no candidate's score test is significant at "

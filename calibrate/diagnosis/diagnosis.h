@@ -121,6 +121,17 @@ struct DiagnosisOptions {
   // the pore pressure and rolling resistance change the volume response in
   // ways the clay parameters' q response does not mimic. false = q only.
   bool use_volumetric = true;
+  // Cross-validation: recordings the free parameters are not fitted to; the
+  // mismatch is located and the candidates tested on them alone, as errors
+  // of what the fit to the others predicts (ScoreOmittedEffectHeldOut; the
+  // fit linearised on the free parameters' Jacobian, so the test is valid
+  // from any calibrated point; calibrate the start without them, e.g.
+  // `demcal calibrate --hold-out`, so that the calibration cannot absorb
+  // an effect there either). Each entry: "sigma3=KPA" (the tests at that
+  // confining pressure), "layers=N" (the tests with N layers) or
+  // "volumetric" (the volume change of every test). The model step refits
+  // on every recording as without. Empty = none.
+  std::vector<std::string> hold_out;
   double noise_floor_relative = 0.005;  // smallest point noise, x recorded peak
   double locate_z = 2.0;                // a window "exceeds the noise" beyond this many s.d.
   bool IsValid(std::string* error) const;
@@ -137,6 +148,10 @@ struct LocatedWindow {
   double mean_residual_kpa = 0;  // simulation - recording
   double noise_kpa = 0;          // s.d. of that mean under the noise
   bool exceeds = false;          // |mean| > locate_z x noise
+  // Held out of the fit (DiagnosisOptions::hold_out): the mean and noise
+  // are then those of the error of the fit to the other recordings'
+  // prediction (linearised), not of the residual at the calibrated point.
+  bool held_out = false;
 };
 
 struct CandidateScore {
@@ -284,6 +299,10 @@ struct DiagnosisSummary {
   std::vector<NextTestAdvice> next_test;
   ModelParameters params_before, params_after;
   double bic_before = 0, bic_after = 0;
+  // With DiagnosisOptions::hold_out: which recordings the free parameters
+  // were fitted to and which were held out ("sigma3 200 kPa, 0 layers: q,
+  // volume change"); both empty without.
+  std::vector<std::string> fitted_recordings, held_out_recordings;
   std::string plain_words;  // the verdict in a sentence or three
   // The residual map: per test, grid strain and residual [kPa] before.
   std::vector<std::vector<double>> residual_kpa;

@@ -8,6 +8,7 @@
 #include "calibrate/omitted_effect_score.h"
 #include "diagnosis_steps.h"
 #include "objectives/curve_metrics.h"
+#include "objectives/hold_out.h"
 #include "objectives/number_text.h"
 
 namespace demcal {
@@ -61,6 +62,11 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (!(prescreen_signal_to_chaos >= 0))
     return fail("prescreen_signal_to_chaos must be 0 (no pre-screen) or more");
   if (recording_replicates < 1) return fail("recording_replicates must be at least 1");
+  for (const auto& h : hold_out) try {
+      ParseHoldOutOrThrow(h);
+    } catch (const std::invalid_argument& e) {
+      return fail(e.what());
+    }
   for (const auto& k : next_tests)
     if (std::find(NextTestKinds().begin(), NextTestKinds().end(), k) == NextTestKinds().end()) {
       std::string known;
@@ -240,7 +246,47 @@ DiagnosisProblem PrepareDiagnosis(const LabData& lab, const ModelParameters& par
       p.candidates.push_back(&e);
   p.settings = {o.scale, o.strain, o.inertial_number, params.clay};
   ChoosePrescreenTests(&p);
+  if (!o.hold_out.empty()) {
+    if (!o.use_volumetric &&
+        std::find(o.hold_out.begin(), o.hold_out.end(), "volumetric") != o.hold_out.end())
+      throw std::invalid_argument(
+          "diagnose: --hold-out volumetric with --no-volumetric: the volume change is not "
+          "compared at all");
+    try {
+      const HeldOut h = ResolveHoldOut(lab, o.hold_out);
+      p.held_tests = h.tests;
+      p.held_volumetric = h.volumetric;
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("diagnose: ") + e.what());
+    }
+  }
   return p;
+}
+
+std::vector<bool> HeldRows(const DiagnosisProblem& p, const NoiseModel& nm) {
+  std::vector<bool> held(static_cast<size_t>(nm.weight.size()), false);
+  for (const ResidualCell& c : nm.cells)
+    if ((c.volumetric && p.held_volumetric) || p.held_tests.at(c.test))
+      for (int k : c.points) held[k] = true;
+  return held;
+}
+
+void DescribeHoldOut(const DiagnosisProblem& p, std::vector<std::string>* fitted,
+                     std::vector<std::string>* held) {
+  if (!p.cross_validated()) return;
+  for (size_t t = 0; t < p.lab->tests.size(); ++t) {
+    const TriaxialRecord& r = p.lab->tests[t];
+    const std::string test =
+        "sigma3 " + ExactNumber(r.sigma3_kpa) + " kPa, " + std::to_string(r.layers) + " layer(s): ";
+    const bool vol = std::find(p.volumetric_tests.begin(), p.volumetric_tests.end(), t) !=
+                     p.volumetric_tests.end();
+    if (p.held_tests[t]) {
+      held->push_back(test + (vol ? "q, volume change" : "q"));
+      continue;
+    }
+    fitted->push_back(test + (vol && !p.held_volumetric ? "q, volume change" : "q"));
+    if (vol && p.held_volumetric) held->push_back(test + "volume change");
+  }
 }
 
 std::vector<Evaluated> ResidualEvaluator::Evaluate(const std::vector<ParameterSpace>& pts,

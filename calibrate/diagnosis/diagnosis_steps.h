@@ -10,6 +10,7 @@
 // points into residual vectors through a ModelEvaluator.
 #pragma once
 #include <Eigen/Dense>
+#include <algorithm>
 #include <map>
 #include <string>
 #include <vector>
@@ -42,6 +43,14 @@ struct DiagnosisProblem {
   // their indices in *lab; empty when there is no pre-screen.
   LabData screen_lab;
   std::vector<size_t> screen_tests;
+  // Cross-validation (DiagnosisOptions::hold_out): per recorded test,
+  // whether it is held out whole, and whether every test's volume change is.
+  std::vector<bool> held_tests;
+  bool held_volumetric = false;
+  bool cross_validated() const {
+    return held_volumetric ||
+           std::find(held_tests.begin(), held_tests.end(), true) != held_tests.end();
+  }
 };
 // Throws for options that are not valid, recordings the model cannot run,
 // params outside the calibration's space, and a candidate that the params
@@ -140,6 +149,20 @@ struct LocateResult {
 };
 LocateResult Locate(const DiagnosisProblem& problem, ResidualEvaluator& evaluator,
                     const DiagnosisLog& log);
+
+// The residual rows held out of the fit (all false when not
+// cross-validated), from the noise model's cells.
+std::vector<bool> HeldRows(const DiagnosisProblem& problem, const NoiseModel& noise);
+// Cross-validation, once the free parameters' Jacobian is known: each held
+// window's mean and noise become those of the held rows' prediction error
+// after the free parameters' (linearised, weighted) fit to the other rows,
+// and `exceeds` is judged on them; every window's held_out is set.
+void LocateHeldOut(const DiagnosisProblem& problem, const Eigen::MatrixXd& free_jacobian,
+                   LocateResult* located);
+// "sigma3 200 kPa, 0 layers: q, volume change" per test, of what was fitted
+// and of what was held out.
+void DescribeHoldOut(const DiagnosisProblem& problem, std::vector<std::string>* fitted,
+                     std::vector<std::string>* held);
 
 // The space of a model step: the free parameters plus `effects`, each
 // effect's range [neutral, min(upper, typical / free_step)].

@@ -265,6 +265,10 @@ std::vector<CandidateScore> ScoreCandidates(const DiagnosisProblem& pr, const Lo
   const Eigen::VectorXd rw = r.cwiseProduct(w);
   const std::vector<Eigen::VectorXd> nw = located.noise.WhitenedIndependent();
   const Eigen::VectorXd white = located.noise.white_kpa2.cwiseProduct(w).cwiseProduct(w);
+  // Cross-validated: tested on the held-out rows, as errors of the fit to
+  // the others.
+  const std::vector<bool> held =
+      pr.cross_validated() ? HeldRows(pr, located.noise) : std::vector<bool>{};
   std::vector<CandidateScore> out;
   for (size_t c = 0; c < pr.candidates.size(); ++c) {
     if (std::find(on.begin(), on.end(), c) != on.end()) continue;
@@ -297,8 +301,10 @@ std::vector<CandidateScore> ScoreCandidates(const DiagnosisProblem& pr, const Lo
       continue;
     }
     cs.fingerprint_rms_kpa = std::sqrt(fp.response[c].squaredNorm() / fp.response[c].size());
-    const OmittedEffectScore t =
-        ScoreOmittedEffect(rw, Jw, fp.response[c].cwiseProduct(w), nw, white);
+    const Eigen::VectorXd fw = fp.response[c].cwiseProduct(w);
+    const OmittedEffectScore t = held.empty()
+                                     ? ScoreOmittedEffect(rw, Jw, fw, nw, white)
+                                     : ScoreOmittedEffectHeldOut(rw, Jw, held, fw, nw, white);
     cs.statistic = t.statistic;
     cs.p_value = t.p_value;
     cs.explained_fraction = t.explained_fraction;

@@ -1,9 +1,11 @@
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
 #include "calibrate/diagnosis/diagnosis_steps.h"
+#include "calibrate/omitted_effect_score.h"
 
 namespace demcal {
 
@@ -133,6 +135,39 @@ LocateResult Locate(const DiagnosisProblem& p, ResidualEvaluator& ev, const Diag
   say("locate: " + std::to_string(located) + " of " + std::to_string(out.windows.size()) +
       " windows exceed the noise");
   return out;
+}
+
+void LocateHeldOut(const DiagnosisProblem& p, const Eigen::MatrixXd& free_jacobian,
+                   LocateResult* located) {
+  const NoiseModel& nm = located->noise;
+  const std::vector<bool> held = HeldRows(p, nm);
+  for (size_t c = 0; c < nm.cells.size(); ++c)
+    located->windows[c].held_out = held[nm.cells[c].points.front()];
+  if (std::find(held.begin(), held.end(), true) == held.end()) return;
+  // The weighted fit (as the refits weigh the residuals), back in kPa.
+  const Eigen::VectorXd& w = nm.weight;
+  const Eigen::MatrixXd P = HeldOutPrediction(w.asDiagonal() * free_jacobian, held);
+  std::vector<Eigen::Index> row_of(held.size(), -1);  // residual index -> row of P
+  for (Eigen::Index i = 0, h = 0; i < static_cast<Eigen::Index>(held.size()); ++i)
+    if (held[i]) row_of[i] = h++;
+  const Eigen::VectorXd rw = located->base.r.cwiseProduct(w), white = nm.WhiteWhitened();
+  std::vector<Eigen::VectorXd> nw;
+  for (const auto& d : nm.realisations) nw.push_back(d.cwiseProduct(w));
+  for (size_t c = 0; c < nm.cells.size(); ++c) {
+    LocatedWindow& lw = located->windows[c];
+    if (!lw.held_out) continue;
+    // The window mean of the prediction error is q'r_w with q the mean of
+    // P's rows over the window, each unwhitened.
+    Eigen::VectorXd q = Eigen::VectorXd::Zero(P.cols());
+    const std::vector<int>& pts = nm.cells[c].points;
+    for (int k : pts)
+      if (w[k] > 0) q += P.row(row_of[k]).transpose() / (w[k] * pts.size());
+    double var = q.cwiseProduct(q).dot(white);
+    for (const auto& d : nw) var += q.dot(d) * q.dot(d) / nw.size();
+    lw.mean_residual_kpa = q.dot(rw);
+    lw.noise_kpa = std::sqrt(var);
+    lw.exceeds = std::fabs(lw.mean_residual_kpa) > p.options.locate_z * lw.noise_kpa;
+  }
 }
 
 }  // namespace demcal

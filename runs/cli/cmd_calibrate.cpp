@@ -3,6 +3,8 @@
 #include <memory>
 #include <sstream>
 
+#include "objectives/hold_out.h"
+#include "objectives/number_text.h"
 #include "objectives/seed_study.h"
 #include "runs/cli/cli_args.h"
 #include "runs/cli/subcommand.h"
@@ -20,6 +22,7 @@ namespace {
 struct CalibrateArgs {
   LabArgs lab;
   std::string tensile, config, params, stages;
+  std::string hold_out;     // comma-separated HoldOutSelector entries
   double scale = 0;         // 0 = the configuration's
   double target_scale = 0;  // 0 = the configuration's
   CalibrationRunOptions run;
@@ -47,11 +50,26 @@ int CmdCalibrate(CalibrateArgs a) {
   if (!config.IsValid(&err))
     throw std::invalid_argument((a.params.empty() ? config.source : a.params) + ": " + err);
   const LabFiles files = a.lab.Files();
-  const LabData lab = LoadLab(files, a.run.quiet);
+  LabData lab = LoadLab(files, a.run.quiet);
   const TensileTarget target = LoadTensileTarget(a.tensile);
   a.run.data_identity =
       LabDataIdentity(files) + "\n" +
       (a.tensile.empty() ? SeedTensileCsv() : ReadTextFile(a.tensile, "tensile target file"));
+  if (!a.hold_out.empty()) {  // cross-validation: fit the rest
+    const std::vector<std::string> sel = NameList(a.hold_out);
+    const HeldOut held = ResolveHoldOut(lab, sel);
+    std::string what;
+    for (size_t t = 0; t < lab.tests.size(); ++t)
+      if (held.tests[t])
+        what += (what.empty() ? "" : "; ") + std::string("sigma3 ") +
+                ExactNumber(lab.tests[t].sigma3_kpa) + " kPa, " +
+                std::to_string(lab.tests[t].layers) + " layer(s)";
+    if (held.volumetric) what += (what.empty() ? "" : "; ") + std::string("every volume change");
+    lab = WithoutHeldOut(lab, held);
+    lab.warnings.push_back("held out of the calibration (--hold-out " + a.hold_out + "): " + what +
+                           "; diagnose with the same --hold-out");
+    a.run.data_identity += "\nhold-out: " + a.hold_out;
+  }
   a.run.report = !a.no_plots;
   const CalibrationSummary s = RunCalibration(config, lab, target, a.run);
   if (RankIndex() != 0) return 0;  // under mpirun rank 0 reports
@@ -93,6 +111,9 @@ Subcommand AddCalibrateCommand(CLI::App& app) {
       "--stages", s->cal.stages,
       "comma-separated stages to run (geogrid,clay,cohesion,interface,validation,fullscale,"
       "bridge or one the config defines); default: the configuration's");
+  ca->add_option("--hold-out", s->cal.hold_out,
+                 "cross-validation: recordings not fitted, comma-separated: sigma3=KPA, "
+                 "layers=N, volumetric (then demcal diagnose --hold-out the same)");
   ca->add_option("--scale", s->cal.scale,
                  "particle-size scale of the calibration runs (default 3)");
   ca->add_option("--target-scale", s->cal.target_scale,

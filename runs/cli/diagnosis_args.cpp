@@ -81,6 +81,12 @@ void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effec
       "further lab tests the advice may recommend when the top two explanations are not "
       "separated, comma-separated: volume_change, sigma3, reinforced (default: "
       "all); none = no advice");
+  c->add_option_function<std::string>(
+      "--hold-out", [&o](const std::string& t) { o.hold_out = NameList(t); },
+      "cross-validate: recordings the free parameters are not fitted to, comma-separated: "
+      "sigma3=KPA, layers=N, volumetric; the mismatch is located and tested on them as "
+      "errors of the fit to the others' prediction (calibrate without them too: demcal "
+      "calibrate --hold-out)");
   c->add_flag("--resume", o.resume, "continue the journal in --out");
   c->add_flag("--retry-failed", o.retry_failed,
               "with --resume: run again the runs the journal records as failed");

@@ -113,7 +113,7 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
         {"window", w.window},         {"strain_from", w.strain_from},
         {"strain_to", w.strain_to},   {"mean_residual_kPa", w.mean_residual_kpa},
         {"noise_kPa", w.noise_kpa},   {"exceeds_noise", w.exceeds},
-        {"observable", w.observable}};
+        {"observable", w.observable}, {"held_out", w.held_out}};
     j["windows"].push_back(e);
     if (w.exceeds) j["located"].push_back(e);
   }
@@ -213,6 +213,9 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
                  {"plain_words", h.plain_words}};
   }
   j["free"] = s.free;
+  j["cross_validation"] = {{"hold_out", o.hold_out},
+                           {"fitted", s.fitted_recordings},
+                           {"held_out", s.held_out_recordings}};
   j["candidates"] = s.candidates;
   j["model_effects"] = s.model_effects;
   j["noise_sd_kPa"] = s.noise_sd_kpa;
@@ -375,17 +378,34 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
   }
   std::fprintf(f, "## 1. Where the simulation and the recordings differ\n\n");
   if (figures) std::fprintf(f, "![residual map](residual_map.png)\n\n");
+  if (!s.held_out_recordings.empty()) {
+    std::fprintf(f,
+                 "Cross-validated (--hold-out %s): the free parameters fitted to the "
+                 "recordings below, the mismatch located and the candidates tested on the "
+                 "held-out ones alone, as errors of the fit's prediction (linearised on the "
+                 "free parameters' Jacobian; the held-out windows' rows are marked "
+                 "\"held out\").\n\n| recordings | role |\n|---|---|\n",
+                 [&] {
+                   std::string l;
+                   for (const auto& h : o.hold_out) l += (l.empty() ? "" : ",") + h;
+                   return l;
+                 }()
+                     .c_str());
+    for (const auto& r : s.fitted_recordings) std::fprintf(f, "| %s | fitted |\n", r.c_str());
+    for (const auto& r : s.held_out_recordings) std::fprintf(f, "| %s | held out |\n", r.c_str());
+    std::fprintf(f, "\n");
+  }
   std::fprintf(f,
                "Residuals of q in kPa; of the volumetric strain (where recorded), marked "
                "\"εv\", in 1e-3.\n\n"
                "| test | window | strain (%%) | mean residual (kPa) | noise s.d. (kPa) | beyond "
                "noise |\n|---|---|---|---|---|---|\n");
   for (const auto& w : s.windows)
-    std::fprintf(f, "| %s%s | %s | %.1f–%.1f | %+.1f | %.1f | %s |\n",
+    std::fprintf(f, "| %s%s%s | %s | %.1f–%.1f | %+.1f | %.1f | %s |\n",
                  TestName(w.sigma3_kpa, w.layers).c_str(),
-                 w.observable == "volumetric_strain" ? " εv" : "", w.window.c_str(),
-                 100 * w.strain_from, 100 * w.strain_to, w.mean_residual_kpa, w.noise_kpa,
-                 w.exceeds ? "**yes**" : "no");
+                 w.observable == "volumetric_strain" ? " εv" : "", w.held_out ? " (held out)" : "",
+                 w.window.c_str(), 100 * w.strain_from, 100 * w.strain_to, w.mean_residual_kpa,
+                 w.noise_kpa, w.exceeds ? "**yes**" : "no");
   std::fprintf(f, "\n## 2. Which physics is missing: score test per candidate\n\n");
   if (figures) std::fprintf(f, "![ranking](ranking.png)\n\n");
   if (s.chaos_rms_kpa > 0)

@@ -15,6 +15,7 @@
 
 #include "calibrate/calibration/calibration_config.h"
 #include "calibrate/diagnosis/next_test.h"
+#include "objectives/hold_out.h"
 #include "objectives/lab_data.h"
 #include "objectives/lab_import.h"
 #include "runs/files/output_file.h"
@@ -102,7 +103,17 @@ ModelParameters CalibrateWithout(const LabData& lab, const std::string& lab_text
   ro.report = false;
   ro.resume = o.diagnosis.resume;
   ro.data_identity = lab_text;
-  const CalibrationSummary s = RunCalibration(c, lab, TensileTarget{}, ro);
+  // Cross-validated: the calibration does not see what the diagnosis holds out.
+  if (!o.diagnosis.hold_out.empty()) {
+    std::string sel;
+    for (const auto& h : o.diagnosis.hold_out) sel += (sel.empty() ? "" : ",") + h;
+    ro.data_identity += "\nhold-out: " + sel;
+  }
+  const CalibrationSummary s = RunCalibration(
+      c,
+      o.diagnosis.hold_out.empty() ? lab
+                                   : WithoutHeldOut(lab, ResolveHoldOut(lab, o.diagnosis.hold_out)),
+      TensileTarget{}, ro);
   return ParamsFromSpace(s.calibrated);
 }
 
