@@ -92,6 +92,9 @@ DiagnosisJobOptions SmallFrictionDiagnosis(const fs::path& dir) {
   d.free = {"clay.friction"};
   d.effects = {"membrane_restraint", "platen_friction", "undrained_pore_pressure"};
   d.max_effects = 1;
+  // What the recordings cannot see (menu runs per unseen candidate) is
+  // checked on the closed-form model (tests/test_next_test.cpp).
+  d.reveal_candidates = 0;
   d.quiet = true;
   d.cache_dir = (dir / "cache").string();
   d.out_dir = (dir / "diagnose").string();
@@ -571,6 +574,7 @@ TEST_CASE("diagnose on recordings without a concealed effect reports nothing mis
   const std::string csv = MakeSyntheticLab(ModelParameters{}, so).csv;
   const LabData lab = ParseLabCsv(csv, "synthetic");
   DiagnosisJobOptions d = o.diagnosis;
+  d.reveal_candidates = 0;
   d.out_dir = (dir / "diagnose").string();
   const DiagnosisSummary s = RunDiagnosis(lab, ModelParameters{}, d);
   CHECK(s.verdict.empty());
@@ -856,6 +860,7 @@ TEST_CASE("diagnose compares the volumetric strain where the recordings have it"
   d.noise_seeds = {2, 3, 4};
   d.free = {"clay.friction", "clay.effective_modulus"};
   d.effects = {"membrane_restraint", "platen_friction"};
+  d.reveal_candidates = 0;
   d.quiet = true;
   d.report = false;
   d.cache_dir = so.cache_dir;

@@ -245,3 +245,79 @@ TEST_CASE("next test: the advice is read back, and following it needs the advise
                     Contains("has no next-test advice"));
   CHECK_THROWS_WITH(ReadNextTestAdvice((dir / "missing.json").string()), Contains("cannot read"));
 }
+
+namespace {
+// Rolling resistance acts on q exactly as twice its value of friction (the
+// free parameters mimic it), but compacts where friction dilates.
+class MimicRollingModel : public FakeModel {
+ public:
+  double Q(const DemRequest& rq, double e) const override {
+    return FakeQ(rq.sigma3_kpa, rq.params.clay.friction + 2 * Mu(rq),
+                 rq.params.clay.effective_modulus, 0, EffectValue(rq.effects, "platen_friction"),
+                 rq.seed, e);
+  }
+  double V(const DemRequest& rq, double e) const override {
+    return Volume(rq.sigma3_kpa, rq.params.clay.friction, Mu(rq), rq.seed, e);
+  }
+  static double Mu(const DemRequest& rq) { return EffectValue(rq.effects, "rolling_resistance"); }
+  static double Volume(double s3, double mu, double mu_r, uint64_t seed, double e) {
+    return 0.004 * (1 - std::exp(-e / 0.01)) - 0.03 * mu * e + 0.05 * mu_r * e +
+           0.02 * PackingNoise(s3, seed + 1000, e) / s3;
+  }
+};
+}  // namespace
+
+TEST_CASE("reveal: what the free parameters mimic on q, the volume change shows, from its limit") {
+  MimicRollingModel model;
+  const LabData q_only = FakeRecordings(0, 0);
+  DiagnosisOptions o = Options();
+  const DiagnosisSummary s = Diagnose(q_only, AtTruth(), o, model, {});
+  INFO(s.plain_words);
+  const RevealAdvice* rolling = nullptr;
+  for (const auto& r : s.reveal)
+    if (r.effect == "rolling_resistance") rolling = &r;
+  REQUIRE(rolling);
+  CHECK_THAT(rolling->why, Contains("free parameters reproduce"));
+  for (const auto& r : s.reveal) CHECK(r.effect != "platen_friction");  // observable on q
+  const NextTestRow* volume = Row(rolling->advice, "volume_change");
+  REQUIRE(volume);
+  REQUIRE(volume->ok);
+  INFO("volume change: separation " << volume->separation << ", limit " << volume->detection_limit);
+  CHECK(volume->detection_limit < rolling->upper);
+  CHECK(volume->detection_limit > 0);
+  // On q alone at another sigma3 it stays mimicked: no strength in range.
+  const NextTestRow* s3 = Row(rolling->advice, "sigma3");
+  REQUIRE(s3);
+  CHECK(!(s3->detection_limit <= rolling->upper));
+  CHECK_THAT(s.plain_words, Contains("rolling_resistance is not observable in these recordings") &&
+                                Contains("to see it, record the volume change"));
+  // The limit is what it says: with the volume change recorded and rolling
+  // resistance at twice the limit, the score test finds it; at none, not.
+  auto with_volume = [&](double mu_r) {
+    LabData lab = FakeRecordings(0, 0);
+    std::mt19937 rng(5);
+    std::normal_distribution<double> nq(0, 0.3), nv(0, 2e-5);
+    for (auto& t : lab.tests)
+      for (size_t k = 0; k < t.axial_strain.size(); ++k) {
+        const double e = t.axial_strain[k];
+        t.deviator_stress_kpa[k] =
+            FakeQ(t.sigma3_kpa, kTrueFriction + 2 * mu_r, kTrueModulus, 0, 0, 101, e) + nq(rng);
+        t.volumetric_strain.push_back(
+            MimicRollingModel::Volume(t.sigma3_kpa, kTrueFriction, mu_r, 101, e) + nv(rng));
+      }
+    return lab;
+  };
+  o.max_effects = 0;  // the score test only
+  o.next_tests.clear();
+  const double limit = volume->detection_limit;
+  for (double mu_r : {0.0, 2 * limit}) {
+    MimicRollingModel m;
+    const DiagnosisSummary v = Diagnose(with_volume(mu_r), AtTruth(), o, m, {});
+    const CandidateScore* c = nullptr;
+    for (const auto& r : v.ranking)
+      if (r.effect == "rolling_resistance") c = &r;
+    REQUIRE(c);
+    INFO("rolling resistance " << mu_r << ": p " << c->p_value << ", estimate " << c->estimate);
+    CHECK((c->p_value < o.alpha) == (mu_r > 0));
+  }
+}

@@ -154,6 +154,9 @@ DiagnosisSummary DiagnoseOnce(const DiagnosisProblem& problem, ModelEvaluator& m
     std::string why;
     if (ConfusablePair(s.steps, options.min_bic_drop, &a, &b, &why))
       s.next_test.push_back(RecommendNextTest(problem, located, fp, a, b, why, model, log));
+    // 5. what these recordings cannot see, and what would show it
+    if (options.reveal_candidates > 0)
+      s.reveal = RevealUnseen(problem, located, fp, s.ranking, model, log);
   }
   s.plain_words = PlainWords(s, options);
   const RunnerStats st = model.stats();
@@ -261,6 +264,7 @@ std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& 
   // The next test for the verdict's own pass.
   const DiagnosisSummary& own = summary.held_taken ? summary.held_pass.front() : summary;
   if (!own.next_test.empty()) add(&t, NextTestWords(own.next_test.front()));
+  for (const RevealAdvice& r : own.reveal) add(&t, RevealWords(r));
   return t;
 }
 

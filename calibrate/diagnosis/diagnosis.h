@@ -91,6 +91,12 @@ struct DiagnosisOptions {
   // (next_test.h): the kinds of further lab test offered, any of
   // NextTestKinds(); empty = no recommendation (no runs for it).
   std::vector<std::string> next_tests = {"volume_change", "sigma3", "reinforced"};
+  // Candidates that are not observable in these recordings (mimicked by
+  // the free parameters, or under their detection limit at their strongest)
+  // for which the same menu is simulated to say which further test would
+  // show them, largest response first (RevealUnseen). 0 = none. Costs the
+  // menu's runs once plus one run per test and candidate.
+  int reveal_candidates = 3;
   // Compare each candidate's refit with the same refit without it (doubles
   // the model step's cost); false = against the starting point only.
   bool null_refit = true;
@@ -261,6 +267,10 @@ struct NextTestRow {
   int windows = 0, runs = 0;
   bool ok = true;
   std::string error;
+  // For a candidate these recordings cannot see (RevealAdvice): the
+  // smallest strength the recordings plus this test would detect
+  // (linearised); infinite when it does not show.
+  double detection_limit = HUGE_VAL;
 };
 struct NextTestAdvice {
   std::string a, b;               // the two explanations' effects; "" = the free parameters alone
@@ -269,6 +279,15 @@ struct NextTestAdvice {
   std::vector<NextTestRow> rows;  // best first
   std::vector<std::string> not_offered;  // "kind: reason"
   int runs = 0;                          // model runs made for the advice
+};
+
+// A candidate these recordings cannot see, and the further tests that
+// would show it (next_test.h, RevealUnseen).
+struct RevealAdvice {
+  std::string effect, parameter, unit;
+  std::string why;                               // why it is not observable here
+  double neutral = 0, simulated = 0, upper = 0;  // simulated: its strength in the advice
+  NextTestAdvice advice;                         // a: the effect, b: "" (the calibrated point)
 };
 
 struct DiagnosisSummary {
@@ -297,6 +316,9 @@ struct DiagnosisSummary {
   // The next test to run (0 or 1): when the last model step's top two
   // explanations are not separated (DiagnosisOptions::next_tests).
   std::vector<NextTestAdvice> next_test;
+  // What these recordings cannot see and what would show it
+  // (DiagnosisOptions::reveal_candidates).
+  std::vector<RevealAdvice> reveal;
   ModelParameters params_before, params_after;
   double bic_before = 0, bic_after = 0;
   // With DiagnosisOptions::hold_out: which recordings the free parameters

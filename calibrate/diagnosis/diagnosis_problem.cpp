@@ -62,6 +62,8 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (!(prescreen_signal_to_chaos >= 0))
     return fail("prescreen_signal_to_chaos must be 0 (no pre-screen) or more");
   if (recording_replicates < 1) return fail("recording_replicates must be at least 1");
+  if (reveal_candidates < 0 || reveal_candidates > 8)
+    return fail("reveal_candidates must be 0 (none) to 8");
   for (const auto& h : hold_out) try {
       ParseHoldOutOrThrow(h);
     } catch (const std::invalid_argument& e) {

@@ -1,6 +1,7 @@
 #include "calibrate/diagnosis/next_test.h"
 
 #include <fmt/format.h>
+#include <gsl/gsl_cdf.h>
 
 #include <algorithm>
 #include <cmath>
@@ -165,7 +166,8 @@ bool ConfusablePair(const std::vector<ModelStep>& steps, double min_bic_drop, Ex
 NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateResult& located,
                                  const Fingerprints& fp, const Explanation& a, const Explanation& b,
                                  const std::string& why, ModelEvaluator& model,
-                                 const DiagnosisLog& log) {
+                                 const DiagnosisLog& log,
+                                 const std::vector<double>* present_difference) {
   const DiagnosisOptions& o = problem.options;
   NextTestAdvice adv;
   adv.a = a.effect;
@@ -332,6 +334,8 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
     Eigen::MatrixXd jj(j_old.rows() + m, k);
     jj << j_old, j_new;
     Eigen::VectorXd rhs = Eigen::VectorXd::Zero(j_old.rows() + m);
+    if (present_difference)
+      for (Eigen::Index c = 0; c < j_old.rows(); ++c) rhs[c] = present_difference->at(c);
     rhs.tail(m) = z;
     const Eigen::VectorXd x = jj.completeOrthogonalDecomposition().solve(-rhs);
     row.windows = static_cast<int>(m);
@@ -349,6 +353,71 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
     say("next test: best " + adv.rows.front().test.words + " (separation " +
         G(adv.rows.front().separation) + " noise s.d.)");
   return adv;
+}
+
+std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const LocateResult& located,
+                                       const Fingerprints& fp,
+                                       const std::vector<CandidateScore>& ranking,
+                                       ModelEvaluator& model, const DiagnosisLog& log) {
+  const DiagnosisOptions& o = problem.options;
+  std::vector<const CandidateScore*> unseen;
+  for (const auto& c : ranking)
+    if (!c.observable && c.ok && c.fingerprint_method != "prescreened" && c.fingerprint_rms_kpa > 0)
+      unseen.push_back(&c);
+  // The largest responses first: the likeliest to show elsewhere.
+  std::stable_sort(unseen.begin(), unseen.end(), [](const auto* x, const auto* y) {
+    return x->fingerprint_rms_kpa > y->fingerprint_rms_kpa;
+  });
+  if (unseen.size() > static_cast<size_t>(o.reveal_candidates))
+    unseen.resize(static_cast<size_t>(o.reveal_candidates));
+  const std::vector<double> sd_old = located.noise.CellNoise();
+  // The strength a score test detects at alpha with detection_power, in
+  // units of the separation's noise s.d. (normal, linearised).
+  const double needed =
+      gsl_cdf_ugaussian_Pinv(1 - o.alpha / 2) + gsl_cdf_ugaussian_Pinv(o.detection_power);
+  std::vector<RevealAdvice> out;
+  for (const CandidateScore* c : unseen) {
+    size_t k = 0;
+    while (problem.candidates[k]->name != c->effect) ++k;
+    const EffectParameter& q = problem.candidates[k]->parameters.front();
+    RevealAdvice r;
+    r.effect = c->effect;
+    r.parameter = q.name;
+    r.unit = q.unit;
+    r.why = c->not_observable;
+    r.neutral = q.neutral;
+    r.simulated = q.neutral + fp.step_value[k];
+    r.upper = q.upper;
+    // The effect at its fingerprint's strength against the calibrated
+    // point: they differ on the present windows by the fingerprint, which
+    // the free parameters take up (mimicked) or which is under the noise.
+    std::vector<double> d = located.noise.CellMeans(-fp.response[k]);
+    for (size_t w = 0; w < d.size(); ++w) d[w] = sd_old[w] > 0 ? d[w] / sd_old[w] : 0.0;
+    const Explanation a{c->effect, fp.step_point[k], NAN}, b{"", problem.space, NAN};
+    r.advice = RecommendNextTest(problem, located, fp, a, b, c->not_observable, model, log, &d);
+    for (auto& row : r.advice.rows)
+      if (row.ok && row.separation > 0)
+        row.detection_limit = q.neutral + fp.step_value[k] * needed / row.separation;
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::string RevealWords(const RevealAdvice& r) {
+  std::string t = r.effect + " is not observable in these recordings (" + r.why + ")";
+  const NextTestRow* best = nullptr;
+  for (const auto& row : r.advice.rows)
+    if (row.ok && (!best || row.detection_limit < best->detection_limit)) best = &row;
+  const std::string u = r.unit.empty() || r.unit == "-" ? "" : " " + r.unit;
+  if (!best) return t + "; the further tests could not be simulated.";
+  if (!(best->detection_limit <= r.upper))
+    return t + "; none of the further tests simulated would show it within its range (up to " +
+           G(r.upper) + u + "): the best, to " + best->test.words + ", detects it from " +
+           (std::isfinite(best->detection_limit) ? G(best->detection_limit) + u : "no strength") +
+           ".";
+  return t + "; to see it, " + best->test.words + ": that detects it from " +
+         G(best->detection_limit) + u + " (linearised; its range goes up to " + G(r.upper) + u +
+         ").";
 }
 
 std::string MissingForAdvisedTest(const LabData& lab, const NextTestOption& t) {

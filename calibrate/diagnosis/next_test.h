@@ -50,10 +50,30 @@ bool ConfusablePair(const std::vector<ModelStep>& steps, double min_bic_drop, Ex
 
 // Each option of the menu simulated at both explanations; rows best first.
 // Failed runs make a row with its error, not an exception.
+// `present_difference`: a's minus b's window means on the present
+// recordings in noise s.d. (NoiseModel::cells' order); null = none (both
+// explanations fitted to them).
 NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateResult& located,
                                  const Fingerprints& fingerprints, const Explanation& a,
                                  const Explanation& b, const std::string& why,
-                                 ModelEvaluator& model, const DiagnosisLog& log);
+                                 ModelEvaluator& model, const DiagnosisLog& log,
+                                 const std::vector<double>* present_difference = nullptr);
+
+// What these recordings cannot see, and which further test would show it:
+// for up to DiagnosisOptions::reveal_candidates candidates that are not
+// observable here (the free parameters reproduce their response, or even
+// their strongest value is under the detection limit), largest response
+// first, the menu simulated with the effect at its fingerprint's strength
+// against the calibrated point (their difference on the present windows
+// left for the free parameters to take up), and each further test's
+// linearised detection limit: the strength at which the separation reaches
+// z_(1-alpha/2) + z_power noise s.d. (reveal). No candidate: no runs.
+std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const LocateResult& located,
+                                       const Fingerprints& fingerprints,
+                                       const std::vector<CandidateScore>& ranking,
+                                       ModelEvaluator& model, const DiagnosisLog& log);
+// One of them in a sentence.
+std::string RevealWords(const RevealAdvice& reveal);
 
 // Before following the advice: whether `lab` holds every test of `t` with
 // the channel it needs; "" or what is missing and what to do.

@@ -81,6 +81,10 @@ void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effec
       "further lab tests the advice may recommend when the top two explanations are not "
       "separated, comma-separated: volume_change, sigma3, reinforced (default: "
       "all); none = no advice");
+  c->add_option("--reveal-candidates", o.reveal_candidates,
+                "candidates these recordings cannot see for which the further tests are "
+                "simulated to say which would show them, largest response first (0 = none)")
+      ->capture_default_str();
   c->add_option_function<std::string>(
       "--hold-out", [&o](const std::string& t) { o.hold_out = NameList(t); },
       "cross-validate: recordings the free parameters are not fitted to, comma-separated: "

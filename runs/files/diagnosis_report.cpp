@@ -45,25 +45,46 @@ nlohmann::json Interval(const ModelStep& st) {
 }
 
 // The next-test advice of a pass (null when there is none).
+nlohmann::json AdviceJson(const NextTestAdvice& a);
 nlohmann::json NextTestJson(const DiagnosisSummary& s) {
   if (s.next_test.empty()) return nullptr;
-  const NextTestAdvice& a = s.next_test.front();
+  return AdviceJson(s.next_test.front());
+}
+// What the recordings cannot see, and the further tests that would show it.
+nlohmann::json RevealJson(const DiagnosisSummary& s) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const RevealAdvice& r : s.reveal)
+    out.push_back({{"effect", r.effect},
+                   {"parameter", r.parameter},
+                   {"unit", r.unit},
+                   {"why", r.why},
+                   {"neutral", r.neutral},
+                   {"simulated", r.simulated},
+                   {"upper", r.upper},
+                   {"advice", AdviceJson(r.advice)},
+                   {"words", RevealWords(r)}});
+  return out;
+}
+nlohmann::json AdviceJson(const NextTestAdvice& a) {
   nlohmann::json rows = nlohmann::json::array();
   for (const auto& r : a.rows) {
     nlohmann::json tests = nlohmann::json::array();
     for (const auto& [s3, layers] : r.test.tests)
       tests.push_back({{"sigma3_kPa", s3}, {"layers", layers}});
-    rows.push_back({{"kind", r.test.kind},
-                    {"test", r.test.words},
-                    {"tests", tests},
-                    {"deviator_stress", r.test.q},
-                    {"volumetric_strain", r.test.volumetric},
-                    {"separation_sd", r.ok ? nlohmann::json(r.separation) : nlohmann::json()},
-                    {"separation_before_refit_sd",
-                     r.ok ? nlohmann::json(r.separation_before_refit) : nlohmann::json()},
-                    {"windows", r.windows},
-                    {"runs", r.runs},
-                    {"error", r.error}});
+    rows.push_back(
+        {{"kind", r.test.kind},
+         {"test", r.test.words},
+         {"tests", tests},
+         {"deviator_stress", r.test.q},
+         {"volumetric_strain", r.test.volumetric},
+         {"separation_sd", r.ok ? nlohmann::json(r.separation) : nlohmann::json()},
+         {"separation_before_refit_sd",
+          r.ok ? nlohmann::json(r.separation_before_refit) : nlohmann::json()},
+         {"windows", r.windows},
+         {"runs", r.runs},
+         {"detection_limit",
+          std::isfinite(r.detection_limit) ? nlohmann::json(r.detection_limit) : nlohmann::json()},
+         {"error", r.error}});
   }
   return {{"a", a.a.empty() ? nlohmann::json() : nlohmann::json(a.a)},
           {"b", a.b.empty() ? nlohmann::json() : nlohmann::json(a.b)},
@@ -180,6 +201,7 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
   j["bic_after"] = s.bic_after;
   j["plain_words"] = s.plain_words;
   j["next_test"] = NextTestJson(s);
+  j["reveal"] = RevealJson(s);
   j["compensation"] = CompensationJson(s.compensation);
   j["mimicked_by_free_parameters"] = s.mimicked;
   if (s.held_pass.empty()) {
@@ -210,6 +232,7 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
                  {"rmse_before_kPa", RmseList(h.before)},
                  {"rmse_after_kPa", RmseList(h.after)},
                  {"next_test", NextTestJson(h)},
+                 {"reveal", RevealJson(h)},
                  {"plain_words", h.plain_words}};
   }
   j["free"] = s.free;
@@ -374,6 +397,32 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
       std::fprintf(f, "\n");
       for (const auto& m : a.not_offered) std::fprintf(f, "- not offered: %s\n", m.c_str());
       std::fprintf(f, "\n");
+    }
+    if (!own.reveal.empty()) {
+      std::fprintf(f,
+                   "## What these recordings cannot see, and what would show it\n\n"
+                   "Each candidate these recordings cannot see, simulated on the further tests "
+                   "at its fingerprint's strength against the calibrated point; the separation "
+                   "is what is left after the free parameters absorb what they can of the "
+                   "difference on the present and the further windows, and the detection limit "
+                   "(linearised) the strength at which it reaches z(1 - alpha/2) + z(power) "
+                   "noise s.d.\n\n");
+      for (const RevealAdvice& r : own.reveal) {
+        std::fprintf(f,
+                     "%s\n\n| further test | separation at %.3g %s (noise s.d.) | detection "
+                     "limit (%s) |\n|---|---|---|\n",
+                     RevealWords(r).c_str(), r.simulated, r.unit.c_str(), r.unit.c_str());
+        for (const auto& row : r.advice.rows) {
+          if (row.ok)
+            std::fprintf(f, "| %s | %.3g | %s |\n", row.test.words.c_str(), row.separation,
+                         std::isfinite(row.detection_limit)
+                             ? fmt::format("{:.3g}", row.detection_limit).c_str()
+                             : "none");
+          else
+            std::fprintf(f, "| %s | failed: %s | |\n", row.test.words.c_str(), row.error.c_str());
+        }
+        std::fprintf(f, "\n");
+      }
     }
   }
   std::fprintf(f, "## 1. Where the simulation and the recordings differ\n\n");
