@@ -321,3 +321,33 @@ TEST_CASE("reveal: what the free parameters mimic on q, the volume change shows,
     CHECK((c->p_value < o.alpha) == (mu_r > 0));
   }
 }
+
+TEST_CASE("reveal: an effect seen only above its typical strength is said to go unseen there") {
+  // Platen friction at a hundredth of the fake's response: observable, but
+  // its detection limit is above its typical value.
+  class WeakPlatenModel : public FakeModel {
+   public:
+    double Q(const DemRequest& rq, double e) const override {
+      return FakeQ(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus,
+                   EffectValue(rq.effects, "rolling_resistance"),
+                   0.01 * EffectValue(rq.effects, "platen_friction"), rq.seed, e);
+    }
+  } model;
+  const DiagnosisSummary s = Diagnose(FakeRecordings(0, 0), AtTruth(), Options(), model, {});
+  const CandidateScore* platen = nullptr;
+  for (const auto& c : s.ranking)
+    if (c.effect == "platen_friction") platen = &c;
+  REQUIRE(platen);
+  REQUIRE(platen->observable);
+  INFO("platen friction's limit " << platen->detection_limit);
+  CHECK(platen->detection_limit > 0.3);  // its typical value
+  const RevealAdvice* r = nullptr;
+  for (const auto& x : s.reveal)
+    if (x.effect == "platen_friction") r = &x;
+  REQUIRE(r);
+  CHECK(r->observable);
+  CHECK_THAT(RevealWords(*r), Contains("platen_friction at a typical strength would go unseen") &&
+                                  Contains("above its typical value 0.3"));
+  // Rolling resistance is seen at its typical strength: not in the list.
+  for (const auto& x : s.reveal) CHECK(x.effect != "rolling_resistance");
+}

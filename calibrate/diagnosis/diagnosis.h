@@ -285,7 +285,10 @@ struct NextTestAdvice {
 // would show it (next_test.h, RevealUnseen).
 struct RevealAdvice {
   std::string effect, parameter, unit;
-  std::string why;                               // why it is not observable here
+  // Not observable here (CandidateScore::observable false), or observable
+  // but with a typical strength under its detection limit; why.
+  bool observable = false;
+  std::string why;
   double neutral = 0, simulated = 0, upper = 0;  // simulated: its strength in the advice
   NextTestAdvice advice;                         // a: the effect, b: "" (the calibrated point)
 };

@@ -360,9 +360,15 @@ std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const Lo
                                        const std::vector<CandidateScore>& ranking,
                                        ModelEvaluator& model, const DiagnosisLog& log) {
   const DiagnosisOptions& o = problem.options;
+  auto typical = [&](const CandidateScore& c) {
+    const EffectParameter& q = FindEffect(c.effect)->parameters.front();
+    return q.neutral + q.typical;
+  };
+  // Not observable at all, or a typical strength under the detection limit.
   std::vector<const CandidateScore*> unseen;
   for (const auto& c : ranking)
-    if (!c.observable && c.ok && c.fingerprint_method != "prescreened" && c.fingerprint_rms_kpa > 0)
+    if (c.ok && c.fingerprint_method != "prescreened" && c.fingerprint_rms_kpa > 0 &&
+        (!c.observable || !(c.detection_limit <= typical(c))))
       unseen.push_back(&c);
   // The largest responses first: the likeliest to show elsewhere.
   std::stable_sort(unseen.begin(), unseen.end(), [](const auto* x, const auto* y) {
@@ -384,7 +390,11 @@ std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const Lo
     r.effect = c->effect;
     r.parameter = q.name;
     r.unit = q.unit;
-    r.why = c->not_observable;
+    r.observable = c->observable;
+    r.why = c->observable ? "its detection limit here, " + G(c->detection_limit) +
+                                (q.unit.empty() || q.unit == "-" ? "" : " " + q.unit) +
+                                ", is above its typical value " + G(typical(*c))
+                          : c->not_observable;
     r.neutral = q.neutral;
     r.simulated = q.neutral + fp.step_value[k];
     r.upper = q.upper;
@@ -394,7 +404,7 @@ std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const Lo
     std::vector<double> d = located.noise.CellMeans(-fp.response[k]);
     for (size_t w = 0; w < d.size(); ++w) d[w] = sd_old[w] > 0 ? d[w] / sd_old[w] : 0.0;
     const Explanation a{c->effect, fp.step_point[k], NAN}, b{"", problem.space, NAN};
-    r.advice = RecommendNextTest(problem, located, fp, a, b, c->not_observable, model, log, &d);
+    r.advice = RecommendNextTest(problem, located, fp, a, b, r.why, model, log, &d);
     for (auto& row : r.advice.rows)
       if (row.ok && row.separation > 0)
         row.detection_limit = q.neutral + fp.step_value[k] * needed / row.separation;
@@ -404,7 +414,10 @@ std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const Lo
 }
 
 std::string RevealWords(const RevealAdvice& r) {
-  std::string t = r.effect + " is not observable in these recordings (" + r.why + ")";
+  std::string t = r.effect +
+                  (r.observable ? " at a typical strength would go unseen in these recordings ("
+                                : " is not observable in these recordings (") +
+                  r.why + ")";
   const NextTestRow* best = nullptr;
   for (const auto& row : r.advice.rows)
     if (row.ok && (!best || row.detection_limit < best->detection_limit)) best = &row;

@@ -62,8 +62,9 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
 // What these recordings cannot see, and which further test would show it:
 // for up to DiagnosisOptions::reveal_candidates candidates that are not
 // observable here (the free parameters reproduce their response, or even
-// their strongest value is under the detection limit), largest response
-// first, the menu simulated with the effect at its fingerprint's strength
+// their strongest value is under the detection limit) or whose typical
+// strength is under their detection limit, largest response first, the
+// menu simulated with the effect at its fingerprint's strength
 // against the calibrated point (their difference on the present windows
 // left for the free parameters to take up), and each further test's
 // linearised detection limit: the strength at which the separation reaches

@@ -57,6 +57,7 @@ nlohmann::json RevealJson(const DiagnosisSummary& s) {
     out.push_back({{"effect", r.effect},
                    {"parameter", r.parameter},
                    {"unit", r.unit},
+                   {"observable", r.observable},
                    {"why", r.why},
                    {"neutral", r.neutral},
                    {"simulated", r.simulated},

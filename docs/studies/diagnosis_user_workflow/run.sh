@@ -8,6 +8,8 @@
 # From the repository root, after runs/setup.sh:
 #   bash docs/studies/diagnosis_user_workflow/run.sh [CASE...]
 #   DEMCAL=path runs another binary (e.g. a copy, so that a rebuild is safe)
+#   HOLD_OUT=sigma3=200 cross-validates: calibrate and diagnose --hold-out it,
+#   in CASE_holdout_sigma3_200/ (the recordings are the case's own)
 set -euo pipefail
 d=docs/studies/diagnosis_user_workflow
 bin="${DEMCAL:-./build/demcal}"
@@ -24,6 +26,13 @@ for c in "${cases[@]}"; do
   [ -v "effect[$c]" ] || { echo "unknown case '$c' (rolling, membrane, suction, none)" >&2; exit 2; }
   o="$d/$c"
   mkdir -p "$o"
+  hold=()
+  if [ -n "${HOLD_OUT:-}" ]; then
+    hold=(--hold-out "$HOLD_OUT")
+    o="$d/${c}_holdout_$(echo "$HOLD_OUT" | tr '=,' '__')"
+    mkdir -p "$o"
+    [ -f "$o/lab.csv" ] || { [ -f "$d/$c/lab.csv" ] && cp "$d/$c/lab.csv" "$o/lab.csv"; }
+  fi
   if [ ! -f "$o/lab.csv" ]; then
     args=()
     [ -n "${effect[$c]}" ] && args=(--effect "${effect[$c]}")
@@ -34,9 +43,10 @@ for c in "${cases[@]}"; do
   resume=()
   [ -f "$o/calibration/journal.csv" ] && resume=(--resume)
   # A finished calibration replays from its journal in seconds.
-  "$bin" calibrate --lab "$o/lab.csv" --stages clay --cache "$cache" --out "$o/calibration" "${resume[@]}"
+  "$bin" calibrate --lab "$o/lab.csv" --stages clay --cache "$cache" --out "$o/calibration" \
+    "${hold[@]}" "${resume[@]}"
   resume=()
   [ -f "$o/diagnose/journal.csv" ] && resume=(--resume)
   "$bin" diagnose --params "$o/calibration/calibrated.toml" --lab "$o/lab.csv" --cache "$cache" \
-    --out "$o/diagnose" "${resume[@]}"
+    --out "$o/diagnose" "${hold[@]}" "${resume[@]}"
 done
