@@ -144,7 +144,8 @@ Eigen::MatrixXd HeldOutPrediction(const Eigen::MatrixXd& Jp, const std::vector<b
   for (Eigen::Index f = 0; f < nf; ++f) P.col(fitted[f]) = -predict.col(f);
   if (rank < Jp.cols()) {
     const Eigen::MatrixXd undetermined = JH * svd.matrixV().rightCols(Jp.cols() - rank);
-    for (Eigen::Index j = 0; j < n; ++j) P.col(j) = ProjectOut(undetermined, P.col(j));
+    const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> cod(undetermined);
+    P -= undetermined * cod.solve(P);  // ProjectOut on every column, one decomposition
   }
   return P;
 }
