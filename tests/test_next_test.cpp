@@ -13,6 +13,7 @@
 #include "calibrate/diagnosis/next_test.h"
 #include "fake_model.h"
 #include "runs/files/diagnosis_report.h"
+#include "runs/jobs/diagnosis_selftest.h"
 #include "test_files.h"
 
 using namespace demcal;
@@ -350,4 +351,66 @@ TEST_CASE("reveal: an effect seen only above its typical strength is said to go 
                                   Contains("above its typical value 0.3"));
   // Rolling resistance is seen at its typical strength: not in the list.
   for (const auto& x : s.reveal) CHECK(x.effect != "rolling_resistance");
+}
+
+TEST_CASE("self-test judgement: named right inside the interval, or said unseen with its test") {
+  // A case with rolling resistance 0.3 concealed, judged on hand-made
+  // diagnoses.
+  auto judge = [](const DiagnosisSummary& ds) {
+    SelftestCase c;
+    c.concealed = "rolling_resistance";
+    c.truth_value = 0.3;
+    JudgeSelftestCase(ds, &c);
+    return c;
+  };
+  DiagnosisSummary none;  // nothing named, nothing said
+  CHECK(!judge(none).passed_issue30);
+  // Said unseen, with a test that detects it below the truth: passes, with
+  // the best such test.
+  DiagnosisSummary said;
+  RevealAdvice r;
+  r.effect = "rolling_resistance";
+  NextTestRow a, b, weak;
+  a.test.words = "record the volume change";
+  a.detection_limit = 0.06;
+  b.test.words = "run a test at sigma3 = 400 kPa";
+  b.detection_limit = 0.12;
+  weak.test.words = "run a test with 3 geogrid layers";
+  weak.detection_limit = 0.4;  // above the truth: would not show it
+  r.advice.rows = {b, weak, a};
+  said.reveal = {r};
+  SelftestCase c = judge(said);
+  CHECK(c.reported_unseen);
+  CHECK(c.reported_test == "record the volume change");
+  CHECK(c.reported_limit == 0.06);
+  CHECK(c.passed_issue30);
+  // Only a test that would not show it at the concealed strength: no pass.
+  r.advice.rows = {weak};
+  said.reveal = {r};
+  CHECK(!judge(said).passed_issue30);
+  // Named right: the truth must be inside the profile's interval.
+  DiagnosisSummary named;
+  named.verdict = {{"rolling_resistance", {{"friction", 0.25}}}};
+  ModelStep st;
+  st.effect = "rolling_resistance";
+  st.kept = true;
+  st.interval_method = "profile";
+  st.interval_lo = 0.2;
+  st.interval_hi = 0.35;
+  named.steps = {st};
+  CHECK(judge(named).passed_issue30);
+  named.steps[0].interval_hi = 0.28;
+  CHECK(!judge(named).passed_issue30);
+  // Another effect named, even with rolling resistance said unseen: no pass.
+  DiagnosisSummary wrong = said;
+  r.advice.rows = {a};
+  wrong.reveal = {r};
+  wrong.verdict = {{"undrained_pore_pressure", {{"fluid_modulus_over_porosity", 2e6}}}};
+  CHECK(!judge(wrong).passed_issue30);
+  // Without a concealed effect: passes when nothing is named.
+  SelftestCase n;
+  JudgeSelftestCase(none, &n);
+  CHECK(n.passed_issue30);
+  JudgeSelftestCase(wrong, &n);
+  CHECK(!n.passed_issue30);
 }

@@ -412,7 +412,8 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
         std::fprintf(f,
                      "%s\n\n| further test | separation at %.3g %s (noise s.d.) | detection "
                      "limit (%s) |\n|---|---|---|\n",
-                     RevealWords(r).c_str(), r.simulated, r.unit.c_str(), r.unit.c_str());
+                     RevealWords(r).c_str(), r.simulated, r.unit == "-" ? "" : r.unit.c_str(),
+                     r.unit.c_str());
         for (const auto& row : r.advice.rows) {
           if (row.ok)
             std::fprintf(f, "| %s | %.3g | %s |\n", row.test.words.c_str(), row.separation,

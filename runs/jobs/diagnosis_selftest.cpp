@@ -141,6 +141,11 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
          {"rmse_halved", c.rmse_halved},
          {"recovered_within_25pct", c.recovered_ok},
          {"passed", c.passed},
+         {"reported_unseen", c.reported_unseen},
+         {"reported_test", c.reported_test},
+         {"reported_detection_limit",
+          std::isnan(c.reported_limit) ? nlohmann::json() : nlohmann::json(c.reported_limit)},
+         {"passed_issue30", c.passed_issue30},
          {"top_ranked", c.top_ranked},
          {"top_statistic", c.top_statistic},
          {"top_p_value", c.top_p},
@@ -160,6 +165,7 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
          {"dem_runs", c.dem_runs},
          {"wall_time_s", c.wall_time_s}});
   j["passed"] = s.passed;
+  j["passed_issue30"] = s.passed_issue30;
   j["wall_time_s"] = s.wall_time_s;
   j["settings"] = {{"scale", o.diagnosis.scale},
                    {"strain", o.diagnosis.strain},
@@ -238,6 +244,25 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
         c.concealed.empty() ? "–" : (c.rmse_halved ? "yes" : "no"),
         c.concealed.empty() ? "–" : (c.recovered_ok ? "yes" : "no"), c.passed ? "**yes**" : "no");
   }
+  std::fprintf(f,
+               "\n## Named right, or said unseen with the test that would show it\n\n"
+               "%d of %zu cases pass by this rule: nothing named without an effect; with one, "
+               "named right with the truth inside its reported interval, or nothing named and "
+               "the effect reported as unseen in these recordings with a further test that "
+               "detects it at the concealed strength (or one of an unseparated pair with a "
+               "test 2 s.d. apart).\n\n| concealed | named | truth inside the interval | "
+               "reported unseen, with the test | detection limit with it | pass |\n"
+               "|---|---|---|---|---|---|\n",
+               s.passed_issue30, s.cases.size());
+  for (const auto& c : s.cases)
+    std::fprintf(
+        f, "| %s | %s | %s | %s | %s | %s |\n", label(c.concealed).c_str(), label(c.named).c_str(),
+        c.named.empty() || c.concealed.empty() ? "–"
+        : c.truth_in_interval                  ? "yes"
+                                               : "no",
+        c.reported_unseen ? c.reported_test.c_str() : "–",
+        std::isnan(c.reported_limit) ? "–" : fmt::format("{:.3g}", c.reported_limit).c_str(),
+        c.passed_issue30 ? "**yes**" : "no");
   if (std::any_of(s.cases.begin(), s.cases.end(), [](const auto& c) { return c.advised; })) {
     std::fprintf(f,
                  "\n## The next test, followed\n\nWhere the top two explanations were not "
@@ -336,6 +361,60 @@ void FollowAdvice(const SelftestOptions& o, const SyntheticLabOptions& so, const
 
 }  // namespace
 
+// Fills the case's findings from its diagnosis and judges it (both rules).
+void JudgeSelftestCase(const DiagnosisSummary& ds, SelftestCase* c) {
+  c->rmse_before_kpa = PooledRmse(ds.before);
+  c->rmse_after_kpa = PooledRmse(ds.after);
+  c->named = ds.verdict.empty() ? "" : ds.verdict.front().name;
+  if (!ds.ranking.empty()) {
+    c->top_ranked = ds.ranking.front().effect;
+    c->top_statistic = ds.ranking.front().statistic;
+    c->top_p = ds.ranking.front().p_value;
+  }
+  if (!c->named.empty()) {
+    c->recovered = ds.verdict.front().values.begin()->second;
+    for (const auto& st : ds.steps)
+      if (st.kept && st.effect == c->named) {
+        c->recovered_se = st.se;
+        c->se_method = st.se_method;
+        c->interval_lo = st.interval_lo;
+        c->interval_hi = st.interval_hi;
+        c->interval_words = DescribeInterval(st);
+        c->truth_in_interval = st.interval_method == "profile" &&
+                               st.interval_lo <= c->truth_value && c->truth_value <= st.interval_hi;
+        break;
+      }
+  }
+  c->named_right = c->named == c->concealed;
+  c->rmse_halved = c->rmse_after_kpa <= 0.5 * c->rmse_before_kpa;
+  c->recovered_ok = !c->concealed.empty() && c->named_right &&
+                    std::fabs(c->recovered - c->truth_value) <= 0.25 * c->truth_value;
+  c->passed = c->concealed.empty() ? c->named.empty()
+                                   : (c->named_right && c->rmse_halved && c->recovered_ok);
+  if (!c->concealed.empty()) {
+    const DiagnosisSummary& own = ds.held_taken ? ds.held_pass.front() : ds;
+    for (const DiagnosisSummary* pass : {&own, &ds})
+      for (const RevealAdvice& r : pass->reveal) {
+        if (r.effect != c->concealed || c->reported_unseen) continue;
+        for (const auto& row : r.advice.rows)
+          if (row.ok && row.detection_limit <= c->truth_value &&
+              !(row.detection_limit >= c->reported_limit)) {
+            c->reported_unseen = true;
+            c->reported_test = row.test.words;
+            c->reported_limit = row.detection_limit;
+          }
+      }
+    if (!c->reported_unseen && c->advised &&
+        (c->next_a == c->concealed || c->next_b == c->concealed) && c->next_expected_sd >= 2) {
+      c->reported_unseen = true;
+      c->reported_test = c->next_test;
+    }
+  }
+  c->passed_issue30 = c->concealed.empty() ? c->named.empty()
+                                           : (c->named_right && c->truth_in_interval) ||
+                                                 (c->named.empty() && c->reported_unseen);
+}
+
 SelftestSummary RunDiagnosisSelftest(const SelftestOptions& o) {
   std::string err;
   if (!o.IsValid(&err)) throw std::invalid_argument("diagnose-selftest: " + err);
@@ -394,36 +473,11 @@ SelftestSummary RunDiagnosisSelftest(const SelftestOptions& o) {
     d.data_identity = sl.csv + "\n" + FormatParamsToml(start);
     const DiagnosisSummary ds = RunDiagnosis(lab, start, d);
     FollowAdvice(o, so, lab, start, d, ds, dir, &c);
-    c.rmse_before_kpa = PooledRmse(ds.before);
-    c.rmse_after_kpa = PooledRmse(ds.after);
-    c.named = ds.verdict.empty() ? "" : ds.verdict.front().name;
-    if (!ds.ranking.empty()) {
-      c.top_ranked = ds.ranking.front().effect;
-      c.top_statistic = ds.ranking.front().statistic;
-      c.top_p = ds.ranking.front().p_value;
-    }
-    if (!c.named.empty()) {
-      c.recovered = ds.verdict.front().values.begin()->second;
-      for (const auto& st : ds.steps)
-        if (st.kept && st.effect == c.named) {
-          c.recovered_se = st.se;
-          c.se_method = st.se_method;
-          c.interval_lo = st.interval_lo;
-          c.interval_hi = st.interval_hi;
-          c.interval_words = DescribeInterval(st);
-          c.truth_in_interval = st.interval_method == "profile" &&
-                                st.interval_lo <= c.truth_value && c.truth_value <= st.interval_hi;
-          break;
-        }
-    }
-    c.named_right = c.named == c.concealed;
-    c.rmse_halved = c.rmse_after_kpa <= 0.5 * c.rmse_before_kpa;
-    c.recovered_ok = !name.empty() && c.named_right &&
-                     std::fabs(c.recovered - c.truth_value) <= 0.25 * c.truth_value;
-    c.passed = name.empty() ? c.named.empty() : (c.named_right && c.rmse_halved && c.recovered_ok);
+    JudgeSelftestCase(ds, &c);
     c.dem_runs = ds.dem_runs;
     c.wall_time_s = Since(tc);
     s.passed += c.passed;
+    s.passed_issue30 += c.passed_issue30;
     s.cases.push_back(c);
     s.wall_time_s = Since(t0);
     WriteReport(o, s);  // after every case: a partial self-test is visible

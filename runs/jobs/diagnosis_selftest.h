@@ -88,6 +88,17 @@ struct SelftestCase {
   std::string next_a, next_b, next_test, next_error, next_named;
   double next_expected_sd = 0;
   double gap_before = NAN, gap_after = NAN;
+  // Not named, but said: the concealed effect among what the recordings
+  // cannot see (DiagnosisSummary::reveal) with a further test that detects
+  // it at the concealed strength, or one of the advice's unseparated pair
+  // with a test that sets them 2 s.d. apart; the test's words.
+  bool reported_unseen = false;
+  std::string reported_test;
+  double reported_limit = NAN;  // the reveal's detection limit with that test
+  // Issue 30's rule: nothing named without an effect; with one, named right
+  // with the truth inside the reported interval, or not named (nor another
+  // effect) and reported unseen with the test that would show it.
+  bool passed_issue30 = false;
   double wall_time_s = 0;
   size_t dem_runs = 0;
 };
@@ -95,9 +106,15 @@ struct SelftestCase {
 struct SelftestSummary {
   std::vector<SelftestCase> cases;
   int passed = 0;
+  int passed_issue30 = 0;
   double wall_time_s = 0;
 };
 
 SelftestSummary RunDiagnosisSelftest(const SelftestOptions& options);
+
+// A case's findings from its diagnosis (verdict, interval, RMSE, what was
+// reported unseen) and both judgements; `c` holds the concealed effect, its
+// truth and the advice FollowAdvice filled.
+void JudgeSelftestCase(const DiagnosisSummary& diagnosis, SelftestCase* c);
 
 }  // namespace demcal

@@ -3,7 +3,8 @@
 # (sigma3 50, 100, 200 kPa, q only, 1 kPa noise) made by demcal with a
 # concealed effect at about a third of its range, `demcal calibrate --stages
 # clay` on them, then `demcal diagnose` with its defaults. Four cases:
-# rolling resistance, membrane restraint, suction cohesion, none. About an
+# rolling resistance, membrane restraint, suction cohesion, none; and
+# rolling_volume, the rolling case's recordings with the volume change. About an
 # hour a case on 2 cores; every step resumes from its journal after a stop.
 # From the repository root, after runs/setup.sh:
 #   bash docs/studies/diagnosis_user_workflow/run.sh [CASE...]
@@ -16,6 +17,7 @@ bin="${DEMCAL:-./build/demcal}"
 cache=/tmp/demcal_user_workflow_cache
 declare -A effect=(
   [rolling]="rolling_resistance:friction=0.3"
+  [rolling_volume]="rolling_resistance:friction=0.3"
   [membrane]="membrane_restraint:modulus_thickness=1500"
   [suction]="suction_cohesion:suction=300000"
   [none]=""
@@ -23,7 +25,7 @@ declare -A effect=(
 cases=("$@")
 [ ${#cases[@]} -eq 0 ] && cases=(rolling membrane suction none)
 for c in "${cases[@]}"; do
-  [ -v "effect[$c]" ] || { echo "unknown case '$c' (rolling, membrane, suction, none)" >&2; exit 2; }
+  [ -v "effect[$c]" ] || { echo "unknown case '$c' (rolling, rolling_volume, membrane, suction, none)" >&2; exit 2; }
   o="$d/$c"
   mkdir -p "$o"
   hold=()
@@ -36,6 +38,8 @@ for c in "${cases[@]}"; do
   if [ ! -f "$o/lab.csv" ]; then
     args=()
     [ -n "${effect[$c]}" ] && args=(--effect "${effect[$c]}")
+    # The volume change recorded too, as the rolling case's diagnosis advises.
+    [ "$c" = rolling_volume ] && args+=(--volumetric)
     "$bin" synthetic-lab --sigma3 50,100,200 --layers 0 --noise 1 "${args[@]}" \
       --cache "$cache" --out "$o/lab.csv.part"
     mv "$o/lab.csv.part" "$o/lab.csv"
