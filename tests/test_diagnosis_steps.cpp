@@ -476,3 +476,50 @@ TEST_CASE("cross-validated diagnosis: a hold-out that selects nothing or everyth
   CHECK(rest.tests[0].sigma3_kpa == 50);
   CHECK(rest.tests[1].sigma3_kpa == 200);
 }
+
+namespace {
+// Platen friction acts only above 0.2 (then as the fake's upturn from
+// there): its finite difference at the typical 0.3 is positive, its
+// response at small values none.
+class ThresholdPlatenModel : public FakeModel {
+ public:
+  double Q(const DemRequest& rq, double e) const override {
+    const double mu_p = EffectValue(rq.effects, "platen_friction");
+    return FakeQ(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus, 0,
+                 std::max(0.0, mu_p - 0.2), rq.seed, e);
+  }
+};
+}  // namespace
+
+TEST_CASE("diagnosis: a refit that ends at the neutral value still gets its profile interval") {
+  // The recordings carry a small upturn the score test reads as a little
+  // platen friction; its refit from the neutral value finds no response
+  // there and stays at it, where the null refit is the same profile point
+  // (once a "two points at the same value" error that stopped the DEM
+  // diagnosis).
+  DiagnosisOptions o = FakeOptions();
+  o.effects = {"platen_friction"};
+  o.alpha = 0.49;
+  o.min_signal_to_chaos = 0;
+  o.max_effects = 1;
+  o.next_tests.clear();
+  LabData lab = FakeRecordings(0, 0);
+  for (auto& t : lab.tests)
+    for (size_t k = 0; k < t.axial_strain.size(); ++k) {
+      const double x = t.axial_strain[k] / 0.15;
+      t.deviator_stress_kpa[k] += t.sigma3_kpa * 3.0 * 0.02 * x * x;
+    }
+  ThresholdPlatenModel model;
+  const DiagnosisSummary s = Diagnose(lab, AtTruth(), o, model, {});
+  INFO(s.plain_words);
+  REQUIRE(s.steps.size() == 1);
+  const ModelStep& st = s.steps[0];
+  INFO("refitted " << st.value << ", " << st.interval_method);
+  REQUIRE(st.value == 0);
+  // The profile was taken (here it finds no strength consistent with the
+  // upturn: the effect cannot make a small one), each value once.
+  CHECK_THAT(st.interval_method, Contains("no value from 0 to 2 is consistent"));
+  for (size_t i = 1; i < st.profile.size(); ++i)
+    CHECK(st.profile[i].value > st.profile[i - 1].value);
+  CHECK(!st.kept);
+}

@@ -237,8 +237,16 @@ class ModelStepper {
     std::vector<ProfilePoint> points = {{value_at(best[k]), w.best.r.cwiseProduct(wt)}};
     std::vector<double> taken = {best[k]};  // unit coordinates of the points
     if (null_r.size() > 0) {
-      points.push_back({value_at(0), null_r});
-      taken.push_back(0);
+      // A refit that ended at (or next to) the neutral value shares its
+      // profile point with the null refit: the lower of the two is the
+      // profile there.
+      if (std::fabs(best[k]) < 1e-3) {
+        if (null_r.squaredNorm() < points.front().r.squaredNorm())
+          points.front() = {value_at(0), null_r};
+      } else {
+        points.push_back({value_at(0), null_r});
+        taken.push_back(0);
+      }
     }
     int failed = 0;
     // Runs the points at unit coordinates `grid` (one batch), the others
