@@ -378,9 +378,13 @@ std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const Lo
     unseen.resize(static_cast<size_t>(o.reveal_candidates));
   const std::vector<double> sd_old = located.noise.CellNoise();
   // The strength a score test detects at alpha with detection_power, in
-  // units of the separation's noise s.d. (normal, linearised).
+  // units of the separation's noise s.d. (linearised): t quantiles on the
+  // independent noise realisations' degrees of freedom, as the score test's
+  // own limit (DetectionLimit) when the packing noise dominates; the normal
+  // ones would be twice too optimistic with three realisations.
+  const double nu = std::max<double>(1.0, static_cast<double>(o.noise_seeds.size()) - 1.0);
   const double needed =
-      gsl_cdf_ugaussian_Pinv(1 - o.alpha / 2) + gsl_cdf_ugaussian_Pinv(o.detection_power);
+      gsl_cdf_tdist_Pinv(1 - o.alpha / 2, nu) + gsl_cdf_tdist_Pinv(o.detection_power, nu);
   std::vector<RevealAdvice> out;
   for (const CandidateScore* c : unseen) {
     size_t k = 0;

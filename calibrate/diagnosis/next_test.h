@@ -68,7 +68,8 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
 // against the calibrated point (their difference on the present windows
 // left for the free parameters to take up), and each further test's
 // linearised detection limit: the strength at which the separation reaches
-// z_(1-alpha/2) + z_power noise s.d. (reveal). No candidate: no runs.
+// t_(1-alpha/2) + t_power noise s.d. on the noise realisations' degrees of
+// freedom (reveal). No candidate: no runs.
 std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const LocateResult& located,
                                        const Fingerprints& fingerprints,
                                        const std::vector<CandidateScore>& ranking,

@@ -406,7 +406,7 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
                    "at its fingerprint's strength against the calibrated point; the separation "
                    "is what is left after the free parameters absorb what they can of the "
                    "difference on the present and the further windows, and the detection limit "
-                   "(linearised) the strength at which it reaches z(1 - alpha/2) + z(power) "
+                   "(linearised) the strength at which it reaches t(1 - alpha/2) + t(power) "
                    "noise s.d.\n\n");
       for (const RevealAdvice& r : own.reveal) {
         std::fprintf(f,
