@@ -70,6 +70,28 @@ double MarginalStandardError(const Eigen::MatrixXd& J, Eigen::Index k,
   return std::sqrt(v.estimated + v.known) / aa;
 }
 
+namespace {
+
+// The score z = a'r of a fingerprint whose projection has squared length
+// aa: the statistic z^2 / var(a'n), its F(1, nu) tail, and the linearised
+// strength (r + projected fingerprint x s = min => s = -z / aa: the
+// residual is simulation - data, so the effect must move the simulation by
+// -r) with its standard error.
+void ScoreAlong(double z, double aa, const Eigen::VectorXd& a,
+                const std::vector<Eigen::VectorXd>& noise, const Eigen::VectorXd& white_variance,
+                const char* who, OmittedEffectScore* t) {
+  const NoiseVarianceAlong v = VarianceAlong(a, noise, white_variance, who);
+  double var = v.estimated + v.known;
+  if (!(var > 0)) var = 1e-300;
+  t->effective_dof = v.effective_dof;
+  t->statistic = z * z / var;
+  t->p_value = FUpperTail(t->statistic, 1, t->effective_dof);
+  t->strength = -z / aa;
+  t->strength_se = std::sqrt(var) / aa;
+}
+
+}  // namespace
+
 OmittedEffectScore ScoreOmittedEffect(const Eigen::VectorXd& r, const Eigen::MatrixXd& Jp,
                                       const Eigen::VectorXd& je,
                                       const std::vector<Eigen::VectorXd>& noise,
@@ -95,16 +117,7 @@ OmittedEffectScore ScoreOmittedEffect(const Eigen::VectorXd& r, const Eigen::Mat
     return t;
   }
   const double z = a.dot(r);
-  const NoiseVarianceAlong v = VarianceAlong(a, noise, white_variance, "ScoreOmittedEffect");
-  double var = v.estimated + v.known;
-  if (!(var > 0)) var = 1e-300;
-  t.effective_dof = v.effective_dof;
-  t.statistic = z * z / var;
-  t.p_value = FUpperTail(t.statistic, 1, t.effective_dof);
-  // r + a s = min  =>  s = -a'r / a'a (the residual is simulation - data, so
-  // the effect must move the simulation by -r).
-  t.strength = -z / aa;
-  t.strength_se = std::sqrt(var) / aa;
+  ScoreAlong(z, aa, a, noise, white_variance, "ScoreOmittedEffect", &t);
   t.removed = -a * t.strength;  // = a (a'r) / a'a
   // Of what refitting the free parameters cannot remove (M r).
   const double rr = t.projected_residual.squaredNorm();
@@ -187,14 +200,7 @@ OmittedEffectScore ScoreOmittedEffectHeldOut(const Eigen::VectorXd& r, const Eig
   }
   const double z = g.dot(e);
   const Eigen::VectorXd a = P.transpose() * g;  // z = a'r; under the null a'n
-  const NoiseVarianceAlong v = VarianceAlong(a, noise, white_variance, "ScoreOmittedEffectHeldOut");
-  double var = v.estimated + v.known;
-  if (!(var > 0)) var = 1e-300;
-  t.effective_dof = v.effective_dof;
-  t.statistic = z * z / var;
-  t.p_value = FUpperTail(t.statistic, 1, t.effective_dof);
-  t.strength = -z / gg;
-  t.strength_se = std::sqrt(var) / gg;
+  ScoreAlong(z, gg, a, noise, white_variance, "ScoreOmittedEffectHeldOut", &t);
   for (Eigen::Index i = 0, h = 0; i < n; ++i)
     if (held[i]) t.removed[i] = g[h++] * z / gg;
   const double ee = e.squaredNorm();
