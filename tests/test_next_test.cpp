@@ -414,3 +414,45 @@ TEST_CASE("self-test judgement: named right inside the interval, or said unseen 
   JudgeSelftestCase(wrong, &n);
   CHECK(!n.passed_issue30);
 }
+
+TEST_CASE(
+    "flagged refit: a second start at the plausible end of the valley the friction absorbed") {
+  // Truth: friction 0.8 with rolling resistance 0.2, which acts on q as 0.4
+  // more friction: the calibration found 1.2 (above the plausible 1). With
+  // the volume change recorded the two differ; each candidate's refit also
+  // starts from friction 1 with rolling resistance making up for it. The
+  // closed form is linear in both, so both starts reach the same optimum:
+  // this checks that the second start is made and that the better refit is
+  // the verdict; its use is on the DEM's non-linear valleys.
+  LabData lab = FakeRecordings(0, 0);
+  std::mt19937 rng(9);
+  std::normal_distribution<double> nq(0, 0.3), nv(0, 2e-5);
+  for (auto& t : lab.tests)
+    for (size_t k = 0; k < t.axial_strain.size(); ++k) {
+      const double e = t.axial_strain[k];
+      t.deviator_stress_kpa[k] =
+          FakeQ(t.sigma3_kpa, 0.8 + 2 * 0.2, kTrueModulus, 0, 0, 101, e) + nq(rng);
+      t.volumetric_strain.push_back(MimicRollingModel::Volume(t.sigma3_kpa, 0.8, 0.2, 101, e) +
+                                    nv(rng));
+    }
+  ModelParameters calibrated = AtTruth();
+  calibrated.clay.friction = 1.2;
+  DiagnosisOptions o = Options();
+  o.next_tests.clear();
+  o.hold_implausible = false;  // the second start alone
+  MimicRollingModel model;
+  std::vector<std::string> lines;
+  const DiagnosisSummary s =
+      Diagnose(lab, calibrated, o, model, [&](const std::string& m) { lines.push_back(m); });
+  INFO(s.plain_words);
+  REQUIRE(s.compensation.size() == 1);
+  CHECK(std::any_of(lines.begin(), lines.end(), [](const std::string& l) {
+    return l.find(
+               "rolling_resistance refitted again from clay.friction = 1 (plausible) with "
+               "rolling_resistance at") != std::string::npos;
+  }));
+  REQUIRE(!s.verdict.empty());
+  CHECK(s.verdict[0].name == "rolling_resistance");
+  CHECK(s.verdict[0].values.at("friction") == Approx(0.2).epsilon(0.25));
+  CHECK(s.params_after.clay.friction == Approx(0.8).epsilon(0.1));
+}
