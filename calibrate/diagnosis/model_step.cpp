@@ -93,9 +93,7 @@ class ModelStepper {
     // elsewhere.
     Eigen::MatrixXd jacobian;
   };
-  // `start`: unit coordinates of ms's free parameters to start from (null =
-  // the current point).
-  Refitted Refit(const ParameterSpace& ms, const std::vector<double>* start = nullptr) {
+  Refitted Refit(const ParameterSpace& ms) {
     OptimizerOptions oo;
     oo.global = "none";
     oo.local = "ceres";
@@ -137,7 +135,7 @@ class ModelStepper {
       }
       return out;
     };
-    Refitted out{Minimize(evaluate, start ? *start : UnitStart(ms, state.unit), oo), ms, {}, {}};
+    Refitted out{Minimize(evaluate, UnitStart(ms, state.unit), oo), ms, {}, {}};
     if (o.polish_iterations > 0) {
       OptimizerOptions po = oo;
       po.frozen_jacobian.clear();
@@ -333,46 +331,6 @@ class ModelStepper {
   // a BIC drop from the start alone credits the candidate with what the
   // refit of the others did (session 6: membrane_restraint "kept" at a
   // value whose radial stress is under 0.5 kPa).
-  // The other end of the valley a flagged calibration may sit at: the
-  // flagged parameters at their nearest plausible value, and candidate c at
-  // the strength that makes up for that move on the present windows
-  // (linearised on the fingerprints: min |J_p dp + J_c s|^2); false when
-  // no flagged parameter moves or c cannot make up for it (s <= 0).
-  bool PlausibleStart(const ParameterSpace& ms, size_t c, std::vector<double>* u2,
-                      std::string* how) {
-    ParameterSpace calibrated = pr.space;
-    calibrated.SetFree(pr.free);
-    const std::vector<std::string> names = ms.FreeNames();
-    const std::vector<double> u = UnitStart(ms, state.unit);
-    std::vector<double> values = ms.FromUnit(u);
-    *how = "";
-    for (const CompensationFlag& f : CompensationFlags(calibrated)) {
-      const CalibrationParameter* cp = calibrated.Find(f.parameter);
-      if (!(cp->plausible_upper > cp->plausible_lower)) continue;
-      const double v = std::clamp(cp->value, cp->plausible_lower, cp->plausible_upper);
-      const auto it = std::find(names.begin(), names.end(), f.parameter);
-      if (v == cp->value || it == names.end()) continue;
-      values[static_cast<size_t>(it - names.begin())] = v;
-      *how += (how->empty() ? "" : ", ") + f.parameter + " = " + G(v);
-    }
-    if (how->empty()) return false;
-    *u2 = ms.ToUnit(values);
-    const std::string effect_name =
-        "effect." + pr.candidates[c]->name + "." + pr.candidates[c]->parameters.front().name;
-    const auto kc =
-        static_cast<size_t>(std::find(names.begin(), names.end(), effect_name) - names.begin());
-    const Eigen::MatrixXd Jw = WhitenedJacobian(ms);
-    Eigen::VectorXd du(static_cast<Eigen::Index>(u.size()));
-    for (size_t j = 0; j < u.size(); ++j) du[static_cast<Eigen::Index>(j)] = (*u2)[j] - u[j];
-    const Eigen::VectorXd jc = Jw.col(static_cast<Eigen::Index>(kc));
-    const double s = jc.squaredNorm() > 0 ? -jc.dot(Jw * du) / jc.squaredNorm() : 0.0;
-    if (!(s > 0)) return false;
-    (*u2)[kc] = std::min(1.0, u[kc] + s);
-    *how += " (plausible) with " + pr.candidates[c]->name + " at " + G(ms.FromUnit(*u2)[kc]) +
-            ", which makes up for it";
-    return true;
-  }
-
   ModelResult Run(const std::vector<CandidateScore>& ranking_in) {
     ParameterSpace at = pr.space;
     Eigen::VectorXd r = located.base.r;
@@ -440,26 +398,8 @@ class ModelStepper {
             " parameters (Ceres)");
         Refitted w = Refit(ms);
         const EffectParameter& q = pr.candidates[cc]->parameters.front();
-        double bic_w = located.noise.Bic(w.best.r, k_null + 1);
-        // From a flagged point LM rarely crosses the valley the flagged
-        // parameter absorbed the effect along: a second start at its other
-        // end, the better refit taken (docs/diagnosis.md).
-        std::vector<double> u2;
-        std::string how;
-        if (wide && PlausibleStart(ms, cc, &u2, &how)) {
-          Log("model: " + c->effect + " refitted again from " + how);
-          Refitted w2 = Refit(ms, &u2);
-          const double bic2 = located.noise.Bic(w2.best.r, k_null + 1);
-          Log("model: " + c->effect + " from the plausible start: BIC " + G(bic2) + " against " +
-              G(bic_w) + (bic2 < bic_w ? " (taken)" : " (not taken)"));
-          const int both = w.summary.evaluations + w2.summary.evaluations;
-          if (bic2 < bic_w) {
-            w = std::move(w2);
-            bic_w = bic2;
-          }
-          w.summary.evaluations = both;
-        }
         const double value = w.fit.Find("effect." + c->effect + "." + q.name)->value;
+        const double bic_w = located.noise.Bic(w.best.r, k_null + 1);
         Log("model: " + c->effect + " refitted: " + q.name + " = " + G(value) + " " + q.unit +
             ", BIC " + G(bic_w));
         const bool own = w.jacobian.size() > 0;
