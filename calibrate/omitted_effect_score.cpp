@@ -177,7 +177,21 @@ OmittedEffectScore ScoreOmittedEffectHeldOut(const Eigen::VectorXd& r, const Eig
     throw std::invalid_argument("ScoreOmittedEffectHeldOut: no noise realisations (rerun seeds)");
   if (white_variance.size() != 0 && white_variance.size() != n)
     throw std::invalid_argument("ScoreOmittedEffectHeldOut: white_variance has the wrong length");
-  const Eigen::MatrixXd P = HeldOutPrediction(Jp, held);
+  return ScoreOnHeldOutPrediction(r, HeldOutPrediction(Jp, held), held, je, noise, white_variance);
+}
+
+OmittedEffectScore ScoreOnHeldOutPrediction(const Eigen::VectorXd& r, const Eigen::MatrixXd& P,
+                                            const std::vector<bool>& held,
+                                            const Eigen::VectorXd& je,
+                                            const std::vector<Eigen::VectorXd>& noise,
+                                            const Eigen::VectorXd& white_variance) {
+  const Eigen::Index n = r.size();
+  const auto nh = static_cast<Eigen::Index>(std::count(held.begin(), held.end(), true));
+  if (je.size() != n || static_cast<Eigen::Index>(held.size()) != n || P.cols() != n ||
+      P.rows() != nh || noise.empty() || (white_variance.size() != 0 && white_variance.size() != n))
+    throw std::invalid_argument(
+        "ScoreOnHeldOutPrediction: residuals, held rows, P, fingerprint, noise or white variance "
+        "do not match");
   OmittedEffectScore t;
   t.noise_dof = static_cast<int>(noise.size());
   const Eigen::VectorXd e = P * r, g = P * je;

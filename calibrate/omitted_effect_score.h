@@ -68,6 +68,13 @@ OmittedEffectScore ScoreOmittedEffectHeldOut(const Eigen::VectorXd& r, const Eig
                                              const Eigen::VectorXd& white_variance);
 // The operator P above (held rows x all rows).
 Eigen::MatrixXd HeldOutPrediction(const Eigen::MatrixXd& Jp, const std::vector<bool>& held);
+// The held-out test with P = HeldOutPrediction(Jp, held) given: one P for
+// every fingerprint of a design.
+OmittedEffectScore ScoreOnHeldOutPrediction(const Eigen::VectorXd& r, const Eigen::MatrixXd& P,
+                                            const std::vector<bool>& held,
+                                            const Eigen::VectorXd& je,
+                                            const std::vector<Eigen::VectorXd>& noise,
+                                            const Eigen::VectorXd& white_variance);
 
 // The standard error of column k's coefficient in the linear model r = J x
 // + noise with every other column free (marginal, not conditional on them):

@@ -91,6 +91,18 @@ HeldOut ResolveHoldOut(const LabData& lab, const std::vector<std::string>& hold_
   return h;
 }
 
+std::string HeldOutTestName(const TriaxialRecord& t) {
+  return "sigma3 " + ExactNumber(t.sigma3_kpa) + " kPa, " + std::to_string(t.layers) + " layer(s)";
+}
+
+std::string DescribeHeldOut(const LabData& lab, const HeldOut& held) {
+  std::string what;
+  for (size_t t = 0; t < lab.tests.size() && t < held.tests.size(); ++t)
+    if (held.tests[t]) what += (what.empty() ? "" : "; ") + HeldOutTestName(lab.tests[t]);
+  if (held.volumetric) what += (what.empty() ? "" : "; ") + std::string("every volume change");
+  return what;
+}
+
 LabData WithoutHeldOut(const LabData& lab, const HeldOut& held) {
   LabData out = lab;
   out.tests.clear();

@@ -30,6 +30,10 @@ struct HeldOut {
 // Throws std::invalid_argument naming the entry that is malformed or selects
 // nothing (with what is recorded), or when every test would be held out.
 HeldOut ResolveHoldOut(const LabData& lab, const std::vector<std::string>& hold_out);
+// "sigma3 200 kPa, 0 layer(s)": a test as the hold-out's words name it.
+std::string HeldOutTestName(const TriaxialRecord& t);
+// What `held` holds out, "sigma3 200 kPa, 0 layer(s); every volume change".
+std::string DescribeHeldOut(const LabData& lab, const HeldOut& held);
 // The recordings without what `held` holds out (their warnings kept).
 LabData WithoutHeldOut(const LabData& lab, const HeldOut& held);
 

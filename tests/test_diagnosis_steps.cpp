@@ -471,6 +471,7 @@ TEST_CASE("cross-validated diagnosis: a hold-out that selects nothing or everyth
   CHECK_THAT(err, Contains("unknown hold-out 'sigma3=abc'") && Contains("volumetric"));
   // The calibration's side: the recordings without the held-out ones.
   const HeldOut h = ResolveHoldOut(lab, {"sigma3=100"});
+  CHECK(DescribeHeldOut(lab, h) == "sigma3 100 kPa, 0 layer(s)");
   const LabData rest = WithoutHeldOut(lab, h);
   REQUIRE(rest.tests.size() == 2);
   CHECK(rest.tests[0].sigma3_kpa == 50);

@@ -278,8 +278,7 @@ void DescribeHoldOut(const DiagnosisProblem& p, std::vector<std::string>* fitted
   if (!p.cross_validated()) return;
   for (size_t t = 0; t < p.lab->tests.size(); ++t) {
     const TriaxialRecord& r = p.lab->tests[t];
-    const std::string test =
-        "sigma3 " + ExactNumber(r.sigma3_kpa) + " kPa, " + std::to_string(r.layers) + " layer(s): ";
+    const std::string test = HeldOutTestName(r) + ": ";
     const bool vol = std::find(p.volumetric_tests.begin(), p.volumetric_tests.end(), t) !=
                      p.volumetric_tests.end();
     if (p.held_tests[t]) {

@@ -269,6 +269,7 @@ std::vector<CandidateScore> ScoreCandidates(const DiagnosisProblem& pr, const Lo
   // the others.
   const std::vector<bool> held =
       pr.cross_validated() ? HeldRows(pr, located.noise) : std::vector<bool>{};
+  const Eigen::MatrixXd P = held.empty() ? Eigen::MatrixXd() : HeldOutPrediction(Jw, held);
   std::vector<CandidateScore> out;
   for (size_t c = 0; c < pr.candidates.size(); ++c) {
     if (std::find(on.begin(), on.end(), c) != on.end()) continue;
@@ -304,7 +305,7 @@ std::vector<CandidateScore> ScoreCandidates(const DiagnosisProblem& pr, const Lo
     const Eigen::VectorXd fw = fp.response[c].cwiseProduct(w);
     const OmittedEffectScore t = held.empty()
                                      ? ScoreOmittedEffect(rw, Jw, fw, nw, white)
-                                     : ScoreOmittedEffectHeldOut(rw, Jw, held, fw, nw, white);
+                                     : ScoreOnHeldOutPrediction(rw, P, held, fw, nw, white);
     cs.statistic = t.statistic;
     cs.p_value = t.p_value;
     cs.explained_fraction = t.explained_fraction;

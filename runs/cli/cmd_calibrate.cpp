@@ -4,7 +4,6 @@
 #include <sstream>
 
 #include "objectives/hold_out.h"
-#include "objectives/number_text.h"
 #include "objectives/seed_study.h"
 #include "runs/cli/cli_args.h"
 #include "runs/cli/subcommand.h"
@@ -58,13 +57,7 @@ int CmdCalibrate(CalibrateArgs a) {
   if (!a.hold_out.empty()) {  // cross-validation: fit the rest
     const std::vector<std::string> sel = NameList(a.hold_out);
     const HeldOut held = ResolveHoldOut(lab, sel);
-    std::string what;
-    for (size_t t = 0; t < lab.tests.size(); ++t)
-      if (held.tests[t])
-        what += (what.empty() ? "" : "; ") + std::string("sigma3 ") +
-                ExactNumber(lab.tests[t].sigma3_kpa) + " kPa, " +
-                std::to_string(lab.tests[t].layers) + " layer(s)";
-    if (held.volumetric) what += (what.empty() ? "" : "; ") + std::string("every volume change");
+    const std::string what = DescribeHeldOut(lab, held);
     lab = WithoutHeldOut(lab, held);
     lab.warnings.push_back("held out of the calibration (--hold-out " + a.hold_out + "): " + what +
                            "; diagnose with the same --hold-out");
