@@ -524,3 +524,66 @@ TEST_CASE("diagnosis: a refit that ends at the neutral value still gets its prof
     CHECK(st.profile[i].value > st.profile[i - 1].value);
   CHECK(!st.kept);
 }
+
+TEST_CASE("diagnosis: a calibration that had not converged is said, not called nothing missing") {
+  // No effect in the recordings; the calibrated modulus 30% under the truth:
+  // every window differs, the free parameters span the mismatch, so no
+  // candidate is significant. The null refit removes it, and that is the
+  // verdict.
+  const LabData lab = FakeRecordings(0, 0);
+  ModelParameters calibrated = AtTruth();
+  calibrated.clay.effective_modulus *= 0.7;
+  FakeModel model;
+  const DiagnosisSummary s = Diagnose(lab, calibrated, FakeOptions(), model, {});
+  INFO(s.plain_words);
+  CHECK(s.verdict.empty());
+  REQUIRE(s.unconverged.found);
+  CHECK(s.unconverged.bic_after < s.unconverged.bic_before - 2);
+  CHECK(s.bic_after == s.unconverged.bic_after);
+  CHECK(s.params_after.clay.effective_modulus == Approx(kTrueModulus).epsilon(0.02));
+  CHECK_THAT(s.plain_words, Contains("not its free parameters' optimum") &&
+                                Contains("The mismatch was the calibration's"));
+  CHECK_THAT(s.plain_words, !Contains("Nothing is missing"));
+  // At the optimum: nothing to say about it.
+  FakeModel model2;
+  const DiagnosisSummary t = Diagnose(lab, AtTruth(), FakeOptions(), model2, {});
+  CHECK(!t.unconverged.found);
+  CHECK_THAT(t.plain_words, Contains("Nothing is missing"));
+}
+
+namespace {
+// Platen friction whose upturn saturates at a small strength (0.3 tanh(mu_p
+// / 0.03)): its finite difference at the typical strength is a secant a
+// tenth of its slope at zero, so a Gauss-Newton step from a point the free
+// parameters do not fit overshoots.
+class SaturatingPlatenModel : public FakeModel {
+ public:
+  double Q(const DemRequest& rq, double e) const override {
+    const double mu_p = EffectValue(rq.effects, "platen_friction");
+    return FakeQ(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus, 0,
+                 0.3 * std::tanh(mu_p / 0.03), rq.seed, e);
+  }
+};
+}  // namespace
+
+TEST_CASE("diagnosis: a contender is refitted from the null refit's end, never ending above it") {
+  // An unconverged calibrated point (modulus 40% under) and a saturating
+  // effect: refitted from the calibrated point, the contender ended at BIC
+  // 44.2 against the null refit's 35.6 (the DEM user workflow's 58.5
+  // against 46.2): a nested model fitting worse than the model it contains.
+  DiagnosisOptions o = FakeOptions();
+  o.effects = {"platen_friction"};
+  const LabData lab = FakeRecordings(0, 0.3 * std::tanh(0.02 / 0.03));
+  ModelParameters calibrated = AtTruth();
+  calibrated.clay.effective_modulus *= 0.6;
+  SaturatingPlatenModel model;
+  const DiagnosisSummary s = Diagnose(lab, calibrated, o, model, {});
+  INFO(s.plain_words);
+  REQUIRE(!s.steps.empty());
+  const ModelStep& st = s.steps.front();
+  INFO("BIC start " << st.bic_before << ", null refit " << st.bic_null << ", with the contender "
+                    << st.bic_after);
+  CHECK(st.bic_null < st.bic_before - 2);
+  // One more parameter costs ln(windows) at most.
+  CHECK(st.bic_after <= st.bic_null + std::log(static_cast<double>(s.windows.size())) + 1e-6);
+}

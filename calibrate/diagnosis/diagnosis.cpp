@@ -148,6 +148,7 @@ DiagnosisSummary DiagnoseOnce(const DiagnosisProblem& problem, ModelEvaluator& m
   s.after = m.after;
   s.bic_after = m.bic_after;
   s.params_after = m.params_after;
+  s.unconverged = m.unconverged;
   // 4. the next test, when the top two explanations are not separated
   if (!options.next_tests.empty()) {
     Explanation a, b;
@@ -293,7 +294,17 @@ std::string VerdictWords(const DiagnosisSummary& summary, const DiagnosisOptions
          " test windows differ from the recordings by more than the noise. ";
   }
   if (summary.verdict.empty()) {
-    if (!top || !(top->admissible && top->p_value < options.alpha)) {
+    if (summary.unconverged.found) {
+      const UnconvergedCalibration& u = summary.unconverged;
+      t += "The calibrated point is not its free parameters' optimum: refitted without any "
+           "further effect they lower BIC from " +
+           G(u.bic_before) + " to " + G(u.bic_after) +
+           ", and there no candidate's score test is significant at alpha = " + G(options.alpha);
+      if (!u.strongest.empty())
+        t += " (the strongest, " + u.strongest + ", has p = " + G(u.strongest_p) + ")";
+      t += ". The mismatch was the calibration's, not missing physics: use params_after.toml "
+           "(the refit) or calibrate further.";
+    } else if (!top || !(top->admissible && top->p_value < options.alpha)) {
       t += "Nothing is missing beyond the noise: no candidate's score test is significant at "
            "alpha = " +
            G(options.alpha);

@@ -293,6 +293,20 @@ struct RevealAdvice {
   NextTestAdvice advice;                         // a: the effect, b: "" (the calibrated point)
 };
 
+// The free parameters refitted without a further effect (the model step's
+// null refit), when at its end no candidate was significant any more: the
+// mismatch located at the start was the calibration's — it had not reached
+// its optimum — not missing physics. DiagnosisSummary::after and
+// params_after are then the refit's.
+struct UnconvergedCalibration {
+  bool found = false;
+  double bic_before = 0, bic_after = 0;
+  int evaluations = 0;
+  // The best remaining candidate at the refit's end and its p-value.
+  std::string strongest;
+  double strongest_p = 1;
+};
+
 struct DiagnosisSummary {
   std::vector<std::string> free, candidates;
   std::vector<std::string> model_effects;  // on in the params file, not candidates
@@ -301,6 +315,7 @@ struct DiagnosisSummary {
   std::vector<CandidateScore> ranking;  // best first
   std::vector<ModelStep> steps;
   std::vector<EffectRequest> verdict;  // effects kept (empty: nothing missing)
+  UnconvergedCalibration unconverged;
   // The free parameters --params left at a search bound or outside their
   // plausible range (CompensationFlags), and the candidates whose response
   // (not zero: an effect that does not act here is not mimicked) the free

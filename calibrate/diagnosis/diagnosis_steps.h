@@ -208,6 +208,7 @@ struct ModelResult {
   std::vector<TestFit> after;
   double bic_after = 0;
   ModelParameters params_after;
+  UnconvergedCalibration unconverged;
 };
 // `flagged`: the calibrated point has CompensationFlags (see
 // DiagnosisOptions::flagged_refit_candidates).

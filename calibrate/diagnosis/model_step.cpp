@@ -93,7 +93,10 @@ class ModelStepper {
     // elsewhere.
     Eigen::MatrixXd jacobian;
   };
-  Refitted Refit(const ParameterSpace& ms) {
+  Refitted Refit(const ParameterSpace& ms) { return Refit(ms, state.unit); }
+  // From unit coordinates `start` (a name missing from it starts at 0, the
+  // neutral value of an effect).
+  Refitted Refit(const ParameterSpace& ms, const std::map<std::string, double>& start) {
     OptimizerOptions oo;
     oo.global = "none";
     oo.local = "ceres";
@@ -135,7 +138,7 @@ class ModelStepper {
       }
       return out;
     };
-    Refitted out{Minimize(evaluate, UnitStart(ms, state.unit), oo), ms, {}, {}};
+    Refitted out{Minimize(evaluate, UnitStart(ms, start), oo), ms, {}, {}};
     if (o.polish_iterations > 0) {
       OptimizerOptions po = oo;
       po.frozen_jacobian.clear();
@@ -350,14 +353,21 @@ class ModelStepper {
       const int cap =
           wide ? std::max(o.refit_candidates, o.flagged_refit_candidates) : o.refit_candidates;
       std::vector<const CandidateScore*> contenders;
-      for (const auto& c : ranking)
-        if (c.admissible && (c.p_value < o.alpha || wide) &&
-            static_cast<int>(contenders.size()) < cap)
-          contenders.push_back(&c);
-      if (contenders.empty()) break;
-      if (wide && contenders.size() > 1)
-        Log("model: the calibrated point has parameters at a limit; refitting " +
-            std::to_string(contenders.size()) + " admissible candidates, significant or not");
+      auto choose = [&] {
+        contenders.clear();
+        for (const auto& c : ranking)
+          if (c.admissible && (c.p_value < o.alpha || wide) &&
+              static_cast<int>(contenders.size()) < cap)
+            contenders.push_back(&c);
+      };
+      choose();
+      // Nothing significant where the start differs from the recordings by
+      // more than the noise: the free parameters' linear span covers the
+      // mismatch, so the null refit (below) says whether they remove it —
+      // the calibration had not converged — before "nothing is missing".
+      const bool located_any = std::any_of(located.windows.begin(), located.windows.end(),
+                                           [](const LocatedWindow& w) { return w.exceeds; });
+      if (contenders.empty() && !(step == 0 && located_any && o.null_refit)) break;
       std::vector<const EffectDefinition*> effects;
       for (size_t k : on) effects.push_back(pr.candidates[k]);
       const int k_null = static_cast<int>(pr.free.size() + on.size());
@@ -367,20 +377,60 @@ class ModelStepper {
       int null_evaluations = 0;
       std::vector<TestFit> fits_null;
       Eigen::VectorXd null_r;  // whitened, for the profile's neutral point
+      double objective_null = 0;
+      std::map<std::string, double> null_unit;  // where it ended; empty: not better
       if (o.null_refit) {
         const ParameterSpace ns = ModelSpace(pr, at, effects);
-        std::string names;
-        for (const CandidateScore* c : contenders) names += (names.empty() ? "" : ", ") + c->effect;
-        Log("model: null refit of " + std::to_string(ns.FreeCount()) + " parameters without " +
-            names + " (Ceres)");
+        Log("model: null refit of " + std::to_string(ns.FreeCount()) +
+            " parameters, no further effect (Ceres)");
         const Refitted null_fit = Refit(ns);
         null_evaluations = null_fit.summary.evaluations;
         bic_null = located.noise.Bic(null_fit.best.r, k_null);
         fits_null = null_fit.best.fits;
         null_r = null_fit.best.r.cwiseProduct(located.noise.weight);
+        objective_null = null_fit.summary.best_objective;
         null_point = null_fit.fit;
         Log("model: null refit BIC " + G(bic) + " -> " + G(bic_null));
+        if (bic_null < bic) {
+          null_unit = state.unit;
+          const auto names = ns.FreeNames();
+          for (size_t j = 0; j < names.size(); ++j)
+            null_unit[names[j]] = null_fit.summary.best_unit[j];
+        }
+        // Nothing was significant at the start: scored again where the
+        // free parameters alone ended (the score test assumes the model
+        // without the candidate at its optimum), and refitted from there.
+        if (contenders.empty() && !null_unit.empty()) {
+          state.unit = null_unit;
+          ranking = ScoreCandidates(pr, located, fp, null_fit.best.r, on);
+          choose();
+          Log("model: " + std::to_string(contenders.size()) +
+              " significant contender(s) at the null refit's end, refitted from there");
+        }
       }
+      if (contenders.empty()) {
+        if (bic_null <= bic - o.min_bic_drop) {
+          UnconvergedCalibration& u = res.unconverged;
+          u.found = true;
+          u.bic_before = bic;
+          u.bic_after = bic_null;
+          u.evaluations = null_evaluations;
+          if (!ranking.empty()) {
+            u.strongest = ranking.front().effect;
+            u.strongest_p = ranking.front().p_value;
+          }
+          res.after = fits_null;
+          res.bic_after = bic_null;
+          ParameterSpace np = null_point;
+          np.SetFree({});
+          res.params_after = ParamsFromSpace(np);
+          res.params_after.effects = EffectsFromSpace(np);
+        }
+        break;
+      }
+      if (wide && contenders.size() > 1)
+        Log("model: the calibrated point has parameters at a limit; refitting " +
+            std::to_string(contenders.size()) + " admissible candidates, significant or not");
       // Each contender's refit; the step takes the one with the lowest BIC
       // (the score test is linear at the start, the refit is not: two
       // candidates with near-parallel fingerprints rank by luck of the
@@ -397,6 +447,24 @@ class ModelStepper {
         Log("model: " + c->effect + " switched on, refitting " + std::to_string(ms.FreeCount()) +
             " parameters (Ceres)");
         Refitted w = Refit(ms);
+        // A refit with the contender contains the null refit (the contender
+        // at its neutral value): ending above it means the start misled it
+        // (a calibration short of its optimum, a response far from linear;
+        // on the DEM user workflow BIC 58.5 against the null refit's 46.2).
+        // Refitted again from the null refit's end, where it starts at the
+        // null objective and can only go down; the better of the two. Not
+        // the first choice: from there the free parameters may already
+        // stand in for the contender (a concealed pore pressure refitted to
+        // 3.9e6 Pa from it, 4.7e6 from the start; truth 6e6).
+        if (!null_unit.empty() && w.summary.best_objective > objective_null) {
+          Log("model: " + c->effect + " refit ended above the null refit (objective " +
+              G(w.summary.best_objective) + " > " + G(objective_null) +
+              "); refitting it from the null refit's end");
+          Refitted again = Refit(ms, null_unit);
+          const int both = w.summary.evaluations + again.summary.evaluations;
+          if (again.summary.best_objective < w.summary.best_objective) w = std::move(again);
+          w.summary.evaluations = both;
+        }
         const EffectParameter& q = pr.candidates[cc]->parameters.front();
         const double value = w.fit.Find("effect." + c->effect + "." + q.name)->value;
         const double bic_w = located.noise.Bic(w.best.r, k_null + 1);

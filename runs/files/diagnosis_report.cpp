@@ -205,6 +205,13 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
   j["reveal"] = RevealJson(s);
   j["compensation"] = CompensationJson(s.compensation);
   j["mimicked_by_free_parameters"] = s.mimicked;
+  j["unconverged_calibration"] =
+      s.unconverged.found ? nlohmann::json{{"bic_before", s.unconverged.bic_before},
+                                           {"bic_after_null_refit", s.unconverged.bic_after},
+                                           {"evaluations", s.unconverged.evaluations},
+                                           {"strongest_candidate", s.unconverged.strongest},
+                                           {"strongest_p_value", s.unconverged.strongest_p}}
+                          : nlohmann::json(nullptr);
   if (s.held_pass.empty()) {
     j["held"] = nullptr;
   } else {
@@ -533,7 +540,16 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
                      : ("**not observable in these recordings**: " + c.not_observable).c_str());
   }
   std::fprintf(f, "\n## 3. Model: candidates switched on and refitted (Ceres)\n\n");
-  if (s.steps.empty())
+  if (s.steps.empty() && s.unconverged.found)
+    std::fprintf(f,
+                 "No candidate was significant at the calibrated point. The free parameters "
+                 "refitted without any further effect (%d evaluations) lower BIC from %.2f to "
+                 "%.2f, and there no candidate is significant either (the strongest, %s, p = "
+                 "%.3g): the calibration had not reached its optimum. params_after.toml is that "
+                 "refit.\n",
+                 s.unconverged.evaluations, s.unconverged.bic_before, s.unconverged.bic_after,
+                 s.unconverged.strongest.c_str(), s.unconverged.strongest_p);
+  else if (s.steps.empty())
     std::fprintf(f, "No candidate was significant; nothing refitted.\n");
   else
     std::fprintf(f,
