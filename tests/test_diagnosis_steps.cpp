@@ -542,7 +542,7 @@ TEST_CASE("diagnosis: a calibration that had not converged is said, not called n
   CHECK(s.bic_after == s.unconverged.bic_after);
   CHECK(s.params_after.clay.effective_modulus == Approx(kTrueModulus).epsilon(0.02));
   CHECK_THAT(s.plain_words, Contains("not its free parameters' optimum") &&
-                                Contains("The mismatch was the calibration's"));
+                                Contains("the mismatch was the calibration's"));
   CHECK_THAT(s.plain_words, !Contains("Nothing is missing"));
   // At the optimum: nothing to say about it.
   FakeModel model2;
@@ -586,4 +586,43 @@ TEST_CASE("diagnosis: a contender is refitted from the null refit's end, never e
   CHECK(st.bic_null < st.bic_before - 2);
   // One more parameter costs ln(windows) at most.
   CHECK(st.bic_after <= st.bic_null + std::log(static_cast<double>(s.windows.size())) + 1e-6);
+}
+
+TEST_CASE("diagnosis: the null refit is repeated from its end while it still lowers BIC") {
+  // One frozen-Jacobian iteration per refit and a calibrated point far from
+  // the optimum: one round leaves the calibration short, further rounds
+  // finish it, and only then is "the mismatch was the calibration's" said
+  // with the refit's parameters.
+  const LabData lab = FakeRecordings(0, 0);
+  ModelParameters calibrated = AtTruth();
+  calibrated.clay.effective_modulus *= 0.4;
+  calibrated.clay.friction += 0.05;
+  DiagnosisOptions o = FakeOptions();
+  o.ceres_iterations = 1;
+  auto run = [&](int rounds, std::vector<std::string>* log) {
+    DiagnosisOptions r = o;
+    r.null_refit_rounds = rounds;
+    FakeModel model;
+    return Diagnose(lab, calibrated, r, model, [log](const std::string& m) { log->push_back(m); });
+  };
+  std::vector<std::string> log1, log3;
+  const DiagnosisSummary one = run(1, &log1), three = run(3, &log3);
+  INFO(three.plain_words);
+  REQUIRE(three.unconverged.found);
+  const double bic_one = one.unconverged.found ? one.unconverged.bic_after : one.bic_after;
+  INFO("null refit BIC after one round " << bic_one << ", after three "
+                                         << three.unconverged.bic_after);
+  CHECK(three.unconverged.bic_after < bic_one - 2);
+  auto said = [](const std::vector<std::string>& l, const std::string& what) {
+    return std::any_of(l.begin(), l.end(),
+                       [&](const std::string& m) { return m.find(what) != std::string::npos; });
+  };
+  CHECK(said(log3, "null refit round 2"));
+  CHECK(!said(log1, "null refit round 2"));
+  CHECK(three.params_after.clay.effective_modulus == Approx(kTrueModulus).epsilon(0.05));
+  // Refused out of range.
+  o.null_refit_rounds = 0;
+  std::string error;
+  CHECK(!o.IsValid(&error));
+  CHECK_THAT(error, Contains("null_refit_rounds"));
 }

@@ -294,29 +294,44 @@ std::string VerdictWords(const DiagnosisSummary& summary, const DiagnosisOptions
          " test windows differ from the recordings by more than the noise. ";
   }
   if (summary.verdict.empty()) {
+    std::string top_effect = top ? top->effect : "";
+    double top_p = top ? top->p_value : 1;
     if (summary.unconverged.found) {
       const UnconvergedCalibration& u = summary.unconverged;
       t += "The calibrated point is not its free parameters' optimum: refitted without any "
            "further effect they lower BIC from " +
-           G(u.bic_before) + " to " + G(u.bic_after) +
-           ", and there no candidate's score test is significant at alpha = " + G(options.alpha);
-      if (!u.strongest.empty())
-        t += " (the strongest, " + u.strongest + ", has p = " + G(u.strongest_p) + ")";
-      t += ". The mismatch was the calibration's, not missing physics: use params_after.toml "
-           "(the refit) or calibrate further.";
+           G(u.bic_before) + " to " + G(u.bic_after) + " (params_after.toml is that refit). ";
+      top_effect = u.strongest;
+      top_p = u.strongest_p;
+    }
+    if (summary.unconverged.found && summary.steps.empty()) {
+      t += "There no candidate's score test is significant at alpha = " + G(options.alpha);
+      if (!top_effect.empty())
+        t += " (the strongest, " + top_effect + ", has p = " + G(top_p) + ")";
+      t += ": the mismatch was the calibration's, not missing physics.";
     } else if (!top || !(top->admissible && top->p_value < options.alpha)) {
       t += "Nothing is missing beyond the noise: no candidate's score test is significant at "
            "alpha = " +
            G(options.alpha);
-      if (top) t += " (the strongest, " + top->effect + ", has p = " + G(top->p_value) + ")";
+      if (!top_effect.empty())
+        t += " (the strongest, " + top_effect + ", has p = " + G(top_p) + ")";
       t += ".";
+    } else if (summary.steps.empty() && options.max_effects == 0) {
+      t += top->effect + " is significant by the score test (p = " + G(top->p_value) +
+           "); no model step was asked for (max_effects = 0).";
+    } else if (summary.steps.empty()) {
+      t += top->effect +
+           " is significant by the score test at the calibrated point (p = " + G(top->p_value) +
+           "), but no candidate is where the free parameters alone end: their nonlinear "
+           "response read as it. Nothing is missing beyond the noise.";
     } else if (!summary.steps.empty() && !summary.steps.front().disagreement.empty()) {
       const ModelStep& st = summary.steps.front();
-      t += top->effect + " is significant by the score test (p = " + G(top->p_value) +
-           ") and lowers BIC, but it is not kept: " + st.disagreement + ".";
+      t += st.effect + " is significant by the score test and lowers BIC, but it is not kept: " +
+           st.disagreement + ".";
     } else {
-      t += top->effect + " is significant by the score test (p = " + G(top->p_value) +
-           "), but refitting it does not lower BIC by " + G(options.min_bic_drop) +
+      t += summary.steps.front().effect +
+           " is significant by the score test, but refitting it does not lower BIC by " +
+           G(options.min_bic_drop) +
            " or more below the start and the same refit without it, so no effect is kept: "
            "what the refit gains, the free parameters gain without it, or the mismatch is not "
            "one of the candidates' shapes.";

@@ -100,6 +100,14 @@ struct DiagnosisOptions {
   // Compare each candidate's refit with the same refit without it (doubles
   // the model step's cost); false = against the starting point only.
   bool null_refit = true;
+  // The null refit repeated from its own end while a round lowers BIC by
+  // min_bic_drop or more, up to this many rounds: the score test and the
+  // BIC comparison assume the model without the candidate at its optimum,
+  // and three frozen-Jacobian iterations from an unconverged calibration
+  // leave it short (DEM user workflow: 83 -> 65 in one round, a further 49
+  // -> 33 a step later, so a candidate "beat" a null refit that had not
+  // finished). A converged start costs one round, as before.
+  int null_refit_rounds = 3;
   // A candidate's fingerprint must be this many times the chaos probe's
   // difference (rms) to be tested; 0 = no screen. A fingerprint is the
   // effect's response s plus divergence c, rms sqrt(s^2 + c^2): sqrt(2) asks

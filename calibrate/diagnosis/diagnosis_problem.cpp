@@ -53,6 +53,8 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (flagged_refit_candidates < 0 || flagged_refit_candidates > 8)
     return fail("flagged_refit_candidates must be 0 (as refit_candidates) to 8");
   if (ceres_iterations < 1) return fail("ceres_iterations must be at least 1");
+  if (null_refit_rounds < 1 || null_refit_rounds > 10)
+    return fail("null_refit_rounds must be 1 to 10");
   if (polish_iterations < 0) return fail("polish_iterations must be 0 (no polish) or more");
   if (profile_points < 0 || profile_points > 50)
     return fail("profile_points must be 0 (no profile) to 50");

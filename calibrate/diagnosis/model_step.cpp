@@ -383,9 +383,27 @@ class ModelStepper {
         const ParameterSpace ns = ModelSpace(pr, at, effects);
         Log("model: null refit of " + std::to_string(ns.FreeCount()) +
             " parameters, no further effect (Ceres)");
-        const Refitted null_fit = Refit(ns);
+        Refitted null_fit = Refit(ns);
         null_evaluations = null_fit.summary.evaluations;
         bic_null = located.noise.Bic(null_fit.best.r, k_null);
+        // Further rounds from its own end while one still lowers BIC by
+        // min_bic_drop (DiagnosisOptions::null_refit_rounds).
+        double last = bic;
+        for (int round = 2; round <= o.null_refit_rounds && bic_null <= last - o.min_bic_drop;
+             ++round) {
+          std::map<std::string, double> from = state.unit;
+          const auto names = ns.FreeNames();
+          for (size_t j = 0; j < names.size(); ++j) from[names[j]] = null_fit.summary.best_unit[j];
+          Refitted again = Refit(ns, from);
+          null_evaluations += again.summary.evaluations;
+          const double bic_again = located.noise.Bic(again.best.r, k_null);
+          Log("model: null refit round " + std::to_string(round) + ": BIC " + G(bic_null) + " -> " +
+              G(bic_again));
+          last = bic_null;
+          if (bic_again >= bic_null) break;
+          bic_null = bic_again;
+          null_fit = std::move(again);
+        }
         fits_null = null_fit.best.fits;
         null_r = null_fit.best.r.cwiseProduct(located.noise.weight);
         objective_null = null_fit.summary.best_objective;
@@ -397,35 +415,44 @@ class ModelStepper {
           for (size_t j = 0; j < names.size(); ++j)
             null_unit[names[j]] = null_fit.summary.best_unit[j];
         }
-        // Nothing was significant at the start: scored again where the
-        // free parameters alone ended (the score test assumes the model
-        // without the candidate at its optimum), and refitted from there.
-        if (contenders.empty() && !null_unit.empty()) {
-          state.unit = null_unit;
+        // Scored again where the free parameters alone ended: the score
+        // test assumes the model without the candidate at its optimum, and
+        // at an unconverged start a nonlinear response of the free
+        // parameters reads as a candidate's. When nothing was significant
+        // at the start, the contenders are refitted from there too.
+        if (!null_unit.empty()) {
+          const bool none_at_start = contenders.empty();
           ranking = ScoreCandidates(pr, located, fp, null_fit.best.r, on);
           choose();
+          if (none_at_start) state.unit = null_unit;
           Log("model: " + std::to_string(contenders.size()) +
-              " significant contender(s) at the null refit's end, refitted from there");
+              " significant contender(s) at the null refit's end");
         }
       }
-      if (contenders.empty()) {
-        if (bic_null <= bic - o.min_bic_drop) {
-          UnconvergedCalibration& u = res.unconverged;
-          u.found = true;
-          u.bic_before = bic;
-          u.bic_after = bic_null;
-          u.evaluations = null_evaluations;
-          if (!ranking.empty()) {
-            u.strongest = ranking.front().effect;
-            u.strongest_p = ranking.front().p_value;
-          }
-          res.after = fits_null;
-          res.bic_after = bic_null;
-          ParameterSpace np = null_point;
-          np.SetFree({});
-          res.params_after = ParamsFromSpace(np);
-          res.params_after.effects = EffectsFromSpace(np);
+      // The calibrated point was short of its optimum: said, with the null
+      // refit as the result, unless a candidate is kept below.
+      const bool unconverged = step == 0 && o.null_refit && bic_null <= bic - o.min_bic_drop;
+      auto note_unconverged = [&] {
+        UnconvergedCalibration& u = res.unconverged;
+        u.found = true;
+        u.bic_before = bic;
+        u.bic_after = bic_null;
+        u.evaluations = null_evaluations;
+        u.strongest.clear();
+        u.strongest_p = 1;
+        if (!ranking.empty()) {
+          u.strongest = ranking.front().effect;
+          u.strongest_p = ranking.front().p_value;
         }
+        res.after = fits_null;
+        res.bic_after = bic_null;
+        ParameterSpace np = null_point;
+        np.SetFree({});
+        res.params_after = ParamsFromSpace(np);
+        res.params_after.effects = EffectsFromSpace(np);
+      };
+      if (contenders.empty()) {
+        if (unconverged) note_unconverged();
         break;
       }
       if (wide && contenders.size() > 1)
@@ -541,7 +568,10 @@ class ModelStepper {
           (st.kept ? " (kept)" : " (not kept)") +
           (st.disagreement.empty() ? "" : "; " + st.disagreement));
       res.steps.push_back(st);
-      if (!st.kept) break;
+      if (!st.kept) {
+        if (unconverged) note_unconverged();
+        break;
+      }
       const auto fit_names = fit.FreeNames();
       for (size_t j = 0; j < fit_names.size(); ++j)
         state.unit[fit_names[j]] = with.summary.best_unit[j];

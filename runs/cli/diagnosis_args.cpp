@@ -70,6 +70,11 @@ void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effec
   c->add_flag("!--no-null-refit", o.null_refit,
               "judge a candidate's refit against the start only, not also against the same "
               "refit without it (halves the model step's cost)");
+  c->add_option("--null-refit-rounds", o.null_refit_rounds,
+                "repeat the refit without a further effect from its own end while a round "
+                "lowers BIC by 2 or more, up to this many rounds (an unconverged calibration "
+                "is finished before candidates are judged against it)")
+      ->capture_default_str();
   c->add_flag("!--no-hold", o.hold_implausible,
               "when nothing is found, do not diagnose again with the free parameters outside "
               "their plausible range held at a plausible value");
