@@ -626,3 +626,51 @@ TEST_CASE("diagnosis: the null refit is repeated from its end while it still low
   CHECK(!o.IsValid(&error));
   CHECK_THAT(error, Contains("null_refit_rounds"));
 }
+
+TEST_CASE(
+    "diagnosis: the interval of a free parameter or of an effect on in the params, asked for") {
+  // Recordings with platen friction 0.2, the params file with it on at 0.2:
+  // its interval holds 0.2 and excludes none, the friction's holds the truth.
+  const LabData lab = FakeRecordings(0, 0.2);
+  ModelParameters with = AtTruth();
+  with.effects = {{"platen_friction", {{"friction", 0.2}}}};
+  DiagnosisOptions o = FakeOptions();
+  o.effects = {"rolling_resistance"};
+  o.intervals = {"clay.friction", "effect.platen_friction.friction"};
+  FakeModel model;
+  const DiagnosisSummary s = Diagnose(lab, with, o, model, {});
+  REQUIRE(s.intervals.size() == 2);
+  for (const ParameterInterval& v : s.intervals) {
+    INFO(v.parameter << ": " << v.lo << " to " << v.hi << " (" << v.method << ")");
+    CHECK(v.method == "profile");
+    CHECK(v.lo <= v.value);
+    CHECK(v.value <= v.hi);
+    CHECK(v.profile.size() >= 5);
+  }
+  CHECK(s.intervals[0].lo <= kTrueFriction);
+  CHECK(kTrueFriction <= s.intervals[0].hi);
+  CHECK(s.intervals[0].hi - s.intervals[0].lo < 0.1);  // the recordings determine it
+  CHECK(s.intervals[1].lo <= 0.2);
+  CHECK(0.2 <= s.intervals[1].hi);
+  CHECK(!s.intervals[1].includes_lower);  // no platen friction is excluded
+  // Refused before any run, each saying what to do.
+  auto refused = [&](const std::string& name) {
+    DiagnosisOptions r = o;
+    r.intervals = {name};
+    try {
+      PrepareDiagnosis(lab, with, r);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  CHECK_THAT(refused("clay.bond_cohesion"),
+             Contains("--interval clay.bond_cohesion: not a free parameter") &&
+                 Contains("add it to --free"));
+  CHECK_THAT(refused("effect.rolling_resistance.friction"),
+             Contains("rolling_resistance is off in the params file") &&
+                 Contains("--effects rolling_resistance"));
+  CHECK_THAT(refused("effect.rolling.friction"), Contains("'rolling' is not an effect"));
+  CHECK_THAT(refused("effect.platen_friction.mu"), Contains("has no parameter 'mu'"));
+  CHECK_THAT(refused("clay.frction"), Contains("no parameter of that name"));
+}

@@ -35,6 +35,7 @@ void HoldImplausible(const DiagnosisProblem& problem, ModelEvaluator& model,
   ParameterSpace held = problem.space;
   DiagnosisOptions o = problem.options;
   o.hold_implausible = false;
+  o.intervals.clear();  // asked for at the calibrated point, not the held one
   o.refit_candidates = std::max(o.refit_candidates, 3);
   o.free = problem.free;
   for (const CompensationFlag& f : s->compensation) {
@@ -140,6 +141,7 @@ DiagnosisSummary DiagnoseOnce(const DiagnosisProblem& problem, ModelEvaluator& m
     log("name: best candidate " + b.effect + " (LM " + std::to_string(b.statistic) + ", p " +
         std::to_string(b.p_value) + ")");
   }
+  if (!options.intervals.empty()) s.intervals = IntervalsAt(problem, located, fp, evaluator, log);
   // 3. model
   const ModelResult m =
       ModelMissing(problem, located, fp, s.ranking, evaluator, log, !s.compensation.empty());

@@ -108,6 +108,11 @@ struct DiagnosisOptions {
   // -> 33 a step later, so a candidate "beat" a null refit that had not
   // finished). A converged start costs one round, as before.
   int null_refit_rounds = 3;
+  // Parameters whose profile interval at the calibrated point is reported
+  // (diagnosis.json "intervals", the report): free parameters, or
+  // effect.NAME.PARAM of an effect on in --params (e.g. the params_after.toml
+  // of a diagnosis that kept it). Anything else is refused before any run.
+  std::vector<std::string> intervals;
   // A candidate's fingerprint must be this many times the chaos probe's
   // difference (rms) to be tested; 0 = no screen. A fingerprint is the
   // effect's response s plus divergence c, rms sqrt(s^2 + c^2): sqrt(2) asks
@@ -306,6 +311,23 @@ struct RevealAdvice {
 // mismatch located at the start was the calibration's — it had not reached
 // its optimum — not missing physics. DiagnosisSummary::after and
 // params_after are then the refit's.
+// A parameter's interval asked for with DiagnosisOptions::intervals, from
+// its profile at the calibrated point (as ModelStep's interval).
+struct ParameterInterval {
+  std::string parameter, unit;
+  double value = 0;  // at the calibrated point
+  double lo = 0, hi = 0, level = 0.95;
+  // Open at the lower end of the parameter's range (an effect's neutral
+  // value: its absence is not excluded) or at the upper end.
+  bool includes_lower = false, open_above = false;
+  std::string method;  // "profile", or "none: ..." / "not bounded: ..."
+  struct Point {
+    double value = 0, z = 0;
+  };
+  std::vector<Point> profile;
+  int evaluations = 0;
+};
+
 struct UnconvergedCalibration {
   bool found = false;
   double bic_before = 0, bic_after = 0;
@@ -324,6 +346,7 @@ struct DiagnosisSummary {
   std::vector<ModelStep> steps;
   std::vector<EffectRequest> verdict;  // effects kept (empty: nothing missing)
   UnconvergedCalibration unconverged;
+  std::vector<ParameterInterval> intervals;  // DiagnosisOptions::intervals
   // The free parameters --params left at a search bound or outside their
   // plausible range (CompensationFlags), and the candidates whose response
   // (not zero: an effect that does not act here is not mimicked) the free

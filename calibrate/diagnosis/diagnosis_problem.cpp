@@ -248,6 +248,40 @@ DiagnosisProblem PrepareDiagnosis(const LabData& lab, const ModelParameters& par
     if ((o.effects.empty() && !in_model(e.name)) ||
         std::find(o.effects.begin(), o.effects.end(), e.name) != o.effects.end())
       p.candidates.push_back(&e);
+  // An interval is the profile of a parameter the recordings are fitted
+  // with: a free one, or one of an effect the params file switches on.
+  for (const auto& name : o.intervals) {
+    if (std::find(p.free.begin(), p.free.end(), name) != p.free.end()) continue;
+    std::string free_list;
+    for (const auto& f : p.free) free_list += (free_list.empty() ? "" : ", ") + f;
+    const std::string why = "diagnose: --interval " + name +
+                            ": not a free parameter of this diagnosis (" + free_list +
+                            ") nor a parameter of an effect on in the params file";
+    if (name.rfind("effect.", 0) != 0) {
+      CalibrationParameter c;
+      throw std::invalid_argument(why + (LookupParameter(name, &c)
+                                             ? "; add it to --free to have its interval"
+                                             : "; no parameter of that name (demcal effects "
+                                               "lists the effects' parameters)"));
+    }
+    const std::string rest = name.substr(7);
+    const std::string effect = rest.substr(0, rest.find('.'));
+    const EffectDefinition* d = FindEffect(effect);
+    if (!d)
+      throw std::invalid_argument(why + "; '" + effect +
+                                  "' is not an effect (demcal effects lists them)");
+    bool known = false;
+    for (const auto& q : d->parameters) known = known || name == "effect." + effect + "." + q.name;
+    if (!known)
+      throw std::invalid_argument(why + "; " + effect + " has no parameter '" +
+                                  rest.substr(rest.find('.') + 1) + "' (its first is " +
+                                  d->parameters.front().name + ")");
+    if (!in_model(effect))
+      throw std::invalid_argument(why + "; " + effect + " is off in " +
+                                  "the params file: switch it on there ([effects." + effect +
+                                  "]), or test it as a candidate (--effects " + effect +
+                                  "), whose refit reports its interval");
+  }
   p.settings = {o.scale, o.strain, o.inertial_number, params.clay};
   ChoosePrescreenTests(&p);
   if (!o.hold_out.empty()) {

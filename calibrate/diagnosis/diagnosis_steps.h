@@ -217,6 +217,14 @@ ModelResult ModelMissing(const DiagnosisProblem& problem, const LocateResult& lo
                          const std::vector<CandidateScore>& ranking, ResidualEvaluator& evaluator,
                          const DiagnosisLog& log, bool flagged = false);
 
+// The profile intervals of DiagnosisOptions::intervals at the calibrated
+// point (a batch of profile_points runs each, and one finite difference for
+// a parameter of an effect on in --params).
+std::vector<ParameterInterval> IntervalsAt(const DiagnosisProblem& problem,
+                                           const LocateResult& located,
+                                           const Fingerprints& fingerprints,
+                                           ResidualEvaluator& evaluator, const DiagnosisLog& log);
+
 // The verdict in a sentence or three, then what the calibration may have
 // absorbed (DiagnosisSummary::compensation, mimicked).
 std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& options);

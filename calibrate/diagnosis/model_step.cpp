@@ -71,6 +71,9 @@ class ModelStepper {
       const auto fit = std::find(pr.free.begin(), pr.free.end(), names[j]);
       if (fit != pr.free.end()) {
         J.col(j) = fp.free_jacobian.col(fit - pr.free.begin());
+      } else if (const auto ex = state.extra_column.find(names[j]);
+                 ex != state.extra_column.end()) {
+        J.col(j) = ex->second;
       } else {
         size_t c = 0;
         while (c < pr.candidates.size() &&
@@ -600,6 +603,59 @@ class ModelStepper {
     return res;
   }
 
+  // The profile interval of `name` (a free parameter, or a parameter of an
+  // effect on in --params) at the calibrated point, as a refitted effect's
+  // (Profile): the calibrated point is the best point, the others follow
+  // the profiled parameter to first order. An effect parameter's column is
+  // one finite difference (free_step of its unit range, on the
+  // fingerprints' seed), as the free parameters' are.
+  ParameterInterval IntervalAt(const std::string& name) {
+    ParameterSpace at = pr.space;
+    std::vector<std::string> names = pr.free;
+    const bool free = std::find(names.begin(), names.end(), name) != names.end();
+    if (!free) names.push_back(name);
+    at.SetFree(names);
+    std::map<std::string, double> unit = pr.unit;
+    {
+      const CalibrationParameter* c = at.Find(name);
+      ParameterSpace one = pr.space;
+      one.SetFree({name});
+      unit[name] = one.ToUnit({c->value})[0];
+    }
+    if (!free) {
+      std::vector<double> u = UnitStart(at, unit);
+      const double h = u.back() + o.free_step > 1.0 ? -o.free_step : o.free_step;
+      u.back() += h;
+      ParameterSpace p = at;
+      p.SetFreeValues(p.FromUnit(u));
+      const Evaluated e = evaluator_.Evaluate({p}, {o.noise_seeds.front()})[0];
+      if (!e.ok)
+        throw std::runtime_error("the finite difference of " + name +
+                                 " for its interval failed: " + e.error);
+      state.extra_column[name] = (e.r - located.fingerprint_base_r) / h;
+    }
+    Refitted w;
+    w.fit = at;
+    w.summary.best_unit = UnitStart(at, unit);
+    w.best = located.base;
+    ModelStep st;
+    Log("interval: profile of " + name + " at the calibrated point");
+    Profile(w, name, Eigen::VectorXd(), &st);
+    ParameterInterval iv;
+    iv.parameter = name;
+    iv.unit = at.Find(name)->unit;
+    iv.value = at.Find(name)->value;
+    iv.level = st.interval_level;
+    iv.lo = st.interval_lo;
+    iv.hi = st.interval_hi;
+    iv.includes_lower = st.interval_includes_neutral;
+    iv.open_above = st.interval_open_above;
+    iv.method = st.interval_method;
+    for (const auto& v : st.profile) iv.profile.push_back({v.value, v.z});
+    iv.evaluations = st.profile_evaluations + (free ? 0 : 1);
+    return iv;
+  }
+
  private:
   void Log(const std::string& m) const {
     if (log_) log_(m);
@@ -614,6 +670,9 @@ class ModelStepper {
   struct {
     std::map<std::string, double> unit;
     std::map<size_t, Eigen::VectorXd> refit_column;
+    // Per unit coordinate (kPa), for a requested interval of a parameter of
+    // an effect on in --params (IntervalAt).
+    std::map<std::string, Eigen::VectorXd> extra_column;
   } state;
 };
 
@@ -640,6 +699,16 @@ ModelResult ModelMissing(const DiagnosisProblem& problem, const LocateResult& lo
                          const DiagnosisLog& log, bool flagged) {
   ModelStepper m(problem, located, fingerprints, evaluator, log, flagged);
   return m.Run(ranking);
+}
+
+std::vector<ParameterInterval> IntervalsAt(const DiagnosisProblem& problem,
+                                           const LocateResult& located,
+                                           const Fingerprints& fingerprints,
+                                           ResidualEvaluator& evaluator, const DiagnosisLog& log) {
+  ModelStepper m(problem, located, fingerprints, evaluator, log, false);
+  std::vector<ParameterInterval> out;
+  for (const auto& name : problem.options.intervals) out.push_back(m.IntervalAt(name));
+  return out;
 }
 
 }  // namespace demcal

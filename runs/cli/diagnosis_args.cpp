@@ -70,6 +70,14 @@ void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effec
   c->add_flag("!--no-null-refit", o.null_refit,
               "judge a candidate's refit against the start only, not also against the same "
               "refit without it (halves the model step's cost)");
+  c->add_option_function<std::string>(
+      "--interval",
+      [&o](const std::string& t) {
+        for (const auto& n : NameList(t)) o.intervals.push_back(n);
+      },
+      "parameters whose 95% interval at the calibrated point to report, from their profile "
+      "(comma-separated, repeatable): free ones (clay.friction) or effect.NAME.PARAM of an "
+      "effect on in --params");
   c->add_option("--null-refit-rounds", o.null_refit_rounds,
                 "repeat the refit without a further effect from its own end while a round "
                 "lowers BIC by 2 or more, up to this many rounds (an unconverged calibration "

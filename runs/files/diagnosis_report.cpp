@@ -205,6 +205,25 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
   j["reveal"] = RevealJson(s);
   j["compensation"] = CompensationJson(s.compensation);
   j["mimicked_by_free_parameters"] = s.mimicked;
+  {
+    nlohmann::json iv = nlohmann::json::array();
+    for (const ParameterInterval& v : s.intervals) {
+      nlohmann::json prof = nlohmann::json::array();
+      for (const auto& pt : v.profile) prof.push_back({{"value", pt.value}, {"z", pt.z}});
+      iv.push_back({{"parameter", v.parameter},
+                    {"unit", v.unit},
+                    {"value", v.value},
+                    {"level", v.level},
+                    {"lo", v.lo},
+                    {"hi", v.hi},
+                    {"includes_lower_bound", v.includes_lower},
+                    {"open_above", v.open_above},
+                    {"method", v.method},
+                    {"evaluations", v.evaluations},
+                    {"profile", prof}});
+    }
+    j["intervals"] = iv;
+  }
   j["unconverged_calibration"] =
       s.unconverged.found ? nlohmann::json{{"bic_before", s.unconverged.bic_before},
                                            {"bic_after_null_refit", s.unconverged.bic_after},
@@ -538,6 +557,20 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
                  c.observable
                      ? "yes"
                      : ("**not observable in these recordings**: " + c.not_observable).c_str());
+  }
+  if (!s.intervals.empty()) {
+    std::fprintf(f,
+                 "\n## Intervals asked for (--interval)\n\nFrom each parameter's profile at "
+                 "the calibrated point (the others following it to first order), as a refitted "
+                 "effect's.\n\n| parameter | calibrated | interval | how |\n|---|---|---|---|\n");
+    for (const ParameterInterval& v : s.intervals)
+      std::fprintf(f, "| %s | %.4g %s | %s | %s |\n", v.parameter.c_str(), v.value, v.unit.c_str(),
+                   v.method == "profile" ? fmt::format("{:.3g} to {:.3g}{}{}", v.lo, v.hi,
+                                                       v.includes_lower ? " (open below)" : "",
+                                                       v.open_above ? " (open above)" : "")
+                                               .c_str()
+                                         : "-",
+                   v.method.c_str());
   }
   std::fprintf(f, "\n## 3. Model: candidates switched on and refitted (Ceres)\n\n");
   if (s.steps.empty() && s.unconverged.found)
