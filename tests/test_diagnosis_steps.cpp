@@ -11,6 +11,7 @@
 
 #include "calibrate/diagnosis/diagnosis.h"
 #include "calibrate/diagnosis/diagnosis_steps.h"
+#include "calibrate/diagnosis/next_test.h"
 #include "calibrate/model_evaluator.h"
 #include "fake_model.h"
 #include "objectives/hold_out.h"
@@ -523,6 +524,15 @@ TEST_CASE("diagnosis: a refit that ends at the neutral value still gets its prof
   for (size_t i = 1; i < st.profile.size(); ++i)
     CHECK(st.profile[i].value > st.profile[i - 1].value);
   CHECK(!st.kept);
+  // Refitted to nothing, it is no explanation to separate from another.
+  Explanation a, b;
+  std::string why;
+  CHECK(!ConfusablePair(s.steps, o.min_bic_drop, &a, &b, &why));
+  ModelStep::Alternative other;
+  other.effect = "rolling_resistance";
+  std::vector<ModelStep> two = s.steps;
+  two[0].alternatives = {other};  // at its neutral value too
+  CHECK(!ConfusablePair(two, o.min_bic_drop, &a, &b, &why));
 }
 
 TEST_CASE("diagnosis: a calibration that had not converged is said, not called nothing missing") {

@@ -139,9 +139,20 @@ bool ConfusablePair(const std::vector<ModelStep>& steps, double min_bic_drop, Ex
                     Explanation* b, std::string* why) {
   if (steps.empty()) return false;
   const ModelStep& st = steps.back();
+  // A refit that ended at the effect's neutral value is the null model with
+  // one more parameter, not an explanation: two of them "tie" at the null
+  // refit's BIC plus its penalty, and their simulated difference is zero
+  // (DEM user workflow, rolling_volume: membrane and suction both refitted
+  // to 0, "separation 0 noise s.d."). What would show such an effect is
+  // RevealUnseen's to say.
+  auto at_neutral = [](const std::string& effect, double value) {
+    const EffectDefinition* d = FindEffect(effect);
+    return d && value <= d->parameters.front().neutral;
+  };
+  if (at_neutral(st.effect, st.value)) return false;
   const ModelStep::Alternative* alt = nullptr;
   for (const auto& x : st.alternatives)
-    if (!alt || x.bic_after < alt->bic_after) alt = &x;
+    if (!at_neutral(x.effect, x.value) && (!alt || x.bic_after < alt->bic_after)) alt = &x;
   *a = {st.effect, st.point, st.bic_after};
   if (alt && alt->bic_after - st.bic_after < min_bic_drop) {
     *b = {alt->effect, alt->point, alt->bic_after};
