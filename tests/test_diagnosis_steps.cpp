@@ -480,17 +480,26 @@ TEST_CASE("cross-validated diagnosis: a hold-out that selects nothing or everyth
 }
 
 namespace {
-// Platen friction acts only above 0.2 (then as the fake's upturn from
+// The fake's platen upturn at an effective strength response(mu_p).
+class PlatenResponseModel : public FakeModel {
+ public:
+  explicit PlatenResponseModel(double (*response)(double)) : response_(response) {}
+  double Q(const DemRequest& rq, double e) const override {
+    return FakeQ(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus, 0,
+                 response_(EffectValue(rq.effects, "platen_friction")), rq.seed, e);
+  }
+
+ private:
+  double (*response_)(double);
+};
+// Platen friction that acts only above 0.2 (then as the fake's upturn from
 // there): its finite difference at the typical 0.3 is positive, its
 // response at small values none.
-class ThresholdPlatenModel : public FakeModel {
- public:
-  double Q(const DemRequest& rq, double e) const override {
-    const double mu_p = EffectValue(rq.effects, "platen_friction");
-    return FakeQ(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus, 0,
-                 std::max(0.0, mu_p - 0.2), rq.seed, e);
-  }
-};
+double Threshold(double mu_p) { return std::max(0.0, mu_p - 0.2); }
+// One whose upturn saturates at a small strength: its finite difference at
+// the typical strength is a secant a tenth of its slope at zero, so a
+// Gauss-Newton step from a point the free parameters do not fit overshoots.
+double Saturating(double mu_p) { return 0.3 * std::tanh(mu_p / 0.03); }
 }  // namespace
 
 TEST_CASE("diagnosis: a refit that ends at the neutral value still gets its profile interval") {
@@ -511,7 +520,7 @@ TEST_CASE("diagnosis: a refit that ends at the neutral value still gets its prof
       const double x = t.axial_strain[k] / 0.15;
       t.deviator_stress_kpa[k] += t.sigma3_kpa * 3.0 * 0.02 * x * x;
     }
-  ThresholdPlatenModel model;
+  PlatenResponseModel model(Threshold);
   const DiagnosisSummary s = Diagnose(lab, AtTruth(), o, model, {});
   INFO(s.plain_words);
   REQUIRE(s.steps.size() == 1);
@@ -561,21 +570,6 @@ TEST_CASE("diagnosis: a calibration that had not converged is said, not called n
   CHECK_THAT(t.plain_words, Contains("Nothing is missing"));
 }
 
-namespace {
-// Platen friction whose upturn saturates at a small strength (0.3 tanh(mu_p
-// / 0.03)): its finite difference at the typical strength is a secant a
-// tenth of its slope at zero, so a Gauss-Newton step from a point the free
-// parameters do not fit overshoots.
-class SaturatingPlatenModel : public FakeModel {
- public:
-  double Q(const DemRequest& rq, double e) const override {
-    const double mu_p = EffectValue(rq.effects, "platen_friction");
-    return FakeQ(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus, 0,
-                 0.3 * std::tanh(mu_p / 0.03), rq.seed, e);
-  }
-};
-}  // namespace
-
 TEST_CASE("diagnosis: a contender is refitted from the null refit's end, never ending above it") {
   // An unconverged calibrated point (modulus 40% under) and a saturating
   // effect: refitted from the calibrated point, the contender ended at BIC
@@ -583,10 +577,10 @@ TEST_CASE("diagnosis: a contender is refitted from the null refit's end, never e
   // against 46.2): a nested model fitting worse than the model it contains.
   DiagnosisOptions o = FakeOptions();
   o.effects = {"platen_friction"};
-  const LabData lab = FakeRecordings(0, 0.3 * std::tanh(0.02 / 0.03));
+  const LabData lab = FakeRecordings(0, Saturating(0.02));
   ModelParameters calibrated = AtTruth();
   calibrated.clay.effective_modulus *= 0.6;
-  SaturatingPlatenModel model;
+  PlatenResponseModel model(Saturating);
   const DiagnosisSummary s = Diagnose(lab, calibrated, o, model, {});
   INFO(s.plain_words);
   REQUIRE(!s.steps.empty());
