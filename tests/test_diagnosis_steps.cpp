@@ -293,7 +293,8 @@ TEST_CASE("compensation: an effect the friction absorbed is found with the frict
   CHECK(s.verdict[0].values.at("friction") == Approx(0.05).epsilon(0.2));
   CHECK(s.params_after.clay.friction == 1.0);
   CHECK_THAT(s.plain_words, Contains("Diagnosed again with clay.friction at 1") &&
-                                Contains("This is the verdict"));
+                                Contains("This is the verdict") &&
+                                Contains("At the calibrated point: "));
   // Not asked for: said, not tested.
   DiagnosisOptions o = FakeOptions();
   o.hold_implausible = false;
@@ -677,4 +678,27 @@ TEST_CASE(
   CHECK_THAT(refused("effect.rolling.friction"), Contains("'rolling' is not an effect"));
   CHECK_THAT(refused("effect.platen_friction.mu"), Contains("has no parameter 'mu'"));
   CHECK_THAT(refused("clay.frction"), Contains("no parameter of that name"));
+}
+
+TEST_CASE("compensation: the held pass is taken when it finds an effect, or fits as well without") {
+  DiagnosisSummary at, held;
+  at.bic_after = 17.5;
+  held.bic_after = 18.5;
+  // An effect with plausible parameters: taken unless clearly worse.
+  held.verdict = {{"rolling_resistance", {{"friction", 0.2}}}};
+  CHECK(TakeHeldPass(at, held, 2));
+  held.bic_after = 19.6;
+  CHECK(!TakeHeldPass(at, held, 2));
+  // No effect with plausible parameters against an effect at the
+  // calibrated point: taken only when it fits at least as well.
+  held.verdict.clear();
+  at.verdict = {{"undrained_pore_pressure", {{"fluid_modulus_over_porosity", 2.5e6}}}};
+  held.bic_after = 17.3;
+  CHECK(TakeHeldPass(at, held, 2));
+  held.bic_after = 17.6;
+  CHECK(!TakeHeldPass(at, held, 2));
+  // Nothing at either: nothing to replace.
+  at.verdict.clear();
+  held.bic_after = 10;
+  CHECK(!TakeHeldPass(at, held, 2));
 }

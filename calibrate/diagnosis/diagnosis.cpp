@@ -59,10 +59,7 @@ void HoldImplausible(const DiagnosisProblem& problem, ModelEvaluator& model,
   }
   s->held_pass.push_back(DiagnoseOnce(PrepareDiagnosis(*problem.lab, p, o), model, log));
   const DiagnosisSummary& h = s->held_pass.front();
-  // Against the calibrated point's own result (its start when it found
-  // nothing): an effect with plausible parameters is preferred unless it
-  // fits clearly worse.
-  s->held_taken = !h.verdict.empty() && h.bic_after <= s->bic_after + o.min_bic_drop;
+  s->held_taken = TakeHeldPass(*s, h, o.min_bic_drop);
   if (s->held_taken) {  // the steps stay the calibrated point's; held_pass has its own
     s->verdict_at_calibrated = s->verdict;
     s->verdict = h.verdict;
@@ -73,6 +70,21 @@ void HoldImplausible(const DiagnosisProblem& problem, ModelEvaluator& model,
 }
 
 }  // namespace
+
+bool TakeHeldPass(const DiagnosisSummary& at_calibrated, const DiagnosisSummary& held,
+                  double min_bic_drop) {
+  // Against the calibrated point's own result (its start when it found
+  // nothing): an effect with plausible parameters is preferred unless it
+  // fits clearly worse.
+  if (!held.verdict.empty()) return held.bic_after <= at_calibrated.bic_after + min_bic_drop;
+  // No effect with plausible parameters, against an effect the calibrated
+  // point asks for: the simpler, plausible model is taken when it fits at
+  // least as well — the effect then explains what the implausible value
+  // leaves, not missing physics (DEM user workflow, rolling resistance
+  // concealed: friction 1.35 plus a pore pressure BIC 17.5, friction 1.0
+  // and no effect 17.3).
+  return !at_calibrated.verdict.empty() && held.bic_after <= at_calibrated.bic_after;
+}
 
 DiagnosisSummary Diagnose(const DiagnosisProblem& problem, ModelEvaluator& model,
                           const DiagnosisLog& log) {
@@ -242,7 +254,7 @@ std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& 
     DiagnosisSummary at_calibrated = summary;
     at_calibrated.verdict = summary.verdict_at_calibrated;
     at_calibrated.held_pass.clear();
-    t = VerdictWords(at_calibrated, options);
+    t = "At the calibrated point: " + VerdictWords(at_calibrated, options);
   } else {
     t = VerdictWords(summary, options);
   }
@@ -254,13 +266,23 @@ std::string PlainWords(const DiagnosisSummary& summary, const DiagnosisOptions& 
       what += (what.empty() ? "" : ", ") + name + " at " + G(v);
     add(&t, "Diagnosed again with " + what +
                 " (plausible, held out of the free parameters): " + VerdictWords(h, options));
-    if (summary.held_taken)
+    if (summary.held_taken && h.verdict.empty()) {
+      std::string named;
+      for (const auto& e : summary.verdict_at_calibrated)
+        named += (named.empty() ? "" : " and ") + e.name;
+      add(&t,
+          "This is the verdict: with the held value the model fits as well without any "
+          "effect as the calibrated point does with " +
+              named + " (BIC " + G(h.bic_after) + " against " + G(at_calibrated_bic(summary)) +
+              "): what " + named +
+              " explains there is what the implausible value leaves, not missing physics.");
+    } else if (summary.held_taken) {
       add(&t,
           "This is the verdict: with the held value the model fits as well as from the "
           "calibrated point or better (BIC " +
               G(h.bic_after) + " against " + G(at_calibrated_bic(summary)) +
               "), with physics instead of an implausible parameter.");
-    else if (!h.verdict.empty())
+    } else if (!h.verdict.empty())
       add(&t, "Not taken: its BIC " + G(h.bic_after) + " is worse than the calibrated point's " +
                   G(summary.bic_after) + " by more than " + G(options.min_bic_drop) + ".");
   }

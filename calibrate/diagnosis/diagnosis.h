@@ -387,6 +387,14 @@ struct DiagnosisSummary {
   double wall_time_s = 0;
 };
 
+// Whether the held pass's result replaces the calibrated point's
+// (DiagnosisSummary::held_taken): an effect found with plausible parameters
+// unless its BIC is worse by more than min_bic_drop; no effect with
+// plausible parameters when the calibrated point named one and the held
+// pass fits at least as well.
+bool TakeHeldPass(const DiagnosisSummary& at_calibrated, const DiagnosisSummary& held,
+                  double min_bic_drop);
+
 class ModelEvaluator;
 using DiagnosisLog = std::function<void(const std::string&)>;
 
