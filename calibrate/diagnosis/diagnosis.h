@@ -95,8 +95,11 @@ struct DiagnosisOptions {
   // the free parameters, or under their detection limit at their strongest)
   // for which the same menu is simulated to say which further test would
   // show them, largest response first (RevealUnseen). 0 = none. Costs the
-  // menu's runs once plus one run per test and candidate.
-  int reveal_candidates = 3;
+  // menu's runs once plus one run per test and candidate. 8 covers every
+  // candidate that acts on plain tests: with 3, the DEM user workflow's
+  // concealed membrane (the fourth largest response of six unseen) was
+  // left out of what the verdict says cannot be seen.
+  int reveal_candidates = 8;
   // Compare each candidate's refit with the same refit without it (doubles
   // the model step's cost); false = against the starting point only.
   bool null_refit = true;
