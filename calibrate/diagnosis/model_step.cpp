@@ -181,6 +181,15 @@ class ModelStepper {
     return out;
   }
 
+  // The current point's unit coordinates with `w`'s free parameters where
+  // its refit ended: the start of a refit that goes on from there.
+  std::map<std::string, double> EndOf(const Refitted& w) const {
+    std::map<std::string, double> end = state.unit;
+    const auto names = w.fit.FreeNames();
+    for (size_t j = 0; j < names.size(); ++j) end[names[j]] = w.summary.best_unit[j];
+    return end;
+  }
+
   // The standard error of free parameter `name` at a polished refit, from
   // the refit's own Jacobian there (marginal over the other free
   // parameters, the noise realisations' variance), converted from the unit
@@ -394,10 +403,7 @@ class ModelStepper {
         double last = bic;
         for (int round = 2; round <= o.null_refit_rounds && bic_null <= last - o.min_bic_drop;
              ++round) {
-          std::map<std::string, double> from = state.unit;
-          const auto names = ns.FreeNames();
-          for (size_t j = 0; j < names.size(); ++j) from[names[j]] = null_fit.summary.best_unit[j];
-          Refitted again = Refit(ns, from);
+          Refitted again = Refit(ns, EndOf(null_fit));
           null_evaluations += again.summary.evaluations;
           const double bic_again = located.noise.Bic(again.best.r, k_null);
           Log("model: null refit round " + std::to_string(round) + ": BIC " + G(bic_null) + " -> " +
@@ -412,12 +418,7 @@ class ModelStepper {
         objective_null = null_fit.summary.best_objective;
         null_point = null_fit.fit;
         Log("model: null refit BIC " + G(bic) + " -> " + G(bic_null));
-        if (bic_null < bic) {
-          null_unit = state.unit;
-          const auto names = ns.FreeNames();
-          for (size_t j = 0; j < names.size(); ++j)
-            null_unit[names[j]] = null_fit.summary.best_unit[j];
-        }
+        if (bic_null < bic) null_unit = EndOf(null_fit);
         // Scored again where the free parameters alone ended: the score
         // test assumes the model without the candidate at its optimum, and
         // at an unconverged start a nonlinear response of the free
