@@ -10,6 +10,12 @@ endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 add_compile_options(-Wall -Wextra)
+# Position-independent code so that the Python module (python/, a shared
+# object) links the same libraries as the program; no semantic
+# interposition keeps GCC inlining across a library's own functions as it
+# does without -fPIC (same instructions in the time step).
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+add_compile_options(-fno-semantic-interposition)
 # CI's gates (runs/ci_gates.sh): a build whose warnings are errors, and one
 # with AddressSanitizer and UndefinedBehaviorSanitizer.
 option(DEMCAL_WERROR "treat compiler warnings as errors" OFF)
@@ -52,6 +58,11 @@ add_subdirectory(kernel)
 add_subdirectory(objectives)
 add_subdirectory(calibrate)
 add_subdirectory(runs)
+# `import demcal` (pybind11): optional at build time; runs/setup.sh installs it.
+option(DEMCAL_PYTHON "build the Python module (needs pybind11-dev)" ON)
+if(DEMCAL_PYTHON)
+  add_subdirectory(python)
+endif()
 
 include(CTest)
 if(BUILD_TESTING)

@@ -9,6 +9,7 @@ add_library(demcal_kernel
   geogrid.cpp
   tensile_protocol.cpp
   measuring_sphere.cpp
+  stop_request.cpp
   effects/effect_registry.cpp
   effects/rolling_resistance.cpp
   effects/platen_friction.cpp

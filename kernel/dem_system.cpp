@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "contact_law.h"
+#include "stop_request.h"
 
 namespace demcal {
 
@@ -535,6 +536,7 @@ void DemSystem::StepWith() {
   time_ += dt_;
   ++step_;
   max_disp_ = std::sqrt(max_disp2);
+  if ((step_ & 1023) == 0) ThrowIfStopRequested();  // one relaxed load per 1024 steps
 }
 
 void DemSystem::ScaleMass(Group g, double factor) {

@@ -46,8 +46,10 @@ if(MPI_C_FOUND)
   target_link_libraries(demcal_runs PUBLIC MPI::MPI_C)
 endif()
 
-# The command line: a short main and one file per subcommand (cli/subcommand.h).
-add_executable(demcal
+# The command line: one file per subcommand (cli/subcommand.h) and the
+# parser that runs them (cli/command_line.h), a library so that the program
+# and the Python module run the same commands.
+add_library(demcal_cli
   cli/cli_args.cpp
   cli/cmd_analyze_lab.cpp
   cli/cmd_bench.cpp
@@ -61,9 +63,11 @@ add_executable(demcal
   cli/cmd_synthetic_lab.cpp
   cli/cmd_tensile.cpp
   cli/cmd_triaxial.cpp
-  cli/demcal_main.cpp
+  cli/command_line.cpp
   cli/diagnosis_args.cpp
   cli/specimen_args.cpp
 )
-target_link_libraries(demcal PRIVATE demcal_runs CLI11::CLI11)
+target_link_libraries(demcal_cli PUBLIC demcal_runs CLI11::CLI11)
+add_executable(demcal cli/demcal_main.cpp)
+target_link_libraries(demcal PRIVATE demcal_cli)
 set_target_properties(demcal PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

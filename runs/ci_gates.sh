@@ -14,7 +14,7 @@ clang-format --dry-run --Werror "${sources[@]}"
 # libstdc++'s <regex> (Catch2) once the sanitizers instrument it.
 echo "gates: ASan + UBSan build, fast tests" >&2
 cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g" -DDEMCAL_SANITIZE=ON >/dev/null
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g" -DDEMCAL_SANITIZE=ON -DDEMCAL_PYTHON=OFF >/dev/null
 cmake --build build-sanitize -j"$(nproc)"
 # Leaks are not checked: OpenMP's and Open MPI's runtimes keep allocations
 # to the end of the process by design.

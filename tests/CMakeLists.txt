@@ -37,3 +37,23 @@ include(Catch)
 # test's name splits it in CMake's lists) fails instead of passing empty.
 catch_discover_tests(demcal_tests TEST_SPEC "~[slow]" EXTRA_ARGS -w NoTests PROPERTIES LABELS fast)
 catch_discover_tests(demcal_tests TEST_SPEC "[slow]" EXTRA_ARGS -w NoTests PROPERTIES LABELS slow)
+
+# The Python module (python/): pytest on tests/test_python_module.py and the
+# example notebook executed, both against the program built here.
+if(DEFINED DEMCAL_PYTHON_DIR)
+  set(demcal_python_env "PYTHONPATH=${DEMCAL_PYTHON_DIR}" "DEMCAL_BINARY=$<TARGET_FILE:demcal>"
+                        "PYTHONDONTWRITEBYTECODE=1")
+  add_test(NAME python_module
+           COMMAND ${DEMCAL_PYTHON_EXE} -m pytest -q -p no:cacheprovider
+                   ${CMAKE_CURRENT_SOURCE_DIR}/test_python_module.py)
+  set_tests_properties(python_module PROPERTIES ENVIRONMENT "${demcal_python_env}" LABELS slow)
+endif()
+if(DEFINED DEMCAL_PYTHON_DIR)
+  add_test(NAME python_example_notebook
+           COMMAND jupyter nbconvert --to notebook --execute
+                   --ExecutePreprocessor.timeout=900
+                   --output-dir ${CMAKE_CURRENT_BINARY_DIR}/examples
+                   ${CMAKE_SOURCE_DIR}/docs/examples/quickstart.ipynb)
+  set_tests_properties(python_example_notebook PROPERTIES ENVIRONMENT "${demcal_python_env}"
+                       LABELS slow)
+endif()

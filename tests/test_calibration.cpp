@@ -13,6 +13,7 @@
 
 #include "calibrate/calibration/calibration_config.h"
 #include "kernel/geogrid.h"
+#include "kernel/stop_request.h"
 #include "objectives/lab_data.h"
 #include "objectives/lab_import.h"
 #include "runs/executor/dem_runner.h"
@@ -243,6 +244,41 @@ TEST_CASE("a run's key leaves out geogrid-only effects on a plain test, and only
   reinforced.layers = reinforced_with.layers = 1;
   reinforced_with.effects = {{"grid_interface_adhesion", {{"strength_ratio", 3.0}}}};
   CHECK(RunKey(reinforced_with) != RunKey(reinforced));
+}
+
+TEST_CASE("a stop asked for ends the runs at their next check, journaling none as failed",
+          "[calibration][journal]") {
+  // What the Python module does on Ctrl-C (kernel/stop_request.h): the
+  // runs throw StopRequestedError instead of finishing, the executor lets
+  // it through (not a failed result) and journals nothing for them; once
+  // the request is cleared the same runner goes on and journals them.
+  const fs::path dir = Fresh("stop_request");
+  const std::string cache = (dir / "cache").string(), journal = (dir / "journal.csv").string();
+  DemRequest rq;
+  rq.scale = 5;
+  rq.strain = 0.03;
+  RunDemRequest(rq, cache, 1);  // the packing, so the stop falls in the test itself
+  RequestStop();
+  CHECK_THROWS_AS(RunDemRequest(rq, cache, 1), StopRequestedError);
+  DemRequest other = rq;
+  other.sigma3_kpa = 50;
+  {
+    DemRunner runner(journal, "h", false, cache, 2, 1);
+    CHECK_THROWS_AS(runner.Run({rq, other}), StopRequestedError);
+  }
+  const auto lines = [&] {
+    std::ifstream f(journal);
+    return std::count(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>(), '\n');
+  };
+  const auto header = lines();
+  CHECK(header == 3);  // its title, hash and column names: no run
+  ClearStopRequest();
+  DemRunner again(journal, "h", true, cache, 2, 1);
+  const std::vector<DemResult> r = again.Run({rq, other});
+  CHECK(r[0].ok);
+  CHECK(r[1].ok);
+  CHECK(again.stats().dem_runs == 2);  // neither was replayed as failed
+  CHECK(lines() == header + 2);
 }
 
 TEST_CASE("a run's loading ramp reaches the DEM and its key, only when set (the fullscale stage's)",

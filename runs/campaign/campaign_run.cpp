@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "kernel/effects/effect.h"
+#include "kernel/stop_request.h"
 #include "kernel/tensile_protocol.h"
 #include "kernel/triaxial_protocol.h"
 #include "objectives/curve_metrics.h"
@@ -136,6 +137,8 @@ RunOutcome RunCampaignRun(const CampaignSpec& spec, const ModelParameters& base,
       for (const auto& [n, v] : named)
         if (n == spec.outputs[k]) out.outputs[k] = v;
     out.ok = true;
+  } catch (const StopRequestedError&) {
+    throw;  // not a failed run: nothing is journaled for it
   } catch (const std::exception& e) {
     out.ok = false;
     out.error = e.what();

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "kernel/physics_version.h"
+#include "kernel/stop_request.h"
 #include "kernel/tensile_protocol.h"
 #include "kernel/triaxial_protocol.h"
 #include "runs/executor/append_journal.h"
@@ -173,6 +174,8 @@ DemResult RunDemRequest(const DemRequest& rq, const TriaxialRun* prepared,
       out.particles = r.particles;
     }
     out.ok = true;
+  } catch (const StopRequestedError&) {
+    throw;  // not a failed run: nothing is journaled for it
   } catch (const std::exception& e) {
     out.ok = false;
     out.error = e.what();

@@ -18,6 +18,8 @@
 namespace demcal {
 
 namespace {
+bool g_signals_to_host = false;
+
 // A stop by a signal (a killed session, Ctrl-C; mpirun ends every rank
 // with SIGTERM when one dies): rank 0 says what is kept and how to go on
 // (write(2) only: a signal handler).
@@ -161,8 +163,10 @@ void BroadcastText(std::string*) {}
 
 #endif
 
+void LeaveSignalsToHost() { g_signals_to_host = true; }
+
 void SayHowToResumeWhenStopped() {
-  if (RankIndex() != 0) return;
+  if (g_signals_to_host || RankIndex() != 0) return;
   std::signal(SIGTERM, OnTerminate);
   std::signal(SIGINT, OnTerminate);
 }

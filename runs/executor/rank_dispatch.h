@@ -32,7 +32,11 @@ void BroadcastText(std::string* text);
 
 // For the commands that journal their runs: a SIGTERM or SIGINT makes rank
 // 0 say that the finished runs are kept and how to go on (--resume).
+// Nothing once LeaveSignalsToHost() was called.
 void SayHowToResumeWhenStopped();
+// For a host process that handles Ctrl-C itself (the Python module, which
+// asks the runs to stop instead: kernel/stop_request.h).
+void LeaveSignalsToHost();
 
 // Ends every rank with `code` after an error on one of them (the others may
 // be waiting for it); nothing without MPI.

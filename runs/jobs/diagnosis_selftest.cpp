@@ -15,6 +15,7 @@
 
 #include "calibrate/calibration/calibration_config.h"
 #include "calibrate/diagnosis/next_test.h"
+#include "kernel/stop_request.h"
 #include "objectives/hold_out.h"
 #include "objectives/lab_data.h"
 #include "objectives/lab_import.h"
@@ -354,6 +355,8 @@ void FollowAdvice(const SelftestOptions& o, const SyntheticLabOptions& so, const
     c->followed = true;
     c->next_named = f.verdict.empty() ? "" : f.verdict.front().name;
     c->gap_after = PairBicGap(f, adv.a, adv.b, &c->next_error);
+  } catch (const StopRequestedError&) {
+    throw;  // not a failed run: nothing is journaled for it
   } catch (const std::exception& e) {
     c->next_error = e.what();
   }
