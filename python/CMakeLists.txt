@@ -19,6 +19,7 @@ pybind11_add_module(demcal_core NO_EXTRAS core_module.cpp)
 set_target_properties(demcal_core PROPERTIES OUTPUT_NAME _core
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/demcal)
 target_link_libraries(demcal_core PRIVATE demcal_cli)
+target_compile_definitions(demcal_core PRIVATE DEMCAL_VERSION="${PROJECT_VERSION}")
 # The pure-Python part, copied beside the core at every build.
 file(GLOB demcal_py CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/demcal/*.py)
 add_custom_target(demcal_python ALL

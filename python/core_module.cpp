@@ -164,6 +164,7 @@ PYBIND11_MODULE(_core, m) {
   m.doc() = "demcal's C++ core: the program's commands in process, its loaders and tables";
   LeaveSignalsToHost();  // Ctrl-C is Python's: it asks the runs to stop
   m.attr("physics_version") = kPhysicsVersion;
+  m.attr("version") = DEMCAL_VERSION;
   m.def(
       "run",
       [](const std::vector<std::string>& args) {

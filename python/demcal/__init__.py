@@ -30,7 +30,7 @@ from ._commands import (
     to_toml,
     triaxial,
 )
-from ._core import physics_version
+from ._core import physics_version, version as __version__
 
 __all__ = [
     "DemcalError",

@@ -220,6 +220,10 @@ class Run:
     def __iter__(self):
         return iter((self.curve, self.summary))
 
+    def __repr__(self):
+        peak = self.summary.get("peak_deviator_kPa", self.summary.get("ultimate_tension_kN_per_m"))
+        return f"Run({len(self.curve)} curve points, peak {peak:.4g}, out={str(self.out)!r})"
+
 
 @dataclass
 class Result:
@@ -232,6 +236,10 @@ class Result:
 
     def __getitem__(self, key):
         return self.summary[key]
+
+    def __repr__(self):
+        return (f"Result(summary keys {sorted(self.summary)[:6]}..., tables {sorted(self.tables)}, "
+                f"out={str(self.out)!r})")
 
 
 @dataclass
@@ -262,6 +270,10 @@ class LabData:
             c.insert(0, "sigma3_kPa", t.sigma3_kPa)
             parts.append(c)
         return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+
+    def __repr__(self):
+        tests = ", ".join(f"{t.sigma3_kPa:g} kPa/{t.layers}L" for t in self.tests)
+        return f"LabData({len(self.tests)} tests: {tests})"
 
     def find(self, sigma3_kPa, layers=0):
         for t in self.tests:
