@@ -914,13 +914,13 @@ TEST_CASE(
   // The interval from the profile holds the truth and excludes no pore
   // pressure at all; the report and diagnosis.json carry it.
   INFO("interval " << DescribeInterval(st));
-  CHECK(st.interval_method == "profile");
-  CHECK(st.profile.size() >= 5);
-  CHECK(st.interval_lo <= truth);
-  CHECK(truth <= st.interval_hi);
-  CHECK(!st.interval_includes_neutral);
+  CHECK(st.interval.method == "profile");
+  CHECK(st.interval.profile.size() >= 5);
+  CHECK(st.interval.lo <= truth);
+  CHECK(truth <= st.interval.hi);
+  CHECK(!st.interval.open_below);
   const auto json = nlohmann::json::parse(Slurp(dir / "diagnose" / "diagnosis.json"));
-  CHECK(json["steps"][0]["interval"]["lo"].get<double>() == st.interval_lo);
+  CHECK(json["steps"][0]["interval"]["lo"].get<double>() == st.interval.lo);
   CHECK(json["steps"][0]["interval"]["method"] == "profile");
   CHECK_THAT(Slurp(dir / "diagnose" / "report.md"), Contains("Pa from the profile"));
   // params_after.toml holds the kept effect at the refitted value.

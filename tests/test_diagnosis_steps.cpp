@@ -136,12 +136,12 @@ TEST_CASE("diagnosis steps: the model step keeps the effect, refits it and lower
   CHECK(st.bic_after < st.bic_null - 2);
   // Its interval from the profile holds the truth and excludes neutral.
   INFO(DescribeInterval(st));
-  CHECK(st.interval_method == "profile");
-  CHECK(st.profile.size() >= 7);  // null, refit, 5 over the range (+ the ends)
-  CHECK(st.interval_lo <= 0.2);
-  CHECK(0.2 <= st.interval_hi);
-  CHECK(!st.interval_includes_neutral);
-  CHECK(!st.interval_open_above);
+  CHECK(st.interval.method == "profile");
+  CHECK(st.interval.profile.size() >= 7);  // null, refit, 5 over the range (+ the ends)
+  CHECK(st.interval.lo <= 0.2);
+  CHECK(0.2 <= st.interval.hi);
+  CHECK(!st.interval.open_below);
+  CHECK(!st.interval.open_above);
   CHECK_THAT(DescribeInterval(st), Contains("95% interval") && Contains("from the profile"));
   // And in the user's terms: the curves improve with it.
   CHECK(st.mean_rmse_relative_after < st.mean_rmse_relative_before);
@@ -206,8 +206,8 @@ TEST_CASE("diagnosis steps: the profile's options, and no profile when asked for
   calibrated.clay.friction = 0.40;
   const DiagnosisSummary s = Diagnose(FakeRecordings(0.2, 0), calibrated, o, model, {});
   REQUIRE(!s.steps.empty());
-  CHECK(s.steps[0].profile.empty());
-  CHECK(s.steps[0].profile_evaluations == 0);
+  CHECK(s.steps[0].interval.profile.empty());
+  CHECK(s.steps[0].interval.evaluations == 0);
   CHECK_THAT(DescribeInterval(s.steps[0]), Contains("no 90% interval: profile_points = 0"));
 }
 
@@ -526,13 +526,13 @@ TEST_CASE("diagnosis: a refit that ends at the neutral value still gets its prof
   INFO(s.plain_words);
   REQUIRE(s.steps.size() == 1);
   const ModelStep& st = s.steps[0];
-  INFO("refitted " << st.value << ", " << st.interval_method);
+  INFO("refitted " << st.value << ", " << st.interval.method);
   REQUIRE(st.value == 0);
   // The profile was taken (here it finds no strength consistent with the
   // upturn: the effect cannot make a small one), each value once.
-  CHECK_THAT(st.interval_method, Contains("no value from 0 to 2 is consistent"));
-  for (size_t i = 1; i < st.profile.size(); ++i)
-    CHECK(st.profile[i].value > st.profile[i - 1].value);
+  CHECK_THAT(st.interval.method, Contains("no value from 0 to 2 is consistent"));
+  for (size_t i = 1; i < st.interval.profile.size(); ++i)
+    CHECK(st.interval.profile[i].value > st.interval.profile[i - 1].value);
   CHECK(!st.kept);
   // Refitted to nothing, it is no explanation to separate from another.
   Explanation a, b;
@@ -646,18 +646,19 @@ TEST_CASE(
   const DiagnosisSummary s = Diagnose(lab, with, o, model, {});
   REQUIRE(s.intervals.size() == 2);
   for (const ParameterInterval& v : s.intervals) {
-    INFO(v.parameter << ": " << v.lo << " to " << v.hi << " (" << v.method << ")");
-    CHECK(v.method == "profile");
-    CHECK(v.lo <= v.value);
-    CHECK(v.value <= v.hi);
-    CHECK(v.profile.size() >= 5);
+    INFO(v.parameter << ": " << DescribeInterval(v.interval, v.unit));
+    CHECK(v.interval.method == "profile");
+    CHECK(v.interval.lo <= v.value);
+    CHECK(v.value <= v.interval.hi);
+    CHECK(v.interval.profile.size() >= 5);
   }
-  CHECK(s.intervals[0].lo <= kTrueFriction);
-  CHECK(kTrueFriction <= s.intervals[0].hi);
-  CHECK(s.intervals[0].hi - s.intervals[0].lo < 0.1);  // the recordings determine it
-  CHECK(s.intervals[1].lo <= 0.2);
-  CHECK(0.2 <= s.intervals[1].hi);
-  CHECK(!s.intervals[1].includes_lower);  // no platen friction is excluded
+  const ProfiledInterval &friction = s.intervals[0].interval, &platen = s.intervals[1].interval;
+  CHECK(friction.lo <= kTrueFriction);
+  CHECK(kTrueFriction <= friction.hi);
+  CHECK(friction.hi - friction.lo < 0.1);  // the recordings determine it
+  CHECK(platen.lo <= 0.2);
+  CHECK(0.2 <= platen.hi);
+  CHECK(!s.intervals[1].interval.open_below);  // no platen friction is excluded
   // Refused before any run, each saying what to do.
   auto refused = [&](const std::string& name) {
     DiagnosisOptions r = o;

@@ -394,12 +394,12 @@ TEST_CASE("self-test judgement: named right inside the interval, or said unseen 
   ModelStep st;
   st.effect = "rolling_resistance";
   st.kept = true;
-  st.interval_method = "profile";
-  st.interval_lo = 0.2;
-  st.interval_hi = 0.35;
+  st.interval.method = "profile";
+  st.interval.lo = 0.2;
+  st.interval.hi = 0.35;
   named.steps = {st};
   CHECK(judge(named).passed_issue30);
-  named.steps[0].interval_hi = 0.28;
+  named.steps[0].interval.hi = 0.28;
   CHECK(!judge(named).passed_issue30);
   // Another effect named, even with rolling resistance said unseen: no pass.
   DiagnosisSummary wrong = said;

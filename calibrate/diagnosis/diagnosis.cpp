@@ -185,21 +185,25 @@ DiagnosisSummary DiagnoseOnce(const DiagnosisProblem& problem, ModelEvaluator& m
 
 }  // namespace
 
-std::string DescribeInterval(const ModelStep& st) {
-  const std::string level = G(100 * st.interval_level) + "% interval";
-  if (st.interval_method.rfind("none: ", 0) == 0)
-    return "no " + level + ": " + st.interval_method.substr(6);
-  if (st.interval_method != "profile") return "no " + level + ": " + st.interval_method;
-  std::string t = level + " " + G(st.interval_lo) + " to " + G(st.interval_hi) + Unit(st.unit) +
-                  " from the profile";
-  if (st.interval_includes_neutral && st.interval_open_above)
-    return t + ": every strength in its range fits, including none at all";
-  if (st.interval_includes_neutral)
-    t += ", which includes the neutral value: these recordings do not exclude its absence";
-  else if (st.interval_open_above)
+std::string DescribeInterval(const ProfiledInterval& v, const std::string& unit, bool effect) {
+  const std::string level = G(100 * v.level) + "% interval";
+  if (v.method.rfind("none: ", 0) == 0) return "no " + level + ": " + v.method.substr(6);
+  if (v.method != "profile") return "no " + level + ": " + v.method;
+  std::string t = level + " " + G(v.lo) + " to " + G(v.hi) + Unit(unit) + " from the profile";
+  if (v.open_below && v.open_above)
+    return t + (effect ? ": every strength in its range fits, including none at all"
+                       : ": every value in its range fits");
+  if (v.open_below)
+    t += effect ? ", which includes the neutral value: these recordings do not exclude its absence"
+                : ", open below: these recordings do not bound it below its range's end";
+  else if (v.open_above)
     t += ", open above: the curves hardly change over the top of its range, so these "
          "recordings do not bound it";
   return t;
+}
+
+std::string DescribeInterval(const ModelStep& st) {
+  return DescribeInterval(st.interval, st.unit, true);
 }
 
 namespace {

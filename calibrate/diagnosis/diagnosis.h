@@ -205,23 +205,28 @@ struct CandidateScore {
   std::string not_observable;
 };
 
+// A parameter's interval from the profile of the objective along it
+// (profile_interval.h) at DiagnosisOptions::interval_level: every value the
+// recordings do not reject (method "profile"; "none: ..." when it could not
+// be taken, "not bounded: ..." when the free parameters reproduce the
+// profiled response). Open at an end that is the parameter's range's: below
+// (for an effect its neutral value: the recordings do not exclude its
+// absence) or above (they do not bound it).
+struct ProfiledInterval {
+  double lo = 0, hi = 0, level = 0.95;
+  bool open_below = false, open_above = false;
+  std::string method = "none";
+  struct Point {
+    double value = 0, z = 0;  // s(theta) / sd at the point (profile_interval.h)
+  };
+  std::vector<Point> profile;
+  int evaluations = 0;  // the profile's runs
+};
+
 struct ModelStep {
   std::string effect, parameter, unit;
   double value = 0;
-  // The interval of `value` at DiagnosisOptions::interval_level from the
-  // profile (interval_method "profile"; "none: ..." when it could not be
-  // taken, "not bounded: ..." when the free parameters reproduce the
-  // profiled response): every strength the recordings do not reject. Open
-  // at an end that is the range's (neutral: the recordings do not exclude
-  // the effect's absence; the top: they do not bound it above).
-  double interval_lo = 0, interval_hi = 0, interval_level = 0.95;
-  bool interval_includes_neutral = false, interval_open_above = false;
-  std::string interval_method = "none";
-  struct ProfileValue {
-    double value = 0, z = 0;  // s(theta) / sd at the point (profile_interval.h)
-  };
-  std::vector<ProfileValue> profile;
-  int profile_evaluations = 0;
+  ProfiledInterval interval;  // of `value`
   // Secondary: a linearised standard error, "refit Jacobian" (a polished
   // refit's own linearisation at its point) or "linearised at the start"
   // (the score test's estimate at the neutral value; too small where the
@@ -319,16 +324,8 @@ struct RevealAdvice {
 struct ParameterInterval {
   std::string parameter, unit;
   double value = 0;  // at the calibrated point
-  double lo = 0, hi = 0, level = 0.95;
-  // Open at the lower end of the parameter's range (an effect's neutral
-  // value: its absence is not excluded) or at the upper end.
-  bool includes_lower = false, open_above = false;
-  std::string method;  // "profile", or "none: ..." / "not bounded: ..."
-  struct Point {
-    double value = 0, z = 0;
-  };
-  std::vector<Point> profile;
-  int evaluations = 0;
+  ProfiledInterval interval;
+  int evaluations = 0;  // the profile's runs and, for an effect, its finite difference
 };
 
 struct UnconvergedCalibration {
@@ -416,6 +413,9 @@ DiagnosisSummary Diagnose(const DiagnosisProblem& problem, ModelEvaluator& evalu
 // A step's interval in words: "95% interval 3.1e+06 to 8.2e+06 Pa from the
 // profile", with what an open end means, or why there is none.
 std::string DescribeInterval(const ModelStep& step);
+// The same for any parameter (effect: its lower end is the effect's absence).
+std::string DescribeInterval(const ProfiledInterval& interval, const std::string& unit,
+                             bool effect = false);
 
 // The default free list for `lab` (see DiagnosisOptions::free).
 std::vector<std::string> DefaultDiagnosisFree(const LabData& lab);

@@ -225,9 +225,9 @@ class ModelStepper {
   // that point too).
   void Profile(const Refitted& w, const std::string& name, const Eigen::VectorXd& null_r,
                ModelStep* st) {
-    st->interval_level = o.interval_level;
+    st->interval.level = o.interval_level;
     if (o.profile_points == 0) {
-      st->interval_method = "none: profile_points = 0";
+      st->interval.method = "none: profile_points = 0";
       return;
     }
     const auto names = w.fit.FreeNames();
@@ -288,7 +288,7 @@ class ModelStepper {
       Log("model: profile of " + name + " at " + std::to_string(pts.size()) +
           " more strengths (one batch)");
       const auto ev = evaluator_.Evaluate(pts, o.packing_seeds);
-      st->profile_evaluations += static_cast<int>(pts.size());
+      st->interval.evaluations += static_cast<int>(pts.size());
       for (size_t i = 0; i < ev.size(); ++i) {
         if (ev[i].ok)
           points.push_back({value_at(units[i]), ev[i].r.cwiseProduct(wt)});
@@ -310,7 +310,7 @@ class ModelStepper {
     const double v0 = value_at(0), v1 = value_at(1);
     for (int pass = 0; pass < 2; ++pass) {
       if (points.size() < 3) {
-        st->interval_method = "none: " + std::to_string(failed) + " of the profile's runs failed";
+        st->interval.method = "none: " + std::to_string(failed) + " of the profile's runs failed";
         return;
       }
       pi = ProfileIntervalOf(points, others, located.noise.WhitenedIndependent(),
@@ -319,23 +319,24 @@ class ModelStepper {
       std::vector<double> ends;
       if (!pi.lo_at_range_end) ends.push_back((pi.lo - v0) / (v1 - v0));
       if (!pi.hi_at_range_end) ends.push_back((pi.hi - v0) / (v1 - v0));
-      const int before = st->profile_evaluations;
+      const int before = st->interval.evaluations;
       run(ends);
-      if (st->profile_evaluations == before) break;
+      if (st->interval.evaluations == before) break;
     }
-    for (size_t i = 0; i < pi.values.size(); ++i) st->profile.push_back({pi.values[i], pi.z[i]});
-    st->interval_lo = pi.lo;
-    st->interval_hi = pi.hi;
-    st->interval_includes_neutral = pi.ok && pi.lo_at_range_end;
-    st->interval_open_above = pi.ok && pi.hi_at_range_end;
+    for (size_t i = 0; i < pi.values.size(); ++i)
+      st->interval.profile.push_back({pi.values[i], pi.z[i]});
+    st->interval.lo = pi.lo;
+    st->interval.hi = pi.hi;
+    st->interval.open_below = pi.ok && pi.lo_at_range_end;
+    st->interval.open_above = pi.ok && pi.hi_at_range_end;
     if (pi.ok)
-      st->interval_method = "profile";
+      st->interval.method = "profile";
     else if (pi.lo_at_range_end && pi.hi_at_range_end)
-      st->interval_method = "not bounded: " + pi.message;
+      st->interval.method = "not bounded: " + pi.message;
     else
-      st->interval_method = "none: " + pi.message;
-    Log("model: " + name + " " + G(o.interval_level * 100) + "% interval " + G(st->interval_lo) +
-        " .. " + G(st->interval_hi) + " (" + st->interval_method +
+      st->interval.method = "none: " + pi.message;
+    Log("model: " + name + " " + G(o.interval_level * 100) + "% interval " + G(st->interval.lo) +
+        " .. " + G(st->interval.hi) + " (" + st->interval.method +
         (failed ? ", " + std::to_string(failed) + " runs failed" : "") + ")");
   }
 
@@ -646,14 +647,8 @@ class ModelStepper {
     iv.parameter = name;
     iv.unit = at.Find(name)->unit;
     iv.value = at.Find(name)->value;
-    iv.level = st.interval_level;
-    iv.lo = st.interval_lo;
-    iv.hi = st.interval_hi;
-    iv.includes_lower = st.interval_includes_neutral;
-    iv.open_above = st.interval_open_above;
-    iv.method = st.interval_method;
-    for (const auto& v : st.profile) iv.profile.push_back({v.value, v.z});
-    iv.evaluations = st.profile_evaluations + (free ? 0 : 1);
+    iv.interval = st.interval;
+    iv.evaluations = st.interval.evaluations + (free ? 0 : 1);
     return iv;
   }
 

@@ -162,7 +162,7 @@ bool ConfusablePair(const std::vector<ModelStep>& steps, double min_bic_drop, Ex
   }
   if (st.null_point.parameters().empty()) return false;  // no null refit
   *b = {"", st.null_point, st.bic_null};
-  if (st.interval_includes_neutral) {
+  if (st.interval.open_below) {
     *why = "the interval of " + st.parameter + " includes its neutral value";
     return true;
   }

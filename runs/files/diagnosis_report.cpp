@@ -28,20 +28,24 @@ std::string TestName(double s3, int layers) {
 }
 
 // The other contenders a model step refitted (refit_candidates > 1).
-// The step's interval (ModelStep: from the profile) and the profile itself.
-nlohmann::json Interval(const ModelStep& st) {
+// An interval from the profile (a model step's or one asked for), its
+// words and the profile itself.
+nlohmann::json IntervalJson(const ProfiledInterval& v, const std::string& words) {
   nlohmann::json profile = nlohmann::json::array();
-  for (const auto& p : st.profile) profile.push_back({{"value", p.value}, {"z", p.z}});
-  const bool ok = st.interval_method == "profile";
-  return {{"level", st.interval_level},
-          {"lo", ok ? nlohmann::json(st.interval_lo) : nlohmann::json(nullptr)},
-          {"hi", ok ? nlohmann::json(st.interval_hi) : nlohmann::json(nullptr)},
-          {"includes_neutral", st.interval_includes_neutral},
-          {"open_above", st.interval_open_above},
-          {"method", st.interval_method},
-          {"words", DescribeInterval(st)},
-          {"evaluations", st.profile_evaluations},
+  for (const auto& p : v.profile) profile.push_back({{"value", p.value}, {"z", p.z}});
+  const bool ok = v.method == "profile";
+  return {{"level", v.level},
+          {"lo", ok ? nlohmann::json(v.lo) : nlohmann::json(nullptr)},
+          {"hi", ok ? nlohmann::json(v.hi) : nlohmann::json(nullptr)},
+          {"open_below", v.open_below},
+          {"open_above", v.open_above},
+          {"method", v.method},
+          {"words", words},
+          {"evaluations", v.evaluations},
           {"profile", profile}};
+}
+nlohmann::json Interval(const ModelStep& st) {
+  return IntervalJson(st.interval, DescribeInterval(st));
 }
 
 // The next-test advice of a pass (null when there is none).
@@ -207,21 +211,12 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
   j["mimicked_by_free_parameters"] = s.mimicked;
   {
     nlohmann::json iv = nlohmann::json::array();
-    for (const ParameterInterval& v : s.intervals) {
-      nlohmann::json prof = nlohmann::json::array();
-      for (const auto& pt : v.profile) prof.push_back({{"value", pt.value}, {"z", pt.z}});
+    for (const ParameterInterval& v : s.intervals)
       iv.push_back({{"parameter", v.parameter},
                     {"unit", v.unit},
                     {"value", v.value},
-                    {"level", v.level},
-                    {"lo", v.lo},
-                    {"hi", v.hi},
-                    {"includes_lower_bound", v.includes_lower},
-                    {"open_above", v.open_above},
-                    {"method", v.method},
                     {"evaluations", v.evaluations},
-                    {"profile", prof}});
-    }
+                    {"interval", IntervalJson(v.interval, DescribeInterval(v.interval, v.unit))}});
     j["intervals"] = iv;
   }
   j["unconverged_calibration"] =
@@ -565,12 +560,13 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
                  "effect's.\n\n| parameter | calibrated | interval | how |\n|---|---|---|---|\n");
     for (const ParameterInterval& v : s.intervals)
       std::fprintf(f, "| %s | %.4g %s | %s | %s |\n", v.parameter.c_str(), v.value, v.unit.c_str(),
-                   v.method == "profile" ? fmt::format("{:.3g} to {:.3g}{}{}", v.lo, v.hi,
-                                                       v.includes_lower ? " (open below)" : "",
-                                                       v.open_above ? " (open above)" : "")
-                                               .c_str()
-                                         : "-",
-                   v.method.c_str());
+                   v.interval.method == "profile"
+                       ? fmt::format("{:.3g} to {:.3g}{}{}", v.interval.lo, v.interval.hi,
+                                     v.interval.open_below ? " (open below)" : "",
+                                     v.interval.open_above ? " (open above)" : "")
+                             .c_str()
+                       : "-",
+                   v.interval.method.c_str());
   }
   std::fprintf(f, "\n## 3. Model: candidates switched on and refitted (Ceres)\n\n");
   if (s.steps.empty() && s.unconverged.found)

@@ -380,11 +380,11 @@ void JudgeSelftestCase(const DiagnosisSummary& ds, SelftestCase* c) {
       if (st.kept && st.effect == c->named) {
         c->recovered_se = st.se;
         c->se_method = st.se_method;
-        c->interval_lo = st.interval_lo;
-        c->interval_hi = st.interval_hi;
+        c->interval_lo = st.interval.lo;
+        c->interval_hi = st.interval.hi;
         c->interval_words = DescribeInterval(st);
-        c->truth_in_interval = st.interval_method == "profile" &&
-                               st.interval_lo <= c->truth_value && c->truth_value <= st.interval_hi;
+        c->truth_in_interval = st.interval.method == "profile" &&
+                               st.interval.lo <= c->truth_value && c->truth_value <= st.interval.hi;
         break;
       }
   }
