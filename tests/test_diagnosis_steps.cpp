@@ -371,6 +371,10 @@ TEST_CASE("diagnosis: from a calibrated point at a limit, every admissible candi
   REQUIRE(s.steps.size() == 1);
   CHECK(1 + s.steps[0].alternatives.size() ==
         std::min<size_t>(admissible, static_cast<size_t>(o.flagged_refit_candidates)));
+  // Nothing kept, but the words say what was tried and why, not a clean bill.
+  REQUIRE(!s.steps[0].kept);
+  CHECK_THAT(s.plain_words, !Contains("Nothing is missing") && Contains("refitted all the same") &&
+                                Contains("Nothing is found beyond the noise"));
   // Off: the significant ones only, up to refit_candidates (1).
   o.flagged_refit_candidates = 0;
   SameHumpModel model2;

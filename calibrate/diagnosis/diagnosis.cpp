@@ -337,6 +337,23 @@ std::string VerdictWords(const DiagnosisSummary& summary, const DiagnosisOptions
       if (!top_effect.empty())
         t += " (the strongest, " + top_effect + ", has p = " + G(top_p) + ")";
       t += ": the mismatch was the calibration's, not missing physics.";
+    } else if ((!top || !(top->admissible && top->p_value < options.alpha)) &&
+               !summary.steps.empty()) {
+      // Refitted although none was significant: the calibration left a free
+      // parameter at a bound or implausible, which is itself a clue, so the
+      // words must not read as a clean bill.
+      const ModelStep& st = summary.steps.front();
+      std::string tried = st.effect;
+      for (const auto& a : st.alternatives) tried += ", " + a.effect;
+      t += "No candidate's score test is significant at alpha = " + G(options.alpha);
+      if (!top_effect.empty())
+        t += " (the strongest, " + top_effect + ", has p = " + G(top_p) + ")";
+      t += "; refitted all the same, because the calibration left parameters at a bound or "
+           "implausible, " +
+           tried + " do not lower BIC by " + G(options.min_bic_drop) +
+           " or more below the same refit without them. Nothing is found beyond the noise, "
+           "which here does not clear the model: what the free parameters stand in for may be "
+           "what these recordings cannot see.";
     } else if (!top || !(top->admissible && top->p_value < options.alpha)) {
       t += "Nothing is missing beyond the noise: no candidate's score test is significant at "
            "alpha = " +
