@@ -50,7 +50,7 @@ if(DEFINED DEMCAL_PYTHON_DIR)
 endif()
 if(DEFINED DEMCAL_PYTHON_DIR)
   add_test(NAME python_example_notebook
-           COMMAND jupyter nbconvert --to notebook --execute
+           COMMAND ${DEMCAL_PYTHON_EXE} -m nbconvert --to notebook --execute
                    --ExecutePreprocessor.timeout=900
                    --output-dir ${CMAKE_CURRENT_BINARY_DIR}/examples
                    ${CMAKE_SOURCE_DIR}/docs/examples/quickstart.ipynb)
