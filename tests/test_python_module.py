@@ -104,6 +104,9 @@ def test_load_lab_reads_what_the_program_reads(tmp_path):
     cli("analyze-lab", "--lab", tmp_path / "rig.csv", "--sigma3", 100, "--columns",
         "axial_strain=Axial strain (%),deviator_stress_kPa=Deviator (kPa)", "--no-plots", "--out",
         tmp_path / "an")
+    fitted = pd.read_csv(tmp_path / "an" / "duncan_chang_tests.csv").iloc[0]
+    assert (fitted["sigma3_kPa"], fitted["layers"]) == (100, 0)
+    assert fitted["q_f_kPa"] == t.curve["deviator_stress_kPa"].max()
     # Bad input: the loader's message, as a Python exception.
     (tmp_path / "bad.csv").write_text("sigma3_kPa,layers,axial_strain\n100,0,0.01\n")
     with pytest.raises(ValueError, match="deviator_stress_kPa"):
