@@ -114,6 +114,27 @@ TEST_CASE(
   for (const auto& c : ScoreCandidates(p0, l0, fp0, l0.base.r, {})) CHECK(c.p_value > 0.01);
 }
 
+TEST_CASE("diagnosis steps: an effect is kept only where its profile excludes its absence") {
+  // BIC treats the noise as known; the profile's critical value counts the
+  // few packings it was measured on. An interval that includes the neutral
+  // value (or every strength) does not establish the effect, whatever BIC.
+  ProfiledInterval v;
+  v.method = "profile";
+  v.lo = 0.1;
+  v.hi = 0.4;
+  CHECK(AbsenceExcluded(v));
+  v.open_below = true;
+  v.lo = 0;
+  CHECK(!AbsenceExcluded(v));
+  v.open_below = false;
+  v.open_above = true;  // not bounded above, but its absence is excluded
+  CHECK(AbsenceExcluded(v));
+  v.method = "not bounded: every strength fits";
+  CHECK(!AbsenceExcluded(v));
+  v.method = "none: profile_points = 0";  // no profile: BIC alone decides
+  CHECK(AbsenceExcluded(v));
+}
+
 TEST_CASE("diagnosis steps: the model step keeps the effect, refits it and lowers BIC") {
   const LabData lab = FakeRecordings(0.2, 0);
   // The calibration absorbed part of the effect: a higher friction.

@@ -349,11 +349,13 @@ std::string VerdictWords(const DiagnosisSummary& summary, const DiagnosisOptions
       if (!top_effect.empty())
         t += " (the strongest, " + top_effect + ", has p = " + G(top_p) + ")";
       t += "; refitted all the same, because the calibration left parameters at a bound or "
-           "implausible, " +
-           tried + " do not lower BIC by " + G(options.min_bic_drop) +
-           " or more below the same refit without them. Nothing is found beyond the noise, "
-           "which here does not clear the model: what the free parameters stand in for may be "
-           "what these recordings cannot see.";
+           "implausible: " +
+           (st.disagreement.empty()
+                ? tried + " do not lower BIC by " + G(options.min_bic_drop) +
+                      " or more below the same refit without them"
+                : tried + ", of which " + st.effect + " is not kept: " + st.disagreement) +
+           ". Nothing is found beyond the noise, which here does not clear the model: what the "
+           "free parameters stand in for may be what these recordings cannot see.";
     } else if (!top || !(top->admissible && top->p_value < options.alpha)) {
       t += "Nothing is missing beyond the noise: no candidate's score test is significant at "
            "alpha = " +

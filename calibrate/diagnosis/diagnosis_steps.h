@@ -236,4 +236,14 @@ std::string VerdictWords(const DiagnosisSummary& summary, const DiagnosisOptions
 // number of curves that got worse; true when the mean did not rise.
 bool CurvesImprove(const std::vector<TestFit>& before, ModelStep* step);
 
+// Whether the recordings exclude the effect's absence: false when its
+// profile interval includes the neutral value, or the free parameters
+// reproduce the profiled response ("not bounded"); true when there is no
+// profile to say otherwise (profile_points = 0, failed runs). The profile's
+// critical value counts the noise estimate's few degrees of freedom, BIC
+// treats the noise as known: on the self-test's null case (nothing
+// concealed, 4 noise packings) a platen friction lowered BIC by 4.5 below
+// the null refit while its 95% interval was 0 to 0.616.
+bool AbsenceExcluded(const ProfiledInterval& interval);
+
 }  // namespace demcal

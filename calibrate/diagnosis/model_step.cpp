@@ -554,8 +554,15 @@ class ModelStepper {
                                  "% -> " + G(100 * st.mean_rmse_relative_after) + "%, worse on " +
                                  std::to_string(st.curves_worse) + " of " +
                                  std::to_string(st.fits.size()) + " curves";
-      st.kept = bic_keeps && (curves_keep || !q_only);
-      if (bic_keeps && !curves_keep && !q_only)
+      const bool absence_excluded = AbsenceExcluded(st.interval);
+      st.kept = bic_keeps && absence_excluded && (curves_keep || !q_only);
+      if (bic_keeps && !absence_excluded)
+        st.disagreement = "BIC falls " + G(st.bic_before) + " -> " + G(st.bic_after) +
+                          " (the same refit without it: " + G(st.bic_null) + "), but its " +
+                          DescribeInterval(st) +
+                          "; with the noise measured on so few packings the recordings do not "
+                          "establish it; not kept";
+      else if (bic_keeps && !curves_keep && !q_only)
         st.disagreement = "the q curves get worse with it (" + curves +
                           ") while BIC over q and the recorded volume change falls " +
                           G(st.bic_before) + " -> " + G(st.bic_after) +
@@ -673,6 +680,11 @@ class ModelStepper {
 };
 
 }  // namespace
+
+bool AbsenceExcluded(const ProfiledInterval& v) {
+  if (v.method.rfind("not bounded", 0) == 0) return false;
+  return !(v.method == "profile" && v.open_below);
+}
 
 bool CurvesImprove(const std::vector<TestFit>& before, ModelStep* st) {
   if (before.size() != st->fits.size())
