@@ -533,6 +533,15 @@ TEST_CASE("diagnose: bad input is refused before any run, naming the problem",
                Contains("--hold-out sigma3=75 selects no recorded test") && Contains("50, 100"));
     CHECK(!fs::exists(dir / ("h" + sub) / "journal.csv"));
   }
+  // --limits-only is no model step: a model step asked for beside it is a
+  // contradiction, refused before any run.
+  const std::string lim = std::string(DEMCAL_BINARY) + " diagnose --lab " +
+                          (dir / "lab3.csv").string() + " --params " +
+                          (dir / "clay.toml").string() + " --limits-only --max-effects 1 --out " +
+                          (dir / "lim").string() + " > " + (dir / "log").string() + " 2>&1";
+  CHECK(Shell(lim) != 0);
+  CHECK_THAT(Slurp(dir / "log"), Contains("--max-effects excludes --limits-only"));
+  CHECK(!fs::exists(dir / "lim" / "journal.csv"));
 }
 
 TEST_CASE("diagnose-selftest: recordings on the model's packings only when asked for",

@@ -412,6 +412,33 @@ TEST_CASE("diagnosis: from a calibrated point at a limit, every admissible candi
   CHECK_THAT(err, Contains("flagged_refit_candidates"));
 }
 
+TEST_CASE("diagnosis: locate and name only says so, and runs no refit") {
+  // With max_effects = 0 (demcal diagnose --limits-only) the detection
+  // limits are the result; a score test that is not significant must not
+  // read as "nothing is missing" when no model step checked it, nor a
+  // significant one as found.
+  DiagnosisOptions o = FakeOptions();
+  o.max_effects = 0;
+  o.hold_implausible = false;
+  o.next_tests.clear();
+  for (const double rolling : {0.0, 0.2}) {
+    INFO("concealed rolling " << rolling);
+    const LabData lab = FakeRecordings(rolling, 0);
+    FakeModel model;
+    const DiagnosisSummary s = Diagnose(lab, AtTruth(), o, model, {});
+    CHECK(s.steps.empty());
+    CHECK(!s.unconverged.found);  // no null refit either
+    REQUIRE(!s.ranking.empty());
+    for (const auto& c : s.ranking) CHECK(c.detection_limit > 0);
+    CHECK_THAT(s.plain_words,
+               Contains("Located and named only") && Contains(s.ranking.front().effect) &&
+                   !Contains("Nothing is missing") && !Contains("most likely missing"));
+    const bool significant = s.ranking.front().admissible && s.ranking.front().p_value < o.alpha;
+    CHECK_THAT(s.plain_words, Contains(significant ? ", significant at" : "not significant at"));
+    if (rolling > 0) CHECK(significant);
+  }
+}
+
 TEST_CASE("cross-validated diagnosis: located and tested on what the fit to the others predicts") {
   // Rolling resistance concealed; the 200 kPa test held out: the friction
   // and modulus fitted to 50 and 100 kPa take up what they can of the hump

@@ -332,7 +332,18 @@ std::string VerdictWords(const DiagnosisSummary& summary, const DiagnosisOptions
       top_effect = u.strongest;
       top_p = u.strongest_p;
     }
-    if (summary.unconverged.found && summary.steps.empty()) {
+    if (options.max_effects == 0) {
+      // Locate and name only: a score test that is not significant clears
+      // nothing when the model step that would check it was not run.
+      t += "Located and named only (no model step: max_effects = 0)";
+      if (top)
+        t += ": the strongest candidate, " + top->effect + ", has p = " + G(top->p_value) +
+             (top->admissible && top->p_value < options.alpha
+                  ? ", significant at alpha = " + G(options.alpha)
+                  : ", not significant at alpha = " + G(options.alpha));
+      t += ". Whether physics is missing is not concluded here; the detection limits say what "
+           "these recordings can reveal.";
+    } else if (summary.unconverged.found && summary.steps.empty()) {
       t += "There no candidate's score test is significant at alpha = " + G(options.alpha);
       if (!top_effect.empty())
         t += " (the strongest, " + top_effect + ", has p = " + G(top_p) + ")";
@@ -363,9 +374,6 @@ std::string VerdictWords(const DiagnosisSummary& summary, const DiagnosisOptions
       if (!top_effect.empty())
         t += " (the strongest, " + top_effect + ", has p = " + G(top_p) + ")";
       t += ".";
-    } else if (summary.steps.empty() && options.max_effects == 0) {
-      t += top->effect + " is significant by the score test (p = " + G(top->p_value) +
-           "); no model step was asked for (max_effects = 0).";
     } else if (summary.steps.empty()) {
       t += top->effect +
            " is significant by the score test at the calibrated point (p = " + G(top->p_value) +

@@ -27,6 +27,10 @@ int CmdDiagnose(DiagnoseArgs a) {
         "diagnose needs --params: the calibrated micro-parameters (calibrated.toml from "
         "demcal calibrate)");
   ApplyDiagnoseLists(a, &a.o);
+  if (a.limits_only) {
+    a.o.max_effects = 0;
+    a.o.hold_implausible = false;
+  }
   const LabFiles files = a.lab.Files();
   const LabData lab = LoadLab(files, a.o.quiet);
   const std::string params_text = ReadTextFile(a.params, "params file");
@@ -135,6 +139,15 @@ Subcommand AddDiagnoseCommand(CLI::App& app) {
   dgc->add_flag("--no-reuse-runs", s->dg.no_reuse_runs,
                 "make every run here, even with a journal beside --params");
   dgc->add_option("--out", s->dg.o.out_dir, "output folder")->capture_default_str();
+  // What could these recordings show? The score tests and detection limits
+  // need only the base, noise and fingerprint runs; the model step is most
+  // of a diagnosis' cost.
+  dgc->add_flag("--limits-only", s->dg.limits_only,
+                "locate and name only: each candidate's score test and detection limit (the "
+                "smallest strength these recordings would detect), no refit and no held pass; "
+                "--reveal-candidates 0 skips the further tests' runs too")
+      ->excludes("--max-effects")
+      ->excludes("--no-hold");
 
   return {dgc, [s] { return CmdDiagnose(s->dg); }};
 }

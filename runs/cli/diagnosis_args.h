@@ -16,6 +16,7 @@ struct DiagnoseArgs {
   std::vector<std::string> reuse_runs;
   std::string follow;  // a diagnosis.json whose next-test advice these recordings follow
   bool no_reuse_runs = false;
+  bool limits_only = false;  // locate and name: no model step, no held pass
   DiagnosisJobOptions o;
 };
 

@@ -538,8 +538,9 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
                "\n### Detection limits: what these recordings can reveal\n\nThe smallest "
                "strength each candidate's score test detects at alpha = %.3g with %.0f%% "
                "power, from the measured noise and its fingerprint with the free parameters "
-               "projected out (linearised at the fingerprint step).\n\n| effect | detection "
-               "limit | admissible up to | observable |\n|---|---|---|---|\n",
+               "projected out (linearised at the fingerprint step), against the effect's "
+               "typical strength (demcal effects).\n\n| effect | detection limit | typical: "
+               "detected? | admissible up to | observable |\n|---|---|---|---|---|\n",
                o.alpha, 100 * o.detection_power);
   for (const auto& c : s.ranking) {
     const EffectDefinition* d = FindEffect(c.effect);
@@ -547,10 +548,18 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
         std::isfinite(c.detection_limit)
             ? fmt::format("{} = {:.3g} {}", c.parameter, c.detection_limit, c.unit)
             : "none (no strength detected)";
-    std::fprintf(f, "| %s | %s | %s | %s |\n", c.effect.c_str(), limit.c_str(),
-                 d ? fmt::format("{:.3g} {}", d->parameters.front().upper, c.unit).c_str() : "-",
-                 c.observable
-                     ? "yes"
+    std::string typical = "-";
+    if (d) {
+      const double v = d->parameters.front().typical;
+      typical = fmt::format(
+          "{:.3g}{}: {}", v, c.unit.empty() || c.unit == "-" ? "" : " " + c.unit,
+          c.observable && std::isfinite(c.detection_limit) && c.detection_limit <= v ? "yes"
+                                                                                     : "no");
+    }
+    std::fprintf(
+        f, "| %s | %s | %s | %s | %s |\n", c.effect.c_str(), limit.c_str(), typical.c_str(),
+        d ? fmt::format("{:.3g} {}", d->parameters.front().upper, c.unit).c_str() : "-",
+        c.observable ? "yes"
                      : ("**not observable in these recordings**: " + c.not_observable).c_str());
   }
   if (!s.intervals.empty()) {
@@ -578,6 +587,8 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
                  "refit.\n",
                  s.unconverged.evaluations, s.unconverged.bic_before, s.unconverged.bic_after,
                  s.unconverged.strongest.c_str(), s.unconverged.strongest_p);
+  else if (s.steps.empty() && o.max_effects == 0)
+    std::fprintf(f, "No model step was asked for (--max-effects 0 or --limits-only).\n");
   else if (s.steps.empty())
     std::fprintf(f, "No candidate was significant; nothing refitted.\n");
   else
