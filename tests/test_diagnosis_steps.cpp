@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <map>
 #include <random>
 
 #include "calibrate/diagnosis/diagnosis.h"
@@ -437,6 +438,61 @@ TEST_CASE("diagnosis: locate and name only says so, and runs no refit") {
     CHECK_THAT(s.plain_words, Contains(significant ? ", significant at" : "not significant at"));
     if (rolling > 0) CHECK(significant);
   }
+}
+
+TEST_CASE("diagnosis: fingerprints from a coarser scale, residuals and noise at its own") {
+  // The cheap scale has more packing noise and a rolling hump 20% larger
+  // (a scale discrepancy); every run at the diagnosis' scale is then a base
+  // or noise run, and the concealed effect is still named from the cheap
+  // fingerprints, its linearised estimate off by about that 20%.
+  class TwoScaleModel : public FakeModel {
+   public:
+    double Q(const DemRequest& rq, double e) const override {
+      if (rq.scale == 3) return FakeModel::Q(rq, e);
+      DemRequest big = rq;
+      for (auto& x : big.effects)
+        if (x.name == "rolling_resistance") x.values["friction"] *= 1.2;
+      return FakeModel::Q(big, e) + 2 * PackingNoise(rq.sigma3_kpa, rq.seed + 1000, e);
+    }
+    std::vector<DemResult> Run(const std::vector<DemRequest>& rq) override {
+      for (const auto& r : rq) ++runs_at[r.scale];
+      return FakeModel::Run(rq);
+    }
+    std::map<double, int> runs_at;
+  };
+  const LabData lab = FakeRecordings(0.2, 0);
+  DiagnosisOptions o = FakeOptions();
+  o.max_effects = 0;
+  o.hold_implausible = false;
+  o.next_tests.clear();
+  TwoScaleModel own;
+  const DiagnosisSummary a = Diagnose(lab, AtTruth(), o, own, {});
+  o.fingerprint_scale = 4;
+  o.fingerprint_seeds = {11, 12};
+  TwoScaleModel two;
+  const DiagnosisSummary b = Diagnose(lab, AtTruth(), o, two, {});
+  CHECK(own.runs_at.count(4) == 0);
+  // Base (packing 1) and noise (packings 2-5) on the 3 tests, nothing else.
+  CHECK(two.runs_at[3] == 3 * 5);
+  // At scale 4 on 2 packings of the 3 tests: the cheap base, 2 free steps
+  // and the chaos probe; the 2 candidates first on the pre-screen's 100 kPa
+  // test, then on all 3 (this fake has no journal to serve the repeats).
+  CHECK(two.runs_at[4] == (4 + 2) * 3 * 2 + 2 * 1 * 2);
+  REQUIRE(a.noise_sd_kpa.size() == b.noise_sd_kpa.size());
+  for (size_t k = 0; k < a.noise_sd_kpa.size(); ++k) CHECK(a.noise_sd_kpa[k] == b.noise_sd_kpa[k]);
+  REQUIRE(!b.ranking.empty());
+  REQUIRE(a.ranking.front().effect == "rolling_resistance");
+  CHECK(b.ranking.front().effect == "rolling_resistance");
+  CHECK(b.ranking.front().p_value < o.alpha);
+  const double ratio = b.ranking.front().estimate / a.ranking.front().estimate;
+  CHECK(ratio == Approx(1 / 1.2).epsilon(0.1));
+  std::string err;
+  o.fingerprint_scale = 2;  // finer than the diagnosis' own
+  CHECK(!o.IsValid(&err));
+  CHECK_THAT(err, Contains("finer than scale"));
+  o.fingerprint_scale = 0;
+  CHECK(!o.IsValid(&err));
+  CHECK_THAT(err, Contains("fingerprint_seeds needs fingerprint_scale"));
 }
 
 TEST_CASE("cross-validated diagnosis: located and tested on what the fit to the others predicts") {

@@ -35,6 +35,18 @@ struct DiagnosisOptions {
   // Other packings: the first carries the fingerprints (finite differences),
   // all measure the noise floor, all but the first the score test's variance.
   std::vector<uint64_t> noise_seeds = {2, 3, 4, 5};
+  // Multi-fidelity: the fingerprints (the free parameters' Jacobian, each
+  // candidate's response, the chaos probe and the pre-screen) from runs at
+  // this coarser scale, as finite differences against a base run there; the
+  // residuals, the noise floor, the linearised boundary fingerprints and the
+  // model step's runs stay at `scale`. What the scale bridge assumes
+  // (calibration.md): the cheap model gives the direction, the target
+  // scale the truth. 0 = scale (every run at `scale`).
+  double fingerprint_scale = 0;
+  // The packings of those cheap fingerprints, averaged (each point's curves
+  // are the mean over them, so the chaos in a fingerprint falls as
+  // 1/sqrt(n)); empty = the first noise seed. Only with fingerprint_scale.
+  std::vector<uint64_t> fingerprint_seeds;
   // Candidate effects; empty = every effect in the table.
   std::vector<std::string> effects;
   // Parameters the calibration fitted (projected out of the score test and

@@ -29,6 +29,15 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
     if (std::find(packing_seeds.begin(), packing_seeds.end(), s) != packing_seeds.end())
       return fail("noise seed " + std::to_string(s) +
                   " is also a packing seed; the noise floor needs other packings");
+  if (!(fingerprint_scale == 0 || fingerprint_scale >= scale))
+    return fail("fingerprint_scale = " + ExactNumber(fingerprint_scale) +
+                " is finer than scale = " + ExactNumber(scale) +
+                ": the fingerprints come from cheaper runs, at a coarser (larger) scale, or 0 "
+                "for the diagnosis' own");
+  if (!fingerprint_seeds.empty() && fingerprint_scale == 0)
+    return fail(
+        "fingerprint_seeds needs fingerprint_scale: at the diagnosis' own scale the "
+        "fingerprints are on the first noise seed");
   for (const auto& e : effects)
     if (!FindEffect(e)) {
       std::string known;

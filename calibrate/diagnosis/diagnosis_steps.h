@@ -86,6 +86,7 @@ class ResidualEvaluator {
                                     const std::vector<const LabData*>& labs,
                                     const std::vector<uint64_t>& seeds);
   int evaluations() const { return evaluations_; }
+  ModelEvaluator& model() { return model_; }
 
  private:
   const DiagnosisProblem& p_;

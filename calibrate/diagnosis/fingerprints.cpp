@@ -29,14 +29,14 @@ bool Prescreened(const DiagnosisProblem& pr, const EffectDefinition& e) {
 // seed's base curves (q, and eps_v x 1e3 where it is compared): the lab
 // cancels, so this is the rms of the residual change there. `a` holds the
 // fits of the pre-screen's tests (a_subset) or of all tests.
-double PrescreenRms(const DiagnosisProblem& pr, const LocateResult& located,
+double PrescreenRms(const DiagnosisProblem& pr, const std::vector<TestFit>& base_fits,
                     const std::vector<TestFit>& a, bool a_subset) {
   double sum = 0;
   size_t n = 0;
   for (size_t i = 0; i < pr.screen_tests.size(); ++i) {
     const size_t t = pr.screen_tests[i];
     const TestFit& fa = a.at(a_subset ? i : t);
-    const TestFit& fb = located.fingerprint_base_fits.at(t);
+    const TestFit& fb = base_fits.at(t);
     for (size_t k = 0; k < fb.sim.size(); ++k, ++n)
       sum += (fa.sim[k] - fb.sim[k]) * (fa.sim[k] - fb.sim[k]);
     if (std::find(pr.volumetric_tests.begin(), pr.volumetric_tests.end(), t) !=
@@ -148,7 +148,26 @@ Fingerprints TakeFingerprints(const DiagnosisProblem& pr, const LocateResult& lo
   // minus its base run's noise, and on the model's own packings that base
   // noise is also in the residual, which makes any noisy fingerprint look
   // like an explanation. On another packing the two are independent.
-  const std::vector<uint64_t> fp_seeds = {o.noise_seeds.front()};
+  // Multi-fidelity (fingerprint_scale): the same differences at a coarser
+  // scale, against a base run there on the same packings; the residuals
+  // and the noise they are tested against stay at the diagnosis' scale.
+  const bool cheap = o.fingerprint_scale > 0 && o.fingerprint_scale != o.scale;
+  const std::vector<uint64_t> fp_seeds = cheap && !o.fingerprint_seeds.empty()
+                                             ? o.fingerprint_seeds
+                                             : std::vector<uint64_t>{o.noise_seeds.front()};
+  DiagnosisProblem cheap_problem;
+  if (cheap) {
+    cheap_problem = pr;
+    cheap_problem.settings.scale = o.fingerprint_scale;
+  }
+  ResidualEvaluator cheap_evaluator(cheap_problem, evaluator.model());
+  ResidualEvaluator& fe = cheap ? cheap_evaluator : evaluator;
+  if (cheap)
+    Log("name: fingerprints at scale " + G(o.fingerprint_scale) + " on " +
+        std::to_string(fp_seeds.size()) +
+        " packing(s), against a base run there; residuals "
+        "and noise at scale " +
+        G(o.scale));
   if (!sub_pts.empty())
     Log("name: " + std::to_string(sub_pts.size()) +
         " candidate(s) first on the pre-screen's tests (sigma3 " +
@@ -157,7 +176,22 @@ Fingerprints TakeFingerprints(const DiagnosisProblem& pr, const LocateResult& lo
   all.insert(all.end(), sub_pts.begin(), sub_pts.end());
   std::vector<const LabData*> labs(pts.size(), &(*pr.lab));
   labs.resize(all.size(), &pr.screen_lab);
-  auto ev = evaluator.EvaluateOn(all, labs, fp_seeds);
+  if (cheap) {  // the cheap base, in the same batch
+    all.push_back(pr.space);
+    labs.push_back(pr.lab);
+  }
+  auto ev = fe.EvaluateOn(all, labs, fp_seeds);
+  Evaluated cheap_base;
+  if (cheap) {
+    cheap_base = ev.back();
+    ev.pop_back();
+    if (!cheap_base.ok)
+      throw std::runtime_error("the base run at the fingerprint scale " + G(o.fingerprint_scale) +
+                               " failed: " + cheap_base.error +
+                               "; give another --fingerprint-scale, or none");
+  }
+  const Eigen::VectorXd& base_r = cheap ? cheap_base.r : located.fingerprint_base_r;
+  const std::vector<TestFit>& base_fits = cheap ? cheap_base.fits : located.fingerprint_base_fits;
   const std::vector<Evaluated> sub_ev(ev.begin() + pts.size(), ev.end());
   ev.resize(pts.size());
   // A free parameter's step that fails (a blow-up at a stiffer or
@@ -171,7 +205,7 @@ Fingerprints TakeFingerprints(const DiagnosisProblem& pr, const LocateResult& lo
     u[j] = std::clamp(u[j] + steps[j], 0.0, 1.0);
     ParameterSpace p = fs;
     p.SetFreeValues(p.FromUnit(u));
-    ev[j] = evaluator.Evaluate({p}, fp_seeds)[0];
+    ev[j] = fe.Evaluate({p}, fp_seeds)[0];
     if (!ev[j].ok)
       throw std::runtime_error("the finite difference of " + pr.free[j] +
                                " failed on both sides: " + ev[j].error +
@@ -180,7 +214,7 @@ Fingerprints TakeFingerprints(const DiagnosisProblem& pr, const LocateResult& lo
   const Eigen::Index n = located.base.r.size();
   fp.free_jacobian = Eigen::MatrixXd(n, static_cast<Eigen::Index>(pr.free.size()));
   for (size_t j = 0; j < pr.free.size(); ++j)
-    fp.free_jacobian.col(j) = (ev[j].r - located.fingerprint_base_r) / steps[j];
+    fp.free_jacobian.col(j) = (ev[j].r - base_r) / steps[j];
   // The pre-screen: candidates whose response on its tests is under
   // prescreen_signal_to_chaos times the chaos probe's there stop; the
   // others run on the remaining tests (their pre-screen runs are journal
@@ -190,13 +224,13 @@ Fingerprints TakeFingerprints(const DiagnosisProblem& pr, const LocateResult& lo
   fp.prescreen_ratio.assign(pr.candidates.size(), 0.0);
   if (!sub_pts.empty()) {
     const Evaluated& probe = ev.back();
-    const double chaos = probe.ok ? PrescreenRms(pr, located, probe.fits, false) : 0.0;
+    const double chaos = probe.ok ? PrescreenRms(pr, base_fits, probe.fits, false) : 0.0;
     std::vector<ParameterSpace> go;
     std::string screened_names;
     for (size_t i = 0; i < sub_pts.size(); ++i) {
       const size_t c = sub_candidate[i];
       if (sub_ev[i].ok && chaos > 0) {
-        fp.prescreen_rms[c] = PrescreenRms(pr, located, sub_ev[i].fits, true);
+        fp.prescreen_rms[c] = PrescreenRms(pr, base_fits, sub_ev[i].fits, true);
         fp.prescreen_ratio[c] = fp.prescreen_rms[c] / chaos;
         Log("name: pre-screen " + pr.candidates[c]->name + " " + G(fp.prescreen_rms[c]) +
             " kPa rms (" + G(fp.prescreen_ratio[c]) + "x the chaos)");
@@ -217,7 +251,7 @@ Fingerprints TakeFingerprints(const DiagnosisProblem& pr, const LocateResult& lo
         G(o.prescreen_signal_to_chaos) + "x: not run on the other tests; " +
         std::to_string(go.size()) + " run on");
     if (!go.empty()) {
-      const auto ev2 = evaluator.Evaluate(go, fp_seeds);
+      const auto ev2 = fe.Evaluate(go, fp_seeds);
       ev.insert(ev.end(), ev2.begin(), ev2.end());
     }
   }
@@ -235,15 +269,14 @@ Fingerprints TakeFingerprints(const DiagnosisProblem& pr, const LocateResult& lo
       continue;
     }
     const Evaluated& e = ev[fd_point[c]];
-    Eigen::VectorXd je =
-        e.ok ? Eigen::VectorXd(e.r - located.fingerprint_base_r) : Eigen::VectorXd::Zero(n);
+    Eigen::VectorXd je = e.ok ? Eigen::VectorXd(e.r - base_r) : Eigen::VectorXd::Zero(n);
     fp.response.push_back(je);
     fp.ok.push_back(e.ok);
     fp.error.push_back(e.error);
   }
   const Evaluated& probe = ev[pts.size() - 1];
   if (probe.ok) {
-    fp.chaos_rms_kpa = std::sqrt((probe.r - located.fingerprint_base_r).squaredNorm() / n);
+    fp.chaos_rms_kpa = std::sqrt((probe.r - base_r).squaredNorm() / n);
     Log("name: chaos probe (1e-9 move) differs from its base run by " + G(fp.chaos_rms_kpa) +
         " kPa rms");
   } else {

@@ -25,6 +25,16 @@ void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effec
       ->capture_default_str();
   c->add_option("--noise-seeds", nseeds, "other packing seeds: the noise floor")
       ->capture_default_str();
+  c->add_option("--fingerprint-scale", o.fingerprint_scale,
+                "multi-fidelity: the fingerprints (free parameters' Jacobian, candidates' "
+                "responses, chaos probe) from runs at this coarser scale, the residuals and the "
+                "noise at --scale (0 = all at --scale)")
+      ->capture_default_str();
+  c->add_option_function<std::string>(
+      "--fingerprint-seeds",
+      [&o](const std::string& t) { o.fingerprint_seeds = SeedList(t, "--fingerprint-seeds"); },
+      "with --fingerprint-scale: packing seeds the cheap fingerprints are averaged over "
+      "(default: the first noise seed)");
   c->add_option("--alpha", o.alpha, "significance of the score test")->capture_default_str();
   c->add_option("--detection-power", o.detection_power,
                 "power of the detection limits (the smallest strength detected at --alpha)")

@@ -270,6 +270,10 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
                    {"inertial_number", o.inertial_number},
                    {"packing_seeds", o.packing_seeds},
                    {"noise_seeds", o.noise_seeds},
+                   {"fingerprint_scale", o.fingerprint_scale > 0 ? o.fingerprint_scale : o.scale},
+                   {"fingerprint_seeds", !o.fingerprint_seeds.empty()
+                                             ? o.fingerprint_seeds
+                                             : std::vector<uint64_t>{o.noise_seeds.front()}},
                    {"alpha", o.alpha},
                    {"detection_power", o.detection_power},
                    {"free_step", o.free_step},
@@ -362,6 +366,14 @@ void WriteMarkdown(const LabData& lab, const DiagnosisOptions& o, const Diagnosi
                "journal, %zu of them from a reused journal), %.0f s.\n\n",
                o.scale, o.packing_seeds.size(), o.noise_seeds.size(), s.evaluations, s.dem_runs,
                s.journal_hits, s.imported_runs, s.wall_time_s);
+  if (o.fingerprint_scale > 0 && o.fingerprint_scale != o.scale)
+    std::fprintf(f,
+                 "Fingerprints (the free parameters' Jacobian, the candidates' responses, the "
+                 "chaos probe and the pre-screen) from runs at the coarser scale %g on %zu "
+                 "packing(s), against a base run there; the residuals, the noise floor and the "
+                 "model step at scale %g.\n\n",
+                 o.fingerprint_scale, o.fingerprint_seeds.empty() ? 1 : o.fingerprint_seeds.size(),
+                 o.scale);
   if (!s.compensation.empty() || !s.mimicked.empty()) {
     std::fprintf(f, "## What the calibration may have absorbed\n\n");
     if (!s.compensation.empty()) {
