@@ -44,6 +44,7 @@ std::vector<DemRequest> TestRequests(const LabData& tests, const std::vector<uin
       r.params = params;
       r.effects = effects;
       r.packing_clay = settings.packing_clay;
+      r.loading_ramp_strain = settings.loading_ramp_strain;
       rq.push_back(r);
     }
   return rq;

@@ -91,6 +91,7 @@ class ModelEvaluator {
 struct TestRunSettings {
   double scale = 3, strain = 0.15, inertial_number = 8e-4;
   MicroParameters packing_clay;
+  double loading_ramp_strain = 0;  // DemRequest::loading_ramp_strain
 };
 std::vector<DemRequest> TestRequests(const LabData& tests, const std::vector<uint64_t>& seeds,
                                      const ModelParameters& params,

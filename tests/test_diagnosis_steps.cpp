@@ -9,6 +9,7 @@
 #include <cmath>
 #include <map>
 #include <random>
+#include <set>
 
 #include "calibrate/diagnosis/diagnosis.h"
 #include "calibrate/diagnosis/diagnosis_steps.h"
@@ -440,7 +441,8 @@ TEST_CASE("diagnosis: locate and name only says so, and runs no refit") {
   }
 }
 
-TEST_CASE("diagnosis: fingerprints from a coarser scale, residuals and noise at its own") {
+TEST_CASE(
+    "diagnosis: fingerprints from a coarser scale, residuals, noise and loading ramp at its own") {
   // The cheap scale has more packing noise and a rolling hump 20% larger
   // (a scale discrepancy); every run at the diagnosis' scale is then a base
   // or noise run, and the concealed effect is still named from the cheap
@@ -455,10 +457,14 @@ TEST_CASE("diagnosis: fingerprints from a coarser scale, residuals and noise at 
       return FakeModel::Q(big, e) + 2 * PackingNoise(rq.sigma3_kpa, rq.seed + 1000, e);
     }
     std::vector<DemResult> Run(const std::vector<DemRequest>& rq) override {
-      for (const auto& r : rq) ++runs_at[r.scale];
+      for (const auto& r : rq) {
+        ++runs_at[r.scale];
+        ramps.insert(r.loading_ramp_strain);
+      }
       return FakeModel::Run(rq);
     }
     std::map<double, int> runs_at;
+    std::set<double> ramps;
   };
   const LabData lab = FakeRecordings(0.2, 0);
   DiagnosisOptions o = FakeOptions();
@@ -469,9 +475,12 @@ TEST_CASE("diagnosis: fingerprints from a coarser scale, residuals and noise at 
   const DiagnosisSummary a = Diagnose(lab, AtTruth(), o, own, {});
   o.fingerprint_scale = 4;
   o.fingerprint_seeds = {11, 12};
+  o.loading_ramp_strain = 0.002;  // every run starts as the bridge's target runs do
   TwoScaleModel two;
   const DiagnosisSummary b = Diagnose(lab, AtTruth(), o, two, {});
   CHECK(own.runs_at.count(4) == 0);
+  CHECK(own.ramps == std::set<double>{0});
+  CHECK(two.ramps == std::set<double>{0.002});
   // Base (packing 1) and noise (packings 2-5) on the 3 tests, nothing else.
   CHECK(two.runs_at[3] == 3 * 5);
   // At scale 4 on 2 packings of the 3 tests: the cheap base, 2 free steps
@@ -493,6 +502,10 @@ TEST_CASE("diagnosis: fingerprints from a coarser scale, residuals and noise at 
   o.fingerprint_scale = 0;
   CHECK(!o.IsValid(&err));
   CHECK_THAT(err, Contains("fingerprint_seeds needs fingerprint_scale"));
+  o.fingerprint_seeds.clear();
+  o.loading_ramp_strain = 0.1;  // more than half the test's 15%
+  CHECK(!o.IsValid(&err));
+  CHECK_THAT(err, Contains("loading_ramp_strain"));
 }
 
 TEST_CASE("cross-validated diagnosis: located and tested on what the fit to the others predicts") {

@@ -402,10 +402,9 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
     return runs;
   };
   auto target_requests = [&](const ParameterSpace& sp, uint64_t seed) {
-    TestRunSettings set{config.target_scale, config.strain, target_rate, packing_clay};
-    auto rq = TestRequests(tests, {seed}, ParamsFromSpace(sp), EffectsFromSpace(sp), set);
-    for (DemRequest& r : rq) r.loading_ramp_strain = config.full_scale_loading_ramp;
-    return rq;
+    const TestRunSettings set{config.target_scale, config.strain, target_rate, packing_clay,
+                              config.full_scale_loading_ramp};
+    return TestRequests(tests, {seed}, ParamsFromSpace(sp), EffectsFromSpace(sp), set);
   };
   const size_t per_point_cheap = tests.tests.size() * config.packing_seeds.size();
   ScaleBridgeProblem problem;

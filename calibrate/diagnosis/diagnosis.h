@@ -31,6 +31,13 @@ namespace demcal {
 struct DiagnosisOptions {
   // DEM tests (as the calibration that made --params ran them).
   double scale = 3.0, strain = 0.15, inertial_number = 8e-4;
+  // The platens' start from rest over this strain (TriaxialOptions::
+  // loading_ramp_strain). The calibration's target-scale (bridge) and
+  // full-scale runs start over 0.002: a diagnosis of bridged parameters at
+  // their scale must too, or the start-up stress wave (90 kPa falling to
+  // 70 by 0.33% at scale 1; performance.md) reads as a mismatch in the
+  // initial window. 0 = an abrupt start, as at the calibration's scale.
+  double loading_ramp_strain = 0;
   std::vector<uint64_t> packing_seeds = {1};  // the model's curves (CRN)
   // Other packings: the first carries the fingerprints (finite differences),
   // all measure the noise floor, all but the first the score test's variance.

@@ -20,6 +20,8 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   };
   if (!(scale >= 1)) return fail("scale must be at least 1 (1 = the seed study's particle sizes)");
   if (!(strain > 0 && strain <= 0.3)) return fail("strain must be in (0, 0.3]");
+  if (!(loading_ramp_strain >= 0 && loading_ramp_strain < 0.5 * strain))
+    return fail("loading_ramp_strain must be in [0, half of strain); a fraction, 0.002 = 0.2%");
   if (packing_seeds.empty()) return fail("give at least one packing seed");
   if (noise_seeds.size() < 3)
     return fail(
@@ -291,7 +293,7 @@ DiagnosisProblem PrepareDiagnosis(const LabData& lab, const ModelParameters& par
                                   "]), or test it as a candidate (--effects " + effect +
                                   "), whose refit reports its interval");
   }
-  p.settings = {o.scale, o.strain, o.inertial_number, params.clay};
+  p.settings = {o.scale, o.strain, o.inertial_number, params.clay, o.loading_ramp_strain};
   ChoosePrescreenTests(&p);
   if (!o.hold_out.empty()) {
     if (!o.use_volumetric &&

@@ -21,6 +21,11 @@ void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effec
   c->add_option("--scale", o.scale, "particle-size scale (as the calibration ran)")
       ->capture_default_str();
   c->add_option("--strain", o.strain, "axial strain at the end [-]")->capture_default_str();
+  c->add_option("--loading-ramp", o.loading_ramp_strain,
+                "platens start from rest over this axial strain [-]; 0.002 as the "
+                "calibration's target-scale (bridge) runs, for a diagnosis at that scale "
+                "(0 = abrupt, as at the calibration's scale)")
+      ->capture_default_str();
   c->add_option("--packing-seeds", pseeds, "packing seeds of the model's curves")
       ->capture_default_str();
   c->add_option("--noise-seeds", nseeds, "other packing seeds: the noise floor")

@@ -33,6 +33,12 @@ DiagnosisSummary RunDiagnosis(const LabData& lab, const ModelParameters& params,
   std::string describe = "diagnosis v1\n";
   describe += "scale=" + ExactNumber(o.scale) + "\nstrain=" + ExactNumber(o.strain) +
               "\nI=" + ExactNumber(o.inertial_number) + "\n";
+  if (o.loading_ramp_strain != 0) describe += "ramp=" + ExactNumber(o.loading_ramp_strain) + "\n";
+  if (log && o.scale < 2 && o.loading_ramp_strain == 0)
+    log("note: at scale " + ExactNumber(o.scale) +
+        " an abrupt start sends a stress wave through the specimen (performance.md "
+        "\"Start-up of the loading\"); the calibration's target-scale runs start over "
+        "--loading-ramp 0.002, and a diagnosis of their parameters should too");
   DemRunner runner(o.out_dir + "/journal.csv", TextHash(describe + o.data_identity), o.resume,
                    o.cache_dir, o.workers, 1, o.retry_failed);
   runner.set_verbose(!o.quiet && root);
