@@ -29,6 +29,18 @@ if(DEMCAL_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# Recompiles through ccache when it is installed (runs/debian-packages.txt):
+# CI builds a fresh clone twice (Release, sanitizers), and the cache in the
+# user's home serves what an earlier clone compiled. Paths under the
+# source tree are hashed relative to it, so another clone's folder hits.
+option(DEMCAL_CCACHE "compile through ccache when it is installed" ON)
+find_program(DEMCAL_CCACHE_PROGRAM ccache)
+if(DEMCAL_CCACHE AND DEMCAL_CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER
+      "${CMAKE_COMMAND};-E;env;CCACHE_BASEDIR=${CMAKE_SOURCE_DIR};${DEMCAL_CCACHE_PROGRAM}")
+  set(CMAKE_C_COMPILER_LAUNCHER "${CMAKE_CXX_COMPILER_LAUNCHER}")
+endif()
+
 # Every dependency is a Debian package (see runs/debian-packages.txt).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(HDF5 REQUIRED COMPONENTS C)
