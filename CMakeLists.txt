@@ -32,12 +32,14 @@ endif()
 # Recompiles through ccache when it is installed (runs/debian-packages.txt):
 # CI builds a fresh clone twice (Release, sanitizers), and the cache in the
 # user's home serves what an earlier clone compiled. Paths under the
-# source tree are hashed relative to it, so another clone's folder hits.
+# source tree are hashed relative to it, and the build folder is left out
+# of the hash of a -g compile (the sanitizer build's; its debug info then
+# names the first clone's folder), so another clone's folder hits.
 option(DEMCAL_CCACHE "compile through ccache when it is installed" ON)
 find_program(DEMCAL_CCACHE_PROGRAM ccache)
 if(DEMCAL_CCACHE AND DEMCAL_CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER
-      "${CMAKE_COMMAND};-E;env;CCACHE_BASEDIR=${CMAKE_SOURCE_DIR};${DEMCAL_CCACHE_PROGRAM}")
+      "${CMAKE_COMMAND};-E;env;CCACHE_BASEDIR=${CMAKE_SOURCE_DIR};CCACHE_NOHASHDIR=1;${DEMCAL_CCACHE_PROGRAM}")
   set(CMAKE_C_COMPILER_LAUNCHER "${CMAKE_CXX_COMPILER_LAUNCHER}")
 endif()
 
