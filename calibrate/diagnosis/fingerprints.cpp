@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "calibrate/diagnosis/boundary_fingerprint.h"
@@ -155,19 +156,19 @@ Fingerprints TakeFingerprints(const DiagnosisProblem& pr, const LocateResult& lo
   const std::vector<uint64_t> fp_seeds = cheap && !o.fingerprint_seeds.empty()
                                              ? o.fingerprint_seeds
                                              : std::vector<uint64_t>{o.noise_seeds.front()};
-  DiagnosisProblem cheap_problem;
+  // The cheap runs go through a second evaluator on the same model (one
+  // executor, one journal), its problem the same but for the scale.
+  std::optional<DiagnosisProblem> cheap_problem;
+  std::optional<ResidualEvaluator> cheap_evaluator;
   if (cheap) {
-    cheap_problem = pr;
-    cheap_problem.settings.scale = o.fingerprint_scale;
-  }
-  ResidualEvaluator cheap_evaluator(cheap_problem, evaluator.model());
-  ResidualEvaluator& fe = cheap ? cheap_evaluator : evaluator;
-  if (cheap)
+    cheap_problem.emplace(pr);
+    cheap_problem->settings.scale = o.fingerprint_scale;
+    cheap_evaluator.emplace(*cheap_problem, evaluator.model());
     Log("name: fingerprints at scale " + G(o.fingerprint_scale) + " on " +
         std::to_string(fp_seeds.size()) +
-        " packing(s), against a base run there; residuals "
-        "and noise at scale " +
-        G(o.scale));
+        " packing(s), against a base run there; residuals and noise at scale " + G(o.scale));
+  }
+  ResidualEvaluator& fe = cheap ? *cheap_evaluator : evaluator;
   if (!sub_pts.empty())
     Log("name: " + std::to_string(sub_pts.size()) +
         " candidate(s) first on the pre-screen's tests (sigma3 " +
