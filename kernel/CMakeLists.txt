@@ -4,6 +4,8 @@ add_library(demcal_kernel
   neighbor_list.cpp
   servo_wall.cpp
   dem_system.cpp
+  pair_lanes.cpp
+  pair_lanes_avx2.cpp
   specimen.cpp
   triaxial_protocol.cpp
   geogrid.cpp
@@ -22,4 +24,6 @@ add_library(demcal_kernel
   effects/grid_interface_suction.cpp
 )
 demcal_include_root(demcal_kernel kernel)
+# AVX2 for this file only (chosen at run time); no -mfma, so no contraction.
+set_source_files_properties(pair_lanes_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-ffp-contract=off")
 target_link_libraries(demcal_kernel PUBLIC OpenMP::OpenMP_CXX)

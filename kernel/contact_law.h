@@ -14,7 +14,10 @@
 // step (StepPair), the critical time step (PairStiffnessForTimestep), the
 // equilibrium check and snapshots (PairAppliedForce) and the stored energy
 // (PairStrainEnergy); walls use WallNormalStiffness, the tangential
-// sub-model and WallStrainEnergy.
+// sub-model and WallStrainEnergy. The one exception, for speed: the time
+// step's default path is repeated over four pairs at once in pair_lanes_impl.h,
+// operation for operation; a change here must be made there too, and the
+// test "the pair lanes give the scalar law's bits" fails until it is.
 #pragma once
 #include <algorithm>
 #include <cmath>

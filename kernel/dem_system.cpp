@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "contact_law.h"
+#include "pair_lanes.h"
 #include "stop_request.h"
 
 namespace demcal {
@@ -60,6 +61,7 @@ DemSystem::DemSystem(ParticleData particles, const PhysicsModel& model, const Cy
   if (p_.size() == 0) throw std::invalid_argument("the system has no particles");
   rmin_ = *std::min_element(p_.radius.begin(), p_.radius.end());
   far_on_ = model_.ActsAtDistance();
+  lanes_ = opt_.pair_lanes && !model_.AnyPairEffect([](auto) { return true; });
   if (!(rmin_ > 0)) throw std::invalid_argument("particle radii must be positive");
   skin_ = opt_.skin_ratio * rmin_;
   if (opt_.mass_scale != 1.0)
@@ -75,6 +77,7 @@ DemSystem::DemSystem(ParticleData particles, const PhysicsModel& model, const Cy
 void DemSystem::SetModel(const PhysicsModel& model) {
   model_ = model;
   far_on_ = model_.ActsAtDistance();
+  lanes_ = opt_.pair_lanes && !model_.AnyPairEffect([](auto) { return true; });
   need_rebuild_ = true;  // stiffnesses may differ: recompute the time step
 }
 
@@ -111,6 +114,18 @@ void DemSystem::Rebuild() {
       if (nl_.row_of[k] < block_start) cross_pair_.push_back(k);
     }
     cross_start_[j + 1] = static_cast<uint32_t>(cross_pair_.size());
+  }
+  if (lanes_) {
+    size_t most = 0;
+    for (size_t i0 = 0; i0 < n; i0 += kForceBlock)
+      most =
+          std::max<size_t>(most, nl_.row_start[std::min(n, i0 + kForceBlock)] - nl_.row_start[i0]);
+    lane_out_.resize(opt_.threads);
+    lane_status_.resize(opt_.threads);
+    for (int t = 0; t < opt_.threads; ++t) {
+      if (lane_out_[t].size() < 9 * (most + 4)) lane_out_[t].resize(9 * (most + most / 4 + 4));
+      if (lane_status_[t].size() < most) lane_status_[t].resize(most + most / 4);
+    }
   }
   ComputeTimestep();
   need_rebuild_ = false;
@@ -310,12 +325,18 @@ void DemSystem::ComputePairForces() {
     if constexpr (kEnergy) block_energy[b] = eb;
   }
 
-  const uint32_t nb = nbreak.load();
+  LogBondBreaks(nbreak.load());
+}
+
+void DemSystem::LogBondBreaks(uint32_t nb) {
   if (nb > 0) {
+    const double *X = p_.x.data(), *Y = p_.y.data(), *Z = p_.z.data();
+    const uint8_t* G = p_.group.data();
+    const uint32_t* col = nl_.col.data();
     // Log breaks in pair order, whatever order the threads found them in.
     std::vector<std::pair<uint32_t, uint8_t>>& found = break_sort_;
     found.resize(nb);
-    for (uint32_t b = 0; b < nb; ++b) found[b] = {bpair[b], bmode[b]};
+    for (uint32_t b = 0; b < nb; ++b) found[b] = {break_pair_[b], break_mode_[b]};
     std::sort(found.begin(), found.end());
     for (const auto& [k, mode] : found) {
       const uint32_t i = nl_.row_of[k], j = col[k];
@@ -332,6 +353,90 @@ void DemSystem::ComputePairForces() {
       breaks_.push_back(br);
     }
   }
+}
+
+// ComputePairForces<false, false> with the law stepped four pairs at a time
+// (pair_lanes.h), then each particle's sums made in the scalar loop's order:
+// its block's earlier rows, its own row, and (in the gather) earlier blocks.
+void DemSystem::ComputePairForcesLanes() {
+  const size_t n = p_.size();
+  const uint32_t* row_start = nl_.row_start.data();
+  const uint32_t* col = nl_.col.data();
+  double *FX = p_.fx.data(), *FY = p_.fy.data(), *FZ = p_.fz.data();
+  double *TX = p_.tx.data(), *TY = p_.ty.data(), *TZ = p_.tz.data();
+  PairForceOut* out = pf_.data();
+  uint8_t* act = active_.data();
+  std::atomic<uint32_t> nbreak{0};
+  PairLanesJob job0;
+  job0.row_of = nl_.row_of.data();
+  job0.col = col;
+  job0.x = p_.x.data();
+  job0.y = p_.y.data();
+  job0.z = p_.z.data();
+  job0.vx = p_.vx.data();
+  job0.vy = p_.vy.data();
+  job0.vz = p_.vz.data();
+  job0.wx = p_.wx.data();
+  job0.wy = p_.wy.data();
+  job0.wz = p_.wz.data();
+  job0.radius = p_.radius.data();
+  job0.group = p_.group.data();
+  job0.pair = model_.pair;
+  job0.dt = dt_;
+  job0.state = nl_.state.data();
+  job0.flags = nl_.flags.data();
+  const size_t nblocks = (n + kForceBlock - 1) / kForceBlock;
+#pragma omp parallel for schedule(static, 1) num_threads(opt_.threads)
+  for (size_t b = 0; b < nblocks; ++b) {
+    const size_t i0 = b * kForceBlock, i1 = std::min(n, i0 + kForceBlock);
+    const size_t k0 = row_start[i0], k1 = row_start[i1];
+    const int t = omp_get_thread_num();
+    PairLanesJob job = job0;
+    job.out = lane_out_[t].data();
+    job.status = lane_status_[t].data();
+    StepPairLanes(job, k0, k1);
+    for (size_t i = i0; i < i1; ++i) FX[i] = FY[i] = FZ[i] = TX[i] = TY[i] = TZ[i] = 0;
+    for (size_t i = i0; i < i1; ++i) {
+      Vec3 fsum, tsum;
+      for (uint32_t k = row_start[i]; k < row_start[i + 1]; ++k) {
+        const uint8_t st = job.status[k - k0];
+        if (!st) {
+          act[k] = 0;
+          continue;
+        }
+        if (st >> 1) {
+          const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
+          break_pair_[slot] = k;
+          break_mode_[slot] = st >> 1;
+        }
+        const size_t q = k - k0;  // lane-major: 9 vectors of 4 per batch of 4 pairs
+        const double* o = job.out + 36 * (q / 4) + q % 4;
+        const Vec3 f{o[0], o[4], o[8]}, ti{o[12], o[16], o[20]}, tj{o[24], o[28], o[32]};
+        fsum += f;
+        tsum += ti;
+        const uint32_t j = col[k];
+        if (j < i1) {
+          FX[j] -= f.x;
+          FY[j] -= f.y;
+          FZ[j] -= f.z;
+          TX[j] += tj.x;
+          TY[j] += tj.y;
+          TZ[j] += tj.z;
+        } else {
+          act[k] = 1;
+          out[k].f = f;
+          out[k].tj = tj;
+        }
+      }
+      FX[i] += fsum.x;
+      FY[i] += fsum.y;
+      FZ[i] += fsum.z;
+      TX[i] += tsum.x;
+      TY[i] += tsum.y;
+      TZ[i] += tsum.z;
+    }
+  }
+  LogBondBreaks(nbreak.load());
 }
 
 template <bool kEnergy>
@@ -486,6 +591,8 @@ void DemSystem::StepWith() {
   if (need_rebuild_ || max_disp_ + grown_ > 0.5 * skin_) Rebuild();
   if (model_.HasContactMoments())
     ComputePairForces<true, kEnergy>();
+  else if (!kEnergy && lanes_)
+    ComputePairForcesLanes();
   else
     ComputePairForces<false, kEnergy>();
   IntegrateParticles<kEnergy>();

@@ -30,6 +30,9 @@ struct SystemOptions {
   // Book the boundary work and every dissipation (energy()): a second
   // instantiation of the time step, 5-10% slower (measured), for checks.
   bool track_energy = false;
+  // Step four pairs at once where no pair effect is on (pair_lanes.h): the
+  // same bits as one at a time, faster; off only to check that.
+  bool pair_lanes = true;
 
   bool IsValid(std::string* error) const;
 };
@@ -122,6 +125,8 @@ class DemSystem {
   void ComputeTimestep();
   template <bool kMoments, bool kEnergy>
   void ComputePairForces();
+  void ComputePairForcesLanes();
+  void LogBondBreaks(uint32_t count);  // the step's failed bonds, from break_pair_/mode_
   template <bool kEnergy>
   void IntegrateParticles();
   template <bool kEnergy>
@@ -160,6 +165,10 @@ class DemSystem {
   std::vector<double> ktran_, krot_;            // scratch for the time step
   std::vector<double> inv_mass_, inv_inertia_;  // set at each rebuild
   std::vector<std::pair<uint32_t, uint8_t>> break_sort_;
+  // The lanes' per-pair outputs for one force block, one buffer per thread
+  // (sized at rebuilds to the largest block).
+  std::vector<std::vector<double>> lane_out_;
+  std::vector<std::vector<uint8_t>> lane_status_;
   mutable std::vector<ContactCounts> count_parts_;
   mutable std::vector<double> count_force_;
   double skin_ = 0, rmin_ = 0;
@@ -170,6 +179,7 @@ class DemSystem {
   size_t bonds_installed_ = 0;
   bool need_rebuild_ = true;
   bool far_on_ = false;  // model_.ActsAtDistance(), set with the model
+  bool lanes_ = false;   // the pair lanes apply: asked for, and no pair effect on
 };
 
 }  // namespace demcal

@@ -6,6 +6,8 @@
 #include "kernel/effects/effect.h"
 #include "kernel/effects/membrane_restraint.h"
 #include "kernel/effects/undrained_pore_pressure.h"
+#include "kernel/geogrid.h"
+#include "kernel/pair_lanes.h"
 #include "kernel/specimen.h"
 #include "kernel/triaxial_protocol.h"
 
@@ -92,6 +94,45 @@ TEST_CASE("same seed and thread count give bit-identical curves, and threads do 
     CHECK(std::memcmp(&a.curve[k].deviator_stress, &c.curve[k].deviator_stress, 8) == 0);
   }
   CHECK(a.breaks.size() == c.breaks.size());
+}
+
+TEST_CASE("the pair lanes give the scalar law's bits: curves, breaks and their order",
+          "[determinism]") {
+  // A reinforced specimen (batches that mix clay, grid and interface
+  // pairs), bonds weak enough to fail in tension and in shear, 3% strain:
+  // stepped four pairs at a time on two threads and one pair at a time on one.
+  MicroParameters clay;
+  clay.bond_tensile_strength = 20e3;
+  clay.bond_cohesion = 10e3;
+  const PhysicsModel model = ReinforcedModel(clay, DefaultGeogridParameters(), 0.5);
+  TriaxialOptions lanes = ShortTest(2, 0.03);
+  lanes.layers = 1;
+  TriaxialOptions scalar = ShortTest(1, 0.03);
+  scalar.layers = 1;
+  scalar.system.pair_lanes = false;
+  const bool baseline = GENERATE(false, true);  // AVX2 (where present), plain x86-64
+  ForceBaselinePairLanes(baseline);
+  INFO("lanes built for " << (PairLanesUseAvx2() ? "AVX2" : "plain x86-64"));
+  const TriaxialResult a = RunTriaxial(SmallPacking(4), model, lanes);
+  ForceBaselinePairLanes(false);
+  const TriaxialResult b = RunTriaxial(SmallPacking(4), model, scalar);
+  REQUIRE(a.curve.size() == b.curve.size());
+  for (size_t k = 0; k < a.curve.size(); ++k) {
+    CHECK(std::memcmp(&a.curve[k].deviator_stress, &b.curve[k].deviator_stress, 8) == 0);
+    CHECK(std::memcmp(&a.curve[k].volumetric_strain, &b.curve[k].volumetric_strain, 8) == 0);
+  }
+  REQUIRE(a.breaks.size() == b.breaks.size());
+  size_t tensile = 0, shear = 0;
+  for (size_t k = 0; k < a.breaks.size(); ++k) {
+    CHECK(a.breaks[k].step == b.breaks[k].step);
+    CHECK(a.breaks[k].tag_i == b.breaks[k].tag_i);
+    CHECK(a.breaks[k].tag_j == b.breaks[k].tag_j);
+    CHECK(a.breaks[k].mode == b.breaks[k].mode);
+    tensile += a.breaks[k].mode == BondFailure::kTensile;
+    shear += a.breaks[k].mode == BondFailure::kShear;
+  }
+  CHECK(tensile > 0);  // both failure modes were exercised
+  CHECK(shear > 0);
 }
 
 TEST_CASE("neutral effect values are bit-identical to the model without them", "[effects]") {
