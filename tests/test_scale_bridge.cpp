@@ -456,6 +456,11 @@ TEST_CASE("scale bridge on the DEM: scale 4 to 3, truth inside the intervals, re
   const auto r = nlohmann::json::parse(Slurp(dir / "out" / "summary.json"));
   CHECK(r["dem_runs"].get<size_t>() == 0);
   CHECK(Slurp(dir / "out" / "calibrated.toml") == before);
+  // Its cost is still the runs' own: none made now, the same run time.
+  CHECK(r["bridge"]["target_runs_made"].get<size_t>() == 0);
+  CHECK(b["target_run_time_s"].get<double>() > 0);
+  CHECK(r["bridge"]["target_run_time_s"].get<double>() == b["target_run_time_s"].get<double>());
+  CHECK(r["bridge"]["cheap_run_time_s"].get<double>() == b["cheap_run_time_s"].get<double>());
   // Resuming that journal with another target scale is refused: its
   // configuration is another one.
   const int rc =

@@ -391,14 +391,18 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
   auto fits_of = [&](const std::vector<DemResult>& runs, size_t seeds) {
     return CompareCurves(tests, MeanCurves(tests, runs, seeds), config.objective);
   };
-  double cheap_time = 0, target_time = 0;
+  // Wall time in this process, and the runs' own times (also of the runs a
+  // resumed calibration takes from its journal: the bridge's cost over all
+  // its sessions).
+  double cheap_time = 0, target_time = 0, cheap_run_time = 0, target_run_time = 0;
   size_t cheap_made = 0, target_made = 0;
-  auto run = [&](const std::vector<DemRequest>& rq, double* time, size_t* made) {
+  auto run = [&](const std::vector<DemRequest>& rq, double* time, double* run_time, size_t* made) {
     const size_t n0 = evaluator.stats().dem_runs;
     const auto t0 = std::chrono::steady_clock::now();
     auto runs = evaluator.Run(rq);
     *time += Since(t0);
     *made += evaluator.stats().dem_runs - n0;
+    for (const DemResult& r : runs) *run_time += r.wall_time_s;
     return runs;
   };
   auto target_requests = [&](const ParameterSpace& sp, uint64_t seed) {
@@ -420,7 +424,7 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
     }
     Say(log, Format("stage %s: %zu runs at the cheap scale %g (a Jacobian or the valley probe)",
                     st.name.c_str(), rq.size(), config.scale));
-    const auto runs = run(rq, &cheap_time, &cheap_made);
+    const auto runs = run(rq, &cheap_time, &cheap_run_time, &cheap_made);
     std::vector<PointEvaluation> pe(pts.size());
     for (size_t i = 0; i < pts.size(); ++i) {
       std::vector<DemResult> mine(runs.begin() + i * per_point_cheap,
@@ -441,7 +445,7 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
       probe.SetFreeValues(probe.FromUnit(p.unit));
       for (auto& r : target_requests(probe, seeds[p.replica])) rq.push_back(r);
     }
-    const auto runs = run(rq, &target_time, &target_made);
+    const auto runs = run(rq, &target_time, &target_run_time, &target_made);
     out.target_runs += rq.size();
     const size_t n = tests.tests.size();
     std::vector<PointEvaluation> pe(pts.size());
@@ -463,9 +467,11 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
                   config.target_scale, st.bridge.max_target_evaluations, tests.tests.size()));
   auto progress = [&](const BridgeIteration& it) {
     Say(log, Format("stage %s target evaluation %d/%d (%s): objective %.5g (predicted %.5g), "
-                    "trust radius %.3g, %.0f s at the target scale so far",
+                    "trust radius %.3g, %.0f s of run time at the target scale so far (%.0f s of "
+                    "it in this process)",
                     st.name.c_str(), it.target_evaluation, st.bridge.max_target_evaluations,
-                    it.note.c_str(), it.objective, it.predicted, it.radius, target_time));
+                    it.note.c_str(), it.objective, it.predicted, it.radius, target_run_time,
+                    target_time));
   };
   out.numerics = BridgeScales(problem, st.bridge, progress);
   const ScaleBridgeSummary& b = out.numerics;
@@ -509,6 +515,8 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
   for (auto& bp : out.parameters)
     if (bp.determined) bp.conditional_on = undetermined;
   out.target_wall_time_s = target_time;
+  out.target_run_time_s = target_run_time;
+  out.cheap_run_time_s = cheap_run_time;
   out.cheap_wall_time_s = cheap_time;
   out.target_runs_made = target_made;
   out.cheap_runs_made = cheap_made;

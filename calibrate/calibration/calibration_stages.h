@@ -99,7 +99,10 @@ struct BridgeOutput {
   std::vector<TestFit> target;        // target scale at the bridged point
   size_t target_runs = 0;             // scale-target runs asked for (made or from the journal)
   size_t target_runs_made = 0, cheap_runs_made = 0;
-  double target_wall_time_s = 0, cheap_wall_time_s = 0;
+  double target_wall_time_s = 0, cheap_wall_time_s = 0;  // in this process
+  // The runs' own times, journaled ones included (core-seconds: runs in
+  // parallel add up).
+  double target_run_time_s = 0, cheap_run_time_s = 0;
   size_t target_particles = 0;
 };
 

@@ -407,15 +407,18 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
   if (s.bridged) {
     const BridgeOutput& b = s.bridge;
     const ScaleBridgeSummary& n = b.numerics;
-    std::fprintf(f,
-                 "\n## Scale bridge: scale %g to %g (%zu particles)\n\nThe parameters carried "
-                 "from the calibration scale to the target scale by Levenberg-Marquardt on the "
-                 "target residuals with the cheap Jacobian (docs/calibration.md, \"The scale "
-                 "bridge\"). %d target evaluations (%zu runs at scale %g, %zu made now, %.0f s); "
-                 "%d cheap evaluations (%zu runs made now, %.0f s). Stopped: %s.\n\n",
-                 b.cheap_scale, b.target_scale, b.target_particles, n.target_evaluations,
-                 b.target_runs, b.target_scale, b.target_runs_made, b.target_wall_time_s,
-                 n.cheap_evaluations, b.cheap_runs_made, b.cheap_wall_time_s, n.message.c_str());
+    std::fprintf(
+        f,
+        "\n## Scale bridge: scale %g to %g (%zu particles)\n\nThe parameters carried "
+        "from the calibration scale to the target scale by Levenberg-Marquardt on the "
+        "target residuals with the cheap Jacobian (docs/calibration.md, \"The scale "
+        "bridge\"). %d target evaluations (%zu runs at scale %g, %.1f h of run time in all; "
+        "%zu made now, %.0f s); %d cheap evaluations (%.1f h of run time; %zu runs made "
+        "now, %.0f s). Stopped: %s.\n\n",
+        b.cheap_scale, b.target_scale, b.target_particles, n.target_evaluations, b.target_runs,
+        b.target_scale, b.target_run_time_s / 3600, b.target_runs_made, b.target_wall_time_s,
+        n.cheap_evaluations, b.cheap_run_time_s / 3600, b.cheap_runs_made, b.cheap_wall_time_s,
+        n.message.c_str());
     std::fprintf(f,
                  "| parameter | unit | scale %g | scale %g (bridged) | %.0f%% interval | dof | "
                  "determined |\n|---|---|---|---|---|---|---|\n",
@@ -622,6 +625,8 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
                    {"target_runs_made", b.target_runs_made},
                    {"cheap_runs_made", b.cheap_runs_made},
                    {"target_wall_time_s", b.target_wall_time_s},
+                   {"target_run_time_s", b.target_run_time_s},
+                   {"cheap_run_time_s", b.cheap_run_time_s},
                    {"cheap_wall_time_s", b.cheap_wall_time_s},
                    {"tests", tfits},
                    {"target_start", start},
