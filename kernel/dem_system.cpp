@@ -260,7 +260,11 @@ void DemSystem::ComputePairForces() {
   const size_t nblocks = (n + kForceBlock - 1) / kForceBlock;
   if constexpr (kEnergy) block_energy_.assign(nblocks, EnergyLedger{});
   EnergyLedger* block_energy = block_energy_.data();
-#pragma omp parallel for schedule(static, 1) num_threads(opt_.threads)
+  // Contiguous runs of blocks per thread, as the integration's chunks: each
+  // core then sums and integrates the same particles (interleaved blocks
+  // were 0.8x on two threads at 26,000 particles: the forces and positions
+  // crossed between the cores' caches every step).
+#pragma omp parallel for schedule(static) num_threads(opt_.threads)
   for (size_t b = 0; b < nblocks; ++b) {
     const size_t i0 = b * kForceBlock, i1 = std::min(n, i0 + kForceBlock);
     EnergyLedger eb;
@@ -386,7 +390,8 @@ void DemSystem::ComputePairForcesLanes() {
   job0.state = nl_.state.data();
   job0.flags = nl_.flags.data();
   const size_t nblocks = (n + kForceBlock - 1) / kForceBlock;
-#pragma omp parallel for schedule(static, 1) num_threads(opt_.threads)
+// Blocks to threads as in ComputePairForces.
+#pragma omp parallel for schedule(static) num_threads(opt_.threads)
   for (size_t b = 0; b < nblocks; ++b) {
     const size_t i0 = b * kForceBlock, i1 = std::min(n, i0 + kForceBlock);
     const size_t k0 = row_start[i0], k1 = row_start[i1];
