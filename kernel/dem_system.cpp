@@ -26,6 +26,30 @@ constexpr size_t kForceBlock = 512;
 
 inline double Sign(double v) { return (v > 0) - (v < 0); }
 
+// The force block's sums, shared by the scalar pair loop and the lanes' (the
+// same order of additions in both: the bits do not depend on the path).
+struct BlockForces {
+  double *fx, *fy, *fz, *tx, *ty, *tz;
+  // A pair's share for its second particle j, inside the block.
+  void AddToSecond(uint32_t j, Vec3 f, Vec3 tj) const {
+    fx[j] -= f.x;
+    fy[j] -= f.y;
+    fz[j] -= f.z;
+    tx[j] += tj.x;
+    ty[j] += tj.y;
+    tz[j] += tj.z;
+  }
+  // Row i's own sum, after the earlier rows' shares.
+  void AddRow(size_t i, Vec3 f, Vec3 t) const {
+    fx[i] += f.x;
+    fy[i] += f.y;
+    fz[i] += f.z;
+    tx[i] += t.x;
+    ty[i] += t.y;
+    tz[i] += t.z;
+  }
+};
+
 // PFC local non-viscous damping: F_d = F - alpha |F| sign(v), per component.
 inline double Damped(double f, double v, double alpha) {
   return f - alpha * std::fabs(f) * Sign(v);
@@ -248,6 +272,7 @@ void DemSystem::ComputePairForces() {
   const bool far_on = far_on_;
   double *FX = p_.fx.data(), *FY = p_.fy.data(), *FZ = p_.fz.data();
   double *TX = p_.tx.data(), *TY = p_.ty.data(), *TZ = p_.tz.data();
+  const BlockForces sums{FX, FY, FZ, TX, TY, TZ};
   PairForceOut* out = pf_.data();
   uint8_t* act = active_.data();
   std::atomic<uint32_t> nbreak{0};
@@ -307,24 +332,14 @@ void DemSystem::ComputePairForces() {
         tsum += Cross(g.arm_i, r.f) + r.m;
         const Vec3 tj = Cross(g.arm_j, -r.f) - r.m;
         if (j < i1) {
-          FX[j] -= r.f.x;
-          FY[j] -= r.f.y;
-          FZ[j] -= r.f.z;
-          TX[j] += tj.x;
-          TY[j] += tj.y;
-          TZ[j] += tj.z;
+          sums.AddToSecond(j, r.f, tj);
         } else {
           act[k] = 1;
           out[k].f = r.f;
           out[k].tj = tj;
         }
       }
-      FX[i] += fsum.x;
-      FY[i] += fsum.y;
-      FZ[i] += fsum.z;
-      TX[i] += tsum.x;
-      TY[i] += tsum.y;
-      TZ[i] += tsum.z;
+      sums.AddRow(i, fsum, tsum);
     }
     if constexpr (kEnergy) block_energy[b] = eb;
   }
@@ -368,6 +383,7 @@ void DemSystem::ComputePairForcesLanes() {
   const uint32_t* col = nl_.col.data();
   double *FX = p_.fx.data(), *FY = p_.fy.data(), *FZ = p_.fz.data();
   double *TX = p_.tx.data(), *TY = p_.ty.data(), *TZ = p_.tz.data();
+  const BlockForces sums{FX, FY, FZ, TX, TY, TZ};
   PairForceOut* out = pf_.data();
   uint8_t* act = active_.data();
   std::atomic<uint32_t> nbreak{0};
@@ -421,24 +437,14 @@ void DemSystem::ComputePairForcesLanes() {
         tsum += ti;
         const uint32_t j = col[k];
         if (j < i1) {
-          FX[j] -= f.x;
-          FY[j] -= f.y;
-          FZ[j] -= f.z;
-          TX[j] += tj.x;
-          TY[j] += tj.y;
-          TZ[j] += tj.z;
+          sums.AddToSecond(j, f, tj);
         } else {
           act[k] = 1;
           out[k].f = f;
           out[k].tj = tj;
         }
       }
-      FX[i] += fsum.x;
-      FY[i] += fsum.y;
-      FZ[i] += fsum.z;
-      TX[i] += tsum.x;
-      TY[i] += tsum.y;
-      TZ[i] += tsum.z;
+      sums.AddRow(i, fsum, tsum);
     }
   }
   LogBondBreaks(nbreak.load());
