@@ -10,6 +10,7 @@
 #include "kernel/pair_lanes.h"
 #include "kernel/specimen.h"
 #include "kernel/triaxial_protocol.h"
+#include "test_helpers.h"
 
 using namespace demcal;
 
@@ -133,6 +134,61 @@ TEST_CASE("the pair lanes give the scalar law's bits: curves, breaks and their o
   }
   CHECK(tensile > 0);  // both failure modes were exercised
   CHECK(shear > 0);
+}
+
+TEST_CASE("the pair lanes give the scalar law's bits on contacts that turn fast and slide",
+          "[determinism]") {
+  // Particles of prescribed velocity: 1 orbits 0 at 0.01 rad per step (the
+  // exact root of RotateIntoPlane, not its series, for the bond's and the
+  // contact's histories), 2 spins against 0 (Coulomb slip), 3 approaches
+  // 0 (a new contact), 4 leaves 0 (a contact that opens); bonded where
+  // they start within 5% of a radius.
+  const double r = 1e-3, dt = 1e-6;
+  ParticleData p;
+  p.Add(0, 0, 0, r, 2650);
+  p.Add(1.98 * r, 0, 0, r, 2650);
+  p.Add(0, 1.99 * r, 0, r, 2650);
+  p.Add(0, 0, 2.2 * r, r, 2650);
+  p.Add(-1.99 * r, 0, 0, r, 2650);
+  for (size_t i = 0; i < p.size(); ++i) p.fixed[i] = 1;
+  p.vy[1] = 0.01 * 1.98 * r / dt;
+  p.wz[2] = 500;  // slides after ~10 steps
+  p.vz[3] = -0.01;
+  p.vx[4] = -0.01;
+  MicroParameters m = demcal::testing::Material(1e7, 0.3);
+  m.bond_effective_modulus = 1e7;
+  m.bond_tensile_strength = 1e9;
+  m.bond_cohesion = 1e9;
+  const bool baseline = GENERATE(false, true);
+  auto run = [&](bool lanes) {
+    SystemOptions o;
+    o.timestep = dt;
+    o.pair_lanes = lanes;
+    DemSystem s(p, SingleMaterialModel(m), demcal::testing::FarWalls(), o);
+    s.InstallBonds(0.05);
+    ForceBaselinePairLanes(baseline && lanes);
+    s.Run(40);
+    ForceBaselinePairLanes(false);
+    return s;
+  };
+  const DemSystem a = run(true), b = run(false);
+  INFO("lanes built for " << (baseline ? "plain x86-64" : "AVX2 where present"));
+  REQUIRE(a.pairs().pairs() == b.pairs().pairs());
+  size_t bonded = 0, touching = 0, sliding = 0;
+  for (size_t k = 0; k < a.pairs().pairs(); ++k) {
+    CHECK(a.pairs().flags[k] == b.pairs().flags[k]);
+    CHECK(std::memcmp(&a.pairs().state[k], &b.pairs().state[k], sizeof(ContactState)) == 0);
+    bonded += (a.pairs().flags[k] & kBonded) != 0;
+    touching += (a.pairs().flags[k] & kTouching) != 0;
+    sliding += (a.pairs().flags[k] & kSliding) != 0;
+  }
+  CHECK(bonded >= 1);
+  CHECK(touching >= 2);
+  CHECK(sliding >= 1);
+  for (size_t i = 0; i < a.particles().size(); ++i) {
+    CHECK(std::memcmp(&a.particles().fx[i], &b.particles().fx[i], 8) == 0);
+    CHECK(std::memcmp(&a.particles().tz[i], &b.particles().tz[i], 8) == 0);
+  }
 }
 
 TEST_CASE("neutral effect values are bit-identical to the model without them", "[effects]") {
