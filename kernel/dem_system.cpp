@@ -30,6 +30,12 @@ inline double Sign(double v) { return (v > 0) - (v < 0); }
 // same order of additions in both: the bits do not depend on the path).
 struct BlockForces {
   double *fx, *fy, *fz, *tx, *ty, *tz;
+  static BlockForces Of(ParticleData& p) {
+    return {p.fx.data(), p.fy.data(), p.fz.data(), p.tx.data(), p.ty.data(), p.tz.data()};
+  }
+  void Zero(size_t i0, size_t i1) const {
+    for (size_t i = i0; i < i1; ++i) fx[i] = fy[i] = fz[i] = tx[i] = ty[i] = tz[i] = 0;
+  }
   // A pair's share for its second particle j, inside the block.
   void AddToSecond(uint32_t j, Vec3 f, Vec3 tj) const {
     fx[j] -= f.x;
@@ -85,7 +91,7 @@ DemSystem::DemSystem(ParticleData particles, const PhysicsModel& model, const Cy
   if (p_.size() == 0) throw std::invalid_argument("the system has no particles");
   rmin_ = *std::min_element(p_.radius.begin(), p_.radius.end());
   far_on_ = model_.ActsAtDistance();
-  lanes_ = opt_.pair_lanes && !model_.AnyPairEffect([](auto) { return true; });
+  lanes_ = LanesApply();
   if (!(rmin_ > 0)) throw std::invalid_argument("particle radii must be positive");
   skin_ = opt_.skin_ratio * rmin_;
   if (opt_.mass_scale != 1.0)
@@ -101,7 +107,7 @@ DemSystem::DemSystem(ParticleData particles, const PhysicsModel& model, const Cy
 void DemSystem::SetModel(const PhysicsModel& model) {
   model_ = model;
   far_on_ = model_.ActsAtDistance();
-  lanes_ = opt_.pair_lanes && !model_.AnyPairEffect([](auto) { return true; });
+  lanes_ = LanesApply();
   need_rebuild_ = true;  // stiffnesses may differ: recompute the time step
 }
 
@@ -270,9 +276,7 @@ void DemSystem::ComputePairForces() {
   const uint32_t* tag = p_.tag.data();
   const double* M = p_.mass.data();
   const bool far_on = far_on_;
-  double *FX = p_.fx.data(), *FY = p_.fy.data(), *FZ = p_.fz.data();
-  double *TX = p_.tx.data(), *TY = p_.ty.data(), *TZ = p_.tz.data();
-  const BlockForces sums{FX, FY, FZ, TX, TY, TZ};
+  const BlockForces sums = BlockForces::Of(p_);
   PairForceOut* out = pf_.data();
   uint8_t* act = active_.data();
   std::atomic<uint32_t> nbreak{0};
@@ -293,7 +297,7 @@ void DemSystem::ComputePairForces() {
   for (size_t b = 0; b < nblocks; ++b) {
     const size_t i0 = b * kForceBlock, i1 = std::min(n, i0 + kForceBlock);
     EnergyLedger eb;
-    for (size_t i = i0; i < i1; ++i) FX[i] = FY[i] = FZ[i] = TX[i] = TY[i] = TZ[i] = 0;
+    sums.Zero(i0, i1);
     for (size_t i = i0; i < i1; ++i) {
       const double xi = X[i], yi = Y[i], zi = Z[i], ri = R[i];
       const Vec3 vi{VX[i], VY[i], VZ[i]}, wi{WX[i], WY[i], WZ[i]};
@@ -381,9 +385,7 @@ void DemSystem::ComputePairForcesLanes() {
   const size_t n = p_.size();
   const uint32_t* row_start = nl_.row_start.data();
   const uint32_t* col = nl_.col.data();
-  double *FX = p_.fx.data(), *FY = p_.fy.data(), *FZ = p_.fz.data();
-  double *TX = p_.tx.data(), *TY = p_.ty.data(), *TZ = p_.tz.data();
-  const BlockForces sums{FX, FY, FZ, TX, TY, TZ};
+  const BlockForces sums = BlockForces::Of(p_);
   PairForceOut* out = pf_.data();
   uint8_t* act = active_.data();
   std::atomic<uint32_t> nbreak{0};
@@ -416,7 +418,7 @@ void DemSystem::ComputePairForcesLanes() {
     job.out = lane_out_[t].data();
     job.status = lane_status_[t].data();
     StepPairLanes(job, k0, k1);
-    for (size_t i = i0; i < i1; ++i) FX[i] = FY[i] = FZ[i] = TX[i] = TY[i] = TZ[i] = 0;
+    sums.Zero(i0, i1);
     for (size_t i = i0; i < i1; ++i) {
       Vec3 fsum, tsum;
       for (uint32_t k = row_start[i]; k < row_start[i + 1]; ++k) {
