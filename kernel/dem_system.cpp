@@ -23,6 +23,11 @@ constexpr size_t kChunk = 256;
 // particle's share for the gather. Fixed, so the order in which each
 // particle's force is summed does not depend on the number of threads.
 constexpr size_t kForceBlock = 512;
+static_assert(kForceBlock % kChunk == 0, "a force block is whole integration chunks");
+// A particle's integration (gather, walls, update) costs about as much as
+// this many listed pairs in the pair loop: the weight that balances the
+// threads' ranges of blocks (measured: docs/performance.md).
+constexpr size_t kParticleWork = 2;
 
 inline double Sign(double v) { return (v > 0) - (v < 0); }
 
@@ -145,6 +150,7 @@ void DemSystem::Rebuild() {
     }
     cross_start_[j + 1] = static_cast<uint32_t>(cross_pair_.size());
   }
+  SplitBlocksAmongThreads();
   if (lanes_) {
     size_t most = 0;
     for (size_t i0 = 0; i0 < n; i0 += kForceBlock)
@@ -161,6 +167,33 @@ void DemSystem::Rebuild() {
   need_rebuild_ = false;
   max_disp_ = 0;
   grown_ = 0;
+}
+
+void DemSystem::SplitBlocksAmongThreads() {
+  // Each thread takes a contiguous run of force blocks, and the integration
+  // the same particles, so a core integrates the forces it summed. The runs
+  // are cut where the work (listed pairs plus the particles' integration)
+  // reaches an equal share: even counts of blocks left one core waiting
+  // (26 against 25 blocks at 26,000 particles, and dense rows unevenly
+  // spread). Which thread sums a block does not change a bit.
+  const size_t n = p_.size();
+  const size_t nblocks = (n + kForceBlock - 1) / kForceBlock;
+  const size_t threads = static_cast<size_t>(opt_.threads);
+  auto work_before = [&](size_t b) {  // of blocks [0, b)
+    const size_t i = std::min(n, b * kForceBlock);
+    return static_cast<double>(nl_.row_start[i]) + static_cast<double>(kParticleWork * i);
+  };
+  const double total = work_before(nblocks);
+  thread_block_.assign(threads + 1, nblocks);
+  thread_block_[0] = 0;
+  size_t b = 0;
+  for (size_t t = 1; t < threads; ++t) {
+    const double share = total * static_cast<double>(t) / static_cast<double>(threads);
+    while (b < nblocks && work_before(b + 1) <= share) ++b;
+    // The block that straddles the share goes to the side it mostly lies on.
+    if (b < nblocks && share - work_before(b) > work_before(b + 1) - share) ++b;
+    thread_block_[t] = b;
+  }
 }
 
 size_t DemSystem::UnlistedContacts() const {
@@ -289,64 +322,65 @@ void DemSystem::ComputePairForces() {
   const size_t nblocks = (n + kForceBlock - 1) / kForceBlock;
   if constexpr (kEnergy) block_energy_.assign(nblocks, EnergyLedger{});
   EnergyLedger* block_energy = block_energy_.data();
-  // Contiguous runs of blocks per thread, as the integration's chunks: each
-  // core then sums and integrates the same particles (interleaved blocks
-  // were 0.8x on two threads at 26,000 particles: the forces and positions
-  // crossed between the cores' caches every step).
-#pragma omp parallel for schedule(static) num_threads(opt_.threads)
-  for (size_t b = 0; b < nblocks; ++b) {
-    const size_t i0 = b * kForceBlock, i1 = std::min(n, i0 + kForceBlock);
-    EnergyLedger eb;
-    sums.Zero(i0, i1);
-    for (size_t i = i0; i < i1; ++i) {
-      const double xi = X[i], yi = Y[i], zi = Z[i], ri = R[i];
-      const Vec3 vi{VX[i], VY[i], VZ[i]}, wi{WX[i], WY[i], WZ[i]};
-      Vec3 fsum, tsum;
-      for (uint32_t k = row_start[i]; k < row_start[i + 1]; ++k) {
-        const uint32_t j = col[k];
-        const double rj = R[j];
-        const Vec3 d{X[j] - xi, Y[j] - yi, Z[j] - zi};
-        const double d2 = Dot(d, d);
-        uint8_t fl = flags[k];
-        const PairParams& pp = model_.pair[G[i]][G[j]];
-        if (!PairInteracts(pp, far_on, fl, d2, ri, rj)) {
-          if (fl & kTouching) {
-            if constexpr (kEnergy)
-              eb.history_dropped += ContactSpringEnergy(
-                  pp, ri, rj, LinearNormalStiffness(ri, rj, pp.modulus), state[k]);
-            state[k] = ContactState{};
-            flags[k] = 0;
+  // Contiguous runs of blocks per thread (SplitBlocksAmongThreads), as the
+  // integration's: each core sums and integrates the same particles
+  // (interleaved blocks were 0.8x on two threads at 26,000 particles: the
+  // forces and positions crossed between the cores' caches every step).
+#pragma omp parallel num_threads(opt_.threads)
+  for (int t = omp_get_thread_num(); t < opt_.threads; t += omp_get_num_threads())
+    for (size_t b = thread_block_[t]; b < thread_block_[t + 1]; ++b) {
+      const size_t i0 = b * kForceBlock, i1 = std::min(n, i0 + kForceBlock);
+      EnergyLedger eb;
+      sums.Zero(i0, i1);
+      for (size_t i = i0; i < i1; ++i) {
+        const double xi = X[i], yi = Y[i], zi = Z[i], ri = R[i];
+        const Vec3 vi{VX[i], VY[i], VZ[i]}, wi{WX[i], WY[i], WZ[i]};
+        Vec3 fsum, tsum;
+        for (uint32_t k = row_start[i]; k < row_start[i + 1]; ++k) {
+          const uint32_t j = col[k];
+          const double rj = R[j];
+          const Vec3 d{X[j] - xi, Y[j] - yi, Z[j] - zi};
+          const double d2 = Dot(d, d);
+          uint8_t fl = flags[k];
+          const PairParams& pp = model_.pair[G[i]][G[j]];
+          if (!PairInteracts(pp, far_on, fl, d2, ri, rj)) {
+            if (fl & kTouching) {
+              if constexpr (kEnergy)
+                eb.history_dropped += ContactSpringEnergy(
+                    pp, ri, rj, LinearNormalStiffness(ri, rj, pp.modulus), state[k]);
+              state[k] = ContactState{};
+              flags[k] = 0;
+            }
+            act[k] = 0;
+            continue;
           }
-          act[k] = 0;
-          continue;
+          const PairGeometry g = MakePairGeometry(d, d2, ri, rj);
+          const PairMotion mo =
+              MakePairMotion(g, vi, wi, Vec3{VX[j], VY[j], VZ[j]}, Vec3{WX[j], WY[j], WZ[j]});
+          const PairBodies bodies{ri, rj, M[i], M[j], tag[i], tag[j]};
+          const PairStepResult r =
+              StepPair<kMoments, kEnergy>(pp, g, mo, bodies, dt, far_on, state[k], fl, &eb);
+          if (r.failure != BondFailure::kNone) {
+            const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
+            bpair[slot] = k;
+            bmode[slot] = static_cast<uint8_t>(r.failure);
+          }
+          if (fl != flags[k]) flags[k] = fl;
+          fsum += r.f;
+          tsum += Cross(g.arm_i, r.f) + r.m;
+          const Vec3 tj = Cross(g.arm_j, -r.f) - r.m;
+          if (j < i1) {
+            sums.AddToSecond(j, r.f, tj);
+          } else {
+            act[k] = 1;
+            out[k].f = r.f;
+            out[k].tj = tj;
+          }
         }
-        const PairGeometry g = MakePairGeometry(d, d2, ri, rj);
-        const PairMotion mo =
-            MakePairMotion(g, vi, wi, Vec3{VX[j], VY[j], VZ[j]}, Vec3{WX[j], WY[j], WZ[j]});
-        const PairBodies bodies{ri, rj, M[i], M[j], tag[i], tag[j]};
-        const PairStepResult r =
-            StepPair<kMoments, kEnergy>(pp, g, mo, bodies, dt, far_on, state[k], fl, &eb);
-        if (r.failure != BondFailure::kNone) {
-          const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
-          bpair[slot] = k;
-          bmode[slot] = static_cast<uint8_t>(r.failure);
-        }
-        if (fl != flags[k]) flags[k] = fl;
-        fsum += r.f;
-        tsum += Cross(g.arm_i, r.f) + r.m;
-        const Vec3 tj = Cross(g.arm_j, -r.f) - r.m;
-        if (j < i1) {
-          sums.AddToSecond(j, r.f, tj);
-        } else {
-          act[k] = 1;
-          out[k].f = r.f;
-          out[k].tj = tj;
-        }
+        sums.AddRow(i, fsum, tsum);
       }
-      sums.AddRow(i, fsum, tsum);
+      if constexpr (kEnergy) block_energy[b] = eb;
     }
-    if constexpr (kEnergy) block_energy[b] = eb;
-  }
 
   LogBondBreaks(nbreak.load());
 }
@@ -408,47 +442,48 @@ void DemSystem::ComputePairForcesLanes() {
   job0.state = nl_.state.data();
   job0.flags = nl_.flags.data();
   const size_t nblocks = (n + kForceBlock - 1) / kForceBlock;
+  (void)nblocks;
 // Blocks to threads as in ComputePairForces.
-#pragma omp parallel for schedule(static) num_threads(opt_.threads)
-  for (size_t b = 0; b < nblocks; ++b) {
-    const size_t i0 = b * kForceBlock, i1 = std::min(n, i0 + kForceBlock);
-    const size_t k0 = row_start[i0], k1 = row_start[i1];
-    const int t = omp_get_thread_num();
-    PairLanesJob job = job0;
-    job.out = lane_out_[t].data();
-    job.status = lane_status_[t].data();
-    StepPairLanes(job, k0, k1);
-    sums.Zero(i0, i1);
-    for (size_t i = i0; i < i1; ++i) {
-      Vec3 fsum, tsum;
-      for (uint32_t k = row_start[i]; k < row_start[i + 1]; ++k) {
-        const uint8_t st = job.status[k - k0];
-        if (!st) {
-          act[k] = 0;
-          continue;
+#pragma omp parallel num_threads(opt_.threads)
+  for (int t = omp_get_thread_num(); t < opt_.threads; t += omp_get_num_threads())
+    for (size_t b = thread_block_[t]; b < thread_block_[t + 1]; ++b) {
+      const size_t i0 = b * kForceBlock, i1 = std::min(n, i0 + kForceBlock);
+      const size_t k0 = row_start[i0], k1 = row_start[i1];
+      PairLanesJob job = job0;
+      job.out = lane_out_[t].data();
+      job.status = lane_status_[t].data();
+      StepPairLanes(job, k0, k1);
+      sums.Zero(i0, i1);
+      for (size_t i = i0; i < i1; ++i) {
+        Vec3 fsum, tsum;
+        for (uint32_t k = row_start[i]; k < row_start[i + 1]; ++k) {
+          const uint8_t st = job.status[k - k0];
+          if (!st) {
+            act[k] = 0;
+            continue;
+          }
+          if (st >> 1) {
+            const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
+            break_pair_[slot] = k;
+            break_mode_[slot] = st >> 1;
+          }
+          const size_t q = k - k0;  // lane-major: 9 vectors of 4 per batch of 4 pairs
+          const double* o = job.out + 36 * (q / 4) + q % 4;
+          const Vec3 f{o[0], o[4], o[8]}, ti{o[12], o[16], o[20]}, tj{o[24], o[28], o[32]};
+          fsum += f;
+          tsum += ti;
+          const uint32_t j = col[k];
+          if (j < i1) {
+            sums.AddToSecond(j, f, tj);
+          } else {
+            act[k] = 1;
+            out[k].f = f;
+            out[k].tj = tj;
+          }
         }
-        if (st >> 1) {
-          const uint32_t slot = nbreak.fetch_add(1, std::memory_order_relaxed);
-          break_pair_[slot] = k;
-          break_mode_[slot] = st >> 1;
-        }
-        const size_t q = k - k0;  // lane-major: 9 vectors of 4 per batch of 4 pairs
-        const double* o = job.out + 36 * (q / 4) + q % 4;
-        const Vec3 f{o[0], o[4], o[8]}, ti{o[12], o[16], o[20]}, tj{o[24], o[28], o[32]};
-        fsum += f;
-        tsum += ti;
-        const uint32_t j = col[k];
-        if (j < i1) {
-          sums.AddToSecond(j, f, tj);
-        } else {
-          act[k] = 1;
-          out[k].f = f;
-          out[k].tj = tj;
-        }
+        sums.AddRow(i, fsum, tsum);
       }
-      sums.AddRow(i, fsum, tsum);
     }
-  }
   LogBondBreaks(nbreak.load());
 }
 
@@ -462,131 +497,135 @@ void DemSystem::IntegrateParticles() {
   const double rw = cell_.side.position;
   const double mu_p = model_.platen_friction;
 
-#pragma omp parallel for schedule(static) num_threads(opt_.threads)
-  for (size_t c = 0; c < nchunks; ++c) {
-    ChunkSums cs;
-    const size_t end = std::min(n, (c + 1) * kChunk);
-    for (size_t i = c * kChunk; i < end; ++i) {
-      // The pair loop left its block's sums in f/t; add the earlier blocks'.
-      Vec3 F{p_.fx[i], p_.fy[i], p_.fz[i]}, T{p_.tx[i], p_.ty[i], p_.tz[i]};
-      for (uint32_t t = cross_start_[i]; t < cross_start_[i + 1]; ++t) {
-        const uint32_t k = cross_pair_[t];
-        if (active_[k]) {
-          F -= pf_[k].f;
-          T += pf_[k].tj;
-        }
-      }
-      // Walls.
-      const double r = p_.radius[i];
-      const uint8_t g = p_.group[i];
-      const double kw = WallNormalStiffness(r, model_.wall_modulus[g]);
-      const Vec3 w{p_.wx[i], p_.wy[i], p_.wz[i]};
-      const Vec3 v{p_.vx[i], p_.vy[i], p_.vz[i]};
-      // Platens: index 0 bottom (normal +z into the specimen), 1 top (-z).
-      for (int side = 0; side < 2; ++side) {
-        const double gap = side == 0 ? p_.z[i] - zb - r : zt - p_.z[i] - r;
-        Vec3& hist = side == 0 ? p_.shear_bottom[i] : p_.shear_top[i];
-        if (gap >= 0) {
-          if (mu_p > 0) {  // without friction it stays zero
-            if constexpr (kEnergy)
-              cs.energy.history_dropped +=
-                  0.5 * Dot(hist, hist) / (kw * model_.wall_inv_stiffness_ratio[g]);
-            hist = Vec3{};
+  // The particles of each thread's force blocks (SplitBlocksAmongThreads).
+  constexpr size_t kChunksPerBlock = kForceBlock / kChunk;
+#pragma omp parallel num_threads(opt_.threads)
+  for (int t = omp_get_thread_num(); t < opt_.threads; t += omp_get_num_threads())
+    for (size_t c = kChunksPerBlock * thread_block_[t];
+         c < std::min(nchunks, kChunksPerBlock * thread_block_[t + 1]); ++c) {
+      ChunkSums cs;
+      const size_t end = std::min(n, (c + 1) * kChunk);
+      for (size_t i = c * kChunk; i < end; ++i) {
+        // The pair loop left its block's sums in f/t; add the earlier blocks'.
+        Vec3 F{p_.fx[i], p_.fy[i], p_.fz[i]}, T{p_.tx[i], p_.ty[i], p_.tz[i]};
+        for (uint32_t t = cross_start_[i]; t < cross_start_[i + 1]; ++t) {
+          const uint32_t k = cross_pair_[t];
+          if (active_[k]) {
+            F -= pf_[k].f;
+            T += pf_[k].tj;
           }
-          continue;
         }
-        const double ov = -gap;
-        const double nz = side == 0 ? 1.0 : -1.0;  // wall normal into specimen
-        const double fn = kw * ov;
-        F.z += nz * fn;
-        cs.force[side] += fn;
-        cs.stiffness[side] += kw;
-        ++cs.contacts[side];
-        if (mu_p > 0) {
-          const Vec3 arm{0, 0, -nz * (r - 0.5 * ov)};
-          const Vec3 vc = v + Cross(w, arm);
-          const Vec3 vrel{vc.x, vc.y, 0.0};  // platens move only along z
-          const double ks = kw * model_.wall_inv_stiffness_ratio[g];
-          bool sliding;
-          double trial2 = 0;
-          // Force on the particle opposes its slip relative to the platen.
-          EvaluateLinearContact(ov, -dt * vrel, kw, ks, mu_p, hist, &sliding,
-                                kEnergy ? &trial2 : nullptr);
-          if constexpr (kEnergy)
-            if (sliding) cs.energy.platen_slip += (trial2 - Dot(hist, hist)) / (2 * ks);
-          F += hist;
-          T += Cross(arm, hist);
-        }
-      }
-      // The side wall: the root only for the few particles that touch it.
-      const double rxy2 = p_.x[i] * p_.x[i] + p_.y[i] * p_.y[i];
-      const double reach = rw - r;
-      if (reach <= 0 || rxy2 > reach * reach) {
-        const double rxy = std::sqrt(rxy2);
-        const double ov = r - (rw - rxy);
-        if (ov > 0 && rxy > 0) {
+        // Walls.
+        const double r = p_.radius[i];
+        const uint8_t g = p_.group[i];
+        const double kw = WallNormalStiffness(r, model_.wall_modulus[g]);
+        const Vec3 w{p_.wx[i], p_.wy[i], p_.wz[i]};
+        const Vec3 v{p_.vx[i], p_.vy[i], p_.vz[i]};
+        // Platens: index 0 bottom (normal +z into the specimen), 1 top (-z).
+        for (int side = 0; side < 2; ++side) {
+          const double gap = side == 0 ? p_.z[i] - zb - r : zt - p_.z[i] - r;
+          Vec3& hist = side == 0 ? p_.shear_bottom[i] : p_.shear_top[i];
+          if (gap >= 0) {
+            if (mu_p > 0) {  // without friction it stays zero
+              if constexpr (kEnergy)
+                cs.energy.history_dropped +=
+                    0.5 * Dot(hist, hist) / (kw * model_.wall_inv_stiffness_ratio[g]);
+              hist = Vec3{};
+            }
+            continue;
+          }
+          const double ov = -gap;
+          const double nz = side == 0 ? 1.0 : -1.0;  // wall normal into specimen
           const double fn = kw * ov;
-          F.x -= fn * p_.x[i] / rxy;
-          F.y -= fn * p_.y[i] / rxy;
-          cs.force[2] += fn;
-          cs.stiffness[2] += kw;
-          ++cs.contacts[2];
+          F.z += nz * fn;
+          cs.force[side] += fn;
+          cs.stiffness[side] += kw;
+          ++cs.contacts[side];
+          if (mu_p > 0) {
+            const Vec3 arm{0, 0, -nz * (r - 0.5 * ov)};
+            const Vec3 vc = v + Cross(w, arm);
+            const Vec3 vrel{vc.x, vc.y, 0.0};  // platens move only along z
+            const double ks = kw * model_.wall_inv_stiffness_ratio[g];
+            bool sliding;
+            double trial2 = 0;
+            // Force on the particle opposes its slip relative to the platen.
+            EvaluateLinearContact(ov, -dt * vrel, kw, ks, mu_p, hist, &sliding,
+                                  kEnergy ? &trial2 : nullptr);
+            if constexpr (kEnergy)
+              if (sliding) cs.energy.platen_slip += (trial2 - Dot(hist, hist)) / (2 * ks);
+            F += hist;
+            T += Cross(arm, hist);
+          }
         }
-      }
-      p_.fx[i] = F.x;
-      p_.fy[i] = F.y;
-      p_.fz[i] = F.z;
-      p_.tx[i] = T.x;
-      p_.ty[i] = T.y;
-      p_.tz[i] = T.z;
-      if (!p_.fixed[i]) {
-        const double im = dt * inv_mass_[i], ii = dt * inv_inertia_[i];
-        if constexpr (kEnergy) {
-          // Leapfrog: the kinetic energy between half steps changes by
-          // F_damped . (v_old + v_new)/2 dt exactly, so the damping removed
-          // (F - F_damped) . (v_old + v_new)/2 dt.
-          auto damp = [&](double f, double& v, double inv) {
-            const double fd = Damped(f, v, alpha);
-            const double v_new = v + fd * inv;
-            cs.energy.local_damping += (f - fd) * 0.5 * (v + v_new) * dt;
-            v = v_new;
-          };
-          damp(F.x, p_.vx[i], im);
-          damp(F.y, p_.vy[i], im);
-          damp(F.z, p_.vz[i], im);
-          damp(T.x, p_.wx[i], ii);
-          damp(T.y, p_.wy[i], ii);
-          damp(T.z, p_.wz[i], ii);
-        } else {
-          p_.vx[i] += Damped(F.x, p_.vx[i], alpha) * im;
-          p_.vy[i] += Damped(F.y, p_.vy[i], alpha) * im;
-          p_.vz[i] += Damped(F.z, p_.vz[i], alpha) * im;
-          p_.wx[i] += Damped(T.x, p_.wx[i], alpha) * ii;
-          p_.wy[i] += Damped(T.y, p_.wy[i], alpha) * ii;
-          p_.wz[i] += Damped(T.z, p_.wz[i], alpha) * ii;
+        // The side wall: the root only for the few particles that touch it.
+        const double rxy2 = p_.x[i] * p_.x[i] + p_.y[i] * p_.y[i];
+        const double reach = rw - r;
+        if (reach <= 0 || rxy2 > reach * reach) {
+          const double rxy = std::sqrt(rxy2);
+          const double ov = r - (rw - rxy);
+          if (ov > 0 && rxy > 0) {
+            const double fn = kw * ov;
+            F.x -= fn * p_.x[i] / rxy;
+            F.y -= fn * p_.y[i] / rxy;
+            cs.force[2] += fn;
+            cs.stiffness[2] += kw;
+            ++cs.contacts[2];
+          }
         }
-      } else if constexpr (kEnergy) {
-        // A particle of prescribed velocity works on the specimen against
-        // the forces on it.
-        cs.energy.boundary_work -= (F.x * p_.vx[i] + F.y * p_.vy[i] + F.z * p_.vz[i] +
-                                    T.x * p_.wx[i] + T.y * p_.wy[i] + T.z * p_.wz[i]) *
-                                   dt;
+        p_.fx[i] = F.x;
+        p_.fy[i] = F.y;
+        p_.fz[i] = F.z;
+        p_.tx[i] = T.x;
+        p_.ty[i] = T.y;
+        p_.tz[i] = T.z;
+        if (!p_.fixed[i]) {
+          const double im = dt * inv_mass_[i], ii = dt * inv_inertia_[i];
+          if constexpr (kEnergy) {
+            // Leapfrog: the kinetic energy between half steps changes by
+            // F_damped . (v_old + v_new)/2 dt exactly, so the damping removed
+            // (F - F_damped) . (v_old + v_new)/2 dt.
+            auto damp = [&](double f, double& v, double inv) {
+              const double fd = Damped(f, v, alpha);
+              const double v_new = v + fd * inv;
+              cs.energy.local_damping += (f - fd) * 0.5 * (v + v_new) * dt;
+              v = v_new;
+            };
+            damp(F.x, p_.vx[i], im);
+            damp(F.y, p_.vy[i], im);
+            damp(F.z, p_.vz[i], im);
+            damp(T.x, p_.wx[i], ii);
+            damp(T.y, p_.wy[i], ii);
+            damp(T.z, p_.wz[i], ii);
+          } else {
+            p_.vx[i] += Damped(F.x, p_.vx[i], alpha) * im;
+            p_.vy[i] += Damped(F.y, p_.vy[i], alpha) * im;
+            p_.vz[i] += Damped(F.z, p_.vz[i], alpha) * im;
+            p_.wx[i] += Damped(T.x, p_.wx[i], alpha) * ii;
+            p_.wy[i] += Damped(T.y, p_.wy[i], alpha) * ii;
+            p_.wz[i] += Damped(T.z, p_.wz[i], alpha) * ii;
+          }
+        } else if constexpr (kEnergy) {
+          // A particle of prescribed velocity works on the specimen against
+          // the forces on it.
+          cs.energy.boundary_work -= (F.x * p_.vx[i] + F.y * p_.vy[i] + F.z * p_.vz[i] +
+                                      T.x * p_.wx[i] + T.y * p_.wy[i] + T.z * p_.wz[i]) *
+                                     dt;
+        }
+        const double sx = p_.vx[i] * dt, sy = p_.vy[i] * dt, sz = p_.vz[i] * dt;
+        p_.x[i] += sx;
+        p_.y[i] += sy;
+        p_.z[i] += sz;
+        const double s2 = sx * sx + sy * sy + sz * sz;
+        if (!(s2 < INFINITY)) cs.finite = false;
+        if (s2 > cs.max_step_ratio2 * r * r) {
+          cs.max_step_ratio2 = s2 / (r * r);
+          cs.ratio_radius = r;
+        }
+        const double ex = p_.x[i] - p_.x0[i], ey = p_.y[i] - p_.y0[i], ez = p_.z[i] - p_.z0[i];
+        cs.max_disp2 = std::max(cs.max_disp2, ex * ex + ey * ey + ez * ez);
       }
-      const double sx = p_.vx[i] * dt, sy = p_.vy[i] * dt, sz = p_.vz[i] * dt;
-      p_.x[i] += sx;
-      p_.y[i] += sy;
-      p_.z[i] += sz;
-      const double s2 = sx * sx + sy * sy + sz * sz;
-      if (!(s2 < INFINITY)) cs.finite = false;
-      if (s2 > cs.max_step_ratio2 * r * r) {
-        cs.max_step_ratio2 = s2 / (r * r);
-        cs.ratio_radius = r;
-      }
-      const double ex = p_.x[i] - p_.x0[i], ey = p_.y[i] - p_.y0[i], ez = p_.z[i] - p_.z0[i];
-      cs.max_disp2 = std::max(cs.max_disp2, ex * ex + ey * ey + ez * ez);
+      chunks_[c] = cs;
     }
-    chunks_[c] = cs;
-  }
 }
 
 void DemSystem::Step() {

@@ -122,6 +122,7 @@ class DemSystem {
 
  private:
   void Rebuild();
+  void SplitBlocksAmongThreads();  // thread_block_, from the rebuilt list
   void ComputeTimestep();
   template <bool kMoments, bool kEnergy>
   void ComputePairForces();
@@ -161,6 +162,9 @@ class DemSystem {
   std::vector<uint8_t> active_;
   std::vector<uint32_t> cross_start_, cross_pair_;  // pairs the gather visits
   std::vector<ChunkSums> chunks_;
+  // Thread t sums the force blocks [thread_block_[t], thread_block_[t+1])
+  // and integrates their particles; set at each rebuild.
+  std::vector<size_t> thread_block_;
   std::vector<EnergyLedger> block_energy_;  // the pair loop's, per force block
   EnergyLedger energy_;
   std::vector<uint32_t> break_pair_;

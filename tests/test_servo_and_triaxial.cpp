@@ -97,6 +97,31 @@ TEST_CASE("same seed and thread count give bit-identical curves, and threads do 
   CHECK(a.breaks.size() == c.breaks.size());
 }
 
+TEST_CASE("threads' runs of force blocks change no bit: 1, 2 and 3 threads on several blocks",
+          "[determinism]") {
+  // Each rebuild cuts the 512-particle force blocks into one run per thread
+  // by work; with four blocks the cuts fall inside the specimen, and three
+  // threads leave a run of one block or an empty one.
+  const Packing& pk = SmallPacking(2.5);
+  REQUIRE(pk.size() > 3 * 512);
+  const PhysicsModel model = SingleMaterialModel(MicroParameters{});
+  const TriaxialResult one = RunTriaxial(pk, model, ShortTest(1, 0.004));
+  for (const int threads : {2, 3}) {
+    for (const bool lanes : {true, false}) {
+      INFO(threads << " threads, pair lanes " << lanes);
+      TriaxialOptions o = ShortTest(threads, 0.004);
+      o.system.pair_lanes = lanes;
+      const TriaxialResult r = RunTriaxial(pk, model, o);
+      REQUIRE(r.curve.size() == one.curve.size());
+      for (size_t k = 0; k < r.curve.size(); ++k) {
+        CHECK(std::memcmp(&r.curve[k].deviator_stress, &one.curve[k].deviator_stress, 8) == 0);
+        CHECK(std::memcmp(&r.curve[k].volumetric_strain, &one.curve[k].volumetric_strain, 8) == 0);
+      }
+      CHECK(r.breaks.size() == one.breaks.size());
+    }
+  }
+}
+
 TEST_CASE("the pair lanes give the scalar law's bits: curves, breaks and their order",
           "[determinism]") {
   // A reinforced specimen (batches that mix clay, grid and interface
