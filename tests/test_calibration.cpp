@@ -470,7 +470,12 @@ TEST_CASE("the robustness reruns give the fit of the packing-mean curves", "[cal
   const auto j = nlohmann::json::parse(Slurp(dir / "robust" / "summary.json"));
   CHECK(j["packing_mean"]["packings"] == 2);
   CHECK(j["packing_mean"]["tests"].size() == 2);
-  CHECK(Slurp(dir / "robust" / "report.md").find("Fit of the packing mean") != std::string::npos);
+  const std::string report = Slurp(dir / "robust" / "report.md");
+  CHECK(report.find("Fit of the packing mean") != std::string::npos);
+  // Not bridged: the next steps at the calibration's own scale.
+  CHECK(report.find("demcal micro --params " + (dir / "robust" / "calibrated.toml").string() +
+                    " --scale 4\n") != std::string::npos);
+  CHECK(report.find("--fingerprint-scale") == std::string::npos);
 }
 
 TEST_CASE("a stage's own packing_seeds average its curves over those packings, and only its",

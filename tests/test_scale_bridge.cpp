@@ -450,9 +450,18 @@ TEST_CASE("scale bridge on the DEM: scale 4 to 3, truth inside the intervals, re
     CHECK(lo <= truth_values[i]);
     CHECK(truth_values[i] <= hi);
   }
-  // Resumed: every run served by the journal, the same result.
+  // Resumed: every run served by the journal, the same result (with the
+  // report and its figures this time).
   const std::string before = Slurp(dir / "out" / "calibrated.toml");
-  REQUIRE(Shell(cal + " --resume > /dev/null") == 0);
+  std::string with_report = cal;
+  with_report.erase(with_report.find(" --no-plots"), std::string(" --no-plots").size());
+  REQUIRE(Shell(with_report + " --resume > /dev/null") == 0);
+  // The report's next steps are at the target scale, on this file.
+  const std::string params = (dir / "out" / "calibrated.toml").string();
+  CHECK_THAT(
+      Slurp(dir / "out" / "report.md"),
+      Contains("demcal micro --params " + params + " --scale 3\n") &&
+          Contains("demcal diagnose --params " + params + " --scale 3 --fingerprint-scale 4\n"));
   const auto r = nlohmann::json::parse(Slurp(dir / "out" / "summary.json"));
   CHECK(r["dem_runs"].get<size_t>() == 0);
   CHECK(Slurp(dir / "out" / "calibrated.toml") == before);

@@ -494,6 +494,18 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
     for (double s3 : bs)
       std::fprintf(f, "![bridge, sigma3 = %g kPa](bridge_sigma3_%gkPa.png)\n", s3, s3);
   }
+  // What a user runs next, on the scale the parameters hold for.
+  const double at = s.bridged ? s.bridge.target_scale : config.scale;
+  const std::string params = dir + "/calibrated.toml";
+  // Bridged: the diagnosis' fingerprints from the cheap scale's runs.
+  const std::string cheap =
+      s.bridged ? fmt::format(" --fingerprint-scale {:g}", s.bridge.cheap_scale) : "";
+  std::fprintf(f,
+               "\n## Next\n\nThese parameters hold at scale %g. The particle-scale analysis "
+               "on them (measuring spheres, force chains, VTK):\n\n    demcal micro --params %s "
+               "--scale %g\n\nWhat physics the curves still miss (docs/diagnosis.md):\n\n    "
+               "demcal diagnose --params %s --scale %g%s\n",
+               at, params.c_str(), at, params.c_str(), at, cheap.c_str());
   std::fclose(f);
 }
 }  // namespace
