@@ -161,6 +161,9 @@ TEST_CASE("diagnosis steps: the model step keeps the effect, refits it and lower
   INFO(DescribeInterval(st));
   CHECK(st.interval.method == "profile");
   CHECK(st.interval.profile.size() >= 7);  // null, refit, 5 over the range (+ the ends)
+  // On a model linear in the others' unit coordinates their first-order
+  // move is their best: nothing to refit, no run for it.
+  CHECK(st.interval.refitted_points == 0);
   CHECK(st.interval.lo <= 0.2);
   CHECK(0.2 <= st.interval.hi);
   CHECK(!st.interval.open_below);
@@ -823,4 +826,115 @@ TEST_CASE("compensation: the held pass is taken when it finds an effect, or fits
   at.verdict.clear();
   held.bic_after = 10;
   CHECK(!TakeHeldPass(at, held, 2));
+}
+
+namespace {
+// A rolling resistance the modulus stands in for along a curved valley: the
+// effect stiffens the clay by exp(6 mu_r^2), and its own hump is weak. The
+// modulus that compensates a strength mu_r falls as exp(-6 mu_r^2), so far
+// from the refit it is off the refit's tangent.
+class CurvedValleyModel : public FakeModel {
+ public:
+  double Q(const DemRequest& rq, double e) const override {
+    return Curve(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus,
+                 EffectValue(rq.effects, "rolling_resistance"), rq.seed, e);
+  }
+  static double Curve(double s3, double mu, double modulus, double mu_r, uint64_t seed, double e) {
+    return FakeQ(s3, mu, modulus * std::exp(6 * mu_r * mu_r), mu_r / 10, 0, seed, e);
+  }
+};
+}  // namespace
+
+TEST_CASE("diagnosis: the profile refits the others where their first-order move fails") {
+  // Truth mu_r 0.4; the calibration absorbed it into the modulus. The refit
+  // ends near 0.22 and the profile's points above it, with the modulus on
+  // the refit's tangent, misfit for the modulus' sake: the truth is
+  // excluded. With the others refitted at the excluded points next to the
+  // interval's ends it is inside, on every noise draw.
+  const double truth = 0.4;
+  int in_first_order = 0, in_one_refit = 0, in_refitted = 0;
+  for (unsigned noise_seed = 1; noise_seed <= 5; ++noise_seed) {
+    LabData lab = FakeRecordings(0, 0);
+    std::mt19937 rng(noise_seed);
+    std::normal_distribution<double> noise(0, 0.3);
+    for (auto& t : lab.tests)
+      for (size_t k = 0; k < t.axial_strain.size(); ++k)
+        t.deviator_stress_kpa[k] =
+            CurvedValleyModel::Curve(t.sigma3_kpa, kTrueFriction, kTrueModulus, truth, 101,
+                                     t.axial_strain[k]) +
+            noise(rng);
+    ModelParameters calibrated = AtTruth();
+    calibrated.clay.effective_modulus = kTrueModulus * std::exp(6 * truth * truth);
+    DiagnosisOptions o = FakeOptions();
+    o.effects = {"rolling_resistance"};
+    o.alpha = 0.2;  // a model step, significant or not
+    for (const int refits : {0, 1, 3}) {
+      o.profile_refits = refits;
+      CurvedValleyModel model;
+      const DiagnosisSummary s = Diagnose(lab, calibrated, o, model, {});
+      REQUIRE(s.steps.size() == 1);
+      const ProfiledInterval& v = s.steps[0].interval;
+      INFO("noise " << noise_seed << ", refits " << refits << ": " << v.lo << " .. " << v.hi);
+      REQUIRE(v.method == "profile");
+      const bool in = v.lo <= truth && truth <= v.hi;
+      if (refits == 0) {
+        in_first_order += in;
+        CHECK(v.refitted_points == 0);
+      } else if (refits == 1) {
+        in_one_refit += in;
+      } else {
+        in_refitted += in;
+        CHECK(v.refitted_points > 0);
+        CHECK(!v.unsettled_below);  // settled: the profile's own ends
+        CHECK(!v.unsettled_above);
+        CHECK(v.evaluations <= 7 + 4 * 2 * refits);  // two points, four candidates a batch
+      }
+    }
+  }
+  CHECK(in_first_order <= 1);
+  CHECK(in_one_refit == 5);  // the ends' runs start from the refitted point
+  CHECK(in_refitted == 5);
+}
+
+TEST_CASE("diagnosis: a profile end the refits leave still moving is widened, and said so") {
+  // The same valley on a finer profile (8 points): the point above the
+  // interval still loses 45% of its objective in its third batch of
+  // refits. The interval is not shown to end there, so it is open above.
+  const double truth = 0.4;
+  LabData lab = FakeRecordings(0, 0);
+  std::mt19937 rng(1);
+  std::normal_distribution<double> noise(0, 0.3);
+  for (auto& t : lab.tests)
+    for (size_t k = 0; k < t.axial_strain.size(); ++k)
+      t.deviator_stress_kpa[k] = CurvedValleyModel::Curve(t.sigma3_kpa, kTrueFriction, kTrueModulus,
+                                                          truth, 101, t.axial_strain[k]) +
+                                 noise(rng);
+  ModelParameters calibrated = AtTruth();
+  calibrated.clay.effective_modulus = kTrueModulus * std::exp(6 * truth * truth);
+  DiagnosisOptions o = FakeOptions();
+  o.effects = {"rolling_resistance"};
+  o.alpha = 0.2;
+  o.profile_points = 8;
+  CurvedValleyModel model;
+  const DiagnosisSummary s = Diagnose(lab, calibrated, o, model, {});
+  REQUIRE(s.steps.size() == 1);
+  const ProfiledInterval& v = s.steps[0].interval;
+  INFO(DescribeInterval(s.steps[0]));
+  CHECK(v.unsettled_above);
+  CHECK(!v.unsettled_below);
+  CHECK(v.open_above);
+  CHECK(v.hi == Approx(1.0));  // the range's end
+  CHECK(v.settled_hi < 0.6);   // the profile's own end
+  CHECK(v.settled_lo == v.lo);
+  CHECK(v.lo <= truth);
+  CHECK_THAT(DescribeInterval(s.steps[0]),
+             Contains("widened to the range's end above") && Contains("--profile-refits"));
+  // Without refits nothing is widened (and the truth is outside: the test
+  // above).
+  o.profile_refits = 0;
+  CurvedValleyModel model0;
+  const DiagnosisSummary s0 = Diagnose(lab, calibrated, o, model0, {});
+  REQUIRE(s0.steps.size() == 1);
+  CHECK(!s0.steps[0].interval.unsettled_above);
+  CHECK(s0.steps[0].interval.hi < truth);
 }

@@ -190,6 +190,15 @@ std::string DescribeInterval(const ProfiledInterval& v, const std::string& unit,
   if (v.method.rfind("none: ", 0) == 0) return "no " + level + ": " + v.method.substr(6);
   if (v.method != "profile") return "no " + level + ": " + v.method;
   std::string t = level + " " + G(v.lo) + " to " + G(v.hi) + Unit(unit) + " from the profile";
+  if (v.unsettled_below || v.unsettled_above) {
+    // Widened where the others' refits did not settle (model_step.cpp).
+    t += std::string(" (the profile's own ") + G(v.settled_lo) + " to " + G(v.settled_hi) +
+         ", widened to the range's end " + (v.unsettled_above ? "above" : "below") +
+         (v.unsettled_below && v.unsettled_above ? " and below" : "") +
+         ": the other free parameters were still moving to fit the strengths beyond it when "
+         "the profile's refits ran out (--profile-refits), so they are not shown to be "
+         "excluded)";
+  }
   if (v.open_below && v.open_above)
     return t + (effect ? ": every strength in its range fits, including none at all"
                        : ": every value in its range fits");

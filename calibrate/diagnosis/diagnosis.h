@@ -105,6 +105,10 @@ struct DiagnosisOptions {
   // with the null refit and the refit as two more points. 0 = none (only the
   // linearised standard error, which misses a response that saturates).
   int profile_points = 5;
+  // Batches of damped Gauss-Newton steps of the other free parameters at
+  // the profile's points its interval excludes while the others are off
+  // their best there (model_step.cpp); 0 = their first-order move only.
+  int profile_refits = 3;
   double interval_level = 0.95;
   // The next test to run when the top two explanations are not separated
   // (next_test.h): the kinds of further lab test offered, any of
@@ -240,6 +244,14 @@ struct ProfiledInterval {
   };
   std::vector<Point> profile;
   int evaluations = 0;  // the profile's runs
+  // Points whose others were refitted (profile_refits), counted per batch.
+  int refitted_points = 0;
+  // An end the refits did not settle: the point beyond it was still being
+  // refitted (its objective falling) when profile_refits ran out, so the
+  // interval is widened to the range's end there; `settled_lo`/`hi` are the
+  // profile's own ends.
+  bool unsettled_below = false, unsettled_above = false;
+  double settled_lo = 0, settled_hi = 0;
 };
 
 struct ModelStep {

@@ -69,6 +69,8 @@ bool DiagnosisOptions::IsValid(std::string* error) const {
   if (polish_iterations < 0) return fail("polish_iterations must be 0 (no polish) or more");
   if (profile_points < 0 || profile_points > 50)
     return fail("profile_points must be 0 (no profile) to 50");
+  if (profile_refits < 0 || profile_refits > 10)
+    return fail("profile_refits must be 0 (the others' first-order move only) to 10");
   if (!(interval_level > 0.5 && interval_level < 1))
     return fail("interval_level must be in (0.5, 1), e.g. 0.95");
   if (!(min_signal_to_chaos >= 0)) return fail("min_signal_to_chaos must be 0 (no screen) or more");

@@ -1,8 +1,12 @@
 #include <fmt/format.h>
+#include <gsl/gsl_cdf.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <functional>
 #include <map>
+#include <set>
 #include <stdexcept>
 
 #include "calibrate/diagnosis/diagnosis_steps.h"
@@ -264,24 +268,45 @@ class ModelStepper {
       }
     }
     int failed = 0;
+    // The unit coordinates of each run point, by its index in points (the
+    // refit's and the null refit's are their own refits' optima).
+    std::map<size_t, std::vector<double>> point_unit;
+    std::set<size_t> stuck;    // a step of the others did not lower its objective
+    std::set<size_t> refined;  // the others refitted there
+    // The fraction by which a point's last batch lowered its objective: more
+    // than kStillMoving, and its end is not settled.
+    std::map<size_t, double> drop;
+    constexpr double kStillMoving = 0.1;
     // Runs the points at unit coordinates `grid` (one batch), the others
     // moved with the parameter to first order; skips those at a point
     // already taken.
     auto run = [&](const std::vector<double>& grid) {
       std::vector<ParameterSpace> pts;
       std::vector<double> units;
+      std::vector<std::vector<double>> xs;
       for (double g : grid) {
         bool near = false;
         for (double u : taken) near = near || std::fabs(g - u) < 1e-3;
         if (near) continue;
-        std::vector<double> x = best;
+        // From the refit, or from the refitted point nearest to g on the
+        // refit's side of it (the ends' runs after the refits: along the
+        // valley, not the refit's tangent).
+        const std::vector<double>* from = &best;
+        for (const size_t r : refined) {
+          const std::vector<double>& xr = point_unit.at(r);
+          if ((xr[k] - best[k]) * (g - xr[k]) > 0 &&
+              std::fabs(g - xr[k]) < std::fabs(g - (*from)[k]))
+            from = &xr;
+        }
+        std::vector<double> x = *from;
         x[k] = g;
         for (Eigen::Index j = 0, c = 0; j < static_cast<Eigen::Index>(x.size()); ++j)
-          if (j != k) x[j] = std::clamp(best[j] + follow[c++] * (g - best[k]), 0.0, 1.0);
+          if (j != k) x[j] = std::clamp((*from)[j] + follow[c++] * (g - (*from)[k]), 0.0, 1.0);
         ParameterSpace p = w.fit;
         p.SetFreeValues(p.FromUnit(x));
         pts.push_back(p);
         units.push_back(g);
+        xs.push_back(x);
         taken.push_back(g);
       }
       if (pts.empty()) return;
@@ -290,10 +315,114 @@ class ModelStepper {
       const auto ev = evaluator_.Evaluate(pts, o.packing_seeds);
       st->interval.evaluations += static_cast<int>(pts.size());
       for (size_t i = 0; i < ev.size(); ++i) {
-        if (ev[i].ok)
+        if (ev[i].ok) {
+          point_unit[points.size()] = xs[i];
           points.push_back({value_at(units[i]), ev[i].r.cwiseProduct(wt)});
-        else
+        } else {
           ++failed;
+        }
+      }
+    };
+    // The others refitted where the first-order move left them off their
+    // best: at the excluded points next to the interval's ends, while their
+    // residual has a component in the others' span beyond the refit's own
+    // and the noise's (chi-square, 99%), damped Gauss-Newton steps of the
+    // others on the frozen Jacobian (1, 1/2 and 1/4 of the step, and the
+    // refitted neighbour's others moved on along the tangent, in one batch;
+    // the best kept if it lowers the objective), profile_refits batches in
+    // all. Far along
+    // a valley the others' best values curve away from the refit's tangent:
+    // judged with them there, a point is excluded for their misfit, not
+    // its own (the user workflow's suction case: objective 1.6e4 at 80 kPa
+    // on the tangent, 105 after three steps, the refit's 101).
+    const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> others_ls(others);
+    auto in_span = [&](const Eigen::VectorXd& r) {
+      return others.cols() > 0 ? (others * others_ls.solve(r)).squaredNorm() : 0.0;
+    };
+    const double span_limit =
+        in_span(w.best.r.cwiseProduct(wt)) +
+        (others.cols() > 0 ? gsl_cdf_chisq_Pinv(0.99, static_cast<double>(others.cols())) : 0.0);
+    // The run points just outside the accepted piece, below and above it
+    // (they place its ends; a point beyond them matters only once they are
+    // accepted), where the others are still off their best (SIZE_MAX: none).
+    auto unsettled_ends = [&](const ProfileInterval& at) {
+      const double from = at.ok ? at.lo : at.estimate, to = at.ok ? at.hi : at.estimate;
+      std::array<size_t, 2> end = {SIZE_MAX, SIZE_MAX};
+      for (const auto& [idx, x0] : point_unit) {
+        const double v = points[idx].value;
+        if (v < from && (end[0] == SIZE_MAX || v > points[end[0]].value)) end[0] = idx;
+        if (v > to && (end[1] == SIZE_MAX || v < points[end[1]].value)) end[1] = idx;
+      }
+      for (size_t& idx : end)
+        if (idx != SIZE_MAX && (stuck.count(idx) || in_span(points[idx].r) <= span_limit))
+          idx = SIZE_MAX;
+      return end;
+    };
+    int batches_left = o.profile_refits;  // over the coarse profile and its ends
+    auto refit_excluded = [&](const std::function<ProfileInterval()>& interval) {
+      for (; batches_left > 0; --batches_left) {
+        const ProfileInterval at = interval();
+        std::vector<ParameterSpace> pts;
+        std::vector<size_t> which;
+        std::vector<std::vector<double>> xs;
+        for (const size_t idx : unsettled_ends(at)) {
+          if (idx == SIZE_MAX) continue;
+          const std::vector<double>& x0 = point_unit.at(idx);
+          auto add = [&](std::vector<double> x) {
+            ParameterSpace p = w.fit;
+            p.SetFreeValues(p.FromUnit(x));
+            pts.push_back(p);
+            which.push_back(idx);
+            xs.push_back(std::move(x));
+          };
+          const Eigen::VectorXd d = others_ls.solve(-points[idx].r);
+          for (double damp : {1.0, 0.5, 0.25}) {
+            std::vector<double> x = x0;
+            for (Eigen::Index j = 0, c = 0; j < static_cast<Eigen::Index>(x.size()); ++j)
+              if (j != k) x[j] = std::clamp(x0[j] + damp * d[c++], 0.0, 1.0);
+            add(x);
+          }
+          // Along the valley: from the refitted point next to it on the
+          // centre's side, the others moved on by the tangent from there.
+          size_t nb = SIZE_MAX;
+          const double v = points[idx].value;
+          for (const size_t r : refined) {
+            const double u = points[r].value;
+            if ((u - at.estimate) * (v - u) > 0 &&
+                (nb == SIZE_MAX || std::fabs(v - u) < std::fabs(v - points[nb].value)))
+              nb = r;
+          }
+          if (nb != SIZE_MAX) {
+            const std::vector<double>& xn = point_unit.at(nb);
+            std::vector<double> x = xn;
+            x[k] = x0[k];
+            for (Eigen::Index j = 0, c = 0; j < static_cast<Eigen::Index>(x.size()); ++j)
+              if (j != k) x[j] = std::clamp(xn[j] + follow[c++] * (x0[k] - xn[k]), 0.0, 1.0);
+            add(x);
+          }
+        }
+        if (pts.empty()) return;
+        const std::set<size_t> asked(which.begin(), which.end());
+        for (size_t idx : asked) drop[idx] = 0;  // this batch's, over its candidates
+        Log("model: profile of " + name + ": the others refitted at " +
+            std::to_string(asked.size()) + " excluded strengths (one batch)");
+        const auto ev = evaluator_.Evaluate(pts, o.packing_seeds);
+        st->interval.evaluations += static_cast<int>(pts.size());
+        st->interval.refitted_points += static_cast<int>(asked.size());
+        std::set<size_t> lowered;
+        for (size_t i = 0; i < ev.size(); ++i) {
+          if (!ev[i].ok) continue;
+          const Eigen::VectorXd r = ev[i].r.cwiseProduct(wt);
+          if (r.squaredNorm() >= points[which[i]].r.squaredNorm()) continue;
+          const double before = points[which[i]].r.squaredNorm();
+          points[which[i]].r = r;
+          point_unit[which[i]] = xs[i];
+          lowered.insert(which[i]);
+          refined.insert(which[i]);
+          drop[which[i]] = std::max(drop[which[i]], 1 - r.squaredNorm() / before);
+        }
+        for (size_t idx : which)
+          if (!lowered.count(idx)) stuck.insert(idx);
       }
     };
     // A coarse profile over the whole range, then one run at each end the
@@ -313,8 +442,12 @@ class ModelStepper {
         st->interval.method = "none: " + std::to_string(failed) + " of the profile's runs failed";
         return;
       }
-      pi = ProfileIntervalOf(points, others, located.noise.WhitenedIndependent(),
-                             located.noise.WhiteWhitened(), po);
+      auto interval = [&] {
+        return ProfileIntervalOf(points, others, located.noise.WhitenedIndependent(),
+                                 located.noise.WhiteWhitened(), po);
+      };
+      refit_excluded(interval);
+      pi = interval();
       if (pass == 1 || !pi.ok) break;
       std::vector<double> ends;
       if (!pi.lo_at_range_end) ends.push_back((pi.lo - v0) / (v1 - v0));
@@ -325,6 +458,26 @@ class ModelStepper {
     }
     for (size_t i = 0; i < pi.values.size(); ++i)
       st->interval.profile.push_back({pi.values[i], pi.z[i]});
+    st->interval.settled_lo = pi.lo;
+    st->interval.settled_hi = pi.hi;
+    if (pi.ok && o.profile_refits > 0) {
+      // An end whose outer neighbour the refits left still moving (its last
+      // batch lowered its objective by more than kStillMoving) is not shown
+      // to bound the effect: widened to the range's end (conservative).
+      auto ends = unsettled_ends(pi);
+      for (size_t& idx : ends)
+        if (idx != SIZE_MAX && !(refined.count(idx) && drop[idx] > kStillMoving)) idx = SIZE_MAX;
+      if (ends[0] != SIZE_MAX) {
+        st->interval.unsettled_below = true;
+        pi.lo = std::min(pi.lo, v0);
+        pi.lo_at_range_end = true;
+      }
+      if (ends[1] != SIZE_MAX) {
+        st->interval.unsettled_above = true;
+        pi.hi = std::max(pi.hi, v1);
+        pi.hi_at_range_end = true;
+      }
+    }
     st->interval.lo = pi.lo;
     st->interval.hi = pi.hi;
     st->interval.open_below = pi.ok && pi.lo_at_range_end;

@@ -64,6 +64,11 @@ void AddDiagnosisOptions(CLI::App* c, DiagnosisJobOptions& o, std::string& effec
                 "runs of the refitted effect at this many more strengths over its range (one "
                 "batch) for its interval from the profile; 0 = the linearised s.e. only")
       ->capture_default_str();
+  c->add_option("--profile-refits", o.profile_refits,
+                "batches of damped Gauss-Newton steps of the other free parameters at the "
+                "profile's strengths its interval excludes while the others are off their "
+                "best there; 0 = their first-order move only")
+      ->capture_default_str();
   c->add_option("--interval-level", o.interval_level,
                 "level of the refitted effect's interval (0.5-1)")
       ->capture_default_str();

@@ -42,6 +42,11 @@ nlohmann::json IntervalJson(const ProfiledInterval& v, const std::string& words)
           {"method", v.method},
           {"words", words},
           {"evaluations", v.evaluations},
+          {"refitted_points", v.refitted_points},
+          {"unsettled_below", v.unsettled_below},
+          {"unsettled_above", v.unsettled_above},
+          {"settled_lo", v.settled_lo},
+          {"settled_hi", v.settled_hi},
           {"profile", profile}};
 }
 nlohmann::json Interval(const ModelStep& st) {
@@ -280,6 +285,7 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
                    {"ceres_iterations", o.ceres_iterations},
                    {"null_refit", o.null_refit},
                    {"profile_points", o.profile_points},
+                   {"profile_refits", o.profile_refits},
                    {"hold_implausible", o.hold_implausible},
                    {"next_tests", o.next_tests},
                    {"refit_candidates", o.refit_candidates},
