@@ -335,7 +335,8 @@ class ModelStepper {
     // judged with them there, a point is excluded for their misfit, not
     // its own (the user workflow's suction case: objective 1.6e4 at 80 kPa
     // on the tangent, 105 after three steps, the refit's 101).
-    const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> others_ls(others);
+    Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> others_ls;
+    if (others.cols() > 0) others_ls.compute(others);  // none free: nothing to refit
     auto in_span = [&](const Eigen::VectorXd& r) {
       return others.cols() > 0 ? (others * others_ls.solve(r)).squaredNorm() : 0.0;
     };
