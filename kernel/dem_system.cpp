@@ -441,8 +441,6 @@ void DemSystem::ComputePairForcesLanes() {
   job0.dt = dt_;
   job0.state = nl_.state.data();
   job0.flags = nl_.flags.data();
-  const size_t nblocks = (n + kForceBlock - 1) / kForceBlock;
-  (void)nblocks;
 // Blocks to threads as in ComputePairForces.
 #pragma omp parallel num_threads(opt_.threads)
   for (int t = omp_get_thread_num(); t < opt_.threads; t += omp_get_num_threads())

@@ -127,11 +127,11 @@ class DemSystem {
   template <bool kMoments, bool kEnergy>
   void ComputePairForces();
   void ComputePairForcesLanes();
-  void LogBondBreaks(uint32_t count);
+  void LogBondBreaks(uint32_t count);  // the step's failed bonds, from break_pair_/mode_
   // The pair lanes are asked for and no pair effect is on.
   bool LanesApply() const {
     return opt_.pair_lanes && !model_.AnyPairEffect([](auto) { return true; });
-  }  // the step's failed bonds, from break_pair_/mode_
+  }
   template <bool kEnergy>
   void IntegrateParticles();
   template <bool kEnergy>

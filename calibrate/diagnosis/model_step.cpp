@@ -268,6 +268,15 @@ class ModelStepper {
       }
     }
     int failed = 0;
+    // Unit coordinates `x` with the profiled one at `g` and the others moved
+    // by `step` (in their order), kept inside their unit range.
+    auto moved = [&](const std::vector<double>& x, double g, const Eigen::VectorXd& step) {
+      std::vector<double> out = x;
+      out[k] = g;
+      for (Eigen::Index j = 0, c = 0; j < static_cast<Eigen::Index>(x.size()); ++j)
+        if (j != k) out[j] = std::clamp(x[j] + step[c++], 0.0, 1.0);
+      return out;
+    };
     // The unit coordinates of each run point, by its index in points (the
     // refit's and the null refit's are their own refits' optima).
     std::map<size_t, std::vector<double>> point_unit;
@@ -298,10 +307,7 @@ class ModelStepper {
               std::fabs(g - xr[k]) < std::fabs(g - (*from)[k]))
             from = &xr;
         }
-        std::vector<double> x = *from;
-        x[k] = g;
-        for (Eigen::Index j = 0, c = 0; j < static_cast<Eigen::Index>(x.size()); ++j)
-          if (j != k) x[j] = std::clamp((*from)[j] + follow[c++] * (g - (*from)[k]), 0.0, 1.0);
+        const std::vector<double> x = moved(*from, g, follow * (g - (*from)[k]));
         ParameterSpace p = w.fit;
         p.SetFreeValues(p.FromUnit(x));
         pts.push_back(p);
@@ -377,12 +383,7 @@ class ModelStepper {
             xs.push_back(std::move(x));
           };
           const Eigen::VectorXd d = others_ls.solve(-points[idx].r);
-          for (double damp : {1.0, 0.5, 0.25}) {
-            std::vector<double> x = x0;
-            for (Eigen::Index j = 0, c = 0; j < static_cast<Eigen::Index>(x.size()); ++j)
-              if (j != k) x[j] = std::clamp(x0[j] + damp * d[c++], 0.0, 1.0);
-            add(x);
-          }
+          for (double damp : {1.0, 0.5, 0.25}) add(moved(x0, x0[k], damp * d));
           // Along the valley: from the refitted point next to it on the
           // centre's side, the others moved on by the tangent from there.
           size_t nb = SIZE_MAX;
@@ -395,11 +396,7 @@ class ModelStepper {
           }
           if (nb != SIZE_MAX) {
             const std::vector<double>& xn = point_unit.at(nb);
-            std::vector<double> x = xn;
-            x[k] = x0[k];
-            for (Eigen::Index j = 0, c = 0; j < static_cast<Eigen::Index>(x.size()); ++j)
-              if (j != k) x[j] = std::clamp(xn[j] + follow[c++] * (x0[k] - xn[k]), 0.0, 1.0);
-            add(x);
+            add(moved(xn, x0[k], follow * (x0[k] - xn[k])));
           }
         }
         if (pts.empty()) return;
