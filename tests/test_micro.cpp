@@ -127,3 +127,52 @@ TEST_CASE("demcal micro writes force-chain pictures, sphere series and valid VTK
     CHECK(std::system(py.c_str()) == 0);
   }
 }
+
+TEST_CASE("demcal micro --resume keeps the finished cases, reruns a cut one, same report",
+          "[micro][output]") {
+  namespace fs = std::filesystem;
+  const fs::path dir = demcal::testing::Fresh("micro_resume");
+  MicroOptions o;
+  o.out_dir = dir.string();
+  o.scale = 5;
+  o.threads = 2;
+  o.quiet = true;
+  o.cases = {{100, 0}, {100, 1}};
+  auto report = [&] {
+    std::ifstream in(dir / "report.md");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  const MicroSummary first = RunMicroStudy(ModelParameters{}, o);
+  CHECK(first.cases_run == 2);
+  CHECK(first.cases_resumed == 0);
+  const std::string before = report();
+  REQUIRE(before.find("| plain, 100 kPa |") != std::string::npos);
+
+  // Both read back: every figure of the report from the files, bit for bit.
+  o.resume = true;
+  const MicroSummary again = RunMicroStudy(ModelParameters{}, o);
+  CHECK(again.cases_run == 0);
+  CHECK(again.cases_resumed == 2);
+  CHECK(report() == before);
+
+  // Cut while the second case was writing: its run.h5 never got its name.
+  fs::rename(dir / "s100_L1" / "run.h5", dir / "s100_L1" / "run.h5.part");
+  const MicroSummary cut = RunMicroStudy(ModelParameters{}, o);
+  CHECK(cut.cases_run == 1);
+  CHECK(cut.cases_resumed == 1);
+  CHECK(report() == before);
+  CHECK_FALSE(fs::exists(dir / "s100_L1" / "run.h5.part"));
+
+  // Other settings or other parameters: refused, naming the case's file.
+  MicroOptions other = o;
+  other.seed = 2;
+  CHECK_THROWS_WITH(RunMicroStudy(ModelParameters{}, other),
+                    Catch::Matchers::Contains("s100_L0/run.h5 was run with settings") &&
+                        Catch::Matchers::Contains("seed=1") &&
+                        Catch::Matchers::Contains("remove its folder"));
+  ModelParameters stronger;
+  stronger.clay.friction *= 1.1;
+  CHECK_THROWS_WITH(RunMicroStudy(stronger, o), Catch::Matchers::Contains("other --params"));
+}

@@ -39,14 +39,18 @@ Subcommand AddMicroCommand(CLI::App& app) {
   mi->add_option("--out", s->micro.out_dir, "output folder")->capture_default_str();
   mi->add_option("--cache", s->micro.cache_dir, "folder of cached packings");
   mi->add_flag("--quiet", s->micro.quiet, "no progress on stderr");
+  mi->add_flag("--resume", s->micro.resume,
+               "keep the cases already in --out (same parameters and settings), run the rest");
 
   return {mi, [s] {
             s->micro.sphere_diameter = s->sphere_diameter_mm * 1e-3;
-            RunMicroStudy(
+            const MicroSummary sum = RunMicroStudy(
                 s->micro_params.empty() ? ModelParameters{} : ReadParamsFile(s->micro_params),
                 s->micro);
-            std::printf("micro: results in %s (report.md, figures, case folders with VTK)\n",
-                        s->micro.out_dir.c_str());
+            std::printf(
+                "micro: %d case(s) run, %d kept from before; results in %s (report.md, figures, "
+                "case folders with VTK)\n",
+                sum.cases_run, sum.cases_resumed, s->micro.out_dir.c_str());
             return 0;
           }};
 }

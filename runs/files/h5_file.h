@@ -11,7 +11,7 @@ namespace demcal {
 
 class H5File {
  public:
-  enum Mode { kCreate, kRead };
+  enum Mode { kCreate, kRead, kAppend };  // kAppend: read and write an existing file
   H5File(const std::string& path, Mode mode);
   ~H5File();
   H5File(const H5File&) = delete;

@@ -2,8 +2,10 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <stdexcept>
+#include <type_traits>
 #include <unordered_map>
 
 #include "gnuplot_figure.h"
@@ -113,6 +115,104 @@ nlohmann::json SummaryJson(const TriaxialResult& r) {
   return j;
 }
 
+TriaxialResult ReadRunH5(const std::string& path) {
+  const H5File f(path, H5File::kRead);
+  TriaxialResult r;
+  r.peak_deviator = f.ReadDoubleAttribute("/", "peak_deviator_Pa");
+  r.axial_strain_at_peak = f.ReadDoubleAttribute("/", "axial_strain_at_peak");
+  r.peak_grid_tension = f.ReadDoubleAttribute("/", "peak_grid_tension_N_per_m");
+  r.layers = static_cast<int>(f.ReadDoubleAttribute("/", "layers"));
+  const auto nspheres = static_cast<size_t>(f.ReadDoubleAttribute("/", "spheres"));
+  const nlohmann::json summary = nlohmann::json::parse(f.ReadStringAttribute("/", "summary_json"));
+  r.particles = summary.value("particles", size_t{0});
+  r.wall_time_s = summary.value("wall_time_s", 0.0);
+  auto column = [&](const std::string& name, auto set) {
+    const std::vector<double> v = f.ReadDoubles(name);
+    if (r.curve.empty()) r.curve.resize(v.size());
+    if (v.size() != r.curve.size())
+      throw std::runtime_error(path + ": " + name + " has " + std::to_string(v.size()) +
+                               " points, the curve " + std::to_string(r.curve.size()));
+    for (size_t i = 0; i < v.size(); ++i) set(r.curve[i], v[i]);
+  };
+  column("/curve/axial_strain", [](CurvePoint& p, double v) { p.axial_strain = v; });
+  column("/curve/deviator_stress_Pa", [](CurvePoint& p, double v) { p.deviator_stress = v; });
+  column("/curve/volumetric_strain", [](CurvePoint& p, double v) { p.volumetric_strain = v; });
+  column("/curve/confining_stress_Pa", [](CurvePoint& p, double v) { p.confining_stress = v; });
+  column("/curve/axial_stress_Pa", [](CurvePoint& p, double v) { p.axial_stress = v; });
+  column("/curve/coordination_number", [](CurvePoint& p, double v) { p.coordination_number = v; });
+  column("/curve/intact_bonds",
+         [](CurvePoint& p, double v) { p.intact_bonds = static_cast<size_t>(v); });
+  column("/curve/broken_bonds",
+         [](CurvePoint& p, double v) { p.broken_bonds = static_cast<size_t>(v); });
+  column("/curve/porosity", [](CurvePoint& p, double v) { p.porosity = v; });
+  column("/curve/inertial_number", [](CurvePoint& p, double v) { p.inertial_number = v; });
+  column("/curve/time_s", [](CurvePoint& p, double v) { p.time = v; });
+  for (int l = 0; l < r.layers; ++l) {
+    const std::string g = fmt::format("/curve/grid/layer_{}", l + 1);
+    column(g + "/max_tension_N_per_m",
+           [](CurvePoint& p, double v) { p.layer_max_tension.push_back(v); });
+    column(g + "/mean_tension_N_per_m",
+           [](CurvePoint& p, double v) { p.layer_mean_tension.push_back(v); });
+    column(g + "/broken_bonds",
+           [](CurvePoint& p, double v) { p.layer_broken_bonds.push_back(static_cast<size_t>(v)); });
+  }
+  for (CurvePoint& p : r.curve)
+    if (!p.layer_max_tension.empty())
+      p.grid_max_tension =
+          *std::max_element(p.layer_max_tension.begin(), p.layer_max_tension.end());
+  for (size_t k = 0; k < nspheres; ++k) {
+    const std::string g = fmt::format("/curve/spheres/sphere_{}", k + 1);
+    column(g + "/porosity", [](CurvePoint& p, double v) { p.sphere_porosity.push_back(v); });
+    column(g + "/coordination_number",
+           [](CurvePoint& p, double v) { p.sphere_coordination.push_back(v); });
+  }
+  const std::vector<double> bstep = f.ReadDoubles("/bond_breaks/step"),
+                            bi = f.ReadDoubles("/bond_breaks/tag_i"),
+                            bj = f.ReadDoubles("/bond_breaks/tag_j"),
+                            bmode = f.ReadDoubles("/bond_breaks/mode"),
+                            bx = f.ReadDoubles("/bond_breaks/x"),
+                            by = f.ReadDoubles("/bond_breaks/y"),
+                            bz = f.ReadDoubles("/bond_breaks/z");
+  for (size_t k = 0; k < bstep.size(); ++k) {
+    BondBreak b;
+    b.step = static_cast<uint64_t>(bstep[k]);
+    b.tag_i = static_cast<uint32_t>(bi.at(k));
+    b.tag_j = static_cast<uint32_t>(bj.at(k));
+    b.mode = static_cast<BondFailure>(static_cast<int>(bmode.at(k)));
+    b.x = bx.at(k);
+    b.y = by.at(k);
+    b.z = bz.at(k);
+    r.breaks.push_back(b);
+  }
+  auto as = [](const std::vector<double>& v, auto& out) {
+    out.resize(v.size());
+    for (size_t i = 0; i < v.size(); ++i)
+      out[i] = static_cast<std::remove_reference_t<decltype(out[0])>>(v[i]);
+  };
+  for (int s = 0;; ++s) {
+    const std::string g = fmt::format("/snapshots/{:02d}", s);
+    if (!f.Exists(g)) break;
+    ParticleSnapshot sn;
+    sn.axial_strain = f.ReadDoubleAttribute(g, "axial_strain");
+    as(f.ReadDoubles(g + "/particles/tag"), sn.tag);
+    sn.x = f.ReadDoubles(g + "/particles/x");
+    sn.y = f.ReadDoubles(g + "/particles/y");
+    sn.z = f.ReadDoubles(g + "/particles/z");
+    sn.radius = f.ReadDoubles(g + "/particles/radius");
+    sn.vx = f.ReadDoubles(g + "/particles/vx");
+    sn.vy = f.ReadDoubles(g + "/particles/vy");
+    sn.vz = f.ReadDoubles(g + "/particles/vz");
+    as(f.ReadDoubles(g + "/particles/group"), sn.group);
+    as(f.ReadDoubles(g + "/contacts/tag_i"), sn.tag_i);
+    as(f.ReadDoubles(g + "/contacts/tag_j"), sn.tag_j);
+    sn.fn = f.ReadDoubles(g + "/contacts/normal_force_N");
+    sn.fs = f.ReadDoubles(g + "/contacts/shear_force_N");
+    as(f.ReadDoubles(g + "/contacts/bonded"), sn.bonded);
+    r.snapshots.push_back(std::move(sn));
+  }
+  return r;
+}
+
 void WriteTriaxialPlots(const std::string& dir, const TriaxialResult& r, const std::string& title) {
   PlotSeries q{"deviator stress q", {}, {}, "lines", "#d62728"};
   PlotSeries s3{"measured confining stress", {}, {}, "lines", "#1f77b4", 2};
@@ -174,6 +274,12 @@ void WriteRunH5(const std::string& path, const TriaxialResult& r, const std::str
   }
   f.Attribute("/", "params_toml", params_toml);
   f.Attribute("/", "summary_json", SummaryJson(r).dump());
+  // Exact copies of what summary_json rounds to kPa, for ReadRunH5.
+  f.Attribute("/", "peak_deviator_Pa", r.peak_deviator);
+  f.Attribute("/", "axial_strain_at_peak", r.axial_strain_at_peak);
+  f.Attribute("/", "peak_grid_tension_N_per_m", r.peak_grid_tension);
+  f.Attribute("/", "layers", static_cast<double>(r.layers));
+  f.Attribute("/", "spheres", static_cast<double>(nspheres));
   std::vector<uint64_t> bstep;
   std::vector<uint32_t> bi, bj;
   std::vector<uint8_t> bmode;

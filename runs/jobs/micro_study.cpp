@@ -9,14 +9,18 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
+#include <stdexcept>
 #include <thread>
 #include <unordered_map>
 
+#include "kernel/physics_version.h"
 #include "kernel/triaxial_protocol.h"
 #include "runs/cli/progress.h"
 #include "runs/executor/packing_cache.h"
 #include "runs/executor/triaxial_setup.h"
 #include "runs/files/gnuplot_figure.h"
+#include "runs/files/h5_file.h"
 #include "runs/files/triaxial_output.h"
 #include "runs/files/vtk_writer.h"
 
@@ -142,9 +146,47 @@ void DisplacementFigure(const Case& c, const std::string& dir, const std::string
   fs::remove(script);
   fs::remove(data);
 }
+
+// What a case's result depends on besides the parameters (not the thread
+// count: results are the same bits on any). Stored in its run.h5.
+std::string CaseSettings(const MicroOptions& o, double sigma3, int layers) {
+  std::string s = fmt::format("sigma3_kPa={:.17g} layers={} scale={:.17g} seed={} strain={:.17g}",
+                              sigma3, layers, o.scale, o.seed, o.snapshot_strain);
+  s += " spheres=";
+  for (double h : o.sphere_heights) s += fmt::format("{:.17g},", h);
+  s += fmt::format(" sphere_diameter_m={:.17g}{}", o.sphere_diameter, PhysicsVersionTag());
+  return s;
+}
+
+// The case's result from DIR/CASE/run.h5 if --resume and it is there;
+// an error if it was run with other settings.
+std::optional<TriaxialResult> ResumedCase(const std::string& h5, const std::string& settings,
+                                          const std::string& params_toml) {
+  if (!fs::exists(h5)) return std::nullopt;
+  {
+    const H5File f(h5, H5File::kRead);
+    std::string was;
+    try {
+      was = f.ReadStringAttribute("/", "micro_settings");
+    } catch (const std::runtime_error&) {
+      throw std::runtime_error("micro --resume: " + h5 +
+                               " holds no micro settings (not written by demcal micro, or "
+                               "before it could resume); remove its folder, or use another --out");
+    }
+    const std::string why = was != settings ? "settings " + was + " (now " + settings + ")"
+                            : f.ReadStringAttribute("/", "params_toml") != params_toml
+                                ? std::string("other --params")
+                                : std::string();
+    if (!why.empty())
+      throw std::runtime_error("micro --resume: " + h5 + " was run with " + why +
+                               "; remove its folder, or use another --out");
+  }
+  return ReadRunH5(h5);
+}
 }  // namespace
 
-void RunMicroStudy(const ModelParameters& params, MicroOptions o) {
+MicroSummary RunMicroStudy(const ModelParameters& params, MicroOptions o) {
+  MicroSummary summary;
   if (o.cases.empty())
     o.cases = {{100, 0}, {100, 1}, {100, 2}, {100, 3}, {50, 0}, {50, 3}, {200, 0}, {200, 3}};
   fs::create_directories(o.out_dir);
@@ -153,6 +195,7 @@ void RunMicroStudy(const ModelParameters& params, MicroOptions o) {
   const ProgressFn progress = StderrProgress(o.quiet);
   const Packing packing = LoadOrGeneratePacking(
       po, o.cache_dir.empty() ? DefaultCacheDir() : o.cache_dir, progress, nullptr);
+  const std::string params_toml = FormatParamsToml(params);
   std::vector<Case> cases;
   for (const auto& [s3, layers] : o.cases) {
     Case c;
@@ -174,18 +217,34 @@ void RunMicroStudy(const ModelParameters& params, MicroOptions o) {
     }
     to.axial_strain = o.snapshot_strain;
     to.system.threads = threads;
+    const std::string dir = (fs::path(o.out_dir) / c.name()).string();
+    const std::string h5 = dir + "/run.h5", settings = CaseSettings(o, s3, layers);
+    if (auto done = o.resume ? ResumedCase(h5, settings, params_toml) : std::nullopt) {
+      if (!o.quiet)
+        std::fprintf(stderr, "micro: case %s done before (%s)\n", c.label().c_str(), h5.c_str());
+      c.result = std::move(*done);
+      ++summary.cases_resumed;
+      cases.push_back(std::move(c));
+      continue;
+    }
     if (!o.quiet) std::fprintf(stderr, "micro: case %s\n", c.label().c_str());
     c.result = RunTriaxial(packing, ModelFor(params, {}), to, progress);
-    const std::string dir = (fs::path(o.out_dir) / c.name()).string();
+    ++summary.cases_run;
     fs::create_directories(dir);
+    fs::remove(h5);  // a case is done only once its new run.h5 is in place
     WriteCurveCsv(dir + "/curve.csv", c.result);
     WriteSpheresCsv(dir + "/spheres.csv", c.result);
-    WriteRunH5(dir + "/run.h5", c.result, FormatParamsToml(params));
     for (const auto& s : c.result.snapshots) {
       const std::string tag = fmt::format("{:04.1f}pct", 100 * s.axial_strain);
       WriteParticlesVtp(dir + "/particles_" + tag + ".vtp", s);
       WriteContactsVtp(dir + "/contacts_" + tag + ".vtp", s);
     }
+    WriteRunH5(h5 + ".part", c.result, params_toml);
+    {
+      H5File f(h5 + ".part", H5File::kAppend);
+      f.Attribute("/", "micro_settings", settings);
+    }
+    fs::rename(h5 + ".part", h5);
     cases.push_back(std::move(c));
   }
 
@@ -378,6 +437,7 @@ void RunMicroStudy(const ModelParameters& params, MicroOptions o) {
      << "Figures: porosity_sphereK.png and coordination_sphereK.png (Figures 13-14), "
         "chains_100kPa_L*.png (Figure 15), chains_plain_*kPa.png (16), chains_3layers_*kPa.png "
         "(17), displacement_100kPa_L*.png.\n";
+  return summary;
 }
 
 }  // namespace demcal

@@ -17,6 +17,11 @@ struct MicroOptions {
   int threads = 0;
   std::string cache_dir;
   bool quiet = false;
+  // Keep each case whose DIR/CASE/run.h5 was written with these parameters
+  // and settings (a case is done once its run.h5 is in place; it is written
+  // last, under another name, then renamed), and run only the others. A case
+  // run with other settings is an error that names it.
+  bool resume = false;
   double snapshot_strain = 0.15;
   // Measuring spheres: centre heights as fractions of the specimen height
   // (numbered top to bottom) and diameter; default the study's Figure 12.
@@ -27,7 +32,12 @@ struct MicroOptions {
   std::vector<std::pair<double, int>> cases;
 };
 
+struct MicroSummary {
+  int cases_run = 0;
+  int cases_resumed = 0;  // read back from their run.h5 (options.resume)
+};
+
 // Runs the cases and writes DIR/report.md and everything it shows.
-void RunMicroStudy(const ModelParameters& params, MicroOptions options);
+MicroSummary RunMicroStudy(const ModelParameters& params, MicroOptions options);
 
 }  // namespace demcal
