@@ -938,3 +938,54 @@ TEST_CASE("diagnosis: a profile end the refits leave still moving is widened, an
   CHECK(!s0.steps[0].interval.unsettled_above);
   CHECK(s0.steps[0].interval.hi < truth);
 }
+
+TEST_CASE("diagnosis: an interval open at the top of the searched range reaches the bound") {
+  // Suction whose response saturates (a meniscus force that has reached
+  // its full value by ~100 kPa): the truth 300 kPa lies above the model
+  // step's range (typical 20 kPa / free_step 0.1 = 200 kPa), where every
+  // strength fits as well as the truth. Reporting the interval up to the
+  // searched 200 kPa would exclude it; the strengths above were not run,
+  // so the interval reaches the effect's bound.
+  class SaturatingSuctionModel : public FakeModel {
+   public:
+    static double Curve(double s3, double mu, double modulus, double s, uint64_t seed, double e) {
+      return FakeQ(s3, mu, modulus, 0, 0, seed, e) +
+             6.0 * (1 - std::exp(-s / 3e4)) * std::min(1.0, e / 0.02);
+    }
+    double Q(const DemRequest& rq, double e) const override {
+      double s = 0;
+      for (const auto& x : rq.effects)
+        if (x.name == "suction_cohesion") s = x.values.at("suction");
+      return Curve(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus, s,
+                   rq.seed, e);
+    }
+  };
+  const double truth = 3e5;
+  LabData lab = FakeRecordings(0, 0);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 0.3);
+  for (auto& t : lab.tests)
+    for (size_t k = 0; k < t.axial_strain.size(); ++k)
+      t.deviator_stress_kpa[k] =
+          SaturatingSuctionModel::Curve(t.sigma3_kpa, kTrueFriction, kTrueModulus, truth, 101,
+                                        t.axial_strain[k]) +
+          noise(rng);
+  DiagnosisOptions o = FakeOptions();
+  o.effects = {"suction_cohesion"};
+  SaturatingSuctionModel model;
+  const DiagnosisSummary s = Diagnose(lab, AtTruth(), o, model, {});
+  REQUIRE(s.steps.size() == 1);
+  const ModelStep& st = s.steps[0];
+  const ProfiledInterval& v = st.interval;
+  INFO(DescribeInterval(st));
+  REQUIRE(v.method == "profile");
+  CHECK(!v.open_below);  // its absence is excluded
+  CHECK(v.open_above);
+  CHECK(v.searched_hi == Approx(2e5));
+  CHECK(v.searched_hi < truth);  // the searched range alone would exclude the truth
+  CHECK(v.hi == 1e6);            // the effect's bound
+  CHECK(v.lo <= truth);
+  CHECK(truth <= v.hi);
+  CHECK_THAT(DescribeInterval(st), Contains("profiled range (to 2e+05 Pa)") &&
+                                       Contains("up to its bound 1e+06 Pa, were not run"));
+}

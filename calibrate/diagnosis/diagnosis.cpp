@@ -206,8 +206,14 @@ std::string DescribeInterval(const ProfiledInterval& v, const std::string& unit,
     t += effect ? ", which includes the neutral value: these recordings do not exclude its absence"
                 : ", open below: these recordings do not bound it below its range's end";
   else if (v.open_above)
-    t += ", open above: the curves hardly change over the top of its range, so these "
-         "recordings do not bound it";
+    t += v.hi > v.searched_hi && v.searched_hi > v.lo
+             ? ", open above: the curves hardly change over the top of the profiled range (to " +
+                   G(v.searched_hi) + Unit(unit) +
+                   "), so these recordings do not bound it; the strengths above, up to its bound " +
+                   G(v.hi) + Unit(unit) + ", were not run, so they are not excluded"
+             : std::string(
+                   ", open above: the curves hardly change over the top of its range, "
+                   "so these recordings do not bound it");
   return t;
 }
 

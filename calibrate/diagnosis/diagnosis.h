@@ -252,6 +252,10 @@ struct ProfiledInterval {
   // profile's own ends.
   bool unsettled_below = false, unsettled_above = false;
   double settled_lo = 0, settled_hi = 0;
+  // The top of the profiled range. Open above, `hi` is the parameter's own
+  // bound when that lies beyond (an effect's range is searched to typical /
+  // free_step): the strengths above were not run, so not excluded.
+  double searched_hi = 0;
 };
 
 struct ModelStep {

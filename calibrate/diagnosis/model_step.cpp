@@ -227,8 +227,13 @@ class ModelStepper {
   // direction is orthogonal to their errors), plus the refit itself and,
   // at the neutral value, the null refit (`null_r`, whitened; empty = run
   // that point too).
+  //
+  // `admissible_hi` is the parameter's own upper bound when the profile's
+  // range stops short of it (an effect's model range is capped at typical /
+  // free_step, ModelSpace): an interval open at the range's top is reported
+  // up to it, since nothing the profile ran excludes the strengths above.
   void Profile(const Refitted& w, const std::string& name, const Eigen::VectorXd& null_r,
-               ModelStep* st) {
+               ModelStep* st, double admissible_hi = -HUGE_VAL) {
     st->interval.level = o.interval_level;
     if (o.profile_points == 0) {
       st->interval.method = "none: profile_points = 0";
@@ -480,6 +485,8 @@ class ModelStepper {
     st->interval.hi = pi.hi;
     st->interval.open_below = pi.ok && pi.lo_at_range_end;
     st->interval.open_above = pi.ok && pi.hi_at_range_end;
+    st->interval.searched_hi = v1;
+    if (st->interval.open_above && admissible_hi > v1) st->interval.hi = admissible_hi;
     if (pi.ok)
       st->interval.method = "profile";
     else if (pi.lo_at_range_end && pi.hi_at_range_end)
@@ -685,7 +692,7 @@ class ModelStepper {
       const ParameterSpace& fit = with.fit;
       const Evaluated& best_eval = with.best;
       const EffectParameter& q = pr.candidates[ci]->parameters.front();
-      Profile(with, "effect." + st.effect + "." + q.name, null_r, &st);
+      Profile(with, "effect." + st.effect + "." + q.name, null_r, &st, q.upper);
       // Kept on positive evidence (Kass & Raftery: a BIC drop of 2 or more)
       // against both the start and the null refit, not on any drop: a refit
       // that only trades one test's misfit for another's moves BIC by a

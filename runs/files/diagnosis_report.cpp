@@ -47,6 +47,7 @@ nlohmann::json IntervalJson(const ProfiledInterval& v, const std::string& words)
           {"unsettled_above", v.unsettled_above},
           {"settled_lo", v.settled_lo},
           {"settled_hi", v.settled_hi},
+          {"searched_hi", v.searched_hi},
           {"profile", profile}};
 }
 nlohmann::json Interval(const ModelStep& st) {
