@@ -989,3 +989,49 @@ TEST_CASE("diagnosis: an interval open at the top of the searched range reaches 
   CHECK_THAT(DescribeInterval(st), Contains("profiled range (to 2e+05 Pa)") &&
                                        Contains("up to its bound 1e+06 Pa, were not run"));
 }
+
+TEST_CASE("diagnosis: a refit that ends at the top of the effect's range widens it") {
+  // A suction whose response keeps growing (2 kPa per 100 kPa): the truth
+  // 300 kPa lies above the model step's 200 kPa range (typical 20 kPa /
+  // free_step 0.1). The refit ends at the range's top; widened towards
+  // the effect's bound (1 MPa), it finds the truth.
+  class LinearSuctionModel : public FakeModel {
+   public:
+    static double Curve(double s3, double mu, double modulus, double s, uint64_t seed, double e) {
+      return FakeQ(s3, mu, modulus, 0, 0, seed, e) + 2.0 * (s / 1e5) * std::min(1.0, e / 0.02);
+    }
+    double Q(const DemRequest& rq, double e) const override {
+      double s = 0;
+      for (const auto& x : rq.effects)
+        if (x.name == "suction_cohesion") s = x.values.at("suction");
+      return Curve(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus, s,
+                   rq.seed, e);
+    }
+  };
+  const double truth = 3e5;
+  LabData lab = FakeRecordings(0, 0);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0, 0.3);
+  for (auto& t : lab.tests)
+    for (size_t k = 0; k < t.axial_strain.size(); ++k)
+      t.deviator_stress_kpa[k] =
+          LinearSuctionModel::Curve(t.sigma3_kpa, kTrueFriction, kTrueModulus, truth, 101,
+                                    t.axial_strain[k]) +
+          noise(rng);
+  DiagnosisOptions o = FakeOptions();
+  o.effects = {"suction_cohesion"};
+  LinearSuctionModel model;
+  const DiagnosisSummary s = Diagnose(lab, AtTruth(), o, model, {});
+  REQUIRE(s.steps.size() == 1);
+  const ModelStep& st = s.steps[0];
+  INFO(DescribeInterval(st));
+  CHECK(st.kept);
+  CHECK(st.value == Approx(truth).epsilon(0.1));
+  CHECK(st.interval.searched_hi > 2e5);  // widened
+  CHECK(st.interval.searched_hi <= 1e6);
+  CHECK(st.interval.lo <= truth);
+  CHECK(truth <= st.interval.hi);
+  CHECK(!st.interval.open_above);
+  REQUIRE(s.verdict.size() == 1);
+  CHECK(s.verdict[0].name == "suction_cohesion");
+}

@@ -408,9 +408,11 @@ Evaluated ResidualsOf(const DiagnosisProblem& p, const LabData& on,
 // Each effect's range [neutral, min(upper, typical / free_step)], so that
 // a step of free_step from neutral is the fingerprint's point (typical)
 // unless the physical bound caps the range; the fingerprint's unit step is
-// then larger (Fingerprints::unit_step).
+// then larger (Fingerprints::unit_step). A top in `widened` (by parameter
+// name) replaces the range's, up to the bound.
 ParameterSpace ModelSpace(const DiagnosisProblem& p, const ParameterSpace& at,
-                          const std::vector<const EffectDefinition*>& effects) {
+                          const std::vector<const EffectDefinition*>& effects,
+                          const std::map<std::string, double>& widened) {
   ParameterSpace s = at;
   std::vector<std::string> names = p.free;
   for (const auto* e : effects) {
@@ -418,6 +420,8 @@ ParameterSpace ModelSpace(const DiagnosisProblem& p, const ParameterSpace& at,
     CalibrationParameter* c = s.Find("effect." + e->name + "." + q.name);
     c->lower = q.neutral;
     c->upper = std::min(q.upper, q.neutral + q.typical / p.options.free_step);
+    if (const auto it = widened.find(c->name); it != widened.end())
+      c->upper = std::clamp(it->second, c->upper, q.upper);
     c->log_scale = false;
     c->value = std::clamp(c->value, c->lower, c->upper);
     names.push_back(c->name);

@@ -166,9 +166,12 @@ void DescribeHoldOut(const DiagnosisProblem& problem, std::vector<std::string>* 
                      std::vector<std::string>* held);
 
 // The space of a model step: the free parameters plus `effects`, each
-// effect's range [neutral, min(upper, typical / free_step)].
+// effect's range [neutral, min(upper, typical / free_step)], or up to the
+// top `widened` gives it (a refit that ended at its range's top, widened
+// towards the bound; model_step.cpp).
 ParameterSpace ModelSpace(const DiagnosisProblem& problem, const ParameterSpace& at,
-                          const std::vector<const EffectDefinition*>& effects);
+                          const std::vector<const EffectDefinition*>& effects,
+                          const std::map<std::string, double>& widened = {});
 // Unit coordinates of `s`'s free parameters: those in `unit`, others 0.
 std::vector<double> UnitStart(const ParameterSpace& s, const std::map<std::string, double>& unit);
 

@@ -85,6 +85,11 @@ class ModelStepper {
                                pr.candidates[c]->parameters.front().name)
           ++c;
         J.col(j) = RefitColumn(c) / fp.unit_step.at(c);  // per unit coordinate
+        // A widened range: a unit coordinate spans more of the strength.
+        const CalibrationParameter* in_ms = ms.Find(names[j]);
+        const EffectParameter& q = pr.candidates[c]->parameters.front();
+        const double usual = std::min(q.upper, q.neutral + q.typical / o.free_step) - q.neutral;
+        if (in_ms->upper - in_ms->lower != usual) J.col(j) *= (in_ms->upper - in_ms->lower) / usual;
       }
     }
     return located.noise.weight.asDiagonal() * J;
@@ -551,7 +556,7 @@ class ModelStepper {
       double objective_null = 0;
       std::map<std::string, double> null_unit;  // where it ended; empty: not better
       if (o.null_refit) {
-        const ParameterSpace ns = ModelSpace(pr, at, effects);
+        const ParameterSpace ns = ModelSpace(pr, at, effects, state.widened);
         Log("model: null refit of " + std::to_string(ns.FreeCount()) +
             " parameters, no further effect (Ceres)");
         Refitted null_fit = Refit(ns);
@@ -627,13 +632,14 @@ class ModelStepper {
       // noise, their refits by what they explain).
       ModelStep st;
       Refitted with;
+      std::map<std::string, double> with_widened;  // its ranges
       size_t ci = 0;
       std::vector<ModelStep::Alternative> tried;
       for (const CandidateScore* c : contenders) {
         const size_t cc = CandidateIndex(c->effect);
         std::vector<const EffectDefinition*> e = effects;
         e.push_back(pr.candidates[cc]);
-        const ParameterSpace ms = ModelSpace(pr, at, e);
+        const ParameterSpace ms = ModelSpace(pr, at, e, state.widened);
         Log("model: " + c->effect + " switched on, refitting " + std::to_string(ms.FreeCount()) +
             " parameters (Ceres)");
         Refitted w = Refit(ms);
@@ -656,7 +662,34 @@ class ModelStepper {
           w.summary.evaluations = both;
         }
         const EffectParameter& q = pr.candidates[cc]->parameters.front();
-        const double value = w.fit.Find("effect." + c->effect + "." + q.name)->value;
+        const std::string pname = "effect." + c->effect + "." + q.name;
+        // A refit that ended at the top of the effect's range, below its
+        // bound: the range is where the search stopped, not the data. It is
+        // widened (4x, up to the bound) and refitted from the end, while
+        // that lowers the objective and ends at the top again (the user
+        // workflow's 300 kPa suction against a 200 kPa range).
+        std::map<std::string, double> widened = state.widened;
+        for (int times = 0; times < 3; ++times) {
+          const CalibrationParameter* cp = w.fit.Find(pname);
+          if (cp->upper >= q.upper || cp->value < cp->lower + 0.95 * (cp->upper - cp->lower)) break;
+          const double top = std::min(q.upper, cp->lower + 4 * (cp->upper - cp->lower));
+          std::map<std::string, double> wider = widened;
+          wider[pname] = top;
+          std::map<std::string, double> start = EndOf(w);
+          start[pname] *= (cp->upper - cp->lower) / (top - cp->lower);
+          Log("model: " + c->effect + " refit ended at its range's top " + G(cp->upper) + " " +
+              q.unit + ": the range widened to " + G(top) + ", refitted from there");
+          Refitted again = Refit(ModelSpace(pr, at, e, wider), start);
+          const int both = w.summary.evaluations + again.summary.evaluations;
+          if (!(again.summary.best_objective < w.summary.best_objective)) {
+            w.summary.evaluations = both;
+            break;
+          }
+          w = std::move(again);
+          w.summary.evaluations = both;
+          widened = std::move(wider);
+        }
+        const double value = w.fit.Find(pname)->value;
         const double bic_w = located.noise.Bic(w.best.r, k_null + 1);
         Log("model: " + c->effect + " refitted: " + q.name + " = " + G(value) + " " + q.unit +
             ", BIC " + G(bic_w));
@@ -679,6 +712,7 @@ class ModelStepper {
           st.fits = w.best.fits;
           ci = cc;
           with = std::move(w);
+          with_widened = widened;
         }
       }
       st.bic_before = bic;
@@ -747,6 +781,7 @@ class ModelStepper {
         state.unit[fit_names[j]] = with.summary.best_unit[j];
       at = fit;
       at.SetFree({});
+      state.widened = with_widened;
       r = best_eval.r;
       on.push_back(ci);
       bic = st.bic_after;
@@ -834,6 +869,8 @@ class ModelStepper {
     // Per unit coordinate (kPa), for a requested interval of a parameter of
     // an effect on in --params (IntervalAt).
     std::map<std::string, Eigen::VectorXd> extra_column;
+    // Effect parameters whose range a kept refit widened (ModelSpace).
+    std::map<std::string, double> widened;
   } state;
 };
 
