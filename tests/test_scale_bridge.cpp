@@ -470,6 +470,19 @@ TEST_CASE("scale bridge on the DEM: scale 4 to 3, truth inside the intervals, re
   CHECK(b["target_run_time_s"].get<double>() > 0);
   CHECK(r["bridge"]["target_run_time_s"].get<double>() == b["target_run_time_s"].get<double>());
   CHECK(r["bridge"]["cheap_run_time_s"].get<double>() == b["cheap_run_time_s"].get<double>());
+  // A larger budget is not another configuration: resumed with it, the
+  // bridge goes on from the same path (every earlier run served) where it
+  // had stopped for its budget, and stops where it stopped otherwise.
+  REQUIRE(Shell(cal + " --resume --target-evaluations 6 > /dev/null") == 0);
+  const auto more = nlohmann::json::parse(Slurp(dir / "out" / "summary.json"));
+  const size_t target_before = j["target_dem_runs"], target_after = more["target_dem_runs"];
+  CHECK(more["bridge"]["target_runs_made"].get<size_t>() == target_after - target_before);
+  CHECK(target_after <= 6 * 2);
+  if (b["stop"].get<std::string>().rfind("target-scale budget spent", 0) == 0)
+    CHECK(target_after > target_before);
+  else
+    CHECK(target_after == target_before);
+  CHECK(more["bridge"]["objective"].get<double>() <= b["objective"].get<double>());
   // Resuming that journal with another target scale is refused: its
   // configuration is another one.
   const int rc =

@@ -221,7 +221,7 @@ bool OnlyWhenSetMicroParameter(const std::string& name) {
 }
 }  // namespace
 
-std::string CalibrationConfig::Describe() const {
+std::string CalibrationConfig::Describe(bool with_budgets) const {
   std::ostringstream s;
   s.precision(17);
   s << "scale=" << scale << "\nstrain=" << strain << "\ninertial_number=" << inertial_number
@@ -266,15 +266,17 @@ std::string CalibrationConfig::Describe() const {
     if (st.kind == StageKind::kBridge) {
       const ScaleBridgeOptions& b = st.bridge;
       if (st.free.empty() && st.sigma3_kpa.empty() &&
-          b.max_target_evaluations == bd.max_target_evaluations &&
+          (!with_budgets || b.max_target_evaluations == bd.max_target_evaluations) &&
           b.jacobian_step == bd.jacobian_step && b.initial_radius == bd.initial_radius &&
           b.min_radius == bd.min_radius && b.progress_z == bd.progress_z &&
           b.broyden_updates == bd.broyden_updates && b.interval_level == bd.interval_level &&
           b.undetermined_fraction == bd.undetermined_fraction && b.probe_points == bd.probe_points)
         continue;
-      s << "bridge " << name << ":" << b.max_target_evaluations << "," << b.jacobian_step << ","
-        << b.initial_radius << "," << b.min_radius << "," << b.progress_z << ","
-        << b.broyden_updates << "," << b.interval_level << "," << b.undetermined_fraction << ";";
+      s << "bridge " << name << ":"
+        << (with_budgets ? std::to_string(b.max_target_evaluations) : std::string("*")) << ","
+        << b.jacobian_step << "," << b.initial_radius << "," << b.min_radius << "," << b.progress_z
+        << "," << b.broyden_updates << "," << b.interval_level << "," << b.undetermined_fraction
+        << ";";
       // Only when set, so journals made before the valley probe stay valid.
       if (b.probe_points != bd.probe_points) s << "probe=" << b.probe_points << ";";
     }

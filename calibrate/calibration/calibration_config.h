@@ -101,7 +101,11 @@ struct CalibrationConfig {
   bool IsValid(std::string* error) const;
   // Canonical text of everything that changes a result (not the stage list):
   // it keys the journal, so a journal of another configuration is refused.
-  std::string Describe() const;
+  // Without budgets: not the bridge's max_target_evaluations, which only
+  // says where a deterministic path stops, so a bridge that spent its
+  // budget resumes with a larger one (the journal's identity since session
+  // 31; Describe() is the one journals carried before).
+  std::string Describe(bool with_budgets = true) const;
 };
 
 // The cohesion stage's parameter and its default search range (linear,

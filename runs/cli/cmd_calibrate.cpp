@@ -21,9 +21,10 @@ namespace {
 struct CalibrateArgs {
   LabArgs lab;
   std::string tensile, config, params, stages;
-  std::string hold_out;     // comma-separated HoldOutSelector entries
-  double scale = 0;         // 0 = the configuration's
-  double target_scale = 0;  // 0 = the configuration's
+  std::string hold_out;        // comma-separated HoldOutSelector entries
+  double scale = 0;            // 0 = the configuration's
+  double target_scale = 0;     // 0 = the configuration's
+  int target_evaluations = 0;  // 0 = the configuration's
   CalibrationRunOptions run;
   bool no_plots = false;
 };
@@ -36,6 +37,9 @@ int CmdCalibrate(CalibrateArgs a) {
           : ParseCalibrationToml(ReadTextFile(a.config, "calibration config"), a.config);
   if (a.scale > 0) config.scale = a.scale;
   if (a.target_scale > 0) config.target_scale = a.target_scale;
+  if (a.target_evaluations != 0)
+    for (auto& [name, st] : config.stage)
+      if (st.kind == StageKind::kBridge) st.bridge.max_target_evaluations = a.target_evaluations;
   if (!a.params.empty()) SpaceFromParams(ReadParamsFile(a.params), &config.space);
   if (!a.stages.empty()) {
     std::stringstream ss(a.stages);
@@ -112,6 +116,9 @@ Subcommand AddCalibrateCommand(CLI::App& app) {
   ca->add_option("--target-scale", s->cal.target_scale,
                  "scale the bridge stage carries the parameters to (default 1, the study's "
                  "specimen; finer than --scale)");
+  ca->add_option("--target-evaluations", s->cal.target_evaluations,
+                 "the bridge's budget of target-scale evaluations (default 5; with --resume a "
+                 "larger one continues a bridge that spent its budget, keeping every run)");
   ca->add_flag("--resume", s->cal.run.resume, "continue the journal in --out");
   ca->add_flag("--retry-failed", s->cal.run.retry_failed,
                "with --resume: run again the runs the journal records as failed (they are "

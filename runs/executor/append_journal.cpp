@@ -98,9 +98,15 @@ std::vector<std::string> ReadJournalRuns(const std::string& path, const std::str
 
 AppendJournal::AppendJournal(const std::string& path, const std::string& magic,
                              const std::string& hash, const std::string& header, bool resume,
-                             const std::string& what)
+                             const std::string& what, const std::vector<std::string>& also_accepted)
     : path_(path) {
   const std::string hash_line = "# " + what + "_hash: " + hash;
+  auto accepted = [&](const std::string& line) {
+    if (line == hash_line) return true;
+    for (const std::string& h : also_accepted)
+      if (line == "# " + what + "_hash: " + h) return true;
+    return false;
+  };
   if (std::filesystem::exists(path)) {
     if (!resume)
       throw std::invalid_argument("a journal already exists at " + path +
@@ -111,7 +117,7 @@ AppendJournal::AppendJournal(const std::string& path, const std::string& magic,
     for (const std::string& line : all) {
       ++n;
       if (n == 1) CheckMagic(path, line, magic, what);
-      if (n == 2 && line != hash_line)
+      if (n == 2 && !accepted(line))
         throw std::invalid_argument(path + " was written by a different " + what +
                                     " configuration (" + line.substr(line.find(':') + 2) + " vs " +
                                     hash + "); resume with the same " +

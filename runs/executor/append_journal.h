@@ -27,8 +27,11 @@ class AppendJournal {
   // match. `what` names the job in messages ("campaign", "calibration").
   // The first line is `magic` and this build's PhysicsVersionTag(): a
   // journal of another physics version is refused (StaleJournalError).
+  // `also_accepted`: hashes an existing journal may carry instead of `hash`
+  // (the same configuration's identity as an older demcal wrote it).
   AppendJournal(const std::string& path, const std::string& magic, const std::string& hash,
-                const std::string& header, bool resume, const std::string& what);
+                const std::string& header, bool resume, const std::string& what,
+                const std::vector<std::string>& also_accepted = {});
   ~AppendJournal();
   AppendJournal(const AppendJournal&) = delete;
   AppendJournal& operator=(const AppendJournal&) = delete;

@@ -238,23 +238,26 @@ constexpr char kRecordSeparator = '\x1e';
 
 // Checked before the journal is opened, so a refused call leaves no file.
 std::unique_ptr<AppendJournal> OpenRunJournal(const std::string& path, const std::string& hash,
-                                              bool resume, bool retry_failed) {
+                                              bool resume, bool retry_failed,
+                                              const std::vector<std::string>& legacy) {
   if (retry_failed && !resume)
     throw std::invalid_argument(
         "--retry-failed reruns the failed runs of an earlier journal: give it with --resume");
-  return std::make_unique<AppendJournal>(path, kMagic, hash, kHeader, resume, "calibration");
+  return std::make_unique<AppendJournal>(path, kMagic, hash, kHeader, resume, "calibration",
+                                         legacy);
 }
 }  // namespace
 
 DemRunner::DemRunner(const std::string& path, const std::string& hash, bool resume,
-                     std::string cache_dir, int workers, int threads_per_run, bool retry_failed)
+                     std::string cache_dir, int workers, int threads_per_run, bool retry_failed,
+                     const std::vector<std::string>& legacy_hashes)
     : cache_dir_(cache_dir.empty() ? DefaultCacheDir() : std::move(cache_dir)),
       workers_(workers),
       threads_per_run_(threads_per_run) {
   // Under mpirun only rank 0 keeps the journal and decides what runs; the
   // other ranks run what it sends them (rank_dispatch.h).
   if (DistributedRanks() && RankIndex() > 0) return;
-  journal_ = OpenRunJournal(path, hash, resume, retry_failed);
+  journal_ = OpenRunJournal(path, hash, resume, retry_failed, legacy_hashes);
   for (const std::string& line : journal_->existing_lines()) {
     std::string key;
     DemResult r;

@@ -46,8 +46,10 @@ class DemRunner : public ModelEvaluator {
   // Opens DIR/journal.csv (resume as for campaigns); `config_hash` must match.
   // retry_failed: runs the journal records as failed are run again instead
   // of replayed (after a fix, or for a blow-up that was the machine's).
+  // `legacy_hashes`: the same configuration's hash as older journals carry.
   DemRunner(const std::string& journal_path, const std::string& config_hash, bool resume,
-            std::string cache_dir, int workers, int threads_per_run, bool retry_failed = false);
+            std::string cache_dir, int workers, int threads_per_run, bool retry_failed = false,
+            const std::vector<std::string>& legacy_hashes = {});
   ~DemRunner() override;
 
   // Results in request order; duplicates run once; finished runs journaled

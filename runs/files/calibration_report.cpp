@@ -419,6 +419,12 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
         b.target_scale, b.target_run_time_s / 3600, b.target_runs_made, b.target_wall_time_s,
         n.cheap_evaluations, b.cheap_run_time_s / 3600, b.cheap_runs_made, b.cheap_wall_time_s,
         n.message.c_str());
+    if (n.message.rfind("target-scale budget spent", 0) == 0) {
+      std::fprintf(f,
+                   "To go on from here: the same command with `--resume --target-evaluations "
+                   "%d` (or more); every run made so far is served from the journal.\n\n",
+                   n.target_evaluations + 3);
+    }
     std::fprintf(f,
                  "| parameter | unit | scale %g | scale %g (bridged) | %.0f%% interval | dof | "
                  "determined |\n|---|---|---|---|---|---|---|\n",

@@ -21,10 +21,13 @@ CalibrationSummary RunCalibration(const CalibrationConfig& config, const LabData
   if (!resolved.IsValid(&err)) throw std::invalid_argument(config.source + ": " + err);
   const auto t0 = std::chrono::steady_clock::now();
   std::filesystem::create_directories(options.out_dir);
+  // Keyed without the budgets (a spent bridge resumes with a larger one);
+  // journals written before that carry the hash with them, also accepted.
   DemRunner runner(options.out_dir + "/journal.csv",
-                   TextHash(resolved.Describe() + "\n" + options.data_identity), options.resume,
-                   options.cache_dir, options.workers, resolved.threads_per_run,
-                   options.retry_failed);
+                   TextHash(resolved.Describe(false) + "\n" + options.data_identity),
+                   options.resume, options.cache_dir, options.workers, resolved.threads_per_run,
+                   options.retry_failed,
+                   {TextHash(resolved.Describe(true) + "\n" + options.data_identity)});
   // Under mpirun every rank runs the calibration (the same decisions from
   // the same broadcast results); rank 0 alone prints and writes.
   const bool root = RankIndex() == 0;
