@@ -104,7 +104,7 @@ TEST_CASE("next test: the volume change separates two effects that q alone canno
   CHECK_THAT(adv.why, Contains("BIC differ by"));
   // Every kind asked for is on the menu (reinforced: none recorded), and
   // the two the kernel cannot do are said.
-  REQUIRE(adv.rows.size() == 4);
+  REQUIRE(adv.rows.size() == 5);
   for (const auto& r : adv.rows) CHECK(r.ok);
   CHECK(adv.rows.front().test.kind == "volume_change");
   CHECK(adv.rows.front().windows == 12);  // four windows of each test's volume change
@@ -151,20 +151,21 @@ TEST_CASE("next test: the menu follows the recordings, and a kind not on it is r
   DiagnosisOptions o = Options();
   std::vector<std::string> refused;
   const auto plain = NextTestMenu(Recordings(false), o, &refused);
-  REQUIRE(plain.size() == 4);
+  REQUIRE(plain.size() == 5);
   CHECK(plain[0].tests.size() == 3);
-  CHECK(plain[1].tests[0].first == 25);   // half the lowest sigma3
-  CHECK(plain[2].tests[0].first == 400);  // twice the highest
-  CHECK(!plain[1].volumetric);            // recorded as the others are: q only
-  CHECK(plain[3].tests[0] == std::pair<double, int>(100, 3));
+  CHECK(plain[1].tests[0].first == 10);   // a fifth of the lowest sigma3
+  CHECK(plain[2].tests[0].first == 25);   // half the lowest
+  CHECK(plain[3].tests[0].first == 400);  // twice the highest
+  CHECK(!plain[2].volumetric);            // recorded as the others are: q only
+  CHECK(plain[4].tests[0] == std::pair<double, int>(100, 3));
   refused.clear();
   const auto with_volume = NextTestMenu(Recordings(true), o, &refused);
-  CHECK(with_volume.size() == 3);  // the volume change is recorded
+  CHECK(with_volume.size() == 4);  // the volume change is recorded
   CHECK(with_volume[0].volumetric);
   CHECK(std::find(refused.begin(), refused.end(),
                   "volume_change: every recorded test has its volume change") != refused.end());
   o.next_tests = {"sigma3"};
-  CHECK(NextTestMenu(Recordings(false), o, nullptr).size() == 2);
+  CHECK(NextTestMenu(Recordings(false), o, nullptr).size() == 3);
   o.next_tests = {"unload"};
   std::string err;
   CHECK(!o.IsValid(&err));

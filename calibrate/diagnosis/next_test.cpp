@@ -103,8 +103,12 @@ std::vector<NextTestOption> NextTestMenu(const LabData& lab, const DiagnosisOpti
       menu.push_back(v);
     }
   }
+  // A fifth of the lowest sigma3 too: what acts at the boundary whatever
+  // the confinement (a membrane's hoop restraint, a meniscus' suction) is a
+  // larger share of q there, while the packing's scatter shrinks with the
+  // confinement.
   if (asked("sigma3"))
-    for (double s : {s3.front() / 2, 2 * s3.back()}) {
+    for (double s : {s3.front() / 5, s3.front() / 2, 2 * s3.back()}) {
       NextTestOption v;
       v.kind = "sigma3";
       v.volumetric = new_ev;
