@@ -118,4 +118,18 @@ inline LabData FakeRecordings(double mu_r, double mu_p, double dip_kpa = 0) {
   return lab;
 }
 
+// Recordings of another closed form, `curve(sigma3, e)` in kPa, on the
+// same tests and strains as FakeRecordings, with 0.3 kPa of white noise
+// drawn from `noise_seed`.
+template <class Curve>
+LabData RecordingsOf(const Curve& curve, unsigned noise_seed) {
+  LabData lab = FakeRecordings(0, 0);
+  std::mt19937 rng(noise_seed);
+  std::normal_distribution<double> noise(0, 0.3);
+  for (auto& t : lab.tests)
+    for (size_t k = 0; k < t.axial_strain.size(); ++k)
+      t.deviator_stress_kpa[k] = curve(t.sigma3_kpa, t.axial_strain[k]) + noise(rng);
+  return lab;
+}
+
 }  // namespace demcal::fake

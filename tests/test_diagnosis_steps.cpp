@@ -283,15 +283,9 @@ class MimicModel : public FakeModel {
 };
 
 LabData MimicRecordings(double mu, double mu_r) {
-  LabData lab = FakeRecordings(0, 0);
-  std::mt19937 rng(7);
-  std::normal_distribution<double> noise(0, 0.3);
-  for (auto& t : lab.tests)
-    for (size_t k = 0; k < t.axial_strain.size(); ++k)
-      t.deviator_stress_kpa[k] =
-          MimicModel::Curve(t.sigma3_kpa, mu, kTrueModulus, mu_r, 0, 101, t.axial_strain[k]) +
-          noise(rng);
-  return lab;
+  return RecordingsOf(
+      [&](double s3, double e) { return MimicModel::Curve(s3, mu, kTrueModulus, mu_r, 0, 101, e); },
+      7);
 }
 
 }  // namespace
@@ -365,13 +359,8 @@ TEST_CASE("diagnosis: from a calibrated point at a limit, every admissible candi
   // too small for the score test: both candidates admissible, neither
   // significant.
   const double modulus = 4.99e8, hump = 0.002;
-  LabData lab = FakeRecordings(0, 0);
-  std::mt19937 rng(3);
-  std::normal_distribution<double> noise(0, 0.3);
-  for (auto& t : lab.tests)
-    for (size_t k = 0; k < t.axial_strain.size(); ++k)
-      t.deviator_stress_kpa[k] =
-          FakeQ(t.sigma3_kpa, kTrueFriction, modulus, hump, 0, 101, t.axial_strain[k]) + noise(rng);
+  const LabData lab = RecordingsOf(
+      [&](double s3, double e) { return FakeQ(s3, kTrueFriction, modulus, hump, 0, 101, e); }, 3);
   ModelParameters calibrated = AtTruth();
   calibrated.clay.effective_modulus = modulus;
   DiagnosisOptions o = FakeOptions();
@@ -843,6 +832,14 @@ class CurvedValleyModel : public FakeModel {
     return FakeQ(s3, mu, modulus * std::exp(6 * mu_r * mu_r), mu_r / 10, 0, seed, e);
   }
 };
+
+LabData CurvedValleyRecordings(double truth, unsigned noise_seed) {
+  return RecordingsOf(
+      [&](double s3, double e) {
+        return CurvedValleyModel::Curve(s3, kTrueFriction, kTrueModulus, truth, 101, e);
+      },
+      noise_seed);
+}
 }  // namespace
 
 TEST_CASE("diagnosis: the profile refits the others where their first-order move fails") {
@@ -854,15 +851,7 @@ TEST_CASE("diagnosis: the profile refits the others where their first-order move
   const double truth = 0.4;
   int in_first_order = 0, in_one_refit = 0, in_refitted = 0;
   for (unsigned noise_seed = 1; noise_seed <= 5; ++noise_seed) {
-    LabData lab = FakeRecordings(0, 0);
-    std::mt19937 rng(noise_seed);
-    std::normal_distribution<double> noise(0, 0.3);
-    for (auto& t : lab.tests)
-      for (size_t k = 0; k < t.axial_strain.size(); ++k)
-        t.deviator_stress_kpa[k] =
-            CurvedValleyModel::Curve(t.sigma3_kpa, kTrueFriction, kTrueModulus, truth, 101,
-                                     t.axial_strain[k]) +
-            noise(rng);
+    const LabData lab = CurvedValleyRecordings(truth, noise_seed);
     ModelParameters calibrated = AtTruth();
     calibrated.clay.effective_modulus = kTrueModulus * std::exp(6 * truth * truth);
     DiagnosisOptions o = FakeOptions();
@@ -901,14 +890,7 @@ TEST_CASE("diagnosis: a profile end the refits leave still moving is widened, an
   // interval still loses 45% of its objective in its third batch of
   // refits. The interval is not shown to end there, so it is open above.
   const double truth = 0.4;
-  LabData lab = FakeRecordings(0, 0);
-  std::mt19937 rng(1);
-  std::normal_distribution<double> noise(0, 0.3);
-  for (auto& t : lab.tests)
-    for (size_t k = 0; k < t.axial_strain.size(); ++k)
-      t.deviator_stress_kpa[k] = CurvedValleyModel::Curve(t.sigma3_kpa, kTrueFriction, kTrueModulus,
-                                                          truth, 101, t.axial_strain[k]) +
-                                 noise(rng);
+  const LabData lab = CurvedValleyRecordings(truth, 1);
   ModelParameters calibrated = AtTruth();
   calibrated.clay.effective_modulus = kTrueModulus * std::exp(6 * truth * truth);
   DiagnosisOptions o = FakeOptions();
@@ -939,6 +921,41 @@ TEST_CASE("diagnosis: a profile end the refits leave still moving is widened, an
   CHECK(s0.steps[0].interval.hi < truth);
 }
 
+namespace {
+// The closed form plus a suction term: q gains response(s) kPa, ramped in
+// over the first 2% of strain (a cohesion-like offset the same at every
+// sigma3, which the friction and the modulus cannot mimic).
+class SuctionModel : public FakeModel {
+ public:
+  explicit SuctionModel(double (*response)(double s)) : response_(response) {}
+  double Curve(double s3, double mu, double modulus, double s, uint64_t seed, double e) const {
+    return FakeQ(s3, mu, modulus, 0, 0, seed, e) + response_(s) * std::min(1.0, e / 0.02);
+  }
+  double Q(const DemRequest& rq, double e) const override {
+    double s = 0;
+    for (const auto& x : rq.effects)
+      if (x.name == "suction_cohesion") s = x.values.at("suction");
+    return Curve(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus, s,
+                 rq.seed, e);
+  }
+  // Recordings at suction `truth` on packing 101.
+  LabData Recordings(double truth, unsigned noise_seed) const {
+    return RecordingsOf(
+        [&](double s3, double e) { return Curve(s3, kTrueFriction, kTrueModulus, truth, 101, e); },
+        noise_seed);
+  }
+
+ private:
+  double (*response_)(double s);
+};
+
+DiagnosisSummary DiagnoseSuction(SuctionModel& model, double truth, unsigned noise_seed) {
+  DiagnosisOptions o = FakeOptions();
+  o.effects = {"suction_cohesion"};
+  return Diagnose(model.Recordings(truth, noise_seed), AtTruth(), o, model, {});
+}
+}  // namespace
+
 TEST_CASE("diagnosis: an interval open at the top of the searched range reaches the bound") {
   // Suction whose response saturates (a meniscus force that has reached
   // its full value by ~100 kPa): the truth 300 kPa lies above the model
@@ -946,34 +963,9 @@ TEST_CASE("diagnosis: an interval open at the top of the searched range reaches 
   // strength fits as well as the truth. Reporting the interval up to the
   // searched 200 kPa would exclude it; the strengths above were not run,
   // so the interval reaches the effect's bound.
-  class SaturatingSuctionModel : public FakeModel {
-   public:
-    static double Curve(double s3, double mu, double modulus, double s, uint64_t seed, double e) {
-      return FakeQ(s3, mu, modulus, 0, 0, seed, e) +
-             6.0 * (1 - std::exp(-s / 3e4)) * std::min(1.0, e / 0.02);
-    }
-    double Q(const DemRequest& rq, double e) const override {
-      double s = 0;
-      for (const auto& x : rq.effects)
-        if (x.name == "suction_cohesion") s = x.values.at("suction");
-      return Curve(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus, s,
-                   rq.seed, e);
-    }
-  };
   const double truth = 3e5;
-  LabData lab = FakeRecordings(0, 0);
-  std::mt19937 rng(3);
-  std::normal_distribution<double> noise(0, 0.3);
-  for (auto& t : lab.tests)
-    for (size_t k = 0; k < t.axial_strain.size(); ++k)
-      t.deviator_stress_kpa[k] =
-          SaturatingSuctionModel::Curve(t.sigma3_kpa, kTrueFriction, kTrueModulus, truth, 101,
-                                        t.axial_strain[k]) +
-          noise(rng);
-  DiagnosisOptions o = FakeOptions();
-  o.effects = {"suction_cohesion"};
-  SaturatingSuctionModel model;
-  const DiagnosisSummary s = Diagnose(lab, AtTruth(), o, model, {});
+  SuctionModel model([](double s) { return 6.0 * (1 - std::exp(-s / 3e4)); });
+  const DiagnosisSummary s = DiagnoseSuction(model, truth, 3);
   REQUIRE(s.steps.size() == 1);
   const ModelStep& st = s.steps[0];
   const ProfiledInterval& v = st.interval;
@@ -995,33 +987,9 @@ TEST_CASE("diagnosis: a refit that ends at the top of the effect's range widens 
   // 300 kPa lies above the model step's 200 kPa range (typical 20 kPa /
   // free_step 0.1). The refit ends at the range's top; widened towards
   // the effect's bound (1 MPa), it finds the truth.
-  class LinearSuctionModel : public FakeModel {
-   public:
-    static double Curve(double s3, double mu, double modulus, double s, uint64_t seed, double e) {
-      return FakeQ(s3, mu, modulus, 0, 0, seed, e) + 2.0 * (s / 1e5) * std::min(1.0, e / 0.02);
-    }
-    double Q(const DemRequest& rq, double e) const override {
-      double s = 0;
-      for (const auto& x : rq.effects)
-        if (x.name == "suction_cohesion") s = x.values.at("suction");
-      return Curve(rq.sigma3_kpa, rq.params.clay.friction, rq.params.clay.effective_modulus, s,
-                   rq.seed, e);
-    }
-  };
   const double truth = 3e5;
-  LabData lab = FakeRecordings(0, 0);
-  std::mt19937 rng(5);
-  std::normal_distribution<double> noise(0, 0.3);
-  for (auto& t : lab.tests)
-    for (size_t k = 0; k < t.axial_strain.size(); ++k)
-      t.deviator_stress_kpa[k] =
-          LinearSuctionModel::Curve(t.sigma3_kpa, kTrueFriction, kTrueModulus, truth, 101,
-                                    t.axial_strain[k]) +
-          noise(rng);
-  DiagnosisOptions o = FakeOptions();
-  o.effects = {"suction_cohesion"};
-  LinearSuctionModel model;
-  const DiagnosisSummary s = Diagnose(lab, AtTruth(), o, model, {});
+  SuctionModel model([](double s) { return 2.0 * s / 1e5; });
+  const DiagnosisSummary s = DiagnoseSuction(model, truth, 5);
   REQUIRE(s.steps.size() == 1);
   const ModelStep& st = s.steps[0];
   INFO(DescribeInterval(st));

@@ -80,16 +80,24 @@ TEST_CASE("coordination number of a hand-built cluster", "[micro]") {
   CHECK(out[1].coordination == Approx(12.0 / 7.0));  // C_n = 2 N_c / N_b
 }
 
+namespace {
+MicroOptions SmallMicro(const std::string& dir, double scale,
+                        std::vector<std::pair<double, int>> cases) {
+  MicroOptions o;
+  o.out_dir = dir;
+  o.scale = scale;
+  o.threads = 2;
+  o.quiet = true;
+  o.cases = std::move(cases);
+  return o;
+}
+}  // namespace
+
 TEST_CASE("demcal micro writes force-chain pictures, sphere series and valid VTK",
           "[micro][output]") {
   namespace fs = std::filesystem;
   const fs::path dir = demcal::testing::Fresh("micro");
-  MicroOptions o;
-  o.out_dir = dir.string();
-  o.scale = 4;
-  o.threads = 2;
-  o.quiet = true;
-  o.cases = {{100, 0}, {100, 3}};
+  const MicroOptions o = SmallMicro(dir.string(), 4, {{100, 0}, {100, 3}});
   RunMicroStudy(ModelParameters{}, o);
   for (const char* png : {"chains_100kPa_L0.png", "chains_100kPa_L3.png", "porosity_sphere1.png",
                           "coordination_sphere4.png", "displacement_100kPa_L3.png"}) {
@@ -132,12 +140,7 @@ TEST_CASE("demcal micro --resume keeps the finished cases, reruns a cut one, sam
           "[micro][output]") {
   namespace fs = std::filesystem;
   const fs::path dir = demcal::testing::Fresh("micro_resume");
-  MicroOptions o;
-  o.out_dir = dir.string();
-  o.scale = 5;
-  o.threads = 2;
-  o.quiet = true;
-  o.cases = {{100, 0}, {100, 1}};
+  MicroOptions o = SmallMicro(dir.string(), 5, {{100, 0}, {100, 1}});
   auto report = [&] {
     std::ifstream in(dir / "report.md");
     std::stringstream ss;
