@@ -900,7 +900,7 @@ TEST_CASE(
   // pressure on at twice its typical strength and a volume gauge, diagnosed
   // from the true clay parameters without it (friction free). On q alone the
   // pore pressure is not identifiable from the clay parameters
-  // (docs/diagnosis_selftest.md); with eps_v it must be named, refitted and kept.
+  // (docs/studies/diagnosis_selftest.md); with eps_v it must be named, refitted and kept.
   const fs::path dir = Fresh("diagnose_pore_pressure");
   SyntheticLabOptions so = SmallPlainLab((dir / "cache").string());
   so.volumetric = true;

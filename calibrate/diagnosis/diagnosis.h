@@ -88,7 +88,7 @@ struct DiagnosisOptions {
   // gets the same. The frozen columns are the response at the neutral value
   // and the calibrated point; a saturating effect's refit then stops short
   // in the valley it shares with the free parameters
-  // (docs/diagnosis_selftest.md, "Session 16"). 0 = none.
+  // (docs/studies/diagnosis_selftest.md, "Session 16"). 0 = none.
   int polish_iterations = 0;
   double min_bic_drop = 2;  // an effect is kept when BIC falls by this much
   // When --params has free parameters outside their plausible range
@@ -265,7 +265,7 @@ struct ModelStep {
   // Secondary: a linearised standard error, "refit Jacobian" (a polished
   // refit's own linearisation at its point) or "linearised at the start"
   // (the score test's estimate at the neutral value; too small where the
-  // response saturates, docs/diagnosis_selftest.md).
+  // response saturates, docs/studies/diagnosis_selftest.md).
   double se = 0;
   std::string se_method;
   double bic_before = 0, bic_after = 0;

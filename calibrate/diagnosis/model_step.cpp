@@ -205,7 +205,7 @@ class ModelStepper {
   // coordinate to the parameter's unit. Along a valley the effect shares
   // with the free parameters the projection leaves little of its column and
   // the error is large, as it should be; the linearised one at the start
-  // does not see a response that saturates (docs/diagnosis_selftest.md,
+  // does not see a response that saturates (docs/studies/diagnosis_selftest.md,
   // "Session 16").
   double RefitStandardError(const Refitted& w, const std::string& name) const {
     const auto names = w.fit.FreeNames();

@@ -27,7 +27,7 @@ struct SelftestOptions {
   // Recordings on the model's own packing seeds (no packing noise between
   // recordings and model, only the added noise): not the protocol
   // but a probe of what the curves determine when the packings do not
-  // differ (docs/diagnosis_selftest.md, "Session 16").
+  // differ (docs/studies/diagnosis_selftest.md, "Session 16").
   bool common_packings = false;
   double noise_kpa = 1.0;  // s.d. of the recordings' noise
   // Recordings with the volumetric strain too (and its noise s.d. [-]).
@@ -40,7 +40,7 @@ struct SelftestOptions {
   // iterations per refit, not diagnose's 3 (kept there for the seed
   // diagnosis's 30 min): at scale 4 an iteration costs seconds, and a
   // concealed pore pressure's K_w/n was 4.13, 4.54 and 4.79 MPa (truth 6)
-  // after 3, 6 and 10 (docs/diagnosis_selftest.md, session 10). Two polish
+  // after 3, 6 and 10 (docs/studies/diagnosis_selftest.md, session 10). Two polish
   // iterations, so that the recovery table's standard error is the refit's
   // own, not the linearised one at the neutral value, which was 7x too small
   // on the rolling case (session 16).
