@@ -849,7 +849,7 @@ TEST_CASE("diagnosis: the profile refits the others where their first-order move
   // excluded. With the others refitted at the excluded points next to the
   // interval's ends it is inside, on every noise draw.
   const double truth = 0.4;
-  int in_first_order = 0, in_one_refit = 0, in_refitted = 0;
+  int in_first_order = 0, in_one_refit = 0, in_refitted = 0, moved_by_profile = 0;
   for (unsigned noise_seed = 1; noise_seed <= 5; ++noise_seed) {
     const LabData lab = CurvedValleyRecordings(truth, noise_seed);
     ModelParameters calibrated = AtTruth();
@@ -866,6 +866,13 @@ TEST_CASE("diagnosis: the profile refits the others where their first-order move
       INFO("noise " << noise_seed << ", refits " << refits << ": " << v.lo << " .. " << v.hi);
       REQUIRE(v.method == "profile");
       const bool in = v.lo <= truth && truth <= v.hi;
+      // The estimate is the interval's centre: a refit that stopped short
+      // of a point the profile's refits found lower is moved there.
+      if (refits > 0) {
+        CHECK(v.lo <= s.steps[0].value);
+        CHECK(s.steps[0].value <= v.hi);
+        moved_by_profile += s.steps[0].refit_by_profile;
+      }
       if (refits == 0) {
         in_first_order += in;
         CHECK(v.refitted_points == 0);
@@ -1002,4 +1009,34 @@ TEST_CASE("diagnosis: a refit that ends at the top of the effect's range widens 
   CHECK(!st.interval.open_above);
   REQUIRE(s.verdict.size() == 1);
   CHECK(s.verdict[0].name == "suction_cohesion");
+}
+
+TEST_CASE("diagnosis: a refit stopped short is moved to the profile's better point") {
+  // The curved valley with one Ceres iteration and no polish: the refit
+  // stops short of the valley's floor; the profile's refits then reach
+  // points below it. The step's estimate, curves and BIC are moved there,
+  // so the estimate is inside its own interval, the centre of it.
+  const double truth = 0.4;
+  int moved = 0;
+  for (unsigned noise_seed = 1; noise_seed <= 5; ++noise_seed) {
+    const LabData lab = CurvedValleyRecordings(truth, noise_seed);
+    ModelParameters calibrated = AtTruth();
+    calibrated.clay.effective_modulus = kTrueModulus * std::exp(6 * truth * truth);
+    DiagnosisOptions o = FakeOptions();
+    o.effects = {"rolling_resistance"};
+    o.alpha = 0.2;
+    o.ceres_iterations = 1;
+    o.polish_iterations = 0;
+    CurvedValleyModel model;
+    const DiagnosisSummary s = Diagnose(lab, calibrated, o, model, {});
+    REQUIRE(s.steps.size() == 1);
+    const ModelStep& st = s.steps[0];
+    INFO("noise " << noise_seed << ": " << st.value << " in " << st.interval.lo << " .. "
+                  << st.interval.hi << (st.refit_by_profile ? " (moved)" : ""));
+    REQUIRE(st.interval.method == "profile");
+    CHECK(st.interval.lo <= st.value);
+    CHECK(st.value <= st.interval.hi);
+    moved += st.refit_by_profile;
+  }
+  CHECK(moved > 0);
 }

@@ -275,6 +275,10 @@ struct ModelStep {
   int null_evaluations = 0;
   std::vector<TestFit> fits_null;
   bool kept = false;
+  // The profile's refits found a point below the refit's: `value`, `fits`,
+  // `point` and `bic_after` are that point's (the interval's centre); `se`
+  // stays the refit's.
+  bool refit_by_profile = false;
   int evaluations = 0;
   std::vector<TestFit> fits;  // at the refitted point
   // The refitted point and the null refit's (empty space when none): what

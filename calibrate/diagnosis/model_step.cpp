@@ -237,8 +237,13 @@ class ModelStepper {
   // range stops short of it (an effect's model range is capped at typical /
   // free_step, ModelSpace): an interval open at the range's top is reported
   // up to it, since nothing the profile ran excludes the strengths above.
+  //
+  // `better`: set to the profile's run point of the lowest objective when
+  // it is lower than the refit's own (a refit stopped short along a curved
+  // valley, which the profile's refits then followed), so that the step's
+  // estimate is the point the interval is centred on.
   void Profile(const Refitted& w, const std::string& name, const Eigen::VectorXd& null_r,
-               ModelStep* st, double admissible_hi = -HUGE_VAL) {
+               ModelStep* st, double admissible_hi = -HUGE_VAL, Refitted* better = nullptr) {
     st->interval.level = o.interval_level;
     if (o.profile_points == 0) {
       st->interval.method = "none: profile_points = 0";
@@ -290,8 +295,9 @@ class ModelStepper {
     // The unit coordinates of each run point, by its index in points (the
     // refit's and the null refit's are their own refits' optima).
     std::map<size_t, std::vector<double>> point_unit;
-    std::set<size_t> stuck;    // a step of the others did not lower its objective
-    std::set<size_t> refined;  // the others refitted there
+    std::map<size_t, Evaluated> point_eval;  // their runs' curves
+    std::set<size_t> stuck;                  // a step of the others did not lower its objective
+    std::set<size_t> refined;                // the others refitted there
     // The fraction by which a point's last batch lowered its objective: more
     // than kStillMoving, and its end is not settled.
     std::map<size_t, double> drop;
@@ -333,6 +339,7 @@ class ModelStepper {
       for (size_t i = 0; i < ev.size(); ++i) {
         if (ev[i].ok) {
           point_unit[points.size()] = xs[i];
+          point_eval[points.size()] = ev[i];
           points.push_back({value_at(units[i]), ev[i].r.cwiseProduct(wt)});
         } else {
           ++failed;
@@ -425,6 +432,7 @@ class ModelStepper {
           const double before = points[which[i]].r.squaredNorm();
           points[which[i]].r = r;
           point_unit[which[i]] = xs[i];
+          point_eval[which[i]] = ev[i];
           lowered.insert(which[i]);
           refined.insert(which[i]);
           drop[which[i]] = std::max(drop[which[i]], 1 - r.squaredNorm() / before);
@@ -466,6 +474,23 @@ class ModelStepper {
     }
     for (size_t i = 0; i < pi.values.size(); ++i)
       st->interval.profile.push_back({pi.values[i], pi.z[i]});
+    if (better) {
+      size_t best_idx = SIZE_MAX;
+      double best_obj = w.summary.best_objective;
+      for (const auto& [idx, x] : point_unit)
+        if (points[idx].r.squaredNorm() < best_obj) {
+          best_obj = points[idx].r.squaredNorm();
+          best_idx = idx;
+        }
+      if (best_idx != SIZE_MAX) {
+        *better = w;
+        better->summary.best_unit = point_unit.at(best_idx);
+        better->summary.best_objective = best_obj;
+        better->fit.SetFreeValues(better->fit.FromUnit(better->summary.best_unit));
+        better->best = point_eval.at(best_idx);
+        better->jacobian.resize(0, 0);  // the polish's, at the refit's point
+      }
+    }
     st->interval.settled_lo = pi.lo;
     st->interval.settled_hi = pi.hi;
     if (pi.ok && o.profile_refits > 0) {
@@ -726,7 +751,21 @@ class ModelStepper {
       const ParameterSpace& fit = with.fit;
       const Evaluated& best_eval = with.best;
       const EffectParameter& q = pr.candidates[ci]->parameters.front();
-      Profile(with, "effect." + st.effect + "." + q.name, null_r, &st, q.upper);
+      Refitted better;
+      Profile(with, "effect." + st.effect + "." + q.name, null_r, &st, q.upper, &better);
+      if (!better.summary.best_unit.empty()) {
+        // The profile found a point below the refit's: the step's estimate,
+        // curves and BIC are that point's (its interval is centred there).
+        const double before = st.value;
+        with = std::move(better);
+        st.value = with.fit.Find("effect." + st.effect + "." + q.name)->value;
+        st.bic_after = located.noise.Bic(with.best.r, k_null + 1);
+        st.fits = with.best.fits;
+        st.point = with.fit;
+        st.refit_by_profile = true;
+        Log("model: the profile found a better point than the refit: " + q.name + " " + G(before) +
+            " -> " + G(st.value) + " " + q.unit + ", BIC " + G(st.bic_after));
+      }
       // Kept on positive evidence (Kass & Raftery: a BIC drop of 2 or more)
       // against both the start and the null refit, not on any drop: a refit
       // that only trades one test's misfit for another's moves BIC by a

@@ -198,6 +198,7 @@ void WriteJson(const LabData& lab, const DiagnosisOptions& o, const DiagnosisSum
                           {"null_refit_evaluations", st.null_evaluations},
                           {"rmse_null_refit_kPa", RmseList(st.fits_null)},
                           {"kept", st.kept},
+                          {"moved_by_profile", st.refit_by_profile},
                           {"mean_rmse_relative_before", st.mean_rmse_relative_before},
                           {"mean_rmse_relative_after", st.mean_rmse_relative_after},
                           {"curves_worse", st.curves_worse},
