@@ -238,10 +238,11 @@ class ModelStepper {
   // free_step, ModelSpace): an interval open at the range's top is reported
   // up to it, since nothing the profile ran excludes the strengths above.
   //
-  // `better`: set to the profile's run point of the lowest objective when
-  // it is lower than the refit's own (a refit stopped short along a curved
-  // valley, which the profile's refits then followed), so that the step's
-  // estimate is the point the interval is centred on.
+  // `better`: set to the profile's run point inside the interval of the
+  // lowest objective when that is lower than the refit's own (a refit
+  // stopped short along a curved valley, which the profile's refits then
+  // followed) or the refit's value is outside the interval, so that the
+  // step's estimate is inside its interval.
   void Profile(const Refitted& w, const std::string& name, const Eigen::VectorXd& null_r,
                ModelStep* st, double admissible_hi = -HUGE_VAL, Refitted* better = nullptr) {
     st->interval.level = o.interval_level;
@@ -474,14 +475,24 @@ class ModelStepper {
     }
     for (size_t i = 0; i < pi.values.size(); ++i)
       st->interval.profile.push_back({pi.values[i], pi.z[i]});
-    if (better) {
+    if (better && pi.ok) {
+      // Among the run points inside the interval (the objective alone
+      // would not do: on the DEM it jumps between neighbouring runs by
+      // more than the score's threshold, and its lowest point can lie
+      // outside, the seed diagnosis' 40 kPa against 18.6-29.9): the one of
+      // the lowest objective, if it is below the refit's, or in any case
+      // when the refit's own value is outside the interval.
+      const double own = value_at(best[k]);
+      const bool own_inside = pi.lo <= own && own <= pi.hi;
       size_t best_idx = SIZE_MAX;
-      double best_obj = w.summary.best_objective;
-      for (const auto& [idx, x] : point_unit)
-        if (points[idx].r.squaredNorm() < best_obj) {
+      double best_obj = own_inside ? w.summary.best_objective : HUGE_VAL;
+      for (const auto& [idx, x] : point_unit) {
+        const double v = points[idx].value;
+        if (v >= pi.lo && v <= pi.hi && points[idx].r.squaredNorm() < best_obj) {
           best_obj = points[idx].r.squaredNorm();
           best_idx = idx;
         }
+      }
       if (best_idx != SIZE_MAX) {
         *better = w;
         better->summary.best_unit = point_unit.at(best_idx);
