@@ -840,6 +840,20 @@ LabData CurvedValleyRecordings(double truth, unsigned noise_seed) {
       },
       noise_seed);
 }
+
+// The calibrated point that absorbed the valley's effect into the modulus,
+// and the options of a model step on it (significant or not).
+ModelParameters CurvedValleyCalibrated(double truth) {
+  ModelParameters calibrated = AtTruth();
+  calibrated.clay.effective_modulus = kTrueModulus * std::exp(6 * truth * truth);
+  return calibrated;
+}
+DiagnosisOptions CurvedValleyOptions() {
+  DiagnosisOptions o = FakeOptions();
+  o.effects = {"rolling_resistance"};
+  o.alpha = 0.2;  // a model step, significant or not
+  return o;
+}
 }  // namespace
 
 TEST_CASE("diagnosis: the profile refits the others where their first-order move fails") {
@@ -852,11 +866,8 @@ TEST_CASE("diagnosis: the profile refits the others where their first-order move
   int in_first_order = 0, in_one_refit = 0, in_refitted = 0, moved_by_profile = 0;
   for (unsigned noise_seed = 1; noise_seed <= 5; ++noise_seed) {
     const LabData lab = CurvedValleyRecordings(truth, noise_seed);
-    ModelParameters calibrated = AtTruth();
-    calibrated.clay.effective_modulus = kTrueModulus * std::exp(6 * truth * truth);
-    DiagnosisOptions o = FakeOptions();
-    o.effects = {"rolling_resistance"};
-    o.alpha = 0.2;  // a model step, significant or not
+    const ModelParameters calibrated = CurvedValleyCalibrated(truth);
+    DiagnosisOptions o = CurvedValleyOptions();
     for (const int refits : {0, 1, 3}) {
       o.profile_refits = refits;
       CurvedValleyModel model;
@@ -898,11 +909,8 @@ TEST_CASE("diagnosis: a profile end the refits leave still moving is widened, an
   // refits. The interval is not shown to end there, so it is open above.
   const double truth = 0.4;
   const LabData lab = CurvedValleyRecordings(truth, 1);
-  ModelParameters calibrated = AtTruth();
-  calibrated.clay.effective_modulus = kTrueModulus * std::exp(6 * truth * truth);
-  DiagnosisOptions o = FakeOptions();
-  o.effects = {"rolling_resistance"};
-  o.alpha = 0.2;
+  const ModelParameters calibrated = CurvedValleyCalibrated(truth);
+  DiagnosisOptions o = CurvedValleyOptions();
   o.profile_points = 8;
   CurvedValleyModel model;
   const DiagnosisSummary s = Diagnose(lab, calibrated, o, model, {});
@@ -1020,11 +1028,8 @@ TEST_CASE("diagnosis: a refit stopped short is moved to the profile's better poi
   int moved = 0;
   for (unsigned noise_seed = 1; noise_seed <= 5; ++noise_seed) {
     const LabData lab = CurvedValleyRecordings(truth, noise_seed);
-    ModelParameters calibrated = AtTruth();
-    calibrated.clay.effective_modulus = kTrueModulus * std::exp(6 * truth * truth);
-    DiagnosisOptions o = FakeOptions();
-    o.effects = {"rolling_resistance"};
-    o.alpha = 0.2;
+    const ModelParameters calibrated = CurvedValleyCalibrated(truth);
+    DiagnosisOptions o = CurvedValleyOptions();
     o.ceres_iterations = 1;
     o.polish_iterations = 0;
     CurvedValleyModel model;
