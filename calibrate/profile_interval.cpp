@@ -108,6 +108,21 @@ ProfileInterval ProfileIntervalOf(std::vector<ProfilePoint> points, const Eigen:
         out.estimate = x;
       }
     }
+  // The centre itself rejected and no crossing next to it: the crossing
+  // nearest it on any segment. The objective's lowest point can sit away
+  // from the score's zero when the others at the points between were moved
+  // off their best (a curved valley: z -2.7 at the centre, -0.9 and 2.4 at
+  // the next two points); "no value is consistent" would reject the truth.
+  if (nearest == HUGE_VAL && std::fabs(out.z[centre]) > t)
+    for (size_t j = 0; j + 1 < m; ++j)
+      if (out.z[j] * out.z[j + 1] < 0) {
+        const double x = cross(j, 0.0);
+        if (std::fabs(x - out.values[centre]) < nearest) {
+          nearest = std::fabs(x - out.values[centre]);
+          out.estimate = x;
+          out.centre_rejected = true;
+        }
+      }
   // Per segment the sub-interval where |z| <= t; merged where they touch;
   // the piece holding the estimate.
   std::vector<std::pair<double, double>> pieces;
@@ -143,8 +158,24 @@ ProfileInterval ProfileIntervalOf(std::vector<ProfilePoint> points, const Eigen:
   }
   out.lo = piece->first;
   out.hi = piece->second;
-  out.lo_at_range_end = out.lo == first;
-  out.hi_at_range_end = out.hi == last;
+  // A piece with no run inside it rests on the interpolation alone (only
+  // when the centre is rejected: otherwise the centre is in it). z need
+  // not be linear across the gap (an effect with a threshold: z 2.3 at
+  // 0.05, -23 at 0.4, its zero near 0.2): the piece is widened to the runs
+  // around it, between which the zero certainly is.
+  bool run_inside = false;
+  for (size_t j = 0; j < m; ++j)
+    run_inside = run_inside || (out.values[j] >= out.lo && out.values[j] <= out.hi);
+  if (!run_inside) {
+    // The piece is inside [first, last] and holds no run: runs on both sides.
+    for (size_t j = 0; j < m; ++j)
+      if (out.values[j] < piece->first) out.lo = out.values[j];
+    for (size_t j = m; j-- > 0;)
+      if (out.values[j] > piece->second) out.hi = out.values[j];
+    out.between_runs = true;
+  }
+  out.lo_at_range_end = piece->first == first;  // never so between runs
+  out.hi_at_range_end = piece->second == last;
   out.ok = true;
   return out;
 }

@@ -23,6 +23,11 @@
 //   - Why the others need not be refitted exactly: u is orthogonal to the
 //     others' Jacobian, so an error in their values changes s only to
 //     second order.
+//   - The centre rejected (|z| > t there: the others, moved along a
+//     tangent, misfit away from it, so the objective's lowest run is not
+//     the score's zero): the estimate is the zero crossing nearest it, and
+//     a piece that holds no run is widened to the runs around it, since z
+//     across a gap is interpolated (`centre_rejected`, `between_runs`).
 //   - A response that saturates keeps |s| under the threshold up to the end
 //     of the range: the interval is then open there (`hi_at_range_end`), as
 //     the recordings cannot bound it, where a linearised standard error at
@@ -54,6 +59,13 @@ struct ProfileInterval {
   // The interval reaches the profile's lowest / highest value (the range's
   // ends when the points span it): it is open there.
   bool lo_at_range_end = false, hi_at_range_end = false;
+  // The profile's point of the smallest objective is rejected: the estimate
+  // is the score's zero nearest it, between run points (a run there shows
+  // whether it fits).
+  bool centre_rejected = false;
+  // No run lies inside the piece where |z| <= t: lo and hi are the runs on
+  // either side of it, since z between them is interpolated.
+  bool between_runs = false;
   double score_sd = 0, effective_dof = 0, critical = 0;  // sd(u'e), nu, t
   // Per point, ascending in value: s(theta) / sd(u'e).
   std::vector<double> values, z;

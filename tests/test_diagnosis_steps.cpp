@@ -641,9 +641,15 @@ TEST_CASE("diagnosis: a refit that ends at the neutral value still gets its prof
   const ModelStep& st = s.steps[0];
   INFO("refitted " << st.value << ", " << st.interval.method);
   REQUIRE(st.value == 0);
-  // The profile was taken (here it finds no strength consistent with the
-  // upturn: the effect cannot make a small one), each value once.
-  CHECK_THAT(st.interval.method, Contains("no value from 0 to 2 is consistent"));
+  // The profile was taken, each value once. The score changes sign
+  // between a run under the threshold and one above it, both rejected: the
+  // interval is those two runs (the small upturn needs a strength just
+  // over 0.2), said so; "no value is consistent" once, which was not so.
+  CHECK(st.interval.method == "profile");
+  CHECK(st.interval.between_runs);
+  CHECK(st.interval.lo < 0.2);
+  CHECK(st.interval.hi > 0.2);
+  CHECK_THAT(DescribeInterval(st), Contains("no run of the profile in it fits"));
   for (size_t i = 1; i < st.interval.profile.size(); ++i)
     CHECK(st.interval.profile[i].value > st.interval.profile[i - 1].value);
   CHECK(!st.kept);
@@ -1044,4 +1050,45 @@ TEST_CASE("diagnosis: a refit stopped short is moved to the profile's better poi
     moved += st.refit_by_profile;
   }
   CHECK(moved > 0);
+}
+
+TEST_CASE("diagnosis: a profile whose lowest point is rejected runs at the score's zero") {
+  // The curved valley, the refit stopped at the neutral value (one Ceres
+  // iteration): the others moved along the refit's tangent misfit away from
+  // it, so the objective's lowest run is the refit's, rejected by the score
+  // (six points: z -3.1 there, -1.6 and 0.6 at the next two). The estimate
+  // is the score's zero between them and the step is moved inside its
+  // interval, which holds the truth 0.4; "no value is consistent" before,
+  // on every noise draw.
+  // Two points and no refits of the others: no run falls inside the
+  // interval but the one made at its estimate (without it the step stays
+  // at 0, outside, on four draws of five).
+  const double truth = 0.4;
+  for (const int points : {6, 2}) {
+    for (unsigned noise_seed = 1; noise_seed <= 5; ++noise_seed) {
+      const LabData lab = CurvedValleyRecordings(truth, noise_seed);
+      DiagnosisOptions o = CurvedValleyOptions();
+      o.ceres_iterations = 1;
+      o.polish_iterations = 0;
+      o.profile_points = points;
+      if (points == 2) o.profile_refits = 0;
+      CurvedValleyModel model;
+      const DiagnosisSummary s = Diagnose(lab, CurvedValleyCalibrated(truth), o, model, {});
+      REQUIRE(s.steps.size() == 1);
+      const ModelStep& st = s.steps[0];
+      INFO(points << " points, noise " << noise_seed << ": " << st.value << " in " << st.interval.lo
+                  << " .. " << st.interval.hi << ": " << st.interval.method);
+      REQUIRE(st.interval.method == "profile");
+      CHECK(st.interval.lo <= st.value);
+      CHECK(st.value <= st.interval.hi);
+      CHECK(st.refit_by_profile);
+      if (points == 6) {
+        CHECK(st.interval.lo <= truth);
+        CHECK(truth <= st.interval.hi);
+      } else {
+        // The two, then one at the estimate (the ends, between runs, are runs).
+        CHECK(st.interval.evaluations == 3);
+      }
+    }
+  }
 }

@@ -235,6 +235,46 @@ TEST_CASE("profile interval: the piece around the best point, not where the resp
   CHECK(!p.hi_at_range_end);
 }
 
+TEST_CASE("profile interval: a rejected lowest point takes the score's zero nearest it",
+          "[profile]") {
+  // The others' misfit (e2, in their span) raises the objective away from
+  // the first point, so it is the lowest, yet the score rejects it (z -3);
+  // z crosses zero between the second and third points: the estimate is
+  // there and the interval the piece around it, not "no value".
+  const Eigen::Index n = 10;
+  const Eigen::VectorXd e1 = Eigen::VectorXd::Unit(n, 0), e2 = Eigen::VectorXd::Unit(n, 1);
+  const std::vector<Eigen::VectorXd> noise = {e1, -e1, e1, -e1};  // sd 1 along e1, 4 dof
+  const double z[] = {-3, -1, 2, 5}, misfit[] = {0, 4, 4, 4};
+  std::vector<ProfilePoint> pts;
+  for (int j = 0; j < 4; ++j) pts.push_back({0.25 * j, z[j] * e1 + misfit[j] * e2});
+  const ProfileInterval p = ProfileIntervalOf(pts, e2, noise, {});
+  REQUIRE(p.ok);
+  CHECK(p.centre_rejected);
+  const double t = p.critical;
+  CHECK(p.estimate == Approx(0.25 + 0.25 / 3));
+  CHECK(p.lo == Approx(0.25 * (3 - t) / 2));
+  CHECK(p.hi == Approx(0.5 + 0.25 * (t - 2) / 3));
+  CHECK(!p.between_runs);  // the runs at 0.25 and 0.5 are inside it
+  // Its lowest point accepted: the usual rule, not flagged.
+  pts[0].r = -2 * e1;
+  const ProfileInterval q = ProfileIntervalOf(pts, e2, noise, {});
+  REQUIRE(q.ok);
+  CHECK(!q.centre_rejected);
+  // No run inside the piece (z -3, -2.9, 5, 8): between the runs at 0.25, 0.5.
+  pts[0].r = -3 * e1;
+  pts[1].r = -2.9 * e1 + 4 * e2;
+  pts[2].r = 5 * e1 + 4 * e2;
+  pts[3].r = 8 * e1 + 4 * e2;
+  const ProfileInterval b = ProfileIntervalOf(pts, e2, noise, {});
+  REQUIRE(b.ok);
+  CHECK(b.between_runs);
+  CHECK(b.estimate == Approx(0.25 + 0.25 * 2.9 / 7.9));
+  CHECK(b.lo == 0.25);
+  CHECK(b.hi == 0.5);
+  CHECK(!b.lo_at_range_end);
+  CHECK(!b.hi_at_range_end);
+}
+
 TEST_CASE("profile interval: a mismatch no value explains, and bad input", "[profile]") {
   std::mt19937_64 g(5);
   const Case c;

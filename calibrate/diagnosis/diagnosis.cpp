@@ -190,6 +190,11 @@ std::string DescribeInterval(const ProfiledInterval& v, const std::string& unit,
   if (v.method.rfind("none: ", 0) == 0) return "no " + level + ": " + v.method.substr(6);
   if (v.method != "profile") return "no " + level + ": " + v.method;
   std::string t = level + " " + G(v.lo) + " to " + G(v.hi) + Unit(unit) + " from the profile";
+  if (v.between_runs)
+    t += " (no run of the profile in it fits: the score changes sign between the runs at " +
+         G(v.lo) + " and " + G(v.hi) + Unit(unit) +
+         ", both rejected, so the values that fit lie between them; runs in between, e.g. "
+         "more --profile-points, would narrow it)";
   if (v.unsettled_below || v.unsettled_above) {
     // Widened where the others' refits did not settle (model_step.cpp).
     t += std::string(" (the profile's own ") + G(v.settled_lo) + " to " + G(v.settled_hi) +

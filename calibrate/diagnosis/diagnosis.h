@@ -256,6 +256,9 @@ struct ProfiledInterval {
   // bound when that lies beyond (an effect's range is searched to typical /
   // free_step): the strengths above were not run, so not excluded.
   double searched_hi = 0;
+  // No profile run inside the accepted piece fits (the score changes sign
+  // between two runs that both reject): lo and hi are those runs.
+  bool between_runs = false;
 };
 
 struct ModelStep {

@@ -371,7 +371,9 @@ class ModelStepper {
     // (they place its ends; a point beyond them matters only once they are
     // accepted), where the others are still off their best (SIZE_MAX: none).
     auto unsettled_ends = [&](const ProfileInterval& at) {
-      const double from = at.ok ? at.lo : at.estimate, to = at.ok ? at.hi : at.estimate;
+      // Between runs, its ends are the runs next to the estimate: those.
+      const bool own_ends = at.ok && !at.between_runs;
+      const double from = own_ends ? at.lo : at.estimate, to = own_ends ? at.hi : at.estimate;
       std::array<size_t, 2> end = {SIZE_MAX, SIZE_MAX};
       for (const auto& [idx, x0] : point_unit) {
         const double v = points[idx].value;
@@ -469,6 +471,14 @@ class ModelStepper {
       std::vector<double> ends;
       if (!pi.lo_at_range_end) ends.push_back((pi.lo - v0) / (v1 - v0));
       if (!pi.hi_at_range_end) ends.push_back((pi.hi - v0) / (v1 - v0));
+      // And one at the estimate when no run is near it (a quarter of the
+      // interval's width): the score's zero between run points, where the
+      // step's estimate is to be taken from a run (the seed diagnosis'
+      // suction: refit 10.2 kPa, interval 18.6-29.9 kPa, no run inside).
+      double gap = HUGE_VAL;
+      for (const double v : pi.values) gap = std::min(gap, std::fabs(v - pi.estimate));
+      if (pi.between_runs || gap > (pi.hi - pi.lo) / 4)
+        ends.push_back((pi.estimate - v0) / (v1 - v0));
       const int before = st->interval.evaluations;
       run(ends);
       if (st->interval.evaluations == before) break;
@@ -482,13 +492,21 @@ class ModelStepper {
       // outside, the seed diagnosis' 40 kPa against 18.6-29.9): the one of
       // the lowest objective, if it is below the refit's, or in any case
       // when the refit's own value is outside the interval.
+      // Only runs the score accepts (between runs, the interval's ends are
+      // rejected ones).
+      std::map<double, double> z_at;
+      for (size_t i = 0; i < pi.values.size(); ++i) z_at[pi.values[i]] = pi.z[i];
+      auto accepted = [&](double v) {
+        const auto it = z_at.find(v);
+        return v >= pi.lo && v <= pi.hi && it != z_at.end() && std::fabs(it->second) <= pi.critical;
+      };
       const double own = value_at(best[k]);
-      const bool own_inside = pi.lo <= own && own <= pi.hi;
+      const bool own_inside = accepted(own);
       size_t best_idx = SIZE_MAX;
       double best_obj = own_inside ? w.summary.best_objective : HUGE_VAL;
       for (const auto& [idx, x] : point_unit) {
         const double v = points[idx].value;
-        if (v >= pi.lo && v <= pi.hi && points[idx].r.squaredNorm() < best_obj) {
+        if (accepted(v) && points[idx].r.squaredNorm() < best_obj) {
           best_obj = points[idx].r.squaredNorm();
           best_idx = idx;
         }
@@ -527,6 +545,7 @@ class ModelStepper {
     st->interval.open_below = pi.ok && pi.lo_at_range_end;
     st->interval.open_above = pi.ok && pi.hi_at_range_end;
     st->interval.searched_hi = v1;
+    st->interval.between_runs = pi.ok && pi.between_runs;
     if (st->interval.open_above && admissible_hi > v1) st->interval.hi = admissible_hi;
     if (pi.ok)
       st->interval.method = "profile";

@@ -48,6 +48,7 @@ nlohmann::json IntervalJson(const ProfiledInterval& v, const std::string& words)
           {"settled_lo", v.settled_lo},
           {"settled_hi", v.settled_hi},
           {"searched_hi", v.searched_hi},
+          {"between_runs", v.between_runs},
           {"profile", profile}};
 }
 nlohmann::json Interval(const ModelStep& st) {
