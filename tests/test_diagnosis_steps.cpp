@@ -712,6 +712,45 @@ TEST_CASE("diagnosis: a contender is refitted from the null refit's end, never e
   CHECK(st.bic_after <= st.bic_null + std::log(static_cast<double>(s.windows.size())) + 1e-6);
 }
 
+TEST_CASE(
+    "diagnosis: from the null refit's end, steps of a quarter and a sixteenth find a "
+    "saturating effect") {
+  // A platen friction whose response saturates at a small strength
+  // (0.3 tanh(mu / 0.03)), the calibrated modulus under the truth: the
+  // refit from the calibrated point ends above the null refit, and from
+  // the null refit's end the frozen Gauss-Newton step (a secant at the
+  // typical 0.3) overshoots by tens of times. Probed at the step, a
+  // quarter and a sixteenth of it in one batch, a lower point is found and
+  // refitted from: kept, the truth inside its interval. Refitted from the
+  // null end directly (before), it stayed at 0 in every case.
+  for (const double truth : {0.01, 0.02}) {
+    for (const double under : {0.6, 0.8}) {
+      if (truth == 0.01 && under == 0.8) continue;  // the null refit alone fits it
+      DiagnosisOptions o = FakeOptions();
+      o.effects = {"platen_friction"};
+      const LabData lab = FakeRecordings(0, Saturating(truth));
+      ModelParameters calibrated = AtTruth();
+      calibrated.clay.effective_modulus *= under;
+      calibrated.clay.friction *= 1.1;
+      PlatenResponseModel model(Saturating);
+      std::vector<std::string> log;
+      const DiagnosisSummary s =
+          Diagnose(lab, calibrated, o, model, [&log](const std::string& m) { log.push_back(m); });
+      REQUIRE(!s.steps.empty());
+      const ModelStep& st = s.steps.front();
+      INFO("truth " << truth << ", modulus x" << under << ": " << st.value << " in "
+                    << st.interval.lo << " .. " << st.interval.hi << "; " << s.plain_words);
+      CHECK(std::any_of(log.begin(), log.end(), [](const std::string& m) {
+        return m.find("a step from the null refit's end lowers the objective") != std::string::npos;
+      }));
+      CHECK(st.kept);
+      CHECK(st.value > 0);
+      CHECK(st.interval.lo <= truth);
+      CHECK(truth <= st.interval.hi);
+    }
+  }
+}
+
 TEST_CASE("diagnosis: the null refit is repeated from its end while it still lowers BIC") {
   // One frozen-Jacobian iteration per refit and a calibrated point far from
   // the optimum: one round leaves the calibration short, further rounds

@@ -190,6 +190,55 @@ class ModelStepper {
     return out;
   }
 
+  // Trial steps from unit coordinates `start` (whitened residuals `r`
+  // there) in one batch: the frozen Jacobian's Gauss-Newton step, a
+  // quarter and a sixteenth of it, inside the unit box. The best one if it
+  // lowers the objective below r's; nothing otherwise. A refit from
+  // `start` spends its few iterations halving a step that, for an effect
+  // whose response saturates, overshoots by tens of times (its column is
+  // a secant at the typical strength): on a closed form it stayed at the
+  // neutral value where these steps find the effect (the seed diagnosis:
+  // three contenders refitted from the null refit's end, ~4 batches of the
+  // 12 tests each, all ending at the neutral value).
+  struct Probed {
+    bool lowered = false;
+    std::map<std::string, double> start;  // its unit coordinates
+    int evaluations = 0;
+  };
+  Probed Probe(const ParameterSpace& ms, const std::map<std::string, double>& start,
+               const Eigen::VectorXd& r) {
+    Probed out;
+    const Eigen::MatrixXd J = WhitenedJacobian(ms);
+    const Eigen::VectorXd step = J.completeOrthogonalDecomposition().solve(-r);
+    const std::vector<double> x0 = UnitStart(ms, start);
+    const auto names = ms.FreeNames();
+    std::vector<ParameterSpace> pts;
+    std::vector<std::vector<double>> xs;
+    for (const double t : {1.0, 0.25, 0.0625}) {
+      std::vector<double> x = x0;
+      for (size_t j = 0; j < x.size(); ++j)
+        x[j] = std::clamp(x0[j] + t * step[static_cast<Eigen::Index>(j)], 0.0, 1.0);
+      ParameterSpace p = ms;
+      p.SetFreeValues(p.FromUnit(x));
+      pts.push_back(p);
+      xs.push_back(std::move(x));
+    }
+    const auto ev = evaluator_.Evaluate(pts, o.packing_seeds);
+    out.evaluations = static_cast<int>(pts.size());
+    double best = r.squaredNorm();
+    for (size_t i = 0; i < ev.size(); ++i) {
+      if (!ev[i].ok) continue;
+      const double obj = ev[i].r.cwiseProduct(located.noise.weight).squaredNorm();
+      if (obj < best) {
+        best = obj;
+        out.lowered = true;
+        out.start = start;
+        for (size_t j = 0; j < names.size(); ++j) out.start[names[j]] = xs[i][j];
+      }
+    }
+    return out;
+  }
+
   // The current point's unit coordinates with `w`'s free parameters where
   // its refit ended: the start of a refit that goes on from there.
   std::map<std::string, double> EndOf(const Refitted& w) const {
@@ -610,6 +659,7 @@ class ModelStepper {
       Eigen::VectorXd null_r;  // whitened, for the profile's neutral point
       double objective_null = 0;
       std::map<std::string, double> null_unit;  // where it ended; empty: not better
+      Evaluated null_best;                      // its runs there
       if (o.null_refit) {
         const ParameterSpace ns = ModelSpace(pr, at, effects, state.widened);
         Log("model: null refit of " + std::to_string(ns.FreeCount()) +
@@ -636,6 +686,7 @@ class ModelStepper {
         null_r = null_fit.best.r.cwiseProduct(located.noise.weight);
         objective_null = null_fit.summary.best_objective;
         null_point = null_fit.fit;
+        null_best = null_fit.best;
         Log("model: null refit BIC " + G(bic) + " -> " + G(bic_null));
         if (bic_null < bic) null_unit = EndOf(null_fit);
         // Scored again where the free parameters alone ended: the score
@@ -710,10 +761,32 @@ class ModelStepper {
         if (!null_unit.empty() && w.summary.best_objective > objective_null) {
           Log("model: " + c->effect + " refit ended above the null refit (objective " +
               G(w.summary.best_objective) + " > " + G(objective_null) +
-              "); refitting it from the null refit's end");
-          Refitted again = Refit(ms, null_unit);
-          const int both = w.summary.evaluations + again.summary.evaluations;
-          if (again.summary.best_objective < w.summary.best_objective) w = std::move(again);
+              "); probing from the null refit's end");
+          const Probed pb = Probe(ms, null_unit, null_r);
+          int both = w.summary.evaluations + pb.evaluations;
+          if (pb.lowered) {
+            Log("model: " + c->effect +
+                ": a step from the null refit's end lowers the objective; "
+                "refitting from there");
+            Refitted again = Refit(ms, pb.start);
+            both += again.summary.evaluations;
+            if (again.summary.best_objective < w.summary.best_objective) w = std::move(again);
+          } else {
+            // Its best point is the null refit's with the contender at its
+            // neutral value: the model without it, whose runs those are.
+            Log("model: " + c->effect +
+                ": no step from the null refit's end lowers the "
+                "objective; it stays at its neutral value there");
+            w.summary.best_unit = UnitStart(ms, null_unit);
+            w.summary.best_objective = objective_null;
+            w.summary.best_residuals.assign(null_r.data(), null_r.data() + null_r.size());
+            w.summary.local_message =
+                "the null refit's end (no step from it lowered the objective)";
+            w.fit = ms;
+            w.fit.SetFreeValues(w.fit.FromUnit(w.summary.best_unit));
+            w.best = null_best;
+            w.jacobian.resize(0, 0);
+          }
           w.summary.evaluations = both;
         }
         const EffectParameter& q = pr.candidates[cc]->parameters.front();
