@@ -97,32 +97,26 @@ ProfileInterval ProfileIntervalOf(std::vector<ProfilePoint> points, const Eigen:
     const double z0 = out.z[j], z1 = out.z[j + 1];
     return out.values[j] + (level - z0) / (z1 - z0) * (out.values[j + 1] - out.values[j]);
   };
-  // On the segments next to the centre only: a crossing farther away is
-  // where the response turned.
-  double nearest = HUGE_VAL;
-  for (size_t j = centre == 0 ? 0 : centre - 1; j <= centre && j + 1 < m; ++j)
-    if (out.z[centre] != 0 && out.z[j] * out.z[j + 1] < 0) {
-      const double x = cross(j, 0.0);
-      if (std::fabs(x - out.values[centre]) < nearest) {
-        nearest = std::fabs(x - out.values[centre]);
-        out.estimate = x;
+  // The zero crossing nearest the centre on segments [from, to); true if any.
+  auto nearest_zero = [&](size_t from, size_t to) {
+    double nearest = HUGE_VAL;
+    for (size_t j = from; j < to && j + 1 < m; ++j)
+      if (out.z[j] * out.z[j + 1] < 0 && std::fabs(cross(j, 0.0) - out.values[centre]) < nearest) {
+        nearest = std::fabs(cross(j, 0.0) - out.values[centre]);
+        out.estimate = cross(j, 0.0);
       }
-    }
-  // The centre itself rejected and no crossing next to it: the crossing
-  // nearest it on any segment. The objective's lowest point can sit away
-  // from the score's zero when the others at the points between were moved
-  // off their best (a curved valley: z -2.7 at the centre, -0.9 and 2.4 at
-  // the next two points); "no value is consistent" would reject the truth.
-  if (nearest == HUGE_VAL && std::fabs(out.z[centre]) > t)
-    for (size_t j = 0; j + 1 < m; ++j)
-      if (out.z[j] * out.z[j + 1] < 0) {
-        const double x = cross(j, 0.0);
-        if (std::fabs(x - out.values[centre]) < nearest) {
-          nearest = std::fabs(x - out.values[centre]);
-          out.estimate = x;
-          out.centre_rejected = true;
-        }
-      }
+    return nearest < HUGE_VAL;
+  };
+  // On the segments next to the centre: a crossing farther away is where
+  // the response turned. Unless the centre itself is rejected: then the
+  // crossing nearest it on any segment. The objective's lowest point can
+  // sit away from the score's zero when the others at the points between
+  // were moved off their best (a curved valley: z -2.7 at the centre, -0.9
+  // and 2.4 at the next two points); "no value is consistent" would reject
+  // the truth.
+  const bool next_to_centre =
+      out.z[centre] != 0 && nearest_zero(centre == 0 ? 0 : centre - 1, centre + 1);
+  if (!next_to_centre && std::fabs(out.z[centre]) > t) out.centre_rejected = nearest_zero(0, m);
   // Per segment the sub-interval where |z| <= t; merged where they touch;
   // the piece holding the estimate.
   std::vector<std::pair<double, double>> pieces;

@@ -723,31 +723,29 @@ TEST_CASE(
   // quarter and a sixteenth of it in one batch, a lower point is found and
   // refitted from: kept, the truth inside its interval. Refitted from the
   // null end directly (before), it stayed at 0 in every case.
-  for (const double truth : {0.01, 0.02}) {
-    for (const double under : {0.6, 0.8}) {
-      if (truth == 0.01 && under == 0.8) continue;  // the null refit alone fits it
-      DiagnosisOptions o = FakeOptions();
-      o.effects = {"platen_friction"};
-      const LabData lab = FakeRecordings(0, Saturating(truth));
-      ModelParameters calibrated = AtTruth();
-      calibrated.clay.effective_modulus *= under;
-      calibrated.clay.friction *= 1.1;
-      PlatenResponseModel model(Saturating);
-      std::vector<std::string> log;
-      const DiagnosisSummary s =
-          Diagnose(lab, calibrated, o, model, [&log](const std::string& m) { log.push_back(m); });
-      REQUIRE(!s.steps.empty());
-      const ModelStep& st = s.steps.front();
-      INFO("truth " << truth << ", modulus x" << under << ": " << st.value << " in "
-                    << st.interval.lo << " .. " << st.interval.hi << "; " << s.plain_words);
-      CHECK(std::any_of(log.begin(), log.end(), [](const std::string& m) {
-        return m.find("a step from the null refit's end lowers the objective") != std::string::npos;
-      }));
-      CHECK(st.kept);
-      CHECK(st.value > 0);
-      CHECK(st.interval.lo <= truth);
-      CHECK(truth <= st.interval.hi);
-    }
+  // (truth 0.01 with the modulus at 0.8: the null refit alone fits it.)
+  for (const auto& [truth, under] : {std::pair{0.01, 0.6}, {0.02, 0.6}, {0.02, 0.8}}) {
+    DiagnosisOptions o = FakeOptions();
+    o.effects = {"platen_friction"};
+    const LabData lab = FakeRecordings(0, Saturating(truth));
+    ModelParameters calibrated = AtTruth();
+    calibrated.clay.effective_modulus *= under;
+    calibrated.clay.friction *= 1.1;
+    PlatenResponseModel model(Saturating);
+    std::vector<std::string> log;
+    const DiagnosisSummary s =
+        Diagnose(lab, calibrated, o, model, [&log](const std::string& m) { log.push_back(m); });
+    REQUIRE(!s.steps.empty());
+    const ModelStep& st = s.steps.front();
+    INFO("truth " << truth << ", modulus x" << under << ": " << st.value << " in " << st.interval.lo
+                  << " .. " << st.interval.hi << "; " << s.plain_words);
+    CHECK(std::any_of(log.begin(), log.end(), [](const std::string& m) {
+      return m.find("a step from the null refit's end lowers the objective") != std::string::npos;
+    }));
+    CHECK(st.kept);
+    CHECK(st.value > 0);
+    CHECK(st.interval.lo <= truth);
+    CHECK(truth <= st.interval.hi);
   }
 }
 
