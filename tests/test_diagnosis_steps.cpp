@@ -641,15 +641,21 @@ TEST_CASE("diagnosis: a refit that ends at the neutral value still gets its prof
   const ModelStep& st = s.steps[0];
   INFO("refitted " << st.value << ", " << st.interval.method);
   REQUIRE(st.value == 0);
-  // The profile was taken, each value once. The score changes sign
-  // between a run under the threshold and one above it, both rejected: the
-  // interval is those two runs (the small upturn needs a strength just
-  // over 0.2), said so; "no value is consistent" once, which was not so.
+  // The profile was taken, each value once. Under the threshold the
+  // effect does nothing: with the others held there the score is flat at
+  // the null refit's (|z| < 0.1 up to 0.2), and the neutral value is
+  // consistent, said so. Once the others were only moved along the
+  // secant's tangent, which misfit where nothing responds: z 2.3 at 0.05,
+  // and the neutral value was excluded ("no value is consistent" before
+  // that, then "between runs" around 0.2).
   CHECK(st.interval.method == "profile");
-  CHECK(st.interval.between_runs);
-  CHECK(st.interval.lo < 0.2);
+  CHECK(!st.interval.between_runs);
+  CHECK(st.interval.open_below);
+  CHECK(st.interval.lo == 0);
   CHECK(st.interval.hi > 0.2);
-  CHECK_THAT(DescribeInterval(st), Contains("no run of the profile in it fits"));
+  for (const auto& p : st.interval.profile)
+    if (p.value <= 0.2) CHECK(std::fabs(p.z) < 0.1);
+  CHECK_THAT(DescribeInterval(st), Contains("including none at all"));
   for (size_t i = 1; i < st.interval.profile.size(); ++i)
     CHECK(st.interval.profile[i].value > st.interval.profile[i - 1].value);
   CHECK(!st.kept);
@@ -770,9 +776,16 @@ TEST_CASE("diagnosis: the null refit is repeated from its end while it still low
   const DiagnosisSummary one = run(1, &log1), three = run(3, &log3);
   INFO(three.plain_words);
   REQUIRE(three.unconverged.found);
-  const double bic_one = one.unconverged.found ? one.unconverged.bic_after : one.bic_after;
-  INFO("null refit BIC after one round " << bic_one << ", after three "
-                                         << three.unconverged.bic_after);
+  // The null refit's BIC after its rounds, as logged before the contenders.
+  auto after_rounds = [](const std::vector<std::string>& l) {
+    for (const auto& m : l)
+      if (m.rfind("model: null refit BIC ", 0) == 0) return std::stod(m.substr(m.find("->") + 2));
+    return HUGE_VAL;
+  };
+  const double bic_one = after_rounds(log1);
+  INFO("null refit BIC after one round " << bic_one << ", after three " << after_rounds(log3));
+  CHECK(after_rounds(log3) ==
+        Approx(three.unconverged.bic_after).margin(0.05));  // logged to 3 digits
   CHECK(three.unconverged.bic_after < bic_one - 2);
   auto said = [](const std::vector<std::string>& l, const std::string& what) {
     return std::any_of(l.begin(), l.end(),
@@ -781,6 +794,15 @@ TEST_CASE("diagnosis: the null refit is repeated from its end while it still low
   CHECK(said(log3, "null refit round 2"));
   CHECK(!said(log1, "null refit round 2"));
   CHECK(three.params_after.clay.effective_modulus == Approx(kTrueModulus).epsilon(0.05));
+  // One round left it short, and a contender with its refit, probes and
+  // profile then beat it (a platen friction of 0.0017 kept on recordings
+  // without one, BIC -36.4 against 17): before it is kept, the null refit
+  // is repeated from the contender's end (-44.6), and nothing is kept.
+  INFO(one.plain_words);
+  CHECK(said(log1, "refitted from platen_friction's end before it is kept"));
+  CHECK(one.verdict.empty());
+  REQUIRE(one.unconverged.found);
+  CHECK(one.unconverged.bic_after < bic_one - 2);
   // Refused out of range.
   o.null_refit_rounds = 0;
   std::string error;
@@ -1119,13 +1141,71 @@ TEST_CASE("diagnosis: a profile whose lowest point is rejected runs at the score
       CHECK(st.interval.lo <= st.value);
       CHECK(st.value <= st.interval.hi);
       CHECK(st.refit_by_profile);
-      if (points == 6) {
-        CHECK(st.interval.lo <= truth);
-        CHECK(truth <= st.interval.hi);
-      } else {
-        // The two, then one at the estimate (the ends, between runs, are runs).
-        CHECK(st.interval.evaluations == 3);
+      CHECK(st.interval.lo <= truth);
+      CHECK(truth <= st.interval.hi);
+      if (points == 2) {
+        // The two, then at the estimate and the bracket's quarters, each
+        // with the others moved and held: a run the score accepts inside.
+        INFO("profile runs " << st.interval.evaluations);
+        CHECK(st.interval.evaluations <= 2 * (2 + 4 * 3));
+        CHECK(
+            std::any_of(st.interval.profile.begin(), st.interval.profile.end(), [&](const auto& p) {
+              return p.value >= st.interval.lo && p.value <= st.interval.hi &&
+                     std::fabs(p.z) <= 1.96;  // t >= 1.96
+            }));
       }
     }
   }
+}
+
+TEST_CASE("diagnosis: a saturating response past its rise gets an interval that holds the truth") {
+  // Platen friction 0.3 tanh(mu / 0.03), the truth 0.05 (the response at
+  // 93% of its plateau), the calibrated modulus 40-100% of the truth and
+  // the friction 10% over; 25 noise draws each. The coarse profile's first
+  // point above 0 is on the plateau. Once the truth was inside 5 of 12
+  // intervals: the others moved along the secant's tangent misfit on the
+  // plateau (z 1.6 at 0.27, 6.4 at 0.4 where nothing responds), and the
+  // zero interpolated across the 0 - 0.27 gap, where z is far from linear,
+  // moved a few per cent a pass. With the others also held (the lower
+  // objective taken), the bracket's quarters run, and an end interpolated
+  // across a gap wider than a quarter of the interval run too: the truth
+  // inside at the 95% level, and the plateau excluded (the recordings
+  // resolve the last 7% of the response).
+  int inside = 0, informative = 0, estimate_inside = 0, kept = 0, cases = 0;
+  double runs = 0;
+  for (const double under : {0.4, 0.6, 0.8, 1.0})
+    for (unsigned noise_seed = 1; noise_seed <= 25; ++noise_seed) {
+      DiagnosisOptions o = FakeOptions();
+      o.effects = {"platen_friction"};
+      const double truth = 0.05;
+      const LabData lab = RecordingsOf(
+          [&](double s3, double e) {
+            return FakeQ(s3, kTrueFriction, kTrueModulus, 0, Saturating(truth), 101, e);
+          },
+          noise_seed);
+      ModelParameters calibrated = AtTruth();
+      calibrated.clay.effective_modulus *= under;
+      calibrated.clay.friction *= 1.1;
+      PlatenResponseModel model(Saturating);
+      const DiagnosisSummary s = Diagnose(lab, calibrated, o, model, {});
+      REQUIRE(!s.steps.empty());
+      const ModelStep& st = s.steps.front();
+      const ProfiledInterval& v = st.interval;
+      INFO("modulus x" << under << ", noise " << noise_seed << ": " << st.value << " in " << v.lo
+                       << " .. " << v.hi);
+      REQUIRE(v.method == "profile");
+      ++cases;
+      inside += v.lo <= truth && truth <= v.hi;
+      informative += v.lo > 0.03 && v.hi < 0.1;
+      estimate_inside += v.lo <= st.value && st.value <= v.hi;
+      kept += st.kept;
+      runs += v.evaluations;
+    }
+  INFO("truth inside " << inside << ", informative " << informative << ", kept " << kept << " of "
+                       << cases << "; " << runs / cases << " profile runs each");
+  CHECK(inside >= 90);  // 95 expected of 100; fewer than 90 has probability 1.1%
+  CHECK(informative >= 90);
+  CHECK(estimate_inside == cases);
+  CHECK(kept == cases);
+  CHECK(runs / cases <= 40);
 }

@@ -352,16 +352,25 @@ class ModelStepper {
     // than kStillMoving, and its end is not settled.
     std::map<size_t, double> drop;
     constexpr double kStillMoving = 0.1;
-    // Runs the points at unit coordinates `grid` (one batch), the others
-    // moved with the parameter to first order; skips those at a point
+    // Runs the points at unit coordinates `grid` (one batch), each twice:
+    // the others moved with the parameter to first order, and held where
+    // they start; the lower objective is the point. The first-order move
+    // extrapolates the effect's column, a secant from the neutral value to
+    // the typical strength: for a response that saturates (or has a
+    // threshold) it overshoots (undershoots) by the ratio of that secant
+    // to the local slope, and the others then misfit for their own sake (a
+    // saturating platen friction past its rise: z 1.6 at 0.27, 6.4 at 0.4
+    // where the response is flat; held, flat). Along a curved valley the
+    // move is the better one. Skips a point within `near_unit` of one
     // already taken.
-    auto run = [&](const std::vector<double>& grid) {
+    auto run = [&](const std::vector<double>& grid, double near_unit) {
       std::vector<ParameterSpace> pts;
       std::vector<double> units;
       std::vector<std::vector<double>> xs;
+      std::vector<size_t> first;  // per value, its first run in pts
       for (double g : grid) {
         bool near = false;
-        for (double u : taken) near = near || std::fabs(g - u) < 1e-3;
+        for (double u : taken) near = near || std::fabs(g - u) < near_unit;
         if (near) continue;
         // From the refit, or from the refitted point nearest to g on the
         // refit's side of it (the ends' runs after the refits: along the
@@ -373,27 +382,40 @@ class ModelStepper {
               std::fabs(g - xr[k]) < std::fabs(g - (*from)[k]))
             from = &xr;
         }
-        const std::vector<double> x = moved(*from, g, follow * (g - (*from)[k]));
-        ParameterSpace p = w.fit;
-        p.SetFreeValues(p.FromUnit(x));
-        pts.push_back(p);
+        first.push_back(pts.size());
         units.push_back(g);
-        xs.push_back(x);
+        const Eigen::VectorXd step = follow * (g - (*from)[k]);
+        std::vector<std::vector<double>> at = {moved(*from, g, step)};
+        if (others.cols() > 0 && at[0] != moved(*from, g, 0 * step))
+          at.push_back(moved(*from, g, 0 * step));
+        for (auto& x : at) {
+          ParameterSpace p = w.fit;
+          p.SetFreeValues(p.FromUnit(x));
+          pts.push_back(p);
+          xs.push_back(std::move(x));
+        }
         taken.push_back(g);
       }
       if (pts.empty()) return;
-      Log("model: profile of " + name + " at " + std::to_string(pts.size()) +
-          " more strengths (one batch)");
+      Log("model: profile of " + name + " at " + std::to_string(units.size()) +
+          " more strengths, the others moved and held (one batch of " + std::to_string(pts.size()) +
+          ")");
       const auto ev = evaluator_.Evaluate(pts, o.packing_seeds);
       st->interval.evaluations += static_cast<int>(pts.size());
-      for (size_t i = 0; i < ev.size(); ++i) {
-        if (ev[i].ok) {
-          point_unit[points.size()] = xs[i];
-          point_eval[points.size()] = ev[i];
-          points.push_back({value_at(units[i]), ev[i].r.cwiseProduct(wt)});
-        } else {
+      first.push_back(pts.size());
+      for (size_t v = 0; v < units.size(); ++v) {
+        size_t pick = SIZE_MAX;
+        for (size_t i = first[v]; i < first[v + 1]; ++i)
+          if (ev[i].ok && (pick == SIZE_MAX || ev[i].r.cwiseProduct(wt).squaredNorm() <
+                                                   ev[pick].r.cwiseProduct(wt).squaredNorm()))
+            pick = i;
+        if (pick == SIZE_MAX) {
           ++failed;
+          continue;
         }
+        point_unit[points.size()] = xs[pick];
+        point_eval[points.size()] = ev[pick];
+        points.push_back({value_at(units[v]), ev[pick].r.cwiseProduct(wt)});
       }
     };
     // The others refitted where the first-order move left them off their
@@ -500,12 +522,24 @@ class ModelStepper {
     if (null_r.size() == 0) grid.push_back(0);
     for (int i = 1; i <= o.profile_points; ++i)
       grid.push_back(static_cast<double>(i) / o.profile_points);
-    run(grid);
+    run(grid, 1e-3);
     ProfileIntervalOptions po;
     po.level = o.interval_level;
     ProfileInterval pi;
     const double v0 = value_at(0), v1 = value_at(1);
-    for (int pass = 0; pass < 2; ++pass) {
+    auto unit_of = [&](double v) { return (v - v0) / (v1 - v0); };
+    // Pass 0 runs at the interval's ends the coarse grid interpolated, so
+    // that an end inside a wide gap rests on a run near it, and later
+    // passes at an end still interpolated across a gap wider than a
+    // quarter of the interval; every pass runs at the estimate while no run is near it (a quarter
+    // of the interval's width): the score's zero between run points, where the step's estimate is
+    // to be taken from a run (the seed diagnosis' suction: refit 10.2 kPa, interval 18.6-29.9 kPa,
+    // no run inside). Between runs (z jumps past both thresholds across one gap), the gap's
+    // quarters as well: the zero interpolated across a gap where z is far from linear (a saturating
+    // response: -86 at 0, 6.3 from 0.24 on) moves by a few per cent a pass; the quarters shrink the
+    // bracket four times a pass.
+    constexpr int kPasses = 4;
+    for (int pass = 0; pass < kPasses; ++pass) {
       if (points.size() < 3) {
         st->interval.method = "none: " + std::to_string(failed) + " of the profile's runs failed";
         return;
@@ -516,20 +550,29 @@ class ModelStepper {
       };
       refit_excluded(interval);
       pi = interval();
-      if (pass == 1 || !pi.ok) break;
-      std::vector<double> ends;
-      if (!pi.lo_at_range_end) ends.push_back((pi.lo - v0) / (v1 - v0));
-      if (!pi.hi_at_range_end) ends.push_back((pi.hi - v0) / (v1 - v0));
-      // And one at the estimate when no run is near it (a quarter of the
-      // interval's width): the score's zero between run points, where the
-      // step's estimate is to be taken from a run (the seed diagnosis'
-      // suction: refit 10.2 kPa, interval 18.6-29.9 kPa, no run inside).
+      if (pass == kPasses - 1 || !pi.ok) break;
+      std::vector<double> more;
+      // An end whose nearest excluded run is farther than a quarter of the
+      // interval: interpolated across a wide gap.
+      double below = HUGE_VAL, above = HUGE_VAL;
+      for (const double v : pi.values) {
+        if (v < pi.lo) below = std::min(below, pi.lo - v);
+        if (v > pi.hi) above = std::min(above, v - pi.hi);
+      }
+      const double quarter = (pi.hi - pi.lo) / 4;
+      if (!pi.lo_at_range_end && (pass == 0 || below > quarter)) more.push_back(unit_of(pi.lo));
+      if (!pi.hi_at_range_end && (pass == 0 || above > quarter)) more.push_back(unit_of(pi.hi));
       double gap = HUGE_VAL;
       for (const double v : pi.values) gap = std::min(gap, std::fabs(v - pi.estimate));
-      if (pi.between_runs || gap > (pi.hi - pi.lo) / 4)
-        ends.push_back((pi.estimate - v0) / (v1 - v0));
+      if (pi.between_runs || gap > quarter) more.push_back(unit_of(pi.estimate));
+      if (pi.between_runs)
+        for (const double f : {0.25, 0.5, 0.75})
+          more.push_back(unit_of(pi.lo + f * (pi.hi - pi.lo)));
+      // Near: a twentieth of the interval (a narrow one can be a few
+      // thousandths of the range: an end 0.0017 from a run, interpolated
+      // from a z of -86 beyond it, excluded the truth).
       const int before = st->interval.evaluations;
-      run(ends);
+      run(more, std::min(1e-3, unit_of(pi.hi) - unit_of(pi.lo)) / 20);
       if (st->interval.evaluations == before) break;
     }
     for (size_t i = 0; i < pi.values.size(); ++i)
@@ -660,33 +703,48 @@ class ModelStepper {
       double objective_null = 0;
       std::map<std::string, double> null_unit;  // where it ended; empty: not better
       Evaluated null_best;                      // its runs there
-      if (o.null_refit) {
-        const ParameterSpace ns = ModelSpace(pr, at, effects, state.widened);
-        Log("model: null refit of " + std::to_string(ns.FreeCount()) +
-            " parameters, no further effect (Ceres)");
-        Refitted null_fit = Refit(ns);
-        null_evaluations = null_fit.summary.evaluations;
+      // Its rounds stopped by null_refit_rounds while still lowering BIC:
+      // a contender given a refit more (from the profile's point, below)
+      // is compared against one more round of it, not against a refit cut
+      // short.
+      bool null_capped = false;
+      Refitted null_fit;
+      const ParameterSpace ns = ModelSpace(pr, at, effects, state.widened);
+      auto take_null = [&] {
         bic_null = located.noise.Bic(null_fit.best.r, k_null);
-        // Further rounds from its own end while one still lowers BIC by
-        // min_bic_drop (DiagnosisOptions::null_refit_rounds).
-        double last = bic;
-        for (int round = 2; round <= o.null_refit_rounds && bic_null <= last - o.min_bic_drop;
-             ++round) {
-          Refitted again = Refit(ns, EndOf(null_fit));
-          null_evaluations += again.summary.evaluations;
-          const double bic_again = located.noise.Bic(again.best.r, k_null);
-          Log("model: null refit round " + std::to_string(round) + ": BIC " + G(bic_null) + " -> " +
-              G(bic_again));
-          last = bic_null;
-          if (bic_again >= bic_null) break;
-          bic_null = bic_again;
-          null_fit = std::move(again);
-        }
         fits_null = null_fit.best.fits;
         null_r = null_fit.best.r.cwiseProduct(located.noise.weight);
         objective_null = null_fit.summary.best_objective;
         null_point = null_fit.fit;
         null_best = null_fit.best;
+      };
+      // One round from its end; true if it lowered BIC (and was taken).
+      auto null_round = [&](int round) {
+        Refitted again = Refit(ns, EndOf(null_fit));
+        null_evaluations += again.summary.evaluations;
+        const double bic_again = located.noise.Bic(again.best.r, k_null);
+        Log("model: null refit round " + std::to_string(round) + ": BIC " + G(bic_null) + " -> " +
+            G(bic_again));
+        if (bic_again >= bic_null) return false;
+        null_fit = std::move(again);
+        take_null();
+        return true;
+      };
+      if (o.null_refit) {
+        Log("model: null refit of " + std::to_string(ns.FreeCount()) +
+            " parameters, no further effect (Ceres)");
+        null_fit = Refit(ns);
+        null_evaluations = null_fit.summary.evaluations;
+        take_null();
+        // Further rounds from its own end while one still lowers BIC by
+        // min_bic_drop (DiagnosisOptions::null_refit_rounds).
+        double last = bic;
+        int round = 2;
+        for (; round <= o.null_refit_rounds && bic_null <= last - o.min_bic_drop; ++round) {
+          last = bic_null;
+          if (!null_round(round)) break;
+        }
+        null_capped = round > o.null_refit_rounds && bic_null <= last - o.min_bic_drop;
         Log("model: null refit BIC " + G(bic) + " -> " + G(bic_null));
         if (bic_null < bic) null_unit = EndOf(null_fit);
         // Scored again where the free parameters alone ended: the score
@@ -856,6 +914,26 @@ class ModelStepper {
       const EffectParameter& q = pr.candidates[ci]->parameters.front();
       Refitted better;
       Profile(with, "effect." + st.effect + "." + q.name, null_r, &st, q.upper, &better);
+      if (!better.summary.best_unit.empty() &&
+          better.summary.best_objective > with.summary.best_objective) {
+        // Taken for lying inside the interval, not for its objective: the
+        // others there are the profile's first-order guess, so the point is
+        // refitted from (a refit stopped short along a curved valley, z
+        // -12.8 at it; the profile's run at the score's zero, BIC 32.3
+        // against the refit's 21.1 and the null refit's 25.8).
+        Log("model: " + st.effect +
+            ": the refit's own value is outside its interval; refitted "
+            "from the profile's point inside it");
+        Refitted again = Refit(better.fit, EndOf(better));
+        st.evaluations += again.summary.evaluations;
+        Log("model: " + st.effect + " refitted from the profile's point: " + q.name + " = " +
+            G(again.fit.Find("effect." + st.effect + "." + q.name)->value) + " " + q.unit +
+            ", objective " + G(better.summary.best_objective) + " -> " +
+            G(again.summary.best_objective));
+        if (again.summary.best_objective < better.summary.best_objective) {
+          better = std::move(again);
+        }
+      }
       if (!better.summary.best_unit.empty()) {
         // The profile found a point below the refit's: the step's estimate,
         // curves and BIC are that point's (its interval is centred there).
@@ -868,6 +946,32 @@ class ModelStepper {
         st.refit_by_profile = true;
         Log("model: the profile found a better point than the refit: " + q.name + " " + G(before) +
             " -> " + G(st.value) + " " + q.unit + ", BIC " + G(st.bic_after));
+      }
+      if (null_capped && st.bic_after <= std::min(st.bic_before, st.bic_null) - o.min_bic_drop) {
+        // The contender had its refit, its probes and its profile; the
+        // null refit was stopped by its rounds while still lowering BIC.
+        // Before the contender is kept, the null refit is repeated from the
+        // contender's end (the free parameters where it left them, the
+        // contender off): the same head start, so what is credited to the
+        // contender is not the others' extra iterations.
+        Log("model: the null refit was cut short by its rounds: refitted from " + st.effect +
+            "'s end before it is kept");
+        std::map<std::string, double> from = EndOf(with);
+        for (auto& [pname, u] : from)
+          if (!ns.Find(pname)) u = 0;  // the contender at its neutral value
+        Refitted again = Refit(ns, from);
+        null_evaluations += again.summary.evaluations;
+        const double bic_again = located.noise.Bic(again.best.r, k_null);
+        Log("model: null refit from " + st.effect + "'s end: BIC " + G(bic_null) + " -> " +
+            G(bic_again));
+        if (bic_again < bic_null) {
+          null_fit = std::move(again);
+          take_null();
+        }
+        null_capped = false;
+        st.bic_null = bic_null;
+        st.fits_null = fits_null;
+        st.null_point = null_point;
       }
       // Kept on positive evidence (Kass & Raftery: a BIC drop of 2 or more)
       // against both the start and the null refit, not on any drop: a refit
