@@ -178,4 +178,27 @@ TEST_CASE("demcal micro --resume keeps the finished cases, reruns a cut one, sam
   ModelParameters stronger;
   stronger.clay.friction *= 1.1;
   CHECK_THROWS_WITH(RunMicroStudy(stronger, o), Catch::Matchers::Contains("other --params"));
+  // The loading protocol is a setting: the calibration's target-scale
+  // ramp by default, and a run with an abrupt start is not resumed as one.
+  CHECK(o.loading_ramp_strain == 0.002);
+  CHECK_THAT(before, Catch::Matchers::Contains("start from rest over 0.2% strain"));
+  other = o;
+  other.loading_ramp_strain = 0;
+  CHECK_THROWS_WITH(RunMicroStudy(ModelParameters{}, other),
+                    Catch::Matchers::Contains("loading_ramp=0.002") &&
+                        Catch::Matchers::Contains("(now") &&
+                        Catch::Matchers::Contains("loading_ramp=0 "));
+}
+
+TEST_CASE("demcal micro refuses a loading ramp or inertial number it cannot run", "[micro]") {
+  MicroOptions o;
+  o.out_dir = demcal::testing::Fresh("micro_bad").string();
+  o.loading_ramp_strain = 0.1;  // over half of the 15% strain
+  CHECK_THROWS_WITH(RunMicroStudy(ModelParameters{}, o),
+                    Catch::Matchers::Contains("--loading-ramp 0.1") &&
+                        Catch::Matchers::Contains("half of --strain 0.15"));
+  o.loading_ramp_strain = 0.002;
+  o.inertial_number = 0;
+  CHECK_THROWS_WITH(RunMicroStudy(ModelParameters{}, o),
+                    Catch::Matchers::Contains("--inertial-number 0"));
 }

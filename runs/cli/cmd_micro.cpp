@@ -31,6 +31,13 @@ Subcommand AddMicroCommand(CLI::App& app) {
       ->capture_default_str();
   mi->add_option("--strain", s->micro.snapshot_strain, "strain of the force-chain snapshot [-]")
       ->capture_default_str();
+  mi->add_option("--loading-ramp", s->micro.loading_ramp_strain,
+                 "axial strain over which the platens start from rest [-] (the calibration's "
+                 "target-scale runs: 0.002; 0 = an abrupt start)")
+      ->capture_default_str();
+  mi->add_option("--inertial-number", s->micro.inertial_number,
+                 "inertial number that sets the loading rate (the calibration's default)")
+      ->capture_default_str();
   mi->add_option("--sphere-heights", s->micro.sphere_heights,
                  "measuring-sphere centres as fractions of the specimen height, top first")
       ->capture_default_str();

@@ -154,7 +154,9 @@ std::string CaseSettings(const MicroOptions& o, double sigma3, int layers) {
                               sigma3, layers, o.scale, o.seed, o.snapshot_strain);
   s += " spheres=";
   for (double h : o.sphere_heights) s += fmt::format("{:.17g},", h);
-  s += fmt::format(" sphere_diameter_m={:.17g}{}", o.sphere_diameter, PhysicsVersionTag());
+  s +=
+      fmt::format(" sphere_diameter_m={:.17g} loading_ramp={:.17g} inertial_number={:.17g}{}",
+                  o.sphere_diameter, o.loading_ramp_strain, o.inertial_number, PhysicsVersionTag());
   return s;
 }
 
@@ -187,6 +189,16 @@ std::optional<TriaxialResult> ResumedCase(const std::string& h5, const std::stri
 
 MicroSummary RunMicroStudy(const ModelParameters& params, MicroOptions o) {
   MicroSummary summary;
+  // Checked before the packing (minutes at scale 1) is built.
+  if (!(o.loading_ramp_strain >= 0 && o.loading_ramp_strain < 0.5 * o.snapshot_strain))
+    throw std::invalid_argument(fmt::format(
+        "micro: --loading-ramp {:g} must be in [0, half of --strain {:g}); a fraction, 0.002 = "
+        "0.2%",
+        o.loading_ramp_strain, o.snapshot_strain));
+  if (!(o.inertial_number > 0 && o.inertial_number < 0.1))
+    throw std::invalid_argument(fmt::format(
+        "micro: --inertial-number {:g} must be in (0, 0.1); the calibration's default is 8e-4",
+        o.inertial_number));
   if (o.cases.empty())
     o.cases = {{100, 0}, {100, 1}, {100, 2}, {100, 3}, {50, 0}, {50, 3}, {200, 0}, {200, 3}};
   fs::create_directories(o.out_dir);
@@ -216,6 +228,8 @@ MicroSummary RunMicroStudy(const ModelParameters& params, MicroOptions o) {
       to.measuring_spheres.push_back(m);
     }
     to.axial_strain = o.snapshot_strain;
+    to.loading_ramp_strain = o.loading_ramp_strain;
+    to.target_inertial_number = o.inertial_number;
     to.system.threads = threads;
     const std::string dir = (fs::path(o.out_dir) / c.name()).string();
     const std::string h5 = dir + "/run.h5", settings = CaseSettings(o, s3, layers);
@@ -302,6 +316,9 @@ MicroSummary RunMicroStudy(const ModelParameters& params, MicroOptions o) {
   md << "# Particle-scale analysis (seed study Section 3.3-3.4)\n\n"
      << "Scale " << o.scale << " (" << packing.size() << " particles in the packing), seed "
      << o.seed
+     << fmt::format(
+            "; the platens start from rest over {:g}% strain, loaded at inertial number {:g}",
+            100 * o.loading_ramp_strain, o.inertial_number)
      << ". Each case folder holds curve.csv, spheres.csv, run.h5 and VTK files "
         "(particles_*.vtp, contacts_*.vtp) for ParaView.\n\n";
   md << "| case | peak q (kPa) | mean contact force at " << 100 * o.snapshot_strain

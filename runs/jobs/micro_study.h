@@ -23,6 +23,13 @@ struct MicroOptions {
   // run with other settings is an error that names it.
   bool resume = false;
   double snapshot_strain = 0.15;
+  // The loading protocol, as the calibration's target-scale runs load
+  // (CalibrationConfig::full_scale_loading_ramp, its inertial number), so
+  // that `micro --params calibrated.toml` runs the specimen the bridge
+  // fitted: the platens start from rest over this strain (0 = abruptly,
+  // a stress wave through a scale-1 specimen; performance.md).
+  double loading_ramp_strain = 0.002;
+  double inertial_number = 8e-4;
   // Measuring spheres: centre heights as fractions of the specimen height
   // (numbered top to bottom) and diameter; default the study's Figure 12.
   std::vector<double> sphere_heights = {7.0 / 8, 5.0 / 8, 3.0 / 8, 1.0 / 8};
