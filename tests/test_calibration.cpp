@@ -692,10 +692,24 @@ derivative_step = 0.05
                        "-x DEMCAL_FAULT_KILL_RANK -x DEMCAL_FAULT_AFTER_RUNS " + bin + args +
                        (dir / "killed").string() + " > " + (dir / "kill.txt").string() + " 2>&1");
   CHECK(rc != 0);
-  CHECK_THAT(Slurp(dir / "kill.txt"), Contains("--resume to go on"));
+  // mpirun names the dead rank. Rank 0's own word on SIGTERM ("--resume to
+  // go on") reaches the output only if mpirun still forwards it: mpirun
+  // SIGKILLs the job a second later and stops forwarding output, and under
+  // load (CI beside a study) it was lost on 1 run in 8. The instruction
+  // that cannot be lost is the next start's: the same command without
+  // --resume refuses, naming the journal and --resume.
+  const std::string killed_says = Slurp(dir / "kill.txt");
+  CHECK_THAT(killed_says, Contains("rank 2") && Contains("signal 9"));
+  if (killed_says.find("--resume to go on") == std::string::npos)
+    WARN("mpirun did not forward rank 0's stop message this time");
   const auto partial = runs(dir / "killed" / "journal.csv");
   CHECK(partial.size() >= 3);
   CHECK(partial.size() < local_runs.size());
+  CHECK(Shell(mpirun + bin + args + (dir / "killed").string() + " > " +
+              (dir / "again.txt").string() + " 2>&1") != 0);
+  CHECK_THAT(Slurp(dir / "again.txt"),
+             Contains("a journal already exists at") && Contains("pass --resume to continue it"));
+  CHECK(runs(dir / "killed" / "journal.csv") == partial);  // nothing run, nothing lost
   REQUIRE(Shell(mpirun + bin + args + (dir / "killed").string() + " --resume > /dev/null 2>&1") ==
           0);
   CHECK(Slurp(dir / "killed" / "calibrated.toml") == Slurp(dir / "local" / "calibrated.toml"));
