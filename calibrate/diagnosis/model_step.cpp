@@ -572,7 +572,7 @@ class ModelStepper {
       // thousandths of the range: an end 0.0017 from a run, interpolated
       // from a z of -86 beyond it, excluded the truth).
       const int before = st->interval.evaluations;
-      run(more, std::min(1e-3, unit_of(pi.hi) - unit_of(pi.lo)) / 20);
+      run(more, std::min(1e-3, (unit_of(pi.hi) - unit_of(pi.lo)) / 20));
       if (st->interval.evaluations == before) break;
     }
     for (size_t i = 0; i < pi.values.size(); ++i)
@@ -718,13 +718,13 @@ class ModelStepper {
         null_point = null_fit.fit;
         null_best = null_fit.best;
       };
-      // One round from its end; true if it lowered BIC (and was taken).
-      auto null_round = [&](int round) {
-        Refitted again = Refit(ns, EndOf(null_fit));
+      // One more refit from `start` (by default its own end); true if it
+      // lowered BIC (and was taken).
+      auto null_round = [&](const std::string& what, std::map<std::string, double> start) {
+        Refitted again = Refit(ns, start.empty() ? EndOf(null_fit) : start);
         null_evaluations += again.summary.evaluations;
         const double bic_again = located.noise.Bic(again.best.r, k_null);
-        Log("model: null refit round " + std::to_string(round) + ": BIC " + G(bic_null) + " -> " +
-            G(bic_again));
+        Log("model: null refit " + what + ": BIC " + G(bic_null) + " -> " + G(bic_again));
         if (bic_again >= bic_null) return false;
         null_fit = std::move(again);
         take_null();
@@ -742,7 +742,7 @@ class ModelStepper {
         int round = 2;
         for (; round <= o.null_refit_rounds && bic_null <= last - o.min_bic_drop; ++round) {
           last = bic_null;
-          if (!null_round(round)) break;
+          if (!null_round("round " + std::to_string(round), {})) break;
         }
         null_capped = round > o.null_refit_rounds && bic_null <= last - o.min_bic_drop;
         Log("model: null refit BIC " + G(bic) + " -> " + G(bic_null));
@@ -959,15 +959,7 @@ class ModelStepper {
         std::map<std::string, double> from = EndOf(with);
         for (auto& [pname, u] : from)
           if (!ns.Find(pname)) u = 0;  // the contender at its neutral value
-        Refitted again = Refit(ns, from);
-        null_evaluations += again.summary.evaluations;
-        const double bic_again = located.noise.Bic(again.best.r, k_null);
-        Log("model: null refit from " + st.effect + "'s end: BIC " + G(bic_null) + " -> " +
-            G(bic_again));
-        if (bic_again < bic_null) {
-          null_fit = std::move(again);
-          take_null();
-        }
+        null_round("from " + st.effect + "'s end", from);
         null_capped = false;
         st.bic_null = bic_null;
         st.fits_null = fits_null;
