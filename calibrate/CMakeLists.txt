@@ -18,6 +18,7 @@ add_library(demcal_calibrate
   diagnosis/locate.cpp
   diagnosis/fingerprints.cpp
   diagnosis/model_step.cpp
+  diagnosis/parameter_profile.cpp
   diagnosis/next_test.cpp
   diagnosis/diagnosis.cpp
 )

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "calibrate/diagnosis/diagnosis_steps.h"
+#include "calibrate/diagnosis/parameter_profile.h"
 #include "calibrate/omitted_effect_score.h"
 #include "calibrate/optimizer.h"
 #include "calibrate/profile_interval.h"
@@ -274,380 +275,33 @@ class ModelStepper {
     return se_unit * std::fabs(dvdu);
   }
 
-  // The interval of effect parameter `name` of the refit `w` from its
-  // profile (profile_interval.h): the model at profile_points more values
-  // over the parameter's range, the others moved by the Gauss-Newton step
-  // of the frozen Jacobian (one batch: the score along the profiled
-  // direction is orthogonal to their errors), plus the refit itself and,
-  // at the neutral value, the null refit (`null_r`, whitened; empty = run
-  // that point too).
-  //
-  // `admissible_hi` is the parameter's own upper bound when the profile's
-  // range stops short of it (an effect's model range is capped at typical /
-  // free_step, ModelSpace): an interval open at the range's top is reported
-  // up to it, since nothing the profile ran excludes the strengths above.
-  //
-  // `better`: set to the profile's run point inside the interval of the
-  // lowest objective when that is lower than the refit's own (a refit
-  // stopped short along a curved valley, which the profile's refits then
-  // followed) or the refit's value is outside the interval, so that the
-  // step's estimate is inside its interval.
+  // The interval of parameter `name` of the refit `w` from its profile
+  // (parameter_profile.h), with the null refit's whitened residuals `null_r`
+  // at the neutral value (empty: run that point too). `better`: set to the
+  // profile's run point inside the interval to take instead of the refit's
+  // (ProfileResult::better), else left alone.
   void Profile(const Refitted& w, const std::string& name, const Eigen::VectorXd& null_r,
                ModelStep* st, double admissible_hi = -HUGE_VAL, Refitted* better = nullptr) {
-    st->interval.level = o.interval_level;
-    if (o.profile_points == 0) {
-      st->interval.method = "none: profile_points = 0";
-      return;
+    ProfileRequest rq;
+    rq.name = name;
+    rq.fit = w.fit;
+    rq.best_unit = w.summary.best_unit;
+    rq.best = w.best;
+    rq.best_objective = w.summary.best_objective;
+    rq.jacobian = WhitenedJacobian(w.fit);
+    rq.null_r = null_r;
+    rq.admissible_hi = admissible_hi;
+    rq.want_better = better != nullptr;
+    ProfileResult res = ProfileParameter(rq, located.noise, o, evaluator_, log_);
+    st->interval = std::move(res.interval);
+    if (better && res.better) {
+      *better = w;
+      better->summary.best_unit = res.better->unit;
+      better->summary.best_objective = res.better->objective;
+      better->fit.SetFreeValues(better->fit.FromUnit(better->summary.best_unit));
+      better->best = std::move(res.better->eval);
+      better->jacobian.resize(0, 0);  // the polish's, at the refit's point
     }
-    const auto names = w.fit.FreeNames();
-    const auto k =
-        static_cast<Eigen::Index>(std::find(names.begin(), names.end(), name) - names.begin());
-    const Eigen::MatrixXd J = WhitenedJacobian(w.fit);
-    Eigen::MatrixXd others(J.rows(), J.cols() - 1);
-    for (Eigen::Index j = 0, c = 0; j < J.cols(); ++j)
-      if (j != k) others.col(c++) = J.col(j);
-    // The others' response to a unit move of the parameter, to first order.
-    const Eigen::VectorXd follow =
-        others.cols() > 0
-            ? Eigen::VectorXd(-others.completeOrthogonalDecomposition().solve(J.col(k)))
-            : Eigen::VectorXd();
-    const std::vector<double>& best = w.summary.best_unit;
-    const Eigen::VectorXd& wt = located.noise.weight;
-    auto value_at = [&](double u) {
-      std::vector<double> x = best;
-      x[k] = u;
-      return w.fit.FromUnit(x)[k];
-    };
-    std::vector<ProfilePoint> points = {{value_at(best[k]), w.best.r.cwiseProduct(wt)}};
-    std::vector<double> taken = {best[k]};  // unit coordinates of the points
-    if (null_r.size() > 0) {
-      // A refit that ended at (or next to) the neutral value shares its
-      // profile point with the null refit: the lower of the two is the
-      // profile there.
-      if (std::fabs(best[k]) < 1e-3) {
-        if (null_r.squaredNorm() < points.front().r.squaredNorm())
-          points.front() = {value_at(0), null_r};
-      } else {
-        points.push_back({value_at(0), null_r});
-        taken.push_back(0);
-      }
-    }
-    int failed = 0;
-    // Unit coordinates `x` with the profiled one at `g` and the others moved
-    // by `step` (in their order), kept inside their unit range.
-    auto moved = [&](const std::vector<double>& x, double g, const Eigen::VectorXd& step) {
-      std::vector<double> out = x;
-      out[k] = g;
-      for (Eigen::Index j = 0, c = 0; j < static_cast<Eigen::Index>(x.size()); ++j)
-        if (j != k) out[j] = std::clamp(x[j] + step[c++], 0.0, 1.0);
-      return out;
-    };
-    // The unit coordinates of each run point, by its index in points (the
-    // refit's and the null refit's are their own refits' optima).
-    std::map<size_t, std::vector<double>> point_unit;
-    std::map<size_t, Evaluated> point_eval;  // their runs' curves
-    std::set<size_t> stuck;                  // a step of the others did not lower its objective
-    std::set<size_t> refined;                // the others refitted there
-    // The fraction by which a point's last batch lowered its objective: more
-    // than kStillMoving, and its end is not settled.
-    std::map<size_t, double> drop;
-    constexpr double kStillMoving = 0.1;
-    // Runs the points at unit coordinates `grid` (one batch), each twice:
-    // the others moved with the parameter to first order, and held where
-    // they start; the lower objective is the point. The first-order move
-    // extrapolates the effect's column, a secant from the neutral value to
-    // the typical strength: for a response that saturates (or has a
-    // threshold) it overshoots (undershoots) by the ratio of that secant
-    // to the local slope, and the others then misfit for their own sake (a
-    // saturating platen friction past its rise: z 1.6 at 0.27, 6.4 at 0.4
-    // where the response is flat; held, flat). Along a curved valley the
-    // move is the better one. Skips a point within `near_unit` of one
-    // already taken.
-    auto run = [&](const std::vector<double>& grid, double near_unit) {
-      std::vector<ParameterSpace> pts;
-      std::vector<double> units;
-      std::vector<std::vector<double>> xs;
-      std::vector<size_t> first;  // per value, its first run in pts
-      for (double g : grid) {
-        bool near = false;
-        for (double u : taken) near = near || std::fabs(g - u) < near_unit;
-        if (near) continue;
-        // From the refit, or from the refitted point nearest to g on the
-        // refit's side of it (the ends' runs after the refits: along the
-        // valley, not the refit's tangent).
-        const std::vector<double>* from = &best;
-        for (const size_t r : refined) {
-          const std::vector<double>& xr = point_unit.at(r);
-          if ((xr[k] - best[k]) * (g - xr[k]) > 0 &&
-              std::fabs(g - xr[k]) < std::fabs(g - (*from)[k]))
-            from = &xr;
-        }
-        first.push_back(pts.size());
-        units.push_back(g);
-        const Eigen::VectorXd step = follow * (g - (*from)[k]);
-        std::vector<std::vector<double>> at = {moved(*from, g, step)};
-        if (others.cols() > 0 && at[0] != moved(*from, g, 0 * step))
-          at.push_back(moved(*from, g, 0 * step));
-        for (auto& x : at) {
-          ParameterSpace p = w.fit;
-          p.SetFreeValues(p.FromUnit(x));
-          pts.push_back(p);
-          xs.push_back(std::move(x));
-        }
-        taken.push_back(g);
-      }
-      if (pts.empty()) return;
-      Log("model: profile of " + name + " at " + std::to_string(units.size()) +
-          " more strengths, the others moved and held (one batch of " + std::to_string(pts.size()) +
-          ")");
-      const auto ev = evaluator_.Evaluate(pts, o.packing_seeds);
-      st->interval.evaluations += static_cast<int>(pts.size());
-      first.push_back(pts.size());
-      for (size_t v = 0; v < units.size(); ++v) {
-        size_t pick = SIZE_MAX;
-        for (size_t i = first[v]; i < first[v + 1]; ++i)
-          if (ev[i].ok && (pick == SIZE_MAX || ev[i].r.cwiseProduct(wt).squaredNorm() <
-                                                   ev[pick].r.cwiseProduct(wt).squaredNorm()))
-            pick = i;
-        if (pick == SIZE_MAX) {
-          ++failed;
-          continue;
-        }
-        point_unit[points.size()] = xs[pick];
-        point_eval[points.size()] = ev[pick];
-        points.push_back({value_at(units[v]), ev[pick].r.cwiseProduct(wt)});
-      }
-    };
-    // The others refitted where the first-order move left them off their
-    // best: at the excluded points next to the interval's ends, while their
-    // residual has a component in the others' span beyond the refit's own
-    // and the noise's (chi-square, 99%), damped Gauss-Newton steps of the
-    // others on the frozen Jacobian (1, 1/2 and 1/4 of the step, and the
-    // refitted neighbour's others moved on along the tangent, in one batch;
-    // the best kept if it lowers the objective), profile_refits batches in
-    // all. Far along
-    // a valley the others' best values curve away from the refit's tangent:
-    // judged with them there, a point is excluded for their misfit, not
-    // its own (the user workflow's suction case: objective 1.6e4 at 80 kPa
-    // on the tangent, 105 after three steps, the refit's 101).
-    Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> others_ls;
-    if (others.cols() > 0) others_ls.compute(others);  // none free: nothing to refit
-    auto in_span = [&](const Eigen::VectorXd& r) {
-      return others.cols() > 0 ? (others * others_ls.solve(r)).squaredNorm() : 0.0;
-    };
-    const double span_limit =
-        in_span(w.best.r.cwiseProduct(wt)) +
-        (others.cols() > 0 ? gsl_cdf_chisq_Pinv(0.99, static_cast<double>(others.cols())) : 0.0);
-    // The run points just outside the accepted piece, below and above it
-    // (they place its ends; a point beyond them matters only once they are
-    // accepted), where the others are still off their best (SIZE_MAX: none).
-    auto unsettled_ends = [&](const ProfileInterval& at) {
-      // Between runs, its ends are the runs next to the estimate: those.
-      const bool own_ends = at.ok && !at.between_runs;
-      const double from = own_ends ? at.lo : at.estimate, to = own_ends ? at.hi : at.estimate;
-      std::array<size_t, 2> end = {SIZE_MAX, SIZE_MAX};
-      for (const auto& [idx, x0] : point_unit) {
-        const double v = points[idx].value;
-        if (v < from && (end[0] == SIZE_MAX || v > points[end[0]].value)) end[0] = idx;
-        if (v > to && (end[1] == SIZE_MAX || v < points[end[1]].value)) end[1] = idx;
-      }
-      for (size_t& idx : end)
-        if (idx != SIZE_MAX && (stuck.count(idx) || in_span(points[idx].r) <= span_limit))
-          idx = SIZE_MAX;
-      return end;
-    };
-    int batches_left = o.profile_refits;  // over the coarse profile and its ends
-    auto refit_excluded = [&](const std::function<ProfileInterval()>& interval) {
-      for (; batches_left > 0; --batches_left) {
-        const ProfileInterval at = interval();
-        std::vector<ParameterSpace> pts;
-        std::vector<size_t> which;
-        std::vector<std::vector<double>> xs;
-        for (const size_t idx : unsettled_ends(at)) {
-          if (idx == SIZE_MAX) continue;
-          const std::vector<double>& x0 = point_unit.at(idx);
-          auto add = [&](std::vector<double> x) {
-            ParameterSpace p = w.fit;
-            p.SetFreeValues(p.FromUnit(x));
-            pts.push_back(p);
-            which.push_back(idx);
-            xs.push_back(std::move(x));
-          };
-          const Eigen::VectorXd d = others_ls.solve(-points[idx].r);
-          for (double damp : {1.0, 0.5, 0.25}) add(moved(x0, x0[k], damp * d));
-          // Along the valley: from the refitted point next to it on the
-          // centre's side, the others moved on by the tangent from there.
-          size_t nb = SIZE_MAX;
-          const double v = points[idx].value;
-          for (const size_t r : refined) {
-            const double u = points[r].value;
-            if ((u - at.estimate) * (v - u) > 0 &&
-                (nb == SIZE_MAX || std::fabs(v - u) < std::fabs(v - points[nb].value)))
-              nb = r;
-          }
-          if (nb != SIZE_MAX) {
-            const std::vector<double>& xn = point_unit.at(nb);
-            add(moved(xn, x0[k], follow * (x0[k] - xn[k])));
-          }
-        }
-        if (pts.empty()) return;
-        const std::set<size_t> asked(which.begin(), which.end());
-        for (size_t idx : asked) drop[idx] = 0;  // this batch's, over its candidates
-        Log("model: profile of " + name + ": the others refitted at " +
-            std::to_string(asked.size()) + " excluded strengths (one batch)");
-        const auto ev = evaluator_.Evaluate(pts, o.packing_seeds);
-        st->interval.evaluations += static_cast<int>(pts.size());
-        st->interval.refitted_points += static_cast<int>(asked.size());
-        std::set<size_t> lowered;
-        for (size_t i = 0; i < ev.size(); ++i) {
-          if (!ev[i].ok) continue;
-          const Eigen::VectorXd r = ev[i].r.cwiseProduct(wt);
-          if (r.squaredNorm() >= points[which[i]].r.squaredNorm()) continue;
-          const double before = points[which[i]].r.squaredNorm();
-          points[which[i]].r = r;
-          point_unit[which[i]] = xs[i];
-          point_eval[which[i]] = ev[i];
-          lowered.insert(which[i]);
-          refined.insert(which[i]);
-          drop[which[i]] = std::max(drop[which[i]], 1 - r.squaredNorm() / before);
-        }
-        for (size_t idx : which)
-          if (!lowered.count(idx)) stuck.insert(idx);
-      }
-    };
-    // A coarse profile over the whole range, then one run at each end the
-    // coarse one interpolated, so that an end inside a wide gap of the grid
-    // rests on a run near it.
-    std::vector<double> grid;
-    if (null_r.size() == 0) grid.push_back(0);
-    for (int i = 1; i <= o.profile_points; ++i)
-      grid.push_back(static_cast<double>(i) / o.profile_points);
-    run(grid, 1e-3);
-    ProfileIntervalOptions po;
-    po.level = o.interval_level;
-    ProfileInterval pi;
-    const double v0 = value_at(0), v1 = value_at(1);
-    auto unit_of = [&](double v) { return (v - v0) / (v1 - v0); };
-    // Pass 0 runs at the interval's ends the coarse grid interpolated, so
-    // that an end inside a wide gap rests on a run near it, and later
-    // passes at an end still interpolated across a gap wider than a
-    // quarter of the interval; every pass runs at the estimate while no run is near it (a quarter
-    // of the interval's width): the score's zero between run points, where the step's estimate is
-    // to be taken from a run (the seed diagnosis' suction: refit 10.2 kPa, interval 18.6-29.9 kPa,
-    // no run inside). Between runs (z jumps past both thresholds across one gap), the gap's
-    // quarters as well: the zero interpolated across a gap where z is far from linear (a saturating
-    // response: -86 at 0, 6.3 from 0.24 on) moves by a few per cent a pass; the quarters shrink the
-    // bracket four times a pass.
-    constexpr int kPasses = 4;
-    for (int pass = 0; pass < kPasses; ++pass) {
-      if (points.size() < 3) {
-        st->interval.method = "none: " + std::to_string(failed) + " of the profile's runs failed";
-        return;
-      }
-      auto interval = [&] {
-        return ProfileIntervalOf(points, others, located.noise.WhitenedIndependent(),
-                                 located.noise.WhiteWhitened(), po);
-      };
-      refit_excluded(interval);
-      pi = interval();
-      if (pass == kPasses - 1 || !pi.ok) break;
-      std::vector<double> more;
-      // An end whose nearest excluded run is farther than a quarter of the
-      // interval: interpolated across a wide gap.
-      double below = HUGE_VAL, above = HUGE_VAL;
-      for (const double v : pi.values) {
-        if (v < pi.lo) below = std::min(below, pi.lo - v);
-        if (v > pi.hi) above = std::min(above, v - pi.hi);
-      }
-      const double quarter = (pi.hi - pi.lo) / 4;
-      if (!pi.lo_at_range_end && (pass == 0 || below > quarter)) more.push_back(unit_of(pi.lo));
-      if (!pi.hi_at_range_end && (pass == 0 || above > quarter)) more.push_back(unit_of(pi.hi));
-      double gap = HUGE_VAL;
-      for (const double v : pi.values) gap = std::min(gap, std::fabs(v - pi.estimate));
-      if (pi.between_runs || gap > quarter) more.push_back(unit_of(pi.estimate));
-      if (pi.between_runs)
-        for (const double f : {0.25, 0.5, 0.75})
-          more.push_back(unit_of(pi.lo + f * (pi.hi - pi.lo)));
-      // Near: a twentieth of the interval (a narrow one can be a few
-      // thousandths of the range: an end 0.0017 from a run, interpolated
-      // from a z of -86 beyond it, excluded the truth).
-      const int before = st->interval.evaluations;
-      run(more, std::min(1e-3, (unit_of(pi.hi) - unit_of(pi.lo)) / 20));
-      if (st->interval.evaluations == before) break;
-    }
-    for (size_t i = 0; i < pi.values.size(); ++i)
-      st->interval.profile.push_back({pi.values[i], pi.z[i]});
-    if (better && pi.ok) {
-      // Among the run points inside the interval (the objective alone
-      // would not do: on the DEM it jumps between neighbouring runs by
-      // more than the score's threshold, and its lowest point can lie
-      // outside, the seed diagnosis' 40 kPa against 18.6-29.9): the one of
-      // the lowest objective, if it is below the refit's, or in any case
-      // when the refit's own value is outside the interval.
-      // Only runs the score accepts (between runs, the interval's ends are
-      // rejected ones).
-      std::map<double, double> z_at;
-      for (size_t i = 0; i < pi.values.size(); ++i) z_at[pi.values[i]] = pi.z[i];
-      auto accepted = [&](double v) {
-        const auto it = z_at.find(v);
-        return v >= pi.lo && v <= pi.hi && it != z_at.end() && std::fabs(it->second) <= pi.critical;
-      };
-      const double own = value_at(best[k]);
-      const bool own_inside = accepted(own);
-      size_t best_idx = SIZE_MAX;
-      double best_obj = own_inside ? w.summary.best_objective : HUGE_VAL;
-      for (const auto& [idx, x] : point_unit) {
-        const double v = points[idx].value;
-        if (accepted(v) && points[idx].r.squaredNorm() < best_obj) {
-          best_obj = points[idx].r.squaredNorm();
-          best_idx = idx;
-        }
-      }
-      if (best_idx != SIZE_MAX) {
-        *better = w;
-        better->summary.best_unit = point_unit.at(best_idx);
-        better->summary.best_objective = best_obj;
-        better->fit.SetFreeValues(better->fit.FromUnit(better->summary.best_unit));
-        better->best = point_eval.at(best_idx);
-        better->jacobian.resize(0, 0);  // the polish's, at the refit's point
-      }
-    }
-    st->interval.settled_lo = pi.lo;
-    st->interval.settled_hi = pi.hi;
-    if (pi.ok && o.profile_refits > 0) {
-      // An end whose outer neighbour the refits left still moving (its last
-      // batch lowered its objective by more than kStillMoving) is not shown
-      // to bound the effect: widened to the range's end (conservative).
-      auto ends = unsettled_ends(pi);
-      for (size_t& idx : ends)
-        if (idx != SIZE_MAX && !(refined.count(idx) && drop[idx] > kStillMoving)) idx = SIZE_MAX;
-      if (ends[0] != SIZE_MAX) {
-        st->interval.unsettled_below = true;
-        pi.lo = std::min(pi.lo, v0);
-        pi.lo_at_range_end = true;
-      }
-      if (ends[1] != SIZE_MAX) {
-        st->interval.unsettled_above = true;
-        pi.hi = std::max(pi.hi, v1);
-        pi.hi_at_range_end = true;
-      }
-    }
-    st->interval.lo = pi.lo;
-    st->interval.hi = pi.hi;
-    st->interval.open_below = pi.ok && pi.lo_at_range_end;
-    st->interval.open_above = pi.ok && pi.hi_at_range_end;
-    st->interval.searched_hi = v1;
-    st->interval.between_runs = pi.ok && pi.between_runs;
-    if (st->interval.open_above && admissible_hi > v1) st->interval.hi = admissible_hi;
-    if (pi.ok)
-      st->interval.method = "profile";
-    else if (pi.lo_at_range_end && pi.hi_at_range_end)
-      st->interval.method = "not bounded: " + pi.message;
-    else
-      st->interval.method = "none: " + pi.message;
-    Log("model: " + name + " " + G(o.interval_level * 100) + "% interval " + G(st->interval.lo) +
-        " .. " + G(st->interval.hi) + " (" + st->interval.method +
-        (failed ? ", " + std::to_string(failed) + " runs failed" : "") + ")");
   }
 
   // 3. Switch on the best significant candidate, refit, keep if BIC falls;
