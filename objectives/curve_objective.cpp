@@ -50,8 +50,16 @@ ObjectiveResult CompareCurves(const LabData& lab, const std::vector<SimulatedCur
       f.sim.push_back(Interpolate(sim->axial_strain, sim->deviator_stress_kpa, e));
       if (sim->volumetric_strain.size() == sim->axial_strain.size())
         f.sim_volumetric.push_back(Interpolate(sim->axial_strain, sim->volumetric_strain, e));
+      if (!rec.volumetric_strain.empty())
+        f.lab_volumetric.push_back(Interpolate(rec.axial_strain, rec.volumetric_strain, e));
       sum2 += (f.sim.back() - f.lab.back()) * (f.sim.back() - f.lab.back());
     }
+    if (!f.lab_volumetric.empty() && f.sim_volumetric.empty())
+      throw std::invalid_argument(
+          "the recorded test sigma3 = " + std::to_string(rec.sigma3_kpa) + " kPa, layers = " +
+          std::to_string(rec.layers) + " (" + lab.source + ":" + std::to_string(rec.first_line) +
+          ") has a volume change but its simulation recorded none; rerun it (runs of an "
+          "older journal may lack it) or hold the volume change out (--hold-out volumetric)");
     f.sim_radius_m = sim->radius_m;
     const CurveMetrics ml = ComputeCurveMetrics(rec.axial_strain, rec.deviator_stress_kpa);
     const CurveMetrics ms = ComputeCurveMetrics(sim->axial_strain, sim->deviator_stress_kpa);
@@ -72,6 +80,21 @@ ObjectiveResult CompareCurves(const LabData& lab, const std::vector<SimulatedCur
       res.residuals.push_back(wc * (f.sim[g] - f.lab[g]) / scale);
     res.residuals.push_back(tw * o.weights.peak * f.peak_error_kpa / scale);
     res.residuals.push_back(tw * o.weights.e50 * f.e50_relative_error);
+    if (!f.lab_volumetric.empty()) {
+      double largest = 0, sv2 = 0;
+      for (int g = 0; g < o.grid_points; ++g) {
+        largest = std::max(largest, std::fabs(f.lab_volumetric[g]));
+        sv2 += (f.sim_volumetric[g] - f.lab_volumetric[g]) *
+               (f.sim_volumetric[g] - f.lab_volumetric[g]);
+      }
+      const double vscale =
+          o.noise_volumetric > 0 ? o.noise_volumetric : std::max(largest, kVolumetricScaleFloor);
+      f.rmse_volumetric = std::sqrt(sv2 / o.grid_points);
+      f.rmse_volumetric_relative = f.rmse_volumetric / std::max(largest, kVolumetricScaleFloor);
+      const double wv = tw * o.weights.volumetric / std::sqrt(static_cast<double>(o.grid_points));
+      for (int g = 0; g < o.grid_points; ++g)
+        res.residuals.push_back(wv * (f.sim_volumetric[g] - f.lab_volumetric[g]) / vscale);
+    }
     res.tests.push_back(f);
   }
   for (double r : res.residuals) res.value += r * r;

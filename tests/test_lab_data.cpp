@@ -220,6 +220,81 @@ TEST_CASE("curve objective: zero for identical curves, grows with a known offset
   CHECK_THROWS_WITH(CompareCurves(lab, same, o), Contains("no simulated counterpart"));
 }
 
+TEST_CASE("curve objective: a recorded volume change is fitted, relative to its largest value",
+          "[objective]") {
+  // Three plain tests, each dilating to 2% (compression positive: -0.02).
+  LabData lab;
+  lab.source = "made";
+  std::vector<SimulatedCurve> sims;
+  for (double s3 : {50.0, 100.0, 200.0}) {
+    TriaxialRecord t;
+    t.sigma3_kpa = s3;
+    SimulatedCurve c;
+    c.sigma3_kpa = s3;
+    for (int i = 0; i <= 30; ++i) {
+      const double e = 0.005 * i;
+      t.axial_strain.push_back(e);
+      t.deviator_stress_kpa.push_back(s3 * 2 * e / (0.02 + e));
+      t.volumetric_strain.push_back(-0.02 * e / 0.15);
+    }
+    c.axial_strain = t.axial_strain;
+    c.deviator_stress_kpa = t.deviator_stress_kpa;
+    c.volumetric_strain = t.volumetric_strain;
+    lab.tests.push_back(t);
+    sims.push_back(c);
+  }
+  ObjectiveOptions o;
+  o.grid_points = 11;
+  o.weights.peak = 0;
+  o.weights.e50 = 0;
+  const ObjectiveResult same = CompareCurves(lab, sims, o);
+  CHECK(same.value == Approx(0.0).margin(1e-24));
+  // q's 11 points and the peak and E50 terms, then the volume change's 11.
+  CHECK(same.residuals.size() == 3 * (11 + 2 + 11));
+  // An offset of 0.002 in the volume change: a tenth of the largest, each
+  // test's term (its relative RMSE squared) 0.01.
+  auto shifted = sims;
+  for (auto& c : shifted)
+    for (double& v : c.volumetric_strain) v += 0.002;
+  const ObjectiveResult r = CompareCurves(lab, shifted, o);
+  CHECK(r.value == Approx(3 * 0.01));
+  for (const auto& f : r.tests) {
+    CHECK(f.rmse_kpa == Approx(0.0).margin(1e-12));
+    CHECK(f.rmse_volumetric == Approx(0.002));
+    CHECK(f.rmse_volumetric_relative == Approx(0.1));
+    CHECK(f.lab_volumetric.size() == 11);
+  }
+  // With the noise level as the scale, each test adds (0.002 / 0.001)^2.
+  o.noise_volumetric = 0.001;
+  CHECK(CompareCurves(lab, shifted, o).value == Approx(3 * 4.0));
+  o.noise_volumetric = 0;
+  // Its weight scales it; a near-zero recording is measured against the
+  // floor, not against itself.
+  o.weights.volumetric = 0.5;
+  CHECK(CompareCurves(lab, shifted, o).value == Approx(3 * 0.0025));
+  o.weights.volumetric = 1;
+  LabData flat = lab;
+  for (auto& t : flat.tests)
+    for (double& v : t.volumetric_strain) v = 0;
+  auto off = sims;
+  for (auto& c : off)
+    for (double& v : c.volumetric_strain) v = 0.0001;
+  CHECK(CompareCurves(flat, off, o).value == Approx(3 * 0.01));
+  // Recordings without it: no volume-change residuals, whatever the
+  // simulation has.
+  LabData q_only = lab;
+  for (auto& t : q_only.tests) t.volumetric_strain.clear();
+  CHECK(CompareCurves(q_only, shifted, o).residuals.size() == 3 * (11 + 2));
+  // A recorded volume change without a simulated one is an error naming
+  // the test and what to do.
+  auto none = sims;
+  none[1].volumetric_strain.clear();
+  CHECK_THROWS_WITH(CompareCurves(lab, none, o),
+                    Contains("sigma3 = 100") &&
+                        Contains("has a volume change but its simulation") &&
+                        Contains("--hold-out volumetric"));
+}
+
 TEST_CASE("geogrid tensile terms are relative errors", "[objective]") {
   ObjectiveResult r;
   AddTensileTerms({50, 0.13}, {55, 0.13}, ObjectiveWeights{}, &r);

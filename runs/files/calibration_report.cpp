@@ -52,27 +52,50 @@ const CalibrationStageSummary* FindStage(const CalibrationSummary& s, const std:
 }
 
 nlohmann::json FitJson(const TestFit& f) {
-  return {{"sigma3_kPa", f.sigma3_kpa},
-          {"layers", f.layers},
-          {"rmse_kPa", f.rmse_kpa},
-          {"rmse_relative", f.rmse_relative},
-          {"peak_lab_kPa", f.peak_lab_kpa},
-          {"peak_sim_kPa", f.peak_sim_kpa},
-          {"e50_lab_MPa", f.e50_lab_kpa / 1e3},
-          {"e50_sim_MPa", f.e50_sim_kpa / 1e3}};
+  nlohmann::json j = {{"sigma3_kPa", f.sigma3_kpa},
+                      {"layers", f.layers},
+                      {"rmse_kPa", f.rmse_kpa},
+                      {"rmse_relative", f.rmse_relative},
+                      {"peak_lab_kPa", f.peak_lab_kpa},
+                      {"peak_sim_kPa", f.peak_sim_kpa},
+                      {"e50_lab_MPa", f.e50_lab_kpa / 1e3},
+                      {"e50_sim_MPa", f.e50_sim_kpa / 1e3}};
+  if (!f.lab_volumetric.empty()) {  // fitted too
+    j["rmse_volumetric"] = f.rmse_volumetric;
+    j["rmse_volumetric_relative"] = f.rmse_volumetric_relative;
+  }
+  return j;
 }
 
-// Lab points against DEM lines for every test at one sigma3.
+bool FitsVolumetric(const std::vector<TestFit>& fits) {
+  return std::any_of(fits.begin(), fits.end(),
+                     [](const TestFit& t) { return !t.lab_volumetric.empty(); });
+}
+
+// Lab points against DEM lines for every test at one sigma3: q, or (with
+// `volumetric`) the recorded volume change of the tests that have one.
 void CurveFigure(const std::vector<TestFit>& fits, double s3, const std::string& title,
-                 const std::string& dir, const std::string& name) {
+                 const std::string& dir, const std::string& name, bool volumetric = false) {
   PlotFigure fig;
   fig.title = title;
   fig.xlabel = "axial strain (%)";
-  fig.ylabel = "deviator stress q (kPa)";
+  fig.ylabel = volumetric ? "volumetric strain (%, compression +)" : "deviator stress q (kPa)";
+  auto pct = [](std::vector<double> v) {
+    for (double& x : v) x *= 100;
+    return v;
+  };
   for (const auto& f : fits) {
-    if (f.sigma3_kpa != s3) continue;
-    PlotSeries lab{LayerName(f.layers) + " lab", {}, f.lab, "points", kLayerColors[f.layers % 6]};
-    PlotSeries sim{LayerName(f.layers) + " DEM", {}, f.sim, "lines", kLayerColors[f.layers % 6]};
+    if (f.sigma3_kpa != s3 || (volumetric && f.lab_volumetric.empty())) continue;
+    PlotSeries lab{LayerName(f.layers) + " lab",
+                   {},
+                   volumetric ? pct(f.lab_volumetric) : f.lab,
+                   "points",
+                   kLayerColors[f.layers % 6]};
+    PlotSeries sim{LayerName(f.layers) + " DEM",
+                   {},
+                   volumetric ? pct(f.sim_volumetric) : f.sim,
+                   "lines",
+                   kLayerColors[f.layers % 6]};
     for (double e : f.grid) {
       lab.x.push_back(100 * e);
       sim.x.push_back(100 * e);
@@ -91,6 +114,12 @@ void Figures(const CalibrationConfig& config, const TensileTarget& tensile,
   for (double s3 : sigmas)
     CurveFigure(fits, s3, fmt::format("Lab (points) and calibrated DEM (lines), σ3 = {:g} kPa", s3),
                 dir, fmt::format("fit_sigma3_{:g}kPa", s3));
+  if (FitsVolumetric(fits))
+    for (double s3 : sigmas)
+      CurveFigure(
+          fits, s3,
+          fmt::format("Volume change: lab (points) and calibrated DEM (lines), σ3 = {:g} kPa", s3),
+          dir, fmt::format("fit_volumetric_sigma3_{:g}kPa", s3), true);
   std::set<double> mean_sigmas;
   for (const auto& f : s.packing_mean) mean_sigmas.insert(f.sigma3_kpa);
   for (double s3 : mean_sigmas)
@@ -337,6 +366,16 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
       std::fprintf(f, "| %g | %d | %.1f | %.1f%% | %.1f | %.1f | %.1f | %.1f |\n", t.sigma3_kpa,
                    t.layers, t.rmse_kpa, 100 * t.rmse_relative, t.peak_lab_kpa, t.peak_sim_kpa,
                    t.e50_lab_kpa / 1e3, t.e50_sim_kpa / 1e3);
+    if (FitsVolumetric(fits)) {
+      std::fprintf(f,
+                   "\nThe recorded volume change is fitted too (each test's RMSE over its "
+                   "largest |volumetric strain|, the scale of its residuals):\n\n| sigma3 (kPa) | "
+                   "layers | RMSE volumetric strain (%%) | RMSE / largest |\n|---|---|---|---|\n");
+      for (const auto& t : fits)
+        if (!t.lab_volumetric.empty())
+          std::fprintf(f, "| %g | %d | %.3f | %.1f%% |\n", t.sigma3_kpa, t.layers,
+                       100 * t.rmse_volumetric, 100 * t.rmse_volumetric_relative);
+    }
     if (!s.validation.empty())
       std::fprintf(f, "\nOrdering of the peaks across layer counts %s.\n",
                    s.peak_order_kept ? "kept at every sigma3" : "**not kept**");
@@ -344,6 +383,10 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
     for (const auto& t : fits) sigmas.insert(t.sigma3_kpa);
     std::fprintf(f, "\n");
     for (double s3 : sigmas) std::fprintf(f, "![sigma3 = %g kPa](fit_sigma3_%gkPa.png)\n", s3, s3);
+    if (FitsVolumetric(fits))
+      for (double s3 : sigmas)
+        std::fprintf(f, "![volume change, sigma3 = %g kPa](fit_volumetric_sigma3_%gkPa.png)\n", s3,
+                     s3);
   }
   if (!s.robustness.empty()) {
     std::fprintf(f,
