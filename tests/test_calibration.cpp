@@ -14,6 +14,7 @@
 #include "calibrate/calibration/calibration_config.h"
 #include "kernel/geogrid.h"
 #include "kernel/stop_request.h"
+#include "objectives/curve_objective.h"
 #include "objectives/lab_data.h"
 #include "objectives/lab_import.h"
 #include "runs/executor/dem_runner.h"
@@ -413,6 +414,92 @@ TEST_CASE("known answers are fitted back, and a killed calibration resumes to th
                        (dir / "err.txt").string() + " 2>&1");
   CHECK(WEXITSTATUS(rc) == 2);
   CHECK_THAT(Slurp(dir / "err.txt"), Contains("different calibration configuration"));
+}
+
+TEST_CASE("a recorded volume change is fitted with q, and --hold-out volumetric fits q alone",
+          "[calibration][known-answer]") {
+  // One drained test at 100 kPa, ~400 particles, to 5%, on the calibration's
+  // own packing; the friction alone free. Recorded as made, the fit comes
+  // back to the truth on both channels; with the recorded dilation made
+  // half as large again, the fit must trade q against it and ends
+  // elsewhere; held out, that distortion is not seen: the fit is the one of
+  // the same recordings without a volume change, bit for bit.
+  const fs::path dir = Fresh("calibration_volumetric");
+  ModelParameters truth;
+  truth.clay.friction = 0.45;
+  SyntheticLabOptions so;
+  so.sigma3_kpa = {100};
+  so.layers = {0};
+  so.seeds = {1};
+  so.scale = 4;
+  so.strain = 0.05;
+  so.tensile = false;
+  so.quiet = true;
+  so.volumetric = true;
+  so.noise_volumetric = 0;
+  so.cache_dir = (dir / "cache").string();
+  const LabData lab = ParseLabCsv(MakeSyntheticLab(truth, so).csv, "lab.csv");
+  REQUIRE(lab.tests.size() == 1);
+  REQUIRE(lab.tests[0].volumetric_strain.size() == lab.tests[0].axial_strain.size());
+  double largest = 0;
+  for (double v : lab.tests[0].volumetric_strain) largest = std::max(largest, std::fabs(v));
+  REQUIRE(largest > 2 * kVolumetricScaleFloor);  // a volume change, not noise
+  auto write = [&](const std::string& name, double dilation, bool with_volume) {
+    std::ofstream f(dir / name);
+    f << "sigma3_kPa,layers,axial_strain,deviator_stress_kPa"
+      << (with_volume ? ",volumetric_strain" : "") << "\n";
+    const TriaxialRecord& t = lab.tests[0];
+    f.precision(17);
+    for (size_t i = 0; i < t.axial_strain.size(); ++i) {
+      f << "100,0," << t.axial_strain[i] << "," << t.deviator_stress_kpa[i];
+      if (with_volume) f << "," << dilation * t.volumetric_strain[i];
+      f << "\n";
+    }
+  };
+  write("made.csv", 1.0, true);
+  write("distorted.csv", 1.5, true);
+  write("q_only.csv", 1.0, false);
+  std::ofstream(dir / "cal.toml") << R"([calibration]
+scale = 4
+strain = 0.05
+packing_seeds = [1]
+robustness_seeds = []
+stages = ["clay", "validation"]
+[stages.clay]
+free = ["clay.friction"]
+global = "none"
+local = "ceres"
+ceres_iterations = 4
+derivative_step = 0.03
+)";
+  auto calibrate = [&](const std::string& csv, const std::string& out, const std::string& extra) {
+    const std::string cmd = std::string(DEMCAL_BINARY) + " calibrate --quiet --lab " +
+                            (dir / csv).string() + " --config " + (dir / "cal.toml").string() +
+                            " --cache " + (dir / "cache").string() + " --out " +
+                            (dir / out).string() + extra + " > /dev/null 2>&1";
+    REQUIRE(Shell(cmd) == 0);
+    return nlohmann::json::parse(Slurp(dir / out / "summary.json"));
+  };
+  const auto made = calibrate("made.csv", "made", "");
+  const double mu_made = made["parameters"]["clay.friction"];
+  INFO("friction as made " << mu_made);
+  CHECK(mu_made == Approx(0.45).epsilon(0.03));
+  REQUIRE(made["tests"].size() == 1);
+  CHECK(made["tests"][0]["rmse_volumetric_relative"].get<double>() < 0.05);
+  CHECK_THAT(Slurp(dir / "made" / "report.md"),
+             Contains("The recorded volume change is fitted too") &&
+                 Contains("fit_volumetric_sigma3_100kPa.png"));
+  CHECK(fs::exists(dir / "made" / "fit_volumetric_sigma3_100kPa.png"));
+  const auto distorted = calibrate("distorted.csv", "distorted", " --no-plots");
+  const double mu_distorted = distorted["parameters"]["clay.friction"];
+  INFO("friction on the distorted volume change " << mu_distorted);
+  CHECK(std::fabs(mu_distorted - mu_made) > 0.01 * mu_made);
+  CHECK(distorted["tests"][0]["rmse_volumetric_relative"].get<double>() > 0.1);
+  const auto held = calibrate("distorted.csv", "held", " --no-plots --hold-out volumetric");
+  const auto q_only = calibrate("q_only.csv", "q_only", " --no-plots");
+  CHECK(held["parameters"]["clay.friction"].get<double>() ==
+        q_only["parameters"]["clay.friction"].get<double>());
+  CHECK_FALSE(held["tests"][0].contains("rmse_volumetric"));
 }
 
 TEST_CASE("known answers on other packings: the fit is at least as good as the truth's",
