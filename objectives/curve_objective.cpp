@@ -21,6 +21,11 @@ double Interpolate(const std::vector<double>& x, const std::vector<double>& y, d
   return y[k - 1] + t * (y[k] - y[k - 1]);
 }
 
+size_t ResidualsPerTest(const TriaxialRecord& t, const ObjectiveOptions& o) {
+  const auto n = static_cast<size_t>(o.grid_points);
+  return n + 2 + (t.volumetric_strain.empty() ? 0 : n);
+}
+
 ObjectiveResult CompareCurves(const LabData& lab, const std::vector<SimulatedCurve>& sims,
                               const ObjectiveOptions& o) {
   if (o.grid_points < 2) throw std::invalid_argument("grid_points must be at least 2");

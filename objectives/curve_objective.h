@@ -78,6 +78,11 @@ struct ObjectiveResult {
   std::vector<TestFit> tests;
 };
 
+// The residuals CompareCurves makes for recorded test `t`, in order: the
+// curve's grid points, the peak, E50, and the volume change's grid points
+// when recorded (a block that shares one specimen's noise).
+size_t ResidualsPerTest(const TriaxialRecord& t, const ObjectiveOptions& options);
+
 // Linear interpolation of (x, y) at xq; x increasing; xq within [x0, xn].
 double Interpolate(const std::vector<double>& x, const std::vector<double>& y, double xq);
 

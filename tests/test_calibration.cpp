@@ -490,6 +490,33 @@ derivative_step = 0.03
              Contains("The recorded volume change is fitted too") &&
                  Contains("fit_volumetric_sigma3_100kPa.png"));
   CHECK(fs::exists(dir / "made" / "fit_volumetric_sigma3_100kPa.png"));
+  // The bridge takes the volume change's residuals as part of each test's
+  // block (one specimen's noise) and reports its fit at the target scale.
+  std::ofstream(dir / "bridge.toml") << R"([calibration]
+scale = 4
+target_scale = 3.5
+strain = 0.05
+packing_seeds = [1]
+robustness_seeds = []
+stages = ["clay", "bridge"]
+[stages.clay]
+free = ["clay.friction"]
+global = "none"
+local = "ceres"
+ceres_iterations = 4
+derivative_step = 0.03
+[stages.bridge]
+max_target_evaluations = 2
+)";
+  const std::string bridge_cmd =
+      std::string(DEMCAL_BINARY) + " calibrate --quiet --no-plots --lab " +
+      (dir / "made.csv").string() + " --config " + (dir / "bridge.toml").string() + " --cache " +
+      (dir / "cache").string() + " --out " + (dir / "bridge").string();
+  REQUIRE(Shell(bridge_cmd + " > " + (dir / "bridge.txt").string() + " 2>&1") == 0);
+  const auto bridged = nlohmann::json::parse(Slurp(dir / "bridge" / "summary.json"));
+  CHECK(bridged["target_scale"].get<double>() == 3.5);
+  REQUIRE(bridged["tests"].size() == 1);
+  CHECK(bridged["tests"][0].contains("rmse_volumetric_relative"));
   const auto distorted = calibrate("distorted.csv", "distorted", " --no-plots");
   const double mu_distorted = distorted["parameters"]["clay.friction"];
   INFO("friction on the distorted volume change " << mu_distorted);

@@ -251,6 +251,7 @@ TEST_CASE("curve objective: a recorded volume change is fitted, relative to its 
   CHECK(same.value == Approx(0.0).margin(1e-24));
   // q's 11 points and the peak and E50 terms, then the volume change's 11.
   CHECK(same.residuals.size() == 3 * (11 + 2 + 11));
+  for (const auto& t : lab.tests) CHECK(ResidualsPerTest(t, o) == 11 + 2 + 11);
   // An offset of 0.002 in the volume change: a tenth of the largest, each
   // test's term (its relative RMSE squared) 0.01.
   auto shifted = sims;
@@ -285,6 +286,7 @@ TEST_CASE("curve objective: a recorded volume change is fitted, relative to its 
   LabData q_only = lab;
   for (auto& t : q_only.tests) t.volumetric_strain.clear();
   CHECK(CompareCurves(q_only, shifted, o).residuals.size() == 3 * (11 + 2));
+  CHECK(ResidualsPerTest(q_only.tests[0], o) == 11 + 2);
   // A recorded volume change without a simulated one is an error naming
   // the test and what to do.
   auto none = sims;

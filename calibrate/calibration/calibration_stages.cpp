@@ -413,7 +413,8 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
   const size_t per_point_cheap = tests.tests.size() * config.packing_seeds.size();
   ScaleBridgeProblem problem;
   problem.start_unit = space.ToUnit(cheap_values);
-  problem.blocks.assign(tests.tests.size(), static_cast<size_t>(config.objective.grid_points) + 2);
+  for (const TriaxialRecord& t : tests.tests)
+    problem.blocks.push_back(ResidualsPerTest(t, config.objective));
   problem.cheap = [&](const std::vector<std::vector<double>>& pts) {
     std::vector<DemRequest> rq;
     for (const auto& u : pts) {
