@@ -417,7 +417,7 @@ TEST_CASE("known answers are fitted back, and a killed calibration resumes to th
 }
 
 TEST_CASE("a recorded volume change is fitted with q, and --hold-out volumetric fits q alone",
-          "[calibration][known-answer]") {
+          "[calibration][known-answer][slow]") {
   // One drained test at 100 kPa, ~400 particles, to 5%, on the calibration's
   // own packing; the friction alone free. Recorded as made, the fit comes
   // back to the truth on both channels; with the recorded dilation made
