@@ -113,6 +113,15 @@ TEST_CASE("calibration config: errors name the key and what to do", "[calibratio
       Contains("unknown calibration stage 'glue'"));
   CHECK_THROWS_WITH(ParseCalibrationToml("[stages.clay]\nglobal = \"pso\"\n", "c.toml"),
                     Contains("pso"));
+  // The volume change's weight: a range, and in the identity only when set
+  // (the journals written before it existed stay the default's).
+  CHECK_THROWS_WITH(ParseCalibrationToml("[calibration]\nvolumetric_weight = -1\n", "c.toml"),
+                    Contains("volumetric_weight must be in [0, 100]"));
+  const CalibrationConfig quarter =
+      ParseCalibrationToml("[calibration]\nvolumetric_weight = 0.25\n", "c.toml");
+  CHECK(quarter.objective.weights.volumetric == 0.25);
+  CHECK(quarter.Describe(false).find("volumetric_weight=0.25") != std::string::npos);
+  CHECK(DefaultCalibrationConfig().Describe(false).find("volumetric_weight") == std::string::npos);
   // A new stage needs a kind, and takes its settings from that kind.
   CHECK_THROWS_WITH(ParseCalibrationToml("[stages.polish]\nfree = [\"clay.friction\"]\n", "c.toml"),
                     Contains("[stages.polish]") && Contains("kind = \"clay\""));
@@ -472,9 +481,10 @@ local = "ceres"
 ceres_iterations = 4
 derivative_step = 0.03
 )";
-  auto calibrate = [&](const std::string& csv, const std::string& out, const std::string& extra) {
+  auto calibrate = [&](const std::string& csv, const std::string& out, const std::string& extra,
+                       const std::string& config = "cal.toml") {
     const std::string cmd = std::string(DEMCAL_BINARY) + " calibrate --quiet --lab " +
-                            (dir / csv).string() + " --config " + (dir / "cal.toml").string() +
+                            (dir / csv).string() + " --config " + (dir / config).string() +
                             " --cache " + (dir / "cache").string() + " --out " +
                             (dir / out).string() + extra + " > /dev/null 2>&1";
     REQUIRE(Shell(cmd) == 0);
@@ -523,7 +533,19 @@ max_target_evaluations = 2
   CHECK(std::fabs(mu_distorted - mu_made) > 0.01 * mu_made);
   CHECK(distorted["tests"][0]["rmse_volumetric_relative"].get<double>() > 0.1);
   const auto held = calibrate("distorted.csv", "held", " --no-plots --hold-out volumetric");
+  // A small weight for the volume change moves the fit less.
+  {
+    std::string cfg = Slurp(dir / "cal.toml");
+    cfg.replace(cfg.find("[calibration]\n"), 14, "[calibration]\nvolumetric_weight = 0.2\n");
+    std::ofstream(dir / "weighted.toml") << cfg;
+  }
+  const auto weighted = calibrate("distorted.csv", "weighted", " --no-plots", "weighted.toml");
+  const double mu_weighted = weighted["parameters"]["clay.friction"];
+  INFO("friction with the volume change weighted 0.2: " << mu_weighted);
   const auto q_only = calibrate("q_only.csv", "q_only", " --no-plots");
+  const double mu_q = q_only["parameters"]["clay.friction"];
+  CHECK(std::fabs(mu_weighted - mu_q) < std::fabs(mu_distorted - mu_q));
+  CHECK(std::fabs(mu_weighted - mu_q) > 0);
   CHECK(held["parameters"]["clay.friction"].get<double>() ==
         q_only["parameters"]["clay.friction"].get<double>());
   CHECK_FALSE(held["tests"][0].contains("rmse_volumetric"));

@@ -171,6 +171,10 @@ bool CalibrationConfig::IsValid(std::string* error) const {
   if (!(inertial_number > 0 && inertial_number <= 1e-2))
     return fail("inertial_number must be in (0, 0.01]; quasi-static tests need < 1e-3");
   if (threads_per_run < 1) return fail("threads_per_run must be at least 1");
+  if (!(objective.weights.volumetric >= 0 && objective.weights.volumetric <= 100))
+    return fail(
+        "volumetric_weight must be in [0, 100] (1 = a recorded volume change counts as "
+        "much as q; 0 = q alone, as --hold-out volumetric)");
   if (packing_seeds.empty()) return fail("packing_seeds must list at least one seed");
   std::string e;
   if (!space.IsValid(&e)) return fail(e);
@@ -230,6 +234,10 @@ std::string CalibrationConfig::Describe(bool with_budgets) const {
   s << "\ngrid_points=" << objective.grid_points << "\nweights=" << objective.weights.curve << ","
     << objective.weights.peak << "," << objective.weights.e50 << "," << objective.weights.tension
     << "," << objective.weights.elongation << "\n";
+  // Only when set: the default's journals were written before the weight
+  // existed, and it changes no run (only the objective's path).
+  if (objective.weights.volumetric != 1.0)
+    s << "volumetric_weight=" << objective.weights.volumetric << "\n";
   s << "noise_probes=" << noise_probes << "\nrobustness:";
   for (auto v : robustness_seeds) s << v << ";";
   for (auto v : robustness_sigma3_kpa) s << v << ";";

@@ -61,7 +61,7 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
         {"scale", "strain", "inertial_number", "packing_seeds", "threads_per_run", "noise_probes",
          "robustness_seeds", "robustness_sigma3", "full_scale", "full_scale_layers",
          "full_scale_sigma3", "full_scale_loading_ramp", "stages", "grid_points", "drainage",
-         "target_scale", "target_inertial_number", "target_replicate_seed"},
+         "target_scale", "target_inertial_number", "target_replicate_seed", "volumetric_weight"},
         w);
     for (const auto& [k, v] : *cal) {
       const std::string key(k.str()), what = w + " " + key;
@@ -82,6 +82,7 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
       if (key == "full_scale_sigma3") c.full_scale_sigma3_kpa = TomlQuantity(v, "kPa", what);
       if (key == "full_scale_loading_ramp") c.full_scale_loading_ramp = Number(v, what);
       if (key == "grid_points") c.objective.grid_points = static_cast<int>(Number(v, what));
+      if (key == "volumetric_weight") c.objective.weights.volumetric = Number(v, what);
       if (key == "drainage") {
         auto d = v.value<std::string>();
         if (!d) throw std::invalid_argument(what + " must be a string");
