@@ -502,22 +502,12 @@ derivative_step = 0.03
   CHECK(fs::exists(dir / "made" / "fit_volumetric_sigma3_100kPa.png"));
   // The bridge takes the volume change's residuals as part of each test's
   // block (one specimen's noise) and reports its fit at the target scale.
-  std::ofstream(dir / "bridge.toml") << R"([calibration]
-scale = 4
-target_scale = 3.5
-strain = 0.05
-packing_seeds = [1]
-robustness_seeds = []
-stages = ["clay", "bridge"]
-[stages.clay]
-free = ["clay.friction"]
-global = "none"
-local = "ceres"
-ceres_iterations = 4
-derivative_step = 0.03
-[stages.bridge]
-max_target_evaluations = 2
-)";
+  {
+    std::string cfg = Slurp(dir / "cal.toml");  // the same, bridged instead of validated
+    cfg.replace(cfg.find("\"validation\""), 12, "\"bridge\"");
+    cfg.replace(cfg.find("scale = 4\n"), 10, "scale = 4\ntarget_scale = 3.5\n");
+    std::ofstream(dir / "bridge.toml") << cfg << "[stages.bridge]\nmax_target_evaluations = 2\n";
+  }
   const std::string bridge_cmd =
       std::string(DEMCAL_BINARY) + " calibrate --quiet --no-plots --lab " +
       (dir / "made.csv").string() + " --config " + (dir / "bridge.toml").string() + " --cache " +
