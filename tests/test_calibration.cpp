@@ -51,10 +51,9 @@ ceres_iterations = 6
 derivative_step = 0.03
 )";
 
-// Recordings by demcal of plain tests at Table 5's parameters, ~400
-// particles, on packing 101 (not a calibration packing).
-LabData SmallPlainLab(const std::vector<double>& sigma3_kpa, double strain,
-                      const std::string& cache_dir) {
+// Quiet recordings of plain tests at ~400 particles on packing 101 (not a
+// calibration packing), no tensile target.
+SyntheticLabOptions SmallPlainOptions(const std::vector<double>& sigma3_kpa, double strain) {
   SyntheticLabOptions so;
   so.sigma3_kpa = sigma3_kpa;
   so.layers = {0};
@@ -63,6 +62,13 @@ LabData SmallPlainLab(const std::vector<double>& sigma3_kpa, double strain,
   so.strain = strain;
   so.tensile = false;
   so.quiet = true;
+  return so;
+}
+
+// Recordings by demcal of plain tests at Table 5's parameters.
+LabData SmallPlainLab(const std::vector<double>& sigma3_kpa, double strain,
+                      const std::string& cache_dir) {
+  SyntheticLabOptions so = SmallPlainOptions(sigma3_kpa, strain);
   so.cache_dir = cache_dir;
   return ParseLabCsv(MakeSyntheticLab(ModelParameters{}, so).csv, "synthetic");
 }
@@ -354,14 +360,8 @@ std::string KnownAnswerLab(const fs::path& dir, const std::vector<uint64_t>& see
   ModelParameters truth;
   truth.clay.friction = 0.45;
   truth.clay.effective_modulus = 20e6;
-  SyntheticLabOptions so;
-  so.sigma3_kpa = {50, 100, 200};
-  so.layers = {0};
+  SyntheticLabOptions so = SmallPlainOptions({50, 100, 200}, 0.05);
   so.seeds = seeds;
-  so.scale = 4;
-  so.strain = 0.05;
-  so.tensile = false;
-  so.quiet = true;
   std::ofstream(dir / "lab.csv") << MakeSyntheticLab(truth, so).csv;
   std::string cfg = kKnownAnswerConfig;
   if (!own) {
@@ -436,14 +436,8 @@ TEST_CASE("a recorded volume change is fitted with q, and --hold-out volumetric 
   const fs::path dir = Fresh("calibration_volumetric");
   ModelParameters truth;
   truth.clay.friction = 0.45;
-  SyntheticLabOptions so;
-  so.sigma3_kpa = {100};
-  so.layers = {0};
+  SyntheticLabOptions so = SmallPlainOptions({100}, 0.05);
   so.seeds = {1};
-  so.scale = 4;
-  so.strain = 0.05;
-  so.tensile = false;
-  so.quiet = true;
   so.volumetric = true;
   so.noise_volumetric = 0;
   so.cache_dir = (dir / "cache").string();
