@@ -27,6 +27,7 @@ using Catch::Matchers::Contains;
 namespace {
 
 constexpr int kTests = 4, kPoints = 12;
+constexpr double kFoldDelay = 0.11, kFoldCheapDelay = 0.02, kFoldSoften = 0.3;
 const double kSigma3[kTests] = {0.5, 1.0, 2.0, 3.0};
 
 // Curve of test t at unit point u (three parameters: strength, its pressure
@@ -37,14 +38,27 @@ const double kSigma3[kTests] = {0.5, 1.0, 2.0, 3.0};
 // Ridge: the bond's share is friction-like (it scales with the pressure as
 // the first parameter's does), so weak bonds with more friction fit exactly
 // as well as strong ones with less: two valleys the curves cannot tell apart.
-enum class Form { kPlain, kBonded, kRidge };
-double Curve(const std::vector<double>& u, int t, double x, Form form = Form::kPlain) {
+// Fold: two valleys of the bond (0.3 and 0.85 give the same strength, a
+// hill of stronger bonds between), but strong bonds also delay the
+// mobilisation, so there the third parameter is pressed to its lower bound
+// and still cannot fit: a valley worse than the truth's at the target
+// scale, which the cheap scale (whose weak bonds soften, `soften`) ranks
+// first, as the DEM's scale 3 ranked its strong-bond valley.
+enum class Form { kPlain, kBonded, kRidge, kFold };
+double Curve(const std::vector<double>& u, int t, double x, Form form = Form::kPlain,
+             bool cheap = false) {
   const double p = std::pow(kSigma3[t], 0.85), bond = 0.4 * std::min(u[1], 0.6);
-  const double strength = form == Form::kBonded ? (0.5 + u[0]) * p + bond
-                          : form == Form::kRidge
-                              ? (0.5 + u[0] + bond) * p
-                              : (0.5 + u[0]) * std::pow(kSigma3[t], 0.7 + 0.3 * u[1]);
-  return strength * (1 - std::exp(-x / (0.01 + 0.03 * u[2])));
+  double mobilised = 0.01 + 0.03 * u[2];
+  double strength = form == Form::kBonded  ? (0.5 + u[0]) * p + bond
+                    : form == Form::kRidge ? (0.5 + u[0] + bond) * p
+                                           : (0.5 + u[0]) * std::pow(kSigma3[t], 0.7 + 0.3 * u[1]);
+  if (form == Form::kFold) {
+    const double hill = (u[1] - 0.575) / 0.275;
+    strength = (0.5 + u[0]) * p + 0.3 * std::exp(-2 * hill * hill);
+    mobilised += (cheap ? kFoldCheapDelay : kFoldDelay) * std::max(0.0, u[1] - 0.6);
+    if (cheap) strength *= 1 - kFoldSoften * std::max(0.0, 0.6 - u[1]) / 0.3 * x / 0.15;
+  }
+  return strength * (1 - std::exp(-x / mobilised));
 }
 
 // A packing's share: a + b x / x_max per test, a and b ~ N(0, sd) from the seed.
@@ -83,7 +97,8 @@ struct TwoFidelity {
     uint64_t h = seed;
     for (size_t j = 0; j < u.size(); ++j) {
       double v = u[j];
-      if (form != Form::kPlain && j == 1) v = std::min(v + (cheap ? shift[1] : 0.0), 0.6);
+      if ((form == Form::kBonded || form == Form::kRidge) && j == 1)
+        v = std::min(v + (cheap ? shift[1] : 0.0), 0.6);
       h = h * 31 + static_cast<uint64_t>(std::llround(v * 1e12));
     }
     std::mt19937_64 g(h);
@@ -95,7 +110,7 @@ struct TwoFidelity {
         if (cheap) {
           std::vector<double> v = u;
           for (int j = 0; j < 3; ++j) v[j] = v[j] + shift[j];
-          y = cheap_gain * Curve(v, t, x, form) + Packing(seed, t, x, cheap_sd);
+          y = cheap_gain * Curve(v, t, x, form, true) + Packing(seed, t, x, cheap_sd);
         } else {
           y = Curve(flat_target ? truth : u, t, x, form) + Packing(seed, t, x, target_sd);
         }
@@ -149,6 +164,28 @@ TwoFidelity TwoValleys(Form form, uint64_t rep = 0) {
   m.Record();
   return m;
 }
+// The fold's cheap calibration: where its fit ended (the strong-bond
+// valley, first at the cheap scale), and its global search's samples (a
+// 3 x 3 x 3 design with their cheap objectives).
+const std::vector<double> kFoldStart = {0.14, 0.82, 0.22};
+double CheapObjective(const TwoFidelity& m, const std::vector<double>& u) {
+  double f = 0;
+  for (double v : m.Residuals(u, true, 5)) f += v * v;
+  return f;
+}
+ScaleBridgeProblem FoldProblem(const TwoFidelity& m, bool with_samples) {
+  ScaleBridgeProblem p = m.Problem(kFoldStart);
+  if (with_samples)
+    for (double a : {0.2, 0.5, 0.8})
+      for (double b : {0.2, 0.5, 0.8})
+        for (double c : {0.2, 0.5, 0.8})
+          p.cheap_samples.push_back({{a, b, c}, CheapObjective(m, {a, b, c})});
+  return p;
+}
+bool Covers(const BridgeParameterInterval& iv, double truth) {
+  return iv.low_unit <= truth && truth <= iv.high_unit;
+}
+
 // Where a cheap fit on the strong-bond plateau left each of them.
 std::vector<double> PlateauStart(Form form) {
   return form == Form::kBonded ? std::vector<double>{0.04, 0.85, 0.42}
@@ -341,6 +378,89 @@ TEST_CASE(
   }
 }
 
+TEST_CASE("scale bridge: a valley the cheap scale ranks second is found among its samples",
+          "[bridge]") {
+  // The fold (the DEM's known answer in small, studies/bridge_known_answer.md):
+  // the cheap scale fits its strong-bond valley better than the truth's
+  // weak bonds, the target scale the other way round; in the strong-bond
+  // valley the mobilisation parameter is pressed to its bound. Bridged
+  // from there alone, the bridge stays in that valley and its intervals
+  // miss the truth (what the DEM showed: an overconfident interval);
+  // given the cheap calibration's samples, it descends the other valley
+  // at the cheap scale, lets the target scale rank the two, and ends in
+  // the truth's valley with the truth inside every interval.
+  const TwoFidelity m = TwoValleys(Form::kFold);
+  double cheap_weak = 1e300;  // the cheap scale's best among weak bonds
+  for (int a = 0; a <= 20; ++a)
+    for (int b = 0; b <= 11; ++b)
+      for (int c = 0; c <= 20; ++c)
+        cheap_weak = std::min(cheap_weak, CheapObjective(m, {a / 20.0, b / 20.0, c / 20.0}));
+  REQUIRE(CheapObjective(m, kFoldStart) < 0.5 * cheap_weak);
+  ScaleBridgeOptions o;
+  o.max_target_evaluations = 8;
+  const ScaleBridgeSummary blind = BridgeScales(FoldProblem(m, false), o);
+  CHECK(blind.best_unit[1] > 0.6);
+  CHECK(blind.best_unit[2] < 0.02);
+  CHECK(blind.cheap_valleys.empty());
+  CHECK_FALSE(Covers(blind.intervals[1], m.truth[1]));
+  CHECK_FALSE(Covers(blind.intervals[2], m.truth[2]));
+  CHECK(blind.floor_excess_sd > 2);  // and it says the fit is above the noise floor
+
+  const ScaleBridgeSummary s = BridgeScales(FoldProblem(m, true), o);
+  INFO("objective " << s.objective_start << " -> " << s.objective_best << " (blind "
+                    << blind.objective_best << "), noise objective " << s.noise_objective
+                    << ", target evaluations " << s.target_evaluations << ", cheap "
+                    << s.cheap_evaluations << ", " << s.message);
+  REQUIRE(s.cheap_valleys.size() >= 1);
+  int ranked = 0;
+  for (const auto& it : s.iterations) ranked += it.note == "other cheap valley";
+  CHECK(ranked >= 1);
+  CHECK(s.chosen_valley >= 0);
+  CHECK(s.target_evaluations <= 8);
+  CHECK(s.objective_best < 2 * s.noise_objective);
+  CHECK(s.floor_excess_sd < 2);
+  for (int j = 0; j < 3; ++j) {
+    INFO("parameter " << j << ": " << s.best_unit[j] << " in [" << s.intervals[j].low_unit << ", "
+                      << s.intervals[j].high_unit << "], truth " << m.truth[j]);
+    CHECK(std::fabs(s.best_unit[j] - m.truth[j]) < 0.1);
+    CHECK(Covers(s.intervals[j], m.truth[j]));
+  }
+  // The strong-bond valley it left fits worse than the noise allows.
+  REQUIRE_FALSE(s.alternatives.empty());
+  for (const auto& a : s.alternatives)
+    if (a.unit[1] > 0.6) CHECK_FALSE(a.within_noise);
+}
+
+TEST_CASE(
+    "scale bridge: with the cheap valleys ranked the intervals cover the truth about 95% of "
+    "the time",
+    "[bridge]") {
+  // The fold over 100 recordings: bridged from the cheap optimum alone the
+  // intervals of the bond and the mobilisation miss the truth most of the
+  // time (measured 36% and 24% coverage); with the cheap samples ranked at
+  // the target scale they are right (measured 95 / 94 / 94%, all 100 runs
+  // in the truth's valley, 6.6 target evaluations on average).
+  const int n = 100;
+  int covered[2][3] = {{0, 0, 0}, {0, 0, 0}}, in_truth_valley = 0;
+  for (int rep = 1; rep <= n; ++rep) {
+    const TwoFidelity m = TwoValleys(Form::kFold, static_cast<uint64_t>(rep));
+    for (int with = 0; with < 2; ++with) {
+      ScaleBridgeOptions o;
+      o.max_target_evaluations = 8;
+      const ScaleBridgeSummary s = BridgeScales(FoldProblem(m, with == 1), o);
+      for (int j = 0; j < 3; ++j) covered[with][j] += Covers(s.intervals[j], m.truth[j]);
+      if (with == 1) in_truth_valley += s.best_unit[1] < 0.575;
+    }
+  }
+  for (int j = 0; j < 3; ++j) {
+    INFO("parameter " << j << ": coverage " << covered[1][j] << "% (blind " << covered[0][j]
+                      << "%)");
+    CHECK(covered[1][j] >= 88);
+  }
+  CHECK(covered[0][2] < 60);  // the failure the samples repair
+  CHECK(in_truth_valley >= 90);
+}
+
 TEST_CASE("scale bridge: bad options and mismatched models are errors that say what to do",
           "[bridge]") {
   ScaleBridgeOptions o;
@@ -356,9 +476,16 @@ TEST_CASE("scale bridge: bad options and mismatched models are errors that say w
   o.probe_points = -1;
   CHECK_FALSE(o.IsValid(&err));
   CHECK_THAT(err, Contains("probe_points"));
+  o = {};
+  o.valleys = 0;
+  CHECK_FALSE(o.IsValid(&err));
+  CHECK_THAT(err, Contains("valleys"));
   TwoFidelity m;
   m.Record();
   ScaleBridgeProblem p = m.Problem(kStart);
+  p.cheap_samples = {{{0.9, 0.9}, 1.0}};  // two coordinates of three
+  CHECK_THROWS_WITH(BridgeScales(p, {}), Contains("cheap sample has 2 coordinates"));
+  p = m.Problem(kStart);
   p.blocks = {kPoints};  // covers one test of four
   CHECK_THROWS_WITH(BridgeScales(p, {}), Contains("blocks cover"));
   p = m.Problem(kStart);
@@ -523,6 +650,22 @@ TEST_CASE("a bridge to a scale no finer than the calibration's is refused", "[br
           "[calibration]\nstages = [\"clay\", \"bridge\"]\n[stages.bridge]\nprobe_points = -1\n",
           "c.toml"),
       Contains("probe_points"));
+  // The cheap valleys' settings: the same.
+  const CalibrationConfig one = ParseCalibrationToml(
+      "[calibration]\nstages = [\"clay\", \"bridge\"]\n[stages.bridge]\nvalleys = 1\n"
+      "valley_separation = 0.2\n",
+      "c.toml");
+  CHECK(one.stage.at("bridge").bridge.valleys == 1);
+  CHECK(one.stage.at("bridge").bridge.valley_separation == 0.2);
+  CHECK(one.Describe().find("valleys=1,0.2") != std::string::npos);
+  CHECK(dflt.Describe().find("valleys=") == std::string::npos);
+  CHECK_THROWS_WITH(ParseCalibrationToml("[stages.clay]\nvalleys = 2\n", "c.toml"),
+                    Contains("bridge stage"));
+  CHECK_THROWS_WITH(
+      ParseCalibrationToml(
+          "[calibration]\nstages = [\"clay\", \"bridge\"]\n[stages.bridge]\nvalleys = 0\n",
+          "c.toml"),
+      Contains("valleys must be >= 1"));
 }
 
 TEST_CASE("scale bridge: a parameter the curves do not respond to is not determined", "[bridge]") {

@@ -278,7 +278,9 @@ std::string CalibrationConfig::Describe(bool with_budgets) const {
           b.jacobian_step == bd.jacobian_step && b.initial_radius == bd.initial_radius &&
           b.min_radius == bd.min_radius && b.progress_z == bd.progress_z &&
           b.broyden_updates == bd.broyden_updates && b.interval_level == bd.interval_level &&
-          b.undetermined_fraction == bd.undetermined_fraction && b.probe_points == bd.probe_points)
+          b.undetermined_fraction == bd.undetermined_fraction &&
+          b.probe_points == bd.probe_points && b.valleys == bd.valleys &&
+          b.valley_separation == bd.valley_separation)
         continue;
       s << "bridge " << name << ":"
         << (with_budgets ? std::to_string(b.max_target_evaluations) : std::string("*")) << ","
@@ -287,6 +289,8 @@ std::string CalibrationConfig::Describe(bool with_budgets) const {
         << ";";
       // Only when set, so journals made before the valley probe stay valid.
       if (b.probe_points != bd.probe_points) s << "probe=" << b.probe_points << ";";
+      if (b.valleys != bd.valleys || b.valley_separation != bd.valley_separation)
+        s << "valleys=" << b.valleys << "," << b.valley_separation << ";";
     }
     s << "stage " << name << ":";
     for (const auto& f : st.free) s << f << ";";

@@ -360,10 +360,40 @@ std::vector<std::string> BridgeFree(const CalibrationConfig& config, const Stage
   }
   return free;
 }
+// Where the bridge looks for other valleys: the points the last clay stage
+// before it evaluated, in the bridge's free coordinates (a point whose other
+// parameters differ from the bridge's start is still a seed: it is
+// descended at the cheap scale first). Another stage's objective is over
+// other tests, so its points are not ranked with the clay stage's.
+std::vector<CheapSample> CheapSamples(const CalibrationConfig& config,
+                                      const std::vector<std::string>& before,
+                                      const std::vector<HistoryRow>& history,
+                                      const ParameterSpace& space) {
+  std::string clay;
+  for (const auto& name : before) {
+    const auto it = config.stage.find(name);
+    if (it != config.stage.end() && it->second.kind == StageKind::kClay) clay = name;
+  }
+  std::vector<size_t> index;  // of each free parameter in a history row
+  const auto& all = space.parameters();
+  for (const auto& name : space.FreeNames())
+    for (size_t i = 0; i < all.size(); ++i)
+      if (all[i].name == name) index.push_back(i);
+  std::vector<CheapSample> out;
+  if (clay.empty() || index.size() != space.FreeCount()) return out;
+  for (const HistoryRow& h : history) {
+    if (h.stage != clay || !h.ok || h.values.size() != all.size()) continue;
+    std::vector<double> v;
+    for (size_t i : index) v.push_back(h.values[i]);
+    out.push_back({space.ToUnit(v), h.objective});
+  }
+  return out;
+}
 }  // namespace
 
 BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
-                       const std::vector<std::string>& stages_before, const LabData& lab,
+                       const std::vector<std::string>& stages_before,
+                       const std::vector<HistoryRow>& history, const LabData& lab,
                        const ParameterSpace& start, const MicroParameters& packing_clay,
                        ModelEvaluator& evaluator, const CalibrationLog& log) {
   const auto ts = std::chrono::steady_clock::now();
@@ -415,6 +445,7 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
   problem.start_unit = space.ToUnit(cheap_values);
   for (const TriaxialRecord& t : tests.tests)
     problem.blocks.push_back(ResidualsPerTest(t, config.objective));
+  problem.cheap_samples = CheapSamples(config, stages_before, history, space);
   problem.cheap = [&](const std::vector<std::vector<double>>& pts) {
     std::vector<DemRequest> rq;
     for (const auto& u : pts) {
@@ -423,8 +454,10 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
            Requests(config, probe, packing_clay, tests, config.packing_seeds, config.scale))
         rq.push_back(r);
     }
-    Say(log, Format("stage %s: %zu runs at the cheap scale %g (a Jacobian or the valley probe)",
-                    st.name.c_str(), rq.size(), config.scale));
+    Say(log,
+        Format("stage %s: %zu runs at the cheap scale %g (a Jacobian, the valley probe or a cheap "
+               "valley's descent)",
+               st.name.c_str(), rq.size(), config.scale));
     const auto runs = run(rq, &cheap_time, &cheap_run_time, &cheap_made);
     std::vector<PointEvaluation> pe(pts.size());
     for (size_t i = 0; i < pts.size(); ++i) {
@@ -507,6 +540,8 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
   for (const BridgeAlternative& a : b.alternatives)
     out.alternatives.push_back({space.FromUnit(a.unit), a.objective, a.within_noise});
   for (size_t k : b.probed) out.probed.push_back(names[k]);
+  for (const auto& v : b.cheap_valleys) out.cheap_valleys.push_back(space.FromUnit(v));
+  out.chosen_valley = b.chosen_valley;
   // The valley probe made the intervals marginal over the parameters it ran.
   std::vector<std::string> undetermined;
   for (size_t i = 0; i < out.parameters.size(); ++i)
@@ -571,7 +606,8 @@ CalibrationSummary Calibrate(const CalibrationConfig& config, const LabData& lab
     const size_t batches_before = evaluator.stats().batches.size();
     if (st.kind == StageKind::kBridge) {
       const std::vector<std::string> before(stages.begin(), stages.begin() + summary.stages.size());
-      BridgeOutput b = RunBridge(config, st, before, lab, space, packing_clay, evaluator, log);
+      BridgeOutput b =
+          RunBridge(config, st, before, summary.history, lab, space, packing_clay, evaluator, log);
       space = b.space;
       summary.stages.push_back(b.summary);
       summary.bridge = std::move(b);

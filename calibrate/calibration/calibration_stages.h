@@ -93,7 +93,12 @@ struct BridgeOutput {
     bool within_noise = false;
   };
   std::vector<Alternative> alternatives;
-  std::vector<std::string> probed;    // the parameters the valley probe ran
+  std::vector<std::string> probed;  // the parameters the valley probe ran
+  // Other valleys from the cheap calibration's samples, descended at the
+  // cheap scale (free values, SI), and the one the bridge ended in (-1: the
+  // start's).
+  std::vector<std::vector<double>> cheap_valleys;
+  int chosen_valley = -1;
   std::vector<TestFit> cheap_start;   // cheap scale at the start
   std::vector<TestFit> target_start;  // target scale at the start (the discrepancy)
   std::vector<TestFit> target;        // target scale at the bridged point
@@ -194,9 +199,11 @@ FullScaleOutput RunFullScale(const CalibrationConfig& config, const LabData& lab
 // The bridge from config.scale to config.target_scale on the stage's tests
 // (all recorded by default), from `space` (the cheap calibration's point);
 // `stages_before`: the stages that ran before it (their free lists are the
-// bridge's when the stage lists none).
+// bridge's when the stage lists none); `history`: their evaluated points
+// (the last clay stage's are where the bridge looks for other valleys).
 BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& stage,
-                       const std::vector<std::string>& stages_before, const LabData& lab,
+                       const std::vector<std::string>& stages_before,
+                       const std::vector<HistoryRow>& history, const LabData& lab,
                        const ParameterSpace& space, const MicroParameters& packing_clay,
                        ModelEvaluator& evaluator, const CalibrationLog& log);
 

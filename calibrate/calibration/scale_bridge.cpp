@@ -121,6 +121,32 @@ VectorXd TrustRegionStep(const VectorXd& u, const VectorXd& r, const MatrixXd& J
   return step;
 }
 
+// Seeds of other valleys: the cheap samples in order of their objective,
+// each farther than `separation` from the start and from every seed taken.
+std::vector<VectorXd> ValleySeeds(const std::vector<CheapSample>& samples, const VectorXd& start,
+                                  double separation, int count) {
+  std::vector<const CheapSample*> order;
+  for (const CheapSample& c : samples) {
+    if (c.unit.size() != static_cast<size_t>(start.size()))
+      throw std::invalid_argument("scale bridge: a cheap sample has " +
+                                  std::to_string(c.unit.size()) + " coordinates, not " +
+                                  std::to_string(start.size()));
+    if (std::isfinite(c.objective)) order.push_back(&c);
+  }
+  std::stable_sort(order.begin(), order.end(), [](const CheapSample* a, const CheapSample* b) {
+    return a->objective < b->objective;
+  });
+  std::vector<VectorXd> seeds;
+  for (const CheapSample* c : order) {
+    if (static_cast<int>(seeds.size()) >= count) break;
+    VectorXd x = ToVector(c->unit).cwiseMax(0.0).cwiseMin(1.0);
+    bool far = (x - start).norm() > separation;
+    for (const VectorXd& t : seeds) far = far && (x - t).norm() > separation;
+    if (far) seeds.push_back(x);
+  }
+  return seeds;
+}
+
 std::vector<std::vector<double>> Residuals(const std::vector<PointEvaluation>& pe,
                                            const char* who) {
   std::vector<std::vector<double>> r;
@@ -147,6 +173,10 @@ bool ScaleBridgeOptions::IsValid(std::string* error) const {
     return fail("bridge radii must be positive with min_radius <= initial_radius");
   if (!(progress_z >= 0)) return fail("bridge progress_z must be >= 0");
   if (probe_points < 0) return fail("bridge probe_points must be >= 0 (0: no valley probe)");
+  if (valleys < 1) return fail("bridge valleys must be >= 1 (1: the start's valley alone)");
+  if (!(valley_separation > 0))
+    return fail("bridge valley_separation must be > 0 (unit coordinates)");
+  if (valley_descent_steps < 0) return fail("bridge valley_descent_steps must be >= 0");
   if (!(interval_level > 0 && interval_level < 1))
     return fail("bridge interval_level must be in (0, 1)");
   if (!(undetermined_fraction > 0 && undetermined_fraction <= 1))
@@ -251,17 +281,20 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
     return r;
   };
   // The cheap model's Jacobian at u: central differences (one-sided at a
-  // bound), one batch; u itself first when `with_centre`.
-  auto cheap_jacobian = [&](const VectorXd& u, bool with_centre) {
-    std::vector<std::vector<double>> pts;
-    if (with_centre) pts.push_back(ToStd(u));
+  // bound), u itself first, one batch.
+  auto jacobian_points = [&](const VectorXd& u, std::vector<std::vector<double>>* pts) {
+    pts->push_back(ToStd(u));
     for (size_t k = 0; k < n; ++k) {
       std::vector<double> a = ToStd(u), b = ToStd(u);
       a[k] = std::min(1.0, a[k] + o.jacobian_step);
       b[k] = std::max(0.0, b[k] - o.jacobian_step);
-      pts.push_back(a);
-      pts.push_back(b);
+      pts->push_back(a);
+      pts->push_back(b);
     }
+  };
+  auto cheap_jacobian = [&](const VectorXd& u) {
+    std::vector<std::vector<double>> pts;
+    jacobian_points(u, &pts);
     return std::make_pair(cheap_batch(pts), pts);
   };
   auto jacobian_of = [&](const std::vector<std::vector<double>>& r,
@@ -279,7 +312,7 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
   // 1. The cheap Jacobian at the start, with the start.
   MatrixXd J;
   {
-    const auto [r, pts] = cheap_jacobian(ToVector(p.start_unit), true);
+    const auto [r, pts] = cheap_jacobian(ToVector(p.start_unit));
     J = jacobian_of(r, pts, 1);
     s.cheap_start_residuals = r[0];
     s.cheap_objective_start = Squared(r[0]);
@@ -318,10 +351,158 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
   bool fresh = true;  // J is the cheap model's at u (no Broyden update since)
   VectorXd rc_u = ToVector(s.cheap_start_residuals);  // cheap residuals where J was made
   auto refresh = [&]() {
-    const auto [rj, pj] = cheap_jacobian(u, true);
+    const auto [rj, pj] = cheap_jacobian(u);
     J = jacobian_of(rj, pj, 1);
     rc_u = ToVector(rj[0]);
     fresh = true;
+  };
+
+  // Valleys the bridge knows but does not stand in (a cheap valley, or one
+  // it left): their state, to go on from or to report.
+  struct Valley {
+    VectorXd u, r, rc;  // point, target and cheap residuals there
+    MatrixXd J;
+    double f = 0, radius = 0;
+    bool fresh = false;
+    int id = -1;        // the cheap valley it came from (-1: the start's)
+    bool done = false;  // the bridge converged there: an alternative only
+    // What the linear model promises: the objective its next trust-region
+    // step reaches (the bridge's own prediction), and where.
+    double promise = 0;
+    VectorXd bottom;
+  };
+  std::vector<Valley> pending;
+  int valley_id = -1;  // where the bridge stands
+  bool converged_here = false;
+  auto promise_of = [&](Valley* v) {
+    const VectorXd st = TrustRegionStep(v->u, v->r, v->J, v->radius);
+    const double pr = (v->r + v->J * st).squaredNorm();
+    v->promise = std::min(v->f, pr);
+    v->bottom = pr < v->f ? VectorXd(v->u + st) : v->u;
+  };
+  auto here = [&]() {
+    Valley v{u, r, rc_u, J, f, radius, fresh, valley_id, converged_here, f, u};
+    promise_of(&v);
+    return v;
+  };
+  auto go_to = [&](const Valley& v) {
+    u = v.u;
+    r = v.r;
+    rc_u = v.rc;
+    J = v.J;
+    f = v.f;
+    radius = v.radius;
+    fresh = v.fresh;
+    valley_id = v.id;
+    converged_here = v.done;
+  };
+  // The waiting valley not yet converged with the lowest promise, if any.
+  auto most_promising = [&]() -> const Valley* {
+    const Valley* best = nullptr;
+    for (const Valley& v : pending)
+      if (!v.done && (!best || v.promise < best->promise)) best = &v;
+    return best;
+  };
+  // Leaves the valley the bridge is in for pending[i] (the one it leaves
+  // waits in its place).
+  auto switch_to = [&](const Valley* v) {
+    const Valley next = *v;
+    pending[static_cast<size_t>(v - pending.data())] = here();
+    go_to(next);
+  };
+
+  // 2b. Other valleys of the cheap samples (the cheap scale may rank them
+  //     wrongly): each descended at the cheap scale (one Jacobian, then
+  //     trust-region steps with Broyden updates, all valleys in each batch)
+  //     and evaluated once at the target scale. They wait with the start's:
+  //     each target evaluation below goes to the valley whose linear model
+  //     promises the lowest objective (optimism under uncertainty: a
+  //     promise is tested, and a broken one lowers that valley's rank).
+  {
+    const int room = o.max_target_evaluations - s.target_evaluations - 1;
+    const std::vector<VectorXd> seeds =
+        ValleySeeds(p.cheap_samples, u, o.valley_separation, std::min(o.valleys - 1, room));
+    if (!seeds.empty()) {
+      const size_t per = 2 * n + 1;
+      std::vector<std::vector<double>> pts;
+      for (const VectorXd& x : seeds) jacobian_points(x, &pts);
+      const auto rr = cheap_batch(pts);
+      std::vector<Valley> vs(seeds.size());
+      std::vector<double> rad(seeds.size(), o.initial_radius);
+      for (size_t i = 0; i < seeds.size(); ++i) {
+        vs[i].u = seeds[i];
+        vs[i].rc = ToVector(rr[i * per]);
+        vs[i].J = jacobian_of(rr, pts, i * per + 1);
+        vs[i].fresh = true;
+        vs[i].radius = o.initial_radius;
+      }
+      for (int k = 0; k < o.valley_descent_steps; ++k) {
+        std::vector<std::vector<double>> trial;
+        std::vector<VectorXd> steps;
+        for (size_t i = 0; i < vs.size(); ++i) {
+          steps.push_back(TrustRegionStep(vs[i].u, vs[i].rc, vs[i].J, rad[i]));
+          trial.push_back(ToStd(VectorXd(vs[i].u + steps[i])));
+        }
+        const auto rt = cheap_batch(trial);
+        for (size_t i = 0; i < vs.size(); ++i) {
+          const VectorXd rn = ToVector(rt[i]);
+          const double sn = steps[i].squaredNorm();
+          if (sn <= 0) continue;
+          if (o.broyden_updates) {
+            vs[i].J += (rn - vs[i].rc - vs[i].J * steps[i]) * steps[i].transpose() / sn;
+            vs[i].fresh = false;
+          }
+          if (rn.squaredNorm() < vs[i].rc.squaredNorm()) {
+            vs[i].u += steps[i];
+            vs[i].rc = rn;
+            rad[i] = std::min(2 * rad[i], 1.0);
+          } else {
+            rad[i] *= 0.5;
+          }
+        }
+      }
+      // A descent that ended in the start's valley or in another's is not
+      // a valley of its own.
+      std::vector<Valley> own;
+      for (Valley& v : vs) {
+        bool far = (v.u - u).norm() > o.valley_separation;
+        for (const Valley& w : own) far = far && (v.u - w.u).norm() > o.valley_separation;
+        s.cheap_valleys.push_back(ToStd(v.u));
+        if (!far) continue;
+        v.id = static_cast<int>(s.cheap_valleys.size()) - 1;
+        own.push_back(std::move(v));
+      }
+      if (!own.empty()) {
+        std::vector<TargetPoint> tp;
+        for (const Valley& v : own) tp.push_back({ToStd(v.u), 0});
+        const auto rt = Residuals(p.target(tp), "target-scale");
+        for (size_t i = 0; i < own.size(); ++i) {
+          ++s.target_evaluations;
+          own[i].r = ToVector(rt[i]);
+          own[i].f = own[i].r.squaredNorm();
+          promise_of(&own[i]);
+          note({s.target_evaluations, ToStd(own[i].u), own[i].f, own[i].promise, radius, false,
+                false, "other cheap valley"});
+          pending.push_back(own[i]);
+        }
+      }
+    }
+  }
+  // Where the valley the bridge is in is exhausted: the most promising
+  // waiting valley, when it promises clearly less, or merely less while the
+  // misfit is above the noise floor (the rule of the probe's jump, below).
+  auto explore = [&]() {
+    if (pending.empty() || s.target_evaluations >= o.max_target_evaluations) return false;
+    const double tol = o.progress_z * sd_diff_at(r);
+    const Valley* next = most_promising();
+    if (!next) return false;
+    const double pr = next->promise;
+    const bool above_floor = f - s.noise_objective > tol;
+    if (!(f - pr > tol || (pr < f && above_floor))) return false;
+    converged_here = true;
+    switch_to(next);
+    ++s.valleys_explored;
+    return true;
   };
 
   // The valley probe, where the bridge has converged: each flat parameter
@@ -438,6 +619,8 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
         }
         s.message = "the linear model predicts less than the noise";
         converged = true;
+      } else if (most_promising() && most_promising()->promise < predicted) {
+        switch_to(most_promising());  // a waiting valley promises more
       } else {
         const VectorXd trial = u + step;
         const auto pe = Residuals(p.target({{ToStd(trial), 0}}), "target-scale");
@@ -482,17 +665,33 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
       s.message = "target-scale budget spent";
       continue;  // another valley: iterate there
     }
+    if (explore()) {
+      s.message = "target-scale budget spent";
+      continue;
+    }
     if (reserve > 0 && s.message == "target-scale budget spent" &&
         s.target_evaluations < o.max_target_evaluations)
       s.message = "target-scale budget spent (the last evaluation kept for a valley probe)";
     break;
   }
 
+  // The lowest evaluated valley is the result; the others are alternatives
+  // at their linear model's bottom.
+  for (const Valley& v : pending)
+    if (v.f < f) {
+      switch_to(&v);
+      s.message += "; ended in the lowest valley evaluated";
+    }
+  s.chosen_valley = valley_id;
+  for (const Valley& v : pending)
+    s.alternatives.push_back({ToStd(v.bottom), v.f, v.promise, false});
   s.best_unit = ToStd(u);
   s.best_residuals = ToStd(r);
   s.objective_best = f;
   s.jacobian = ToStd(J);
   s.objective_noise_sd = ObjectiveNoiseSd(s.best_residuals, s.noise_difference, p.blocks);
+  s.floor_excess_sd =
+      s.objective_noise_sd > 0 ? (s.objective_best - s.noise_objective) / s.objective_noise_sd : 0;
   s.intervals = BridgeIntervals(s.best_unit, s.jacobian, s.best_residuals, s.noise_difference,
                                 p.blocks, o, &s.misfit_inflation);
   // Marginal over the valleys: another valley whose objective the noise

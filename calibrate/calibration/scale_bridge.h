@@ -18,7 +18,14 @@
 // is checked with one target evaluation and taken (or, if it fits as well
 // within the noise, kept as an alternative that the intervals cover); and a
 // stop for "the linear model predicts less than the noise" above the noise
-// floor first recomputes the cheap Jacobian where the bridge stands. Pure
+// floor first recomputes the cheap Jacobian where the bridge stands. A
+// third guard for a cheap scale that ranks the valleys wrongly (measured in
+// studies/bridge_known_answer.md: the truth's valley second at scale 3,
+// first at 1.5): other valleys of the cheap calibration's samples are
+// descended at the cheap scale and ranked at the target scale by what the
+// linear model promises there, so the target scale, not the cheap one,
+// picks the valley; those not taken stay as alternatives the intervals
+// cover when the noise cannot tell them from the best. Pure
 // numerics behind two callbacks: the calibration
 // stage (calibration_stages.cpp) puts the DEM behind them, a test puts an
 // analytic model.
@@ -51,6 +58,15 @@ struct ScaleBridgeOptions {
   // run at this many values spread over its range at the cheap scale, the
   // others refitted on the linear model (0: no probe).
   int probe_points = 5;
+  // Valleys ranked at the target scale: the start's and up to valleys - 1
+  // others from the cheap samples (1: the start's alone). A sample is
+  // another valley's when it lies farther than valley_separation (unit
+  // coordinates, Euclidean) from the start and from every valley taken;
+  // it is descended valley_descent_steps trust-region steps at the cheap
+  // scale first. At least one target evaluation is always left for a step.
+  int valleys = 3;
+  double valley_separation = 0.3;
+  int valley_descent_steps = 3;
   double interval_level = 0.95;
   // A parameter whose interval spans more than this fraction of its range
   // (unit coordinates) is reported as not determined by the recordings.
@@ -68,13 +84,21 @@ struct TargetPoint {
 using TargetEvaluator =
     std::function<std::vector<PointEvaluation>(const std::vector<TargetPoint>&)>;
 
+// A point the cheap calibration evaluated (its global search's samples):
+// where other valleys may be.
+struct CheapSample {
+  std::vector<double> unit;
+  double objective = 0;
+};
+
 struct ScaleBridgeProblem {
   BatchEvaluator cheap;    // residuals at the cheap scale
   TargetEvaluator target;  // residuals at the target scale
   // Residuals per recorded test, in order (they sum to the residual count):
   // a test's residuals share one specimen's noise, tests are independent.
   std::vector<size_t> blocks;
-  std::vector<double> start_unit;  // the cheap calibration's optimum
+  std::vector<double> start_unit;          // the cheap calibration's optimum
+  std::vector<CheapSample> cheap_samples;  // optional: other valleys' seeds
 };
 
 struct BridgeIteration {
@@ -83,7 +107,9 @@ struct BridgeIteration {
   double objective = 0, predicted = 0;  // evaluated, and the linear model's
   double radius = 0;
   bool accepted = false, broyden = false;
-  std::string note;  // "start", "replicate", "progress", "within the noise", ...
+  // "start", "replicate packing", "other cheap valley", "progress",
+  // "within the noise", "worse", "probed valley, ...", "other valley (probe)"
+  std::string note;
 };
 
 struct BridgeParameterInterval {
@@ -96,10 +122,11 @@ struct BridgeParameterInterval {
   bool covers_other_valley = false;
 };
 
-// Another valley than the best (from the valley probe, or where the bridge
-// was before it jumped): its objective as evaluated at the target scale,
-// and its bottom and objective there after the other parameters are
-// refitted on the linear model (a probe point is not its valley's bottom).
+// Another valley than the best (from the valley probe, a cheap valley not
+// taken, or where the bridge was before it jumped): its objective as
+// evaluated at the target scale, and its bottom and objective there after
+// the parameters are refitted on the linear model (a probe point or a
+// cheap valley's bottom is not the target's bottom of that valley).
 struct BridgeAlternative {
   std::vector<double> unit;  // the bottom
   double objective = 0, refitted_objective = 0;
@@ -118,6 +145,10 @@ struct ScaleBridgeSummary {
   // the squared replicate differences), and the inflation the intervals
   // carry when the best objective is above it.
   double noise_objective = 0, misfit_inflation = 1;
+  // How far the best objective lies above the noise floor, in its noise
+  // s.d.: beyond ~2 the fit is worse than the noise explains, and the
+  // intervals are conditional on the valley the bridge ended in.
+  double floor_excess_sd = 0;
   std::vector<double> noise_difference;  // replicate - path at the start
   std::vector<double> jacobian;          // final, row-major residuals x free
   std::vector<BridgeParameterInterval> intervals;
@@ -126,6 +157,13 @@ struct ScaleBridgeSummary {
   // Parameters the valley probe ran (indices of the free ones), and how
   // often the cheap Jacobian was computed (the start's included).
   std::vector<size_t> probed;
+  // The cheap valleys descended and ranked (their bottoms at the cheap
+  // scale) and which of them the bridge went on from (-1: the start's).
+  std::vector<std::vector<double>> cheap_valleys;
+  int chosen_valley = -1;
+  // How often the bridge went on in a waiting valley (a cheap valley not
+  // taken, or the start's) after the one it was in was exhausted.
+  int valleys_explored = 0;
   int jacobians = 0;
   int target_evaluations = 0, cheap_evaluations = 0;
   std::string message;  // why it stopped

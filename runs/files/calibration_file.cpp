@@ -167,7 +167,9 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
                  "min_radius",
                  "progress_z",
                  "interval_level",
-                 "probe_points"},
+                 "probe_points",
+                 "valleys",
+                 "valley_separation"},
                 w);
       // A new stage starts from the settings of the built-in stage its kind
       // names (tests, optimiser, free list); a built-in stage keeps its kind.
@@ -226,10 +228,10 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
         if (key == "seed") o.seed = static_cast<uint64_t>(Number(sv, what));
         if (key == "target_objective") o.target_objective = Number(sv, what);
         ScaleBridgeOptions& b = st.bridge;
-        const bool bridge_key = key == "max_target_evaluations" || key == "jacobian_step" ||
-                                key == "initial_radius" || key == "min_radius" ||
-                                key == "progress_z" || key == "interval_level" ||
-                                key == "probe_points";
+        const bool bridge_key =
+            key == "max_target_evaluations" || key == "jacobian_step" || key == "initial_radius" ||
+            key == "min_radius" || key == "progress_z" || key == "interval_level" ||
+            key == "probe_points" || key == "valleys" || key == "valley_separation";
         if (bridge_key && st.kind != StageKind::kBridge)
           throw std::invalid_argument(what + " is a setting of a bridge stage (kind = \"bridge\")");
         if (key == "max_target_evaluations")
@@ -240,6 +242,8 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
         if (key == "progress_z") b.progress_z = Number(sv, what);
         if (key == "interval_level") b.interval_level = Number(sv, what);
         if (key == "probe_points") b.probe_points = static_cast<int>(Number(sv, what));
+        if (key == "valleys") b.valleys = static_cast<int>(Number(sv, what));
+        if (key == "valley_separation") b.valley_separation = Number(sv, what);
       }
     }
   }

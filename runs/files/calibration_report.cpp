@@ -494,22 +494,51 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
                  "(exact for demcal's own recordings).\n\n",
                  static_cast<unsigned long long>(config.target_replicate_seed), n.noise_objective,
                  n.objective_best, n.misfit_inflation);
-    if (!b.probed.empty()) {
+    std::fprintf(f,
+                 "The bridged objective lies %.1f s.d. of its noise above the noise floor%s.\n\n",
+                 n.floor_excess_sd,
+                 n.floor_excess_sd > 2
+                     ? ": worse than the packing noise explains, so the intervals are conditional "
+                       "on the valley it ended in (another may fit better; more cheap valleys "
+                       "or target evaluations would tell)"
+                     : "");
+    auto values_line = [&](const std::vector<double>& v) {
+      for (size_t k = 0; k < v.size() && k < b.parameters.size(); ++k)
+        std::fprintf(f, " %s %.4g%s", b.parameters[k].name.c_str(), v[k],
+                     k + 1 < v.size() ? "," : "");
+    };
+    if (!b.cheap_valleys.empty()) {
+      std::fprintf(f,
+                   "Other valleys: the cheap calibration's samples gave %zu, each descended at "
+                   "scale %g and evaluated once at scale %g, then ranked with the start's by what "
+                   "the linear model promised there (the cheap scale may rank them wrongly). The "
+                   "bridge ended in %s.",
+                   b.cheap_valleys.size(), b.cheap_scale, b.target_scale,
+                   b.chosen_valley < 0
+                       ? "the start's valley"
+                       : ("cheap valley " + std::to_string(b.chosen_valley + 1)).c_str());
+      for (size_t k = 0; k < b.cheap_valleys.size(); ++k) {
+        std::fprintf(f, "\n- cheap valley %zu:", k + 1);
+        values_line(b.cheap_valleys[k]);
+      }
+      std::fprintf(f, "\n\n");
+    }
+    if (!b.probed.empty() || !b.alternatives.empty()) {
       std::string names;
       for (size_t k = 0; k < b.probed.size(); ++k) names += (k ? ", " : "") + b.probed[k];
-      std::fprintf(f,
-                   "The valley probe ran %s across its range at scale %g (the curves did not "
-                   "respond to it where the bridge stood), the others refitted; other valleys "
-                   "checked at scale %g:",
-                   names.c_str(), b.cheap_scale, b.target_scale);
+      if (!b.probed.empty())
+        std::fprintf(f,
+                     "The valley probe ran %s across its range at scale %g (the curves did not "
+                     "respond to it where the bridge stood), the others refitted. ",
+                     names.c_str(), b.cheap_scale);
+      std::fprintf(
+          f, "Other valleys checked at scale %g (at their linear model's bottom):", b.target_scale);
       if (b.alternatives.empty()) std::fprintf(f, " none (no candidate fitted as well).");
       for (const auto& a : b.alternatives) {
         std::fprintf(f, "\n- objective %.4g (%s):", a.objective,
                      a.within_noise ? "as good within the noise: the intervals cover it"
                                     : "worse than the best beyond the noise");
-        for (size_t k = 0; k < a.values.size() && k < b.parameters.size(); ++k)
-          std::fprintf(f, " %s %.4g%s", b.parameters[k].name.c_str(), a.values[k],
-                       k + 1 < a.values.size() ? "," : "");
+        values_line(a.values);
       }
       std::fprintf(f, "\n\n");
     }
@@ -680,6 +709,10 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
                    {"iterations", iters},
                    {"probed", b.probed},
                    {"alternatives", alts},
+                   {"cheap_valleys", b.cheap_valleys},
+                   {"chosen_valley", b.chosen_valley},
+                   {"valleys_explored", b.numerics.valleys_explored},
+                   {"floor_excess_sd", b.numerics.floor_excess_sd},
                    {"cheap_jacobians", b.numerics.jacobians},
                    {"stop", b.numerics.message},
                    {"target_runs", b.target_runs},
