@@ -349,12 +349,14 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
     return flat;
   };
   bool fresh = true;  // J is the cheap model's at u (no Broyden update since)
+  bool target_secant_here = false;  // a target step's Broyden update is in J
   VectorXd rc_u = ToVector(s.cheap_start_residuals);  // cheap residuals where J was made
   auto refresh = [&]() {
     const auto [rj, pj] = cheap_jacobian(u);
     J = jacobian_of(rj, pj, 1);
     rc_u = ToVector(rj[0]);
     fresh = true;
+    target_secant_here = false;
   };
 
   // Valleys the bridge knows but does not stand in (a cheap valley, or one
@@ -364,8 +366,9 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
     MatrixXd J;
     double f = 0, radius = 0;
     bool fresh = false;
-    int id = -1;        // the cheap valley it came from (-1: the start's)
-    bool done = false;  // the bridge converged there: an alternative only
+    int id = -1;                 // the cheap valley it came from (-1: the start's)
+    bool done = false;           // the bridge converged there: an alternative only
+    bool target_secant = false;  // J carries a target step's Broyden update
     // What the linear model promises: the objective its next trust-region
     // step reaches (the bridge's own prediction), and where.
     double promise = 0;
@@ -381,7 +384,7 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
     v->bottom = pr < v->f ? VectorXd(v->u + st) : v->u;
   };
   auto here = [&]() {
-    Valley v{u, r, rc_u, J, f, radius, fresh, valley_id, converged_here, f, u};
+    Valley v{u, r, rc_u, J, f, radius, fresh, valley_id, converged_here, target_secant_here, f, u};
     promise_of(&v);
     return v;
   };
@@ -395,6 +398,7 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
     fresh = v.fresh;
     valley_id = v.id;
     converged_here = v.done;
+    target_secant_here = v.target_secant;
   };
   // The waiting valley not yet converged with the lowest promise, if any.
   auto most_promising = [&]() -> const Valley* {
@@ -636,6 +640,7 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
           J += (y - J * step) * step.transpose() / step.squaredNorm();
           it.broyden = true;
           fresh = false;
+          target_secant_here = true;
         }
         if (f - ft > o.progress_z * sd_diff) {
           const double ratio = (f - ft) / std::max(f - predicted, 1e-300);
@@ -683,6 +688,26 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
       s.message += "; ended in the lowest valley evaluated";
     }
   s.chosen_valley = valley_id;
+  // The intervals need the noise and the slopes where the bridge ended: a
+  // valley other than the start's has its own packing noise (weak bonds
+  // break, strong ones do not: measured in studies/bridge_known_answer.md),
+  // and a Jacobian carried there by the cheap descent's secants is not its
+  // own (one the target's steps updated is kept: it holds their secants).
+  if ((u - ToVector(p.start_unit)).norm() > o.valley_separation) {
+    if (s.target_evaluations < o.max_target_evaluations) {
+      const auto rep = Residuals(p.target({{ToStd(u), 1}}), "target-scale");
+      ++s.target_evaluations;
+      note({s.target_evaluations, ToStd(u), Squared(rep[0]), f, radius, false, false,
+            "replicate packing at the best"});
+      for (size_t i = 0; i < m; ++i) s.noise_difference[i] = rep[0][i] - r(i);
+      s.noise_objective = Squared(s.noise_difference);
+      s.noise_at_best = true;
+    } else {
+      s.message +=
+          "; the noise is the start's (no target evaluation left for a replicate at the best)";
+    }
+  }
+  if (!fresh && !target_secant_here) refresh();
   for (const Valley& v : pending)
     s.alternatives.push_back({ToStd(v.bottom), v.f, v.promise, false});
   s.best_unit = ToStd(u);

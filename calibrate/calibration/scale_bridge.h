@@ -149,8 +149,11 @@ struct ScaleBridgeSummary {
   // s.d.: beyond ~2 the fit is worse than the noise explains, and the
   // intervals are conditional on the valley the bridge ended in.
   double floor_excess_sd = 0;
-  std::vector<double> noise_difference;  // replicate - path at the start
-  std::vector<double> jacobian;          // final, row-major residuals x free
+  // replicate - path at the start, or at the best when that is another
+  // valley's and a target evaluation was left to measure it there
+  std::vector<double> noise_difference;
+  bool noise_at_best = false;
+  std::vector<double> jacobian;  // final, row-major residuals x free
   std::vector<BridgeParameterInterval> intervals;
   std::vector<BridgeIteration> iterations;
   std::vector<BridgeAlternative> alternatives;
