@@ -495,11 +495,14 @@ derivative_step = 0.03
                  Contains("fit_volumetric_sigma3_100kPa.png"));
   CHECK(fs::exists(dir / "made" / "fit_volumetric_sigma3_100kPa.png"));
   // The bridge takes the volume change's residuals as part of each test's
-  // block (one specimen's noise) and reports its fit at the target scale.
+  // block (one specimen's noise) and reports its fit at the target scale;
+  // here each target evaluation is the mean of two packings.
   {
     std::string cfg = Slurp(dir / "cal.toml");  // the same, bridged instead of validated
     cfg.replace(cfg.find("\"validation\""), 12, "\"bridge\"");
-    cfg.replace(cfg.find("scale = 4\n"), 10, "scale = 4\ntarget_scale = 3.5\n");
+    cfg.replace(cfg.find("scale = 4\n"), 10,
+                "scale = 4\ntarget_scale = 3.5\ntarget_packing_seeds = [1, 3]\n"
+                "target_replicate_seeds = [2, 4]\n");
     std::ofstream(dir / "bridge.toml") << cfg << "[stages.bridge]\nmax_target_evaluations = 2\n";
   }
   const std::string bridge_cmd =
@@ -511,6 +514,9 @@ derivative_step = 0.03
   CHECK(bridged["target_scale"].get<double>() == 3.5);
   REQUIRE(bridged["tests"].size() == 1);
   CHECK(bridged["tests"][0].contains("rmse_volumetric_relative"));
+  CHECK(bridged["target_dem_runs"].get<int>() == 4);  // 2 evaluations x 1 test x 2 packings
+  CHECK(bridged["bridge"]["target_packing_seeds"] == nlohmann::json({1, 3}));
+  CHECK(bridged["bridge"]["target_replicate_seeds"] == nlohmann::json({2, 4}));
   const auto distorted = calibrate("distorted.csv", "distorted", " --no-plots");
   const double mu_distorted = distorted["parameters"]["clay.friction"];
   INFO("friction on the distorted volume change " << mu_distorted);

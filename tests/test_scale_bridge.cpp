@@ -79,6 +79,7 @@ struct TwoFidelity {
   uint64_t lab_seed = 7, path_seed = 11, replicate_seed = 13;
   std::vector<std::vector<double>> lab;  // per test, per point
   bool flat_target = false;              // the target does not respond at all
+  int packings = 1;                      // an evaluation is the mean of this many
   Form form = Form::kPlain;
 
   void Record() {
@@ -112,7 +113,9 @@ struct TwoFidelity {
           for (int j = 0; j < 3; ++j) v[j] = v[j] + shift[j];
           y = cheap_gain * Curve(v, t, x, form, true) + Packing(seed, t, x, cheap_sd);
         } else {
-          y = Curve(flat_target ? truth : u, t, x, form) + Packing(seed, t, x, target_sd);
+          y = Curve(flat_target ? truth : u, t, x, form);
+          for (int j = 0; j < packings; ++j)
+            y += Packing(seed + 1000003u * j, t, x, target_sd) / packings;
         }
         y += chaos(g);
         r.push_back((y - lab[t][k]) / lab[t][kPoints - 1]);
@@ -661,6 +664,27 @@ TEST_CASE("a bridge to a scale no finer than the calibration's is refused", "[br
   CHECK(dflt.Describe().find("valleys=") == std::string::npos);
   CHECK_THROWS_WITH(ParseCalibrationToml("[stages.clay]\nvalleys = 2\n", "c.toml"),
                     Contains("bridge stage"));
+  // Target evaluations as means of k packings: read, in the journal's
+  // configuration only when set, and checked.
+  const char* two =
+      "[calibration]\nstages = [\"clay\", \"bridge\"]\ntarget_packing_seeds = [1, 3]\n"
+      "target_replicate_seeds = [2, 4]\n";
+  const CalibrationConfig k2 = ParseCalibrationToml(two, "c.toml");
+  CHECK(k2.TargetPathSeeds() == std::vector<uint64_t>{1, 3});
+  CHECK(k2.TargetReplicateSeeds() == std::vector<uint64_t>{2, 4});
+  CHECK(k2.IsValid(&err));
+  CHECK(k2.Describe().find("target_packings=1;3;/2;4;") != std::string::npos);
+  CHECK(dflt.Describe().find("target_packings") == std::string::npos);
+  CHECK(dflt.TargetPathSeeds() == std::vector<uint64_t>{dflt.packing_seeds[0]});
+  CalibrationConfig bad = k2;
+  bad.target_replicate_seeds = {2};
+  CHECK_FALSE(bad.IsValid(&err));
+  CHECK_THAT(err, Contains("the same number of seeds"));
+  bad.target_replicate_seeds = {3, 4};
+  CHECK_FALSE(bad.IsValid(&err));
+  CHECK_THAT(err, Contains("seed 3 is in both"));
+  CHECK_THROWS_WITH(ParseCalibrationToml("[calibration]\ntarget_packing_seeds = [1.5]\n", "c.toml"),
+                    Contains("whole, non-negative seeds"));
   CHECK_THROWS_WITH(
       ParseCalibrationToml(
           "[calibration]\nstages = [\"clay\", \"bridge\"]\n[stages.bridge]\nvalleys = 0\n",
@@ -687,4 +711,36 @@ TEST_CASE("scale bridge: a parameter the curves do not respond to is not determi
   CHECK_FALSE(iv[2].determined);
   CHECK(iv[2].low_unit == 0);
   CHECK(iv[2].high_unit == 1);
+}
+
+TEST_CASE("scale bridge: with each evaluation the mean of k packings the noise floor is right",
+          "[bridge]") {
+  // The replicate difference of two k-packing means carries 2/k of one
+  // packing's variance, the residual at the truth (the mean against one
+  // recorded packing) 1/k + 1: the noise objective must be the latter's
+  // expectation, which needs the factor sqrt((k + 1) / 2). Measured over 400
+  // recordings, both as the mean |r|^2 at the truth over the mean noise
+  // objective (1 when right; (k + 1) / 2 = 2 without the factor at k = 3).
+  for (int k : {1, 3}) {
+    double at_truth = 0, floor_with = 0, floor_without = 0;
+    for (uint64_t rep = 0; rep < 400; ++rep) {
+      TwoFidelity m;
+      m.packings = k;
+      m.lab_seed = 3000 + 3 * rep;
+      m.path_seed = 3001 + 3 * rep;
+      m.replicate_seed = 3002 + 3 * rep;
+      m.Record();
+      for (double v : m.Residuals(m.truth, false, m.path_seed)) at_truth += v * v;
+      ScaleBridgeOptions o;
+      o.max_target_evaluations = 2;  // the start on both packing sets only
+      ScaleBridgeProblem p = m.Problem(m.truth);
+      floor_without += BridgeScales(p, o).noise_objective;
+      p.noise_scale = std::sqrt((k + 1) / 2.0);
+      floor_with += BridgeScales(p, o).noise_objective;
+    }
+    INFO("k " << k << ": mean |r|^2 at the truth " << at_truth / 400 << ", noise objective "
+              << floor_with / 400 << " (without the factor " << floor_without / 400 << ")");
+    CHECK(at_truth / floor_with == Approx(1.0).margin(0.1));
+    if (k == 3) CHECK(at_truth / floor_without > 1.7);
+  }
 }

@@ -150,6 +150,15 @@ CalibrationConfig ResolveDrainage(const CalibrationConfig& config, const LabData
   return c;
 }
 
+std::vector<uint64_t> CalibrationConfig::TargetPathSeeds() const {
+  if (!target_packing_seeds.empty()) return target_packing_seeds;
+  return {packing_seeds.empty() ? uint64_t{1} : packing_seeds[0]};
+}
+std::vector<uint64_t> CalibrationConfig::TargetReplicateSeeds() const {
+  if (!target_replicate_seeds.empty()) return target_replicate_seeds;
+  return {target_replicate_seed};
+}
+
 bool CalibrationConfig::IsValid(std::string* error) const {
   auto fail = [&](const std::string& m) {
     if (error) *error = m;
@@ -197,10 +206,22 @@ bool CalibrationConfig::IsValid(std::string* error) const {
                     ", which is not finer than the calibration's scale " + Number(scale) +
                     ": the target must have more particles (a smaller scale, 1 = the study's "
                     "specimen); set --target-scale below --scale");
-      if (target_replicate_seed == packing_seeds[0])
+      if (target_packing_seeds.empty() != target_replicate_seeds.empty() ||
+          target_packing_seeds.size() != target_replicate_seeds.size() ||
+          target_packing_seeds.size() > 8)
         return fail(
-            "target_replicate_seed must differ from packing_seeds[0] (the replicate "
-            "measures the noise between two packings)");
+            "target_packing_seeds and target_replicate_seeds must list the same number of seeds "
+            "(1 to 8: each target evaluation the mean of that many packings), or neither be set");
+      for (uint64_t a : TargetPathSeeds())
+        for (uint64_t b : TargetReplicateSeeds())
+          if (a == b)
+            return fail(target_packing_seeds.empty()
+                            ? std::string("target_replicate_seed must differ from packing_seeds[0] "
+                                          "(the replicate measures the noise between two "
+                                          "packings)")
+                            : "seed " + std::to_string(a) +
+                                  " is in both target_packing_seeds and target_replicate_seeds "
+                                  "(the replicates measure the noise between packings)");
     }
     if (!s.packing_seeds.empty() &&
         (s.kind == StageKind::kGeogrid || s.kind == StageKind::kValidation ||
@@ -269,6 +290,14 @@ std::string CalibrationConfig::Describe(bool with_budgets) const {
       target_replicate_seed != defaults.target_replicate_seed)
     s << "target=" << target_scale << "," << target_inertial_number << "," << target_replicate_seed
       << "\n";
+  // Only when set, so journals made before them stay valid.
+  if (!target_packing_seeds.empty()) {
+    s << "target_packings=";
+    for (auto v : target_packing_seeds) s << v << ";";
+    s << "/";
+    for (auto v : target_replicate_seeds) s << v << ";";
+    s << "\n";
+  }
   for (const auto& [name, st] : stage) {
     const OptimizerOptions& o = st.optimizer;
     if (st.kind == StageKind::kBridge) {

@@ -81,6 +81,13 @@ struct CalibrationConfig {
   double target_scale = 1.0;
   double target_inertial_number = 0;
   uint64_t target_replicate_seed = 2;
+  // Each target evaluation the mean of k packings (empty: k = 1, the path
+  // packing_seeds[0] and the replicate target_replicate_seed): the model's
+  // share of the noise floor falls by sqrt(k) for k times the runs. Both
+  // lists of the same length, no seed in both.
+  std::vector<uint64_t> target_packing_seeds, target_replicate_seeds;
+  std::vector<uint64_t> TargetPathSeeds() const;
+  std::vector<uint64_t> TargetReplicateSeeds() const;
   // Stages run by default, in order, and the settings of every stage.
   std::vector<std::string> stages = {"geogrid", "clay", "cohesion", "interface", "validation"};
   std::map<std::string, StageConfig> stage;

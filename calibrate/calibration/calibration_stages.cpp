@@ -435,10 +435,10 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
     for (const DemResult& r : runs) *run_time += r.wall_time_s;
     return runs;
   };
-  auto target_requests = [&](const ParameterSpace& sp, uint64_t seed) {
+  auto target_requests = [&](const ParameterSpace& sp, const std::vector<uint64_t>& seed) {
     const TestRunSettings set{config.target_scale, config.strain, target_rate, packing_clay,
                               config.full_scale_loading_ramp};
-    return TestRequests(tests, {seed}, ParamsFromSpace(sp), EffectsFromSpace(sp), set);
+    return TestRequests(tests, seed, ParamsFromSpace(sp), EffectsFromSpace(sp), set);
   };
   const size_t per_point_cheap = tests.tests.size() * config.packing_seeds.size();
   ScaleBridgeProblem problem;
@@ -472,7 +472,9 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
     }
     return pe;
   };
-  const uint64_t seeds[2] = {config.packing_seeds[0], config.target_replicate_seed};
+  const std::vector<uint64_t> seeds[2] = {config.TargetPathSeeds(), config.TargetReplicateSeeds()};
+  const size_t k_target = seeds[0].size();
+  problem.noise_scale = std::sqrt((static_cast<double>(k_target) + 1) / 2);
   problem.target = [&](const std::vector<TargetPoint>& pts) {
     std::vector<DemRequest> rq;
     for (const auto& p : pts) {
@@ -481,7 +483,7 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
     }
     const auto runs = run(rq, &target_time, &target_run_time, &target_made);
     out.target_runs += rq.size();
-    const size_t n = tests.tests.size();
+    const size_t n = tests.tests.size() * k_target;
     std::vector<PointEvaluation> pe(pts.size());
     for (size_t i = 0; i < pts.size(); ++i) {
       std::vector<DemResult> mine(runs.begin() + i * n, runs.begin() + (i + 1) * n);
@@ -489,16 +491,17 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
       pe[i].ok = pe[i].error.empty();
       if (!pe[i].ok) continue;
       if (out.target_particles == 0) out.target_particles = mine[0].particles;
-      const ObjectiveResult obj = fits_of(mine, 1);
+      const ObjectiveResult obj = fits_of(mine, k_target);
       pe[i].residuals = obj.residuals;
       pe[i].objective = obj.value;
     }
     return pe;
   };
-  Say(log, Format("stage %s: %zu free parameter(s), %zu recorded test(s), scale %g -> %g, at "
-                  "most %d target evaluations (%zu runs each)",
-                  st.name.c_str(), space.FreeCount(), tests.tests.size(), config.scale,
-                  config.target_scale, st.bridge.max_target_evaluations, tests.tests.size()));
+  Say(log,
+      Format("stage %s: %zu free parameter(s), %zu recorded test(s), scale %g -> %g, at "
+             "most %d target evaluations (%zu runs each)",
+             st.name.c_str(), space.FreeCount(), tests.tests.size(), config.scale,
+             config.target_scale, st.bridge.max_target_evaluations, tests.tests.size() * k_target));
   auto progress = [&](const BridgeIteration& it) {
     Say(log, Format("stage %s target evaluation %d/%d (%s): objective %.5g (predicted %.5g), "
                     "trust radius %.3g, %.0f s of run time at the target scale so far (%.0f s of "
@@ -516,8 +519,8 @@ BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
                                                    config.packing_seeds, config.scale)),
                             config.packing_seeds.size())
                         .tests;
-  out.target_start = fits_of(evaluator.Run(target_requests(probe, seeds[0])), 1).tests;
-  out.target = fits_of(evaluator.Run(target_requests(space, seeds[0])), 1).tests;
+  out.target_start = fits_of(evaluator.Run(target_requests(probe, seeds[0])), k_target).tests;
+  out.target = fits_of(evaluator.Run(target_requests(space, seeds[0])), k_target).tests;
   const std::vector<std::string> names = space.FreeNames();
   for (size_t i = 0; i < names.size(); ++i) {
     const CalibrationParameter* cp = space.Find(names[i]);

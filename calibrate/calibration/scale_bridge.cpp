@@ -257,6 +257,7 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
   std::string err;
   if (!o.IsValid(&err)) throw std::invalid_argument(err);
   if (!p.cheap || !p.target) throw std::invalid_argument("scale bridge: a model is missing");
+  if (!(p.noise_scale > 0)) throw std::invalid_argument("scale bridge: noise_scale must be > 0");
   const size_t n = p.start_unit.size();
   ScaleBridgeSummary s;
   auto note = [&](BridgeIteration it) {
@@ -327,7 +328,8 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
   s.noise_difference.resize(m);
   for (size_t i = 0; i < m; ++i) s.noise_difference[i] = start[1][i] - start[0][i];
   const double noise_norm = std::sqrt(Squared(s.noise_difference));
-  s.noise_objective = Squared(s.noise_difference);
+  const double scale2 = p.noise_scale * p.noise_scale;
+  s.noise_objective = scale2 * Squared(s.noise_difference);
   s.start_residuals = start[0];
   s.objective_start = Squared(start[0]);
   VectorXd u = ToVector(p.start_unit), r = ToVector(start[0]);
@@ -348,7 +350,7 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
       if (0.5 * Jm.col(static_cast<Eigen::Index>(k)).norm() < noise_norm) flat.push_back(k);
     return flat;
   };
-  bool fresh = true;  // J is the cheap model's at u (no Broyden update since)
+  bool fresh = true;                // J is the cheap model's at u (no Broyden update since)
   bool target_secant_here = false;  // a target step's Broyden update is in J
   VectorXd rc_u = ToVector(s.cheap_start_residuals);  // cheap residuals where J was made
   auto refresh = [&]() {
@@ -700,7 +702,7 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
       note({s.target_evaluations, ToStd(u), Squared(rep[0]), f, radius, false, false,
             "replicate packing at the best"});
       for (size_t i = 0; i < m; ++i) s.noise_difference[i] = rep[0][i] - r(i);
-      s.noise_objective = Squared(s.noise_difference);
+      s.noise_objective = scale2 * Squared(s.noise_difference);
       s.noise_at_best = true;
     } else {
       s.message +=
@@ -717,8 +719,10 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
   s.objective_noise_sd = ObjectiveNoiseSd(s.best_residuals, s.noise_difference, p.blocks);
   s.floor_excess_sd =
       s.objective_noise_sd > 0 ? (s.objective_best - s.noise_objective) / s.objective_noise_sd : 0;
-  s.intervals = BridgeIntervals(s.best_unit, s.jacobian, s.best_residuals, s.noise_difference,
-                                p.blocks, o, &s.misfit_inflation);
+  std::vector<double> residual_noise = s.noise_difference;
+  for (double& v : residual_noise) v *= p.noise_scale;
+  s.intervals = BridgeIntervals(s.best_unit, s.jacobian, s.best_residuals, residual_noise, p.blocks,
+                                o, &s.misfit_inflation);
   // Marginal over the valleys: another valley whose objective the noise
   // cannot tell from the best one's (a two-sided test on the difference of
   // two evaluations at the interval's level) is as likely, so each interval

@@ -99,6 +99,13 @@ struct ScaleBridgeProblem {
   std::vector<size_t> blocks;
   std::vector<double> start_unit;          // the cheap calibration's optimum
   std::vector<CheapSample> cheap_samples;  // optional: other valleys' seeds
+  // From the replicate difference (two evaluations' packings) to the noise
+  // of the residuals (the model's packing minus the recording's): 1 when an
+  // evaluation is one packing and the recording scatters as one does;
+  // sqrt((k + 1) / 2) when an evaluation is the mean of k packings (the
+  // difference then carries 2/k of one packing's variance, the residual
+  // 1/k + 1).
+  double noise_scale = 1;
 };
 
 struct BridgeIteration {

@@ -56,13 +56,29 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
   CheckKeys(t, {"calibration", "parameters", "stages"}, source);
   if (const toml::table* cal = t["calibration"].as_table()) {
     const std::string w = source + ": [calibration]";
-    CheckKeys(
-        *cal,
-        {"scale", "strain", "inertial_number", "packing_seeds", "threads_per_run", "noise_probes",
-         "robustness_seeds", "robustness_sigma3", "full_scale", "full_scale_layers",
-         "full_scale_sigma3", "full_scale_loading_ramp", "stages", "grid_points", "drainage",
-         "target_scale", "target_inertial_number", "target_replicate_seed", "volumetric_weight"},
-        w);
+    CheckKeys(*cal,
+              {"scale",
+               "strain",
+               "inertial_number",
+               "packing_seeds",
+               "threads_per_run",
+               "noise_probes",
+               "robustness_seeds",
+               "robustness_sigma3",
+               "full_scale",
+               "full_scale_layers",
+               "full_scale_sigma3",
+               "full_scale_loading_ramp",
+               "stages",
+               "grid_points",
+               "drainage",
+               "target_scale",
+               "target_inertial_number",
+               "target_replicate_seed",
+               "target_packing_seeds",
+               "target_replicate_seeds",
+               "volumetric_weight"},
+              w);
     for (const auto& [k, v] : *cal) {
       const std::string key(k.str()), what = w + " " + key;
       if (key == "scale") c.scale = Number(v, what);
@@ -79,6 +95,16 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
       if (key == "target_inertial_number") c.target_inertial_number = Number(v, what);
       if (key == "target_replicate_seed")
         c.target_replicate_seed = static_cast<uint64_t>(Number(v, what));
+      if (key == "target_packing_seeds" || key == "target_replicate_seeds") {
+        std::vector<uint64_t>& to =
+            key == "target_packing_seeds" ? c.target_packing_seeds : c.target_replicate_seeds;
+        to.clear();
+        for (double d : Numbers(v, what)) {
+          if (!(d >= 0) || d != std::floor(d))
+            throw std::invalid_argument(what + " must list whole, non-negative seeds");
+          to.push_back(static_cast<uint64_t>(d));
+        }
+      }
       if (key == "full_scale_sigma3") c.full_scale_sigma3_kpa = TomlQuantity(v, "kPa", what);
       if (key == "full_scale_loading_ramp") c.full_scale_loading_ramp = Number(v, what);
       if (key == "grid_points") c.objective.grid_points = static_cast<int>(Number(v, what));

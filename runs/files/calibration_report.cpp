@@ -485,15 +485,26 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
       std::fprintf(f, "| %s | %s | %.5g | %.5g | %.4g – %.4g | %.1f | %s |\n", p.name.c_str(),
                    p.unit.c_str(), p.cheap_value, p.value, p.low, p.high, p.dof, det.c_str());
     }
-    std::fprintf(f,
-                 "\nThe intervals are marginal over the other determined parameters (linearised), "
-                 "from the final "
-                 "Jacobian and the measured noise (the start's run on packing %llu against the "
-                 "calibration's): noise objective %.4g, best objective %.4g, misfit inflation "
-                 "%.2f. They assume the recording scatters as much as one model packing does "
-                 "(exact for demcal's own recordings).\n\n",
-                 static_cast<unsigned long long>(config.target_replicate_seed), n.noise_objective,
-                 n.objective_best, n.misfit_inflation);
+    auto seed_list = [](const std::vector<uint64_t>& v) {
+      std::string out;
+      for (size_t k = 0; k < v.size(); ++k) out += (k ? ", " : "") + std::to_string(v[k]);
+      return out;
+    };
+    const std::vector<uint64_t> path = config.TargetPathSeeds();
+    std::fprintf(
+        f,
+        "\nThe intervals are marginal over the other determined parameters (linearised), from the "
+        "final Jacobian and the measured noise (the %s run on packing%s %s against packing%s "
+        "%s%s): noise objective %.4g, best objective %.4g, misfit inflation %.2f. They assume the "
+        "recording scatters as much as one model packing does (exact for demcal's own "
+        "recordings)%s.\n\n",
+        n.noise_at_best ? "best point's" : "start's", path.size() > 1 ? "s" : "",
+        seed_list(config.TargetReplicateSeeds()).c_str(), path.size() > 1 ? "s" : "",
+        seed_list(path).c_str(), path.size() > 1 ? ", each evaluation their mean" : "",
+        n.noise_objective, n.objective_best, n.misfit_inflation,
+        path.size() > 1 ? "; the difference of two means is scaled to the residual's noise, "
+                          "sqrt((k + 1) / 2)"
+                        : "");
     std::fprintf(f,
                  "The bridged objective lies %.1f s.d. of its noise above the noise floor%s.\n\n",
                  n.floor_excess_sd,
@@ -713,6 +724,9 @@ void WriteCalibrationOutputs(const CalibrationConfig& config, const LabData& lab
                    {"chosen_valley", b.chosen_valley},
                    {"valleys_explored", b.numerics.valleys_explored},
                    {"floor_excess_sd", b.numerics.floor_excess_sd},
+                   {"target_packing_seeds", config.TargetPathSeeds()},
+                   {"target_replicate_seeds", config.TargetReplicateSeeds()},
+                   {"noise_at_best", b.numerics.noise_at_best},
                    {"cheap_jacobians", b.numerics.jacobians},
                    {"stop", b.numerics.message},
                    {"target_runs", b.target_runs},
