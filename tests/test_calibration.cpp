@@ -487,6 +487,12 @@ derivative_step = 0.03
   const auto made = calibrate("made.csv", "made", "");
   const double mu_made = made["parameters"]["clay.friction"];
   INFO("friction as made " << mu_made);
+  // Another output folder reusing that journal's runs makes none.
+  const auto again =
+      calibrate("made.csv", "made_again",
+                " --no-plots --reuse-runs " + (dir / "made" / "journal.csv").string());
+  CHECK(again["dem_runs"].get<int>() == 0);
+  CHECK(again["parameters"]["clay.friction"].get<double>() == mu_made);
   CHECK(mu_made == Approx(0.45).epsilon(0.03));
   REQUIRE(made["tests"].size() == 1);
   CHECK(made["tests"][0]["rmse_volumetric_relative"].get<double>() < 0.05);

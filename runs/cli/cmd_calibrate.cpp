@@ -126,6 +126,10 @@ Subcommand AddCalibrateCommand(CLI::App& app) {
   ca->add_option("--workers", s->cal.run.workers, "runs at once; 0 = all cores")
       ->capture_default_str();
   ca->add_option("--cache", s->cal.run.cache_dir, "folder of cached packings");
+  ca->add_option("--reuse-runs", s->cal.run.reuse_journals,
+                 "run journals (journal.csv) of other calibrations whose finished runs are "
+                 "served instead of rerun where they are this calibration's (repeatable)")
+      ->check(CLI::ExistingFile);
   ca->add_option("--out", s->cal.run.out_dir, "output folder")->capture_default_str();
   ca->add_flag("--quiet", s->cal.run.quiet, "no progress on stderr");
   ca->add_flag("--no-plots", s->cal.no_plots, "tables only, no figures or report");

@@ -38,6 +38,12 @@ CalibrationSummary RunCalibration(const CalibrationConfig& config, const LabData
       const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       std::fprintf(stderr, "[%7.1f s] %s\n", t, m.c_str());
     };
+  for (const std::string& j : options.reuse_journals) {
+    const size_t n = runner.ImportRuns(j);
+    if (log)
+      log("reusing the finished runs of " + j + " where they are this calibration's (" +
+          std::to_string(n) + " offered)");
+  }
   return Calibrate(
       resolved, lab, tensile, options.stages, runner, log, [&](const CalibrationSummary& s) {
         if (root)

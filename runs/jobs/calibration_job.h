@@ -22,6 +22,10 @@ struct CalibrationRunOptions {
   bool report = true;               // figures and report.md
   std::vector<std::string> stages;  // empty = the configuration's list
   std::string data_identity;        // lab + tensile text: part of the journal hash
+  // Other journals whose finished runs are served where they are this
+  // calibration's (the same run, bit for bit: another configuration's
+  // study on the same recordings).
+  std::vector<std::string> reuse_journals;
 };
 
 // Resolves the drainage (ResolveDrainage), opens OUT/journal.csv keyed by
