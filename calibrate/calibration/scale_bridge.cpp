@@ -252,117 +252,30 @@ std::vector<BridgeParameterInterval> BridgeIntervals(const std::vector<double>& 
   return out;
 }
 
-ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOptions& o,
-                                const BridgeProgress& progress) {
-  std::string err;
-  if (!o.IsValid(&err)) throw std::invalid_argument(err);
-  if (!p.cheap || !p.target) throw std::invalid_argument("scale bridge: a model is missing");
-  if (!(p.noise_scale > 0)) throw std::invalid_argument("scale bridge: noise_scale must be > 0");
-  const size_t n = p.start_unit.size();
-  ScaleBridgeSummary s;
-  auto note = [&](BridgeIteration it) {
-    s.iterations.push_back(it);
-    if (progress) progress(it);
-  };
-  size_t total = 0;
-  for (size_t b : p.blocks) total += b;
-  size_t m = 0;  // residuals per point, set by the first cheap batch
-  auto cheap_batch = [&](const std::vector<std::vector<double>>& pts) {
-    s.cheap_evaluations += static_cast<int>(pts.size());
-    auto r = Residuals(p.cheap(pts), "cheap-scale");
-    if (m == 0 && !r.empty()) {
-      m = r[0].size();
-      if (total != m)
-        throw std::invalid_argument("scale bridge: the test blocks cover " + std::to_string(total) +
-                                    " residuals of " + std::to_string(m));
-    }
-    for (const auto& v : r)
-      if (v.size() != m)
-        throw std::runtime_error("scale bridge: the cheap runs disagree in residual count");
-    return r;
-  };
-  // The cheap model's Jacobian at u: central differences (one-sided at a
-  // bound), u itself first, one batch.
-  auto jacobian_points = [&](const VectorXd& u, std::vector<std::vector<double>>* pts) {
-    pts->push_back(ToStd(u));
-    for (size_t k = 0; k < n; ++k) {
-      std::vector<double> a = ToStd(u), b = ToStd(u);
-      a[k] = std::min(1.0, a[k] + o.jacobian_step);
-      b[k] = std::max(0.0, b[k] - o.jacobian_step);
-      pts->push_back(a);
-      pts->push_back(b);
-    }
-  };
-  auto cheap_jacobian = [&](const VectorXd& u) {
-    std::vector<std::vector<double>> pts;
-    jacobian_points(u, &pts);
-    return std::make_pair(cheap_batch(pts), pts);
-  };
-  auto jacobian_of = [&](const std::vector<std::vector<double>>& r,
-                         const std::vector<std::vector<double>>& pts, size_t o0) {
-    MatrixXd J(m, n);
-    for (size_t k = 0; k < n; ++k) {
-      const double h = pts[o0 + 2 * k][k] - pts[o0 + 1 + 2 * k][k];
-      if (h <= 0) throw std::runtime_error("scale bridge: a zero-width parameter range");
-      for (size_t i = 0; i < m; ++i) J(i, k) = (r[o0 + 2 * k][i] - r[o0 + 1 + 2 * k][i]) / h;
-    }
-    ++s.jacobians;
-    return J;
-  };
+namespace {
 
-  // 1. The cheap Jacobian at the start, with the start.
-  MatrixXd J;
-  {
-    const auto [r, pts] = cheap_jacobian(ToVector(p.start_unit));
-    J = jacobian_of(r, pts, 1);
-    s.cheap_start_residuals = r[0];
-    s.cheap_objective_start = Squared(r[0]);
+// One bridge: the state where it stands (point, residuals, Jacobian, trust
+// radius) and the valleys it knows, with a method per step of the
+// method (docs/calibration.md, "The scale bridge", steps 1-7).
+class Bridge {
+ public:
+  Bridge(const ScaleBridgeProblem& p, const ScaleBridgeOptions& o, const BridgeProgress& progress)
+      : p_(p), o_(o), progress_(progress), n_(p.start_unit.size()) {
+    for (size_t b : p.blocks) total_ += b;
   }
 
-  // 2. The start at the target scale on the calibration's packing and on
-  //    the replicate (the noise sample).
-  const auto start = Residuals(p.target({{p.start_unit, 0}, {p.start_unit, 1}}), "target-scale");
-  s.target_evaluations = 2;
-  if (start[0].size() != m || start[1].size() != m)
-    throw std::runtime_error("scale bridge: the target scale returned another residual count");
-  s.noise_difference.resize(m);
-  for (size_t i = 0; i < m; ++i) s.noise_difference[i] = start[1][i] - start[0][i];
-  const double noise_norm = std::sqrt(Squared(s.noise_difference));
-  const double scale2 = p.noise_scale * p.noise_scale;
-  s.noise_objective = scale2 * Squared(s.noise_difference);
-  s.start_residuals = start[0];
-  s.objective_start = Squared(start[0]);
-  VectorXd u = ToVector(p.start_unit), r = ToVector(start[0]);
-  double f = s.objective_start;
-  double radius = o.initial_radius;
-  note({1, p.start_unit, f, f, radius, true, false, "start"});
-  note({2, p.start_unit, Squared(start[1]), f, radius, false, false, "replicate packing"});
-  auto sd_diff_at = [&](const VectorXd& res) {
-    return std::sqrt(2.0) * ObjectiveNoiseSd(ToStd(res), s.noise_difference, p.blocks);
-  };
+  ScaleBridgeSummary Run() {
+    StartJacobian();
+    StartAtTarget();
+    RankCheapValleys();
+    Iterate();
+    Finish();
+    return s_;
+  }
 
-  // The columns that move the residuals by less than the noise over half
-  // the range: parameters the bridge cannot see where it stands (a
-  // plateau: bonds too strong to break).
-  auto flat_columns = [&](const MatrixXd& Jm) {
-    std::vector<size_t> flat;
-    for (size_t k = 0; k < n; ++k)
-      if (0.5 * Jm.col(static_cast<Eigen::Index>(k)).norm() < noise_norm) flat.push_back(k);
-    return flat;
-  };
-  bool fresh = true;                // J is the cheap model's at u (no Broyden update since)
-  bool target_secant_here = false;  // a target step's Broyden update is in J
-  VectorXd rc_u = ToVector(s.cheap_start_residuals);  // cheap residuals where J was made
-  auto refresh = [&]() {
-    const auto [rj, pj] = cheap_jacobian(u);
-    J = jacobian_of(rj, pj, 1);
-    rc_u = ToVector(rj[0]);
-    fresh = true;
-    target_secant_here = false;
-  };
-
-  // Valleys the bridge knows but does not stand in (a cheap valley, or one
-  // it left): their state, to go on from or to report.
+ private:
+  // A valley the bridge knows but does not stand in (a cheap valley, or
+  // one it left): its state, to go on from or to report.
   struct Valley {
     VectorXd u, r, rc;  // point, target and cheap residuals there
     MatrixXd J;
@@ -376,140 +289,245 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
     double promise = 0;
     VectorXd bottom;
   };
-  std::vector<Valley> pending;
-  int valley_id = -1;  // where the bridge stands
-  bool converged_here = false;
-  auto promise_of = [&](Valley* v) {
+
+  void Note(const BridgeIteration& it) {
+    s_.iterations.push_back(it);
+    if (progress_) progress_(it);
+  }
+
+  std::vector<std::vector<double>> CheapBatch(const std::vector<std::vector<double>>& pts) {
+    s_.cheap_evaluations += static_cast<int>(pts.size());
+    auto r = Residuals(p_.cheap(pts), "cheap-scale");
+    if (m_ == 0 && !r.empty()) {
+      m_ = r[0].size();
+      if (total_ != m_)
+        throw std::invalid_argument("scale bridge: the test blocks cover " +
+                                    std::to_string(total_) + " residuals of " + std::to_string(m_));
+    }
+    for (const auto& v : r)
+      if (v.size() != m_)
+        throw std::runtime_error("scale bridge: the cheap runs disagree in residual count");
+    return r;
+  }
+  std::vector<VectorXd> TargetBatch(const std::vector<TargetPoint>& pts) {
+    std::vector<VectorXd> out;
+    for (const auto& v : Residuals(p_.target(pts), "target-scale")) {
+      if (v.size() != m_)
+        throw std::runtime_error("scale bridge: the target scale returned another residual count");
+      out.push_back(ToVector(v));
+    }
+    s_.target_evaluations += static_cast<int>(pts.size());
+    return out;
+  }
+
+  // The cheap model's Jacobian at u: central differences (one-sided at a
+  // bound), u itself first, one batch.
+  void JacobianPoints(const VectorXd& u, std::vector<std::vector<double>>* pts) const {
+    pts->push_back(ToStd(u));
+    for (size_t k = 0; k < n_; ++k) {
+      std::vector<double> a = ToStd(u), b = ToStd(u);
+      a[k] = std::min(1.0, a[k] + o_.jacobian_step);
+      b[k] = std::max(0.0, b[k] - o_.jacobian_step);
+      pts->push_back(a);
+      pts->push_back(b);
+    }
+  }
+  MatrixXd JacobianOf(const std::vector<std::vector<double>>& r,
+                      const std::vector<std::vector<double>>& pts, size_t o0) {
+    MatrixXd J(m_, n_);
+    for (size_t k = 0; k < n_; ++k) {
+      const double h = pts[o0 + 2 * k][k] - pts[o0 + 1 + 2 * k][k];
+      if (h <= 0) throw std::runtime_error("scale bridge: a zero-width parameter range");
+      for (size_t i = 0; i < m_; ++i) J(i, k) = (r[o0 + 2 * k][i] - r[o0 + 1 + 2 * k][i]) / h;
+    }
+    ++s_.jacobians;
+    return J;
+  }
+  // A fresh cheap Jacobian where the bridge stands.
+  void Refresh() {
+    std::vector<std::vector<double>> pts;
+    JacobianPoints(u_, &pts);
+    const auto rj = CheapBatch(pts);
+    J_ = JacobianOf(rj, pts, 1);
+    rc_u_ = ToVector(rj[0]);
+    fresh_ = true;
+    target_secant_here_ = false;
+  }
+
+  // s.d. of the difference of two target evaluations at residuals `res`.
+  double SdDiffAt(const VectorXd& res) const {
+    return std::sqrt(2.0) * ObjectiveNoiseSd(ToStd(res), s_.noise_difference, p_.blocks);
+  }
+  // The columns that move the residuals by less than the noise over half
+  // the range: parameters the bridge cannot see where it stands (a
+  // plateau: bonds too strong to break).
+  std::vector<size_t> FlatColumns() const {
+    std::vector<size_t> flat;
+    for (size_t k = 0; k < n_; ++k)
+      if (0.5 * J_.col(static_cast<Eigen::Index>(k)).norm() < noise_norm_) flat.push_back(k);
+    return flat;
+  }
+
+  void PromiseOf(Valley* v) const {
     const VectorXd st = TrustRegionStep(v->u, v->r, v->J, v->radius);
     const double pr = (v->r + v->J * st).squaredNorm();
     v->promise = std::min(v->f, pr);
     v->bottom = pr < v->f ? VectorXd(v->u + st) : v->u;
-  };
-  auto here = [&]() {
-    Valley v{u, r, rc_u, J, f, radius, fresh, valley_id, converged_here, target_secant_here, f, u};
-    promise_of(&v);
+  }
+  Valley Here() const {
+    Valley v{u_, r_, rc_u_, J_, f_, radius_, fresh_, valley_id_, converged_, target_secant_here_,
+             f_, u_};
+    PromiseOf(&v);
     return v;
-  };
-  auto go_to = [&](const Valley& v) {
-    u = v.u;
-    r = v.r;
-    rc_u = v.rc;
-    J = v.J;
-    f = v.f;
-    radius = v.radius;
-    fresh = v.fresh;
-    valley_id = v.id;
-    converged_here = v.done;
-    target_secant_here = v.target_secant;
-  };
+  }
+  void GoTo(const Valley& v) {
+    u_ = v.u;
+    r_ = v.r;
+    rc_u_ = v.rc;
+    J_ = v.J;
+    f_ = v.f;
+    radius_ = v.radius;
+    fresh_ = v.fresh;
+    valley_id_ = v.id;
+    converged_ = v.done;
+    target_secant_here_ = v.target_secant;
+  }
   // The waiting valley not yet converged with the lowest promise, if any.
-  auto most_promising = [&]() -> const Valley* {
+  const Valley* MostPromising() const {
     const Valley* best = nullptr;
-    for (const Valley& v : pending)
+    for (const Valley& v : pending_)
       if (!v.done && (!best || v.promise < best->promise)) best = &v;
     return best;
-  };
-  // Leaves the valley the bridge is in for pending[i] (the one it leaves
-  // waits in its place).
-  auto switch_to = [&](const Valley* v) {
+  }
+  // Leaves the valley the bridge is in for *v (the one it leaves waits in
+  // its place).
+  void SwitchTo(const Valley* v) {
     const Valley next = *v;
-    pending[static_cast<size_t>(v - pending.data())] = here();
-    go_to(next);
-  };
+    pending_[static_cast<size_t>(v - pending_.data())] = Here();
+    GoTo(next);
+  }
+
+  // 1. The cheap Jacobian at the start, with the start.
+  void StartJacobian() {
+    std::vector<std::vector<double>> pts;
+    JacobianPoints(ToVector(p_.start_unit), &pts);
+    const auto r = CheapBatch(pts);
+    J_ = JacobianOf(r, pts, 1);
+    s_.cheap_start_residuals = r[0];
+    s_.cheap_objective_start = Squared(r[0]);
+    rc_u_ = ToVector(r[0]);
+  }
+
+  // 2. The start at the target scale on the calibration's packing and on
+  //    the replicate (the noise sample).
+  void StartAtTarget() {
+    const auto start = TargetBatch({{p_.start_unit, 0}, {p_.start_unit, 1}});
+    s_.noise_difference = ToStd(VectorXd(start[1] - start[0]));
+    noise_norm_ = std::sqrt(Squared(s_.noise_difference));
+    s_.noise_objective = scale2_ * Squared(s_.noise_difference);
+    s_.start_residuals = ToStd(start[0]);
+    s_.objective_start = Squared(s_.start_residuals);
+    u_ = ToVector(p_.start_unit);
+    r_ = start[0];
+    f_ = s_.objective_start;
+    radius_ = o_.initial_radius;
+    Note({1, p_.start_unit, f_, f_, radius_, true, false, "start"});
+    Note({2, p_.start_unit, Squared(ToStd(start[1])), f_, radius_, false, false,
+          "replicate packing"});
+  }
 
   // 2b. Other valleys of the cheap samples (the cheap scale may rank them
   //     wrongly): each descended at the cheap scale (one Jacobian, then
   //     trust-region steps with Broyden updates, all valleys in each batch)
   //     and evaluated once at the target scale. They wait with the start's:
-  //     each target evaluation below goes to the valley whose linear model
+  //     each target evaluation goes to the valley whose linear model
   //     promises the lowest objective (optimism under uncertainty: a
   //     promise is tested, and a broken one lowers that valley's rank).
-  {
-    const int room = o.max_target_evaluations - s.target_evaluations - 1;
+  void RankCheapValleys() {
+    const int room = o_.max_target_evaluations - s_.target_evaluations - 1;
     const std::vector<VectorXd> seeds =
-        ValleySeeds(p.cheap_samples, u, o.valley_separation, std::min(o.valleys - 1, room));
-    if (!seeds.empty()) {
-      const size_t per = 2 * n + 1;
-      std::vector<std::vector<double>> pts;
-      for (const VectorXd& x : seeds) jacobian_points(x, &pts);
-      const auto rr = cheap_batch(pts);
-      std::vector<Valley> vs(seeds.size());
-      std::vector<double> rad(seeds.size(), o.initial_radius);
-      for (size_t i = 0; i < seeds.size(); ++i) {
-        vs[i].u = seeds[i];
-        vs[i].rc = ToVector(rr[i * per]);
-        vs[i].J = jacobian_of(rr, pts, i * per + 1);
-        vs[i].fresh = true;
-        vs[i].radius = o.initial_radius;
+        ValleySeeds(p_.cheap_samples, u_, o_.valley_separation, std::min(o_.valleys - 1, room));
+    if (seeds.empty()) return;
+    const size_t per = 2 * n_ + 1;
+    std::vector<std::vector<double>> pts;
+    for (const VectorXd& x : seeds) JacobianPoints(x, &pts);
+    const auto rr = CheapBatch(pts);
+    std::vector<Valley> vs(seeds.size());
+    std::vector<double> rad(seeds.size(), o_.initial_radius);
+    for (size_t i = 0; i < seeds.size(); ++i) {
+      vs[i].u = seeds[i];
+      vs[i].rc = ToVector(rr[i * per]);
+      vs[i].J = JacobianOf(rr, pts, i * per + 1);
+      vs[i].fresh = true;
+      vs[i].radius = o_.initial_radius;
+    }
+    for (int k = 0; k < o_.valley_descent_steps; ++k) {
+      std::vector<std::vector<double>> trial;
+      std::vector<VectorXd> steps;
+      for (size_t i = 0; i < vs.size(); ++i) {
+        steps.push_back(TrustRegionStep(vs[i].u, vs[i].rc, vs[i].J, rad[i]));
+        trial.push_back(ToStd(VectorXd(vs[i].u + steps[i])));
       }
-      for (int k = 0; k < o.valley_descent_steps; ++k) {
-        std::vector<std::vector<double>> trial;
-        std::vector<VectorXd> steps;
-        for (size_t i = 0; i < vs.size(); ++i) {
-          steps.push_back(TrustRegionStep(vs[i].u, vs[i].rc, vs[i].J, rad[i]));
-          trial.push_back(ToStd(VectorXd(vs[i].u + steps[i])));
+      const auto rt = CheapBatch(trial);
+      for (size_t i = 0; i < vs.size(); ++i) {
+        const VectorXd rn = ToVector(rt[i]);
+        const double sn = steps[i].squaredNorm();
+        if (sn <= 0) continue;
+        if (o_.broyden_updates) {
+          vs[i].J += (rn - vs[i].rc - vs[i].J * steps[i]) * steps[i].transpose() / sn;
+          vs[i].fresh = false;
         }
-        const auto rt = cheap_batch(trial);
-        for (size_t i = 0; i < vs.size(); ++i) {
-          const VectorXd rn = ToVector(rt[i]);
-          const double sn = steps[i].squaredNorm();
-          if (sn <= 0) continue;
-          if (o.broyden_updates) {
-            vs[i].J += (rn - vs[i].rc - vs[i].J * steps[i]) * steps[i].transpose() / sn;
-            vs[i].fresh = false;
-          }
-          if (rn.squaredNorm() < vs[i].rc.squaredNorm()) {
-            vs[i].u += steps[i];
-            vs[i].rc = rn;
-            rad[i] = std::min(2 * rad[i], 1.0);
-          } else {
-            rad[i] *= 0.5;
-          }
-        }
-      }
-      // A descent that ended in the start's valley or in another's is not
-      // a valley of its own.
-      std::vector<Valley> own;
-      for (Valley& v : vs) {
-        bool far = (v.u - u).norm() > o.valley_separation;
-        for (const Valley& w : own) far = far && (v.u - w.u).norm() > o.valley_separation;
-        s.cheap_valleys.push_back(ToStd(v.u));
-        if (!far) continue;
-        v.id = static_cast<int>(s.cheap_valleys.size()) - 1;
-        own.push_back(std::move(v));
-      }
-      if (!own.empty()) {
-        std::vector<TargetPoint> tp;
-        for (const Valley& v : own) tp.push_back({ToStd(v.u), 0});
-        const auto rt = Residuals(p.target(tp), "target-scale");
-        for (size_t i = 0; i < own.size(); ++i) {
-          ++s.target_evaluations;
-          own[i].r = ToVector(rt[i]);
-          own[i].f = own[i].r.squaredNorm();
-          promise_of(&own[i]);
-          note({s.target_evaluations, ToStd(own[i].u), own[i].f, own[i].promise, radius, false,
-                false, "other cheap valley"});
-          pending.push_back(own[i]);
+        if (rn.squaredNorm() < vs[i].rc.squaredNorm()) {
+          vs[i].u += steps[i];
+          vs[i].rc = rn;
+          rad[i] = std::min(2 * rad[i], 1.0);
+        } else {
+          rad[i] *= 0.5;
         }
       }
     }
+    // A descent that ended in the start's valley or in another's is not a
+    // valley of its own.
+    std::vector<Valley> own;
+    for (Valley& v : vs) {
+      bool far = (v.u - u_).norm() > o_.valley_separation;
+      for (const Valley& w : own) far = far && (v.u - w.u).norm() > o_.valley_separation;
+      s_.cheap_valleys.push_back(ToStd(v.u));
+      if (!far) continue;
+      v.id = static_cast<int>(s_.cheap_valleys.size()) - 1;
+      own.push_back(std::move(v));
+    }
+    if (own.empty()) return;
+    std::vector<TargetPoint> tp;
+    for (const Valley& v : own) tp.push_back({ToStd(v.u), 0});
+    const int first = s_.target_evaluations;
+    const auto rt = TargetBatch(tp);
+    for (size_t i = 0; i < own.size(); ++i) {
+      own[i].r = rt[i];
+      own[i].f = own[i].r.squaredNorm();
+      PromiseOf(&own[i]);
+      Note({first + static_cast<int>(i) + 1, ToStd(own[i].u), own[i].f, own[i].promise, radius_,
+            false, false, "other cheap valley"});
+      pending_.push_back(own[i]);
+    }
   }
+
   // Where the valley the bridge is in is exhausted: the most promising
   // waiting valley, when it promises clearly less, or merely less while the
   // misfit is above the noise floor (the rule of the probe's jump, below).
-  auto explore = [&]() {
-    if (pending.empty() || s.target_evaluations >= o.max_target_evaluations) return false;
-    const double tol = o.progress_z * sd_diff_at(r);
-    const Valley* next = most_promising();
+  bool Explore() {
+    if (pending_.empty() || s_.target_evaluations >= o_.max_target_evaluations) return false;
+    const double tol = o_.progress_z * SdDiffAt(r_);
+    const Valley* next = MostPromising();
     if (!next) return false;
     const double pr = next->promise;
-    const bool above_floor = f - s.noise_objective > tol;
-    if (!(f - pr > tol || (pr < f && above_floor))) return false;
-    converged_here = true;
-    switch_to(next);
-    ++s.valleys_explored;
+    const bool above_floor = f_ - s_.noise_objective > tol;
+    if (!(f_ - pr > tol || (pr < f_ && above_floor))) return false;
+    converged_ = true;
+    SwitchTo(next);
+    ++s_.valleys_explored;
     return true;
-  };
+  }
 
   // The valley probe, where the bridge has converged: each flat parameter
   // is run at the cheap scale at values spread over its range, corrected
@@ -518,75 +536,74 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
   // better than u, or (for the intervals) as good within the noise, is
   // checked at the cheap scale and then once at the target scale. Returns
   // true when the bridge moved to another valley.
-  int probes = 0;
-  auto probe = [&]() {
-    if (flat_columns(J).empty()) return false;
-    if (!fresh) refresh();
-    const std::vector<size_t> flat = flat_columns(J);
+  bool Probe() {
+    if (FlatColumns().empty()) return false;
+    if (!fresh_) Refresh();
+    const std::vector<size_t> flat = FlatColumns();
     if (flat.empty()) return false;
-    ++probes;
+    ++probes_;
     for (size_t k : flat)
-      if (std::find(s.probed.begin(), s.probed.end(), k) == s.probed.end()) s.probed.push_back(k);
-    const VectorXd delta = r - rc_u;
-    MatrixXd Jo = J;  // the others' columns: the probed ones held
+      if (std::find(s_.probed.begin(), s_.probed.end(), k) == s_.probed.end())
+        s_.probed.push_back(k);
+    const VectorXd delta = r_ - rc_u_;
+    MatrixXd Jo = J_;  // the others' columns: the probed ones held
     for (size_t k : flat) Jo.col(static_cast<Eigen::Index>(k)).setZero();
     std::vector<std::vector<double>> pts;
     for (size_t k : flat)
-      for (int i = 0; i < o.probe_points; ++i) {
-        const double v = (i + 0.5) / o.probe_points;
-        if (std::fabs(v - u(static_cast<Eigen::Index>(k))) < o.jacobian_step) continue;
-        std::vector<double> q = ToStd(u);
+      for (int i = 0; i < o_.probe_points; ++i) {
+        const double v = (i + 0.5) / o_.probe_points;
+        if (std::fabs(v - u_(static_cast<Eigen::Index>(k))) < o_.jacobian_step) continue;
+        std::vector<double> q = ToStd(u_);
         q[k] = v;
         pts.push_back(q);
       }
     if (pts.empty()) return false;
-    const auto rc = cheap_batch(pts);
+    const auto rc = CheapBatch(pts);
     std::vector<VectorXd> cands;
     std::vector<double> preds;
     for (size_t i = 0; i < pts.size(); ++i) {
       const VectorXd q = ToVector(pts[i]), c = ToVector(rc[i]) + delta;
-      const VectorXd st = TrustRegionStep(q, c, Jo, 2 * o.initial_radius);
+      const VectorXd st = TrustRegionStep(q, c, Jo, 2 * o_.initial_radius);
       cands.push_back(q + st);
       preds.push_back((c + Jo * st).squaredNorm());
     }
-    const double sd = sd_diff_at(r), tol = o.progress_z * sd;
+    const double sd = SdDiffAt(r_), tol = o_.progress_z * sd;
     const size_t ib =
         static_cast<size_t>(std::min_element(preds.begin(), preds.end()) - preds.begin());
     size_t pick = ib;
-    if (preds[ib] >= f - tol) {
+    if (preds[ib] >= f_ - tol) {
       // No better valley in sight: the farthest one as good within the
       // noise, which the intervals must cover if the target agrees.
       double far = -1;
       for (size_t i = 0; i < cands.size(); ++i)
-        if (preds[i] <= f + tol && (cands[i] - u).norm() > far) {
-          far = (cands[i] - u).norm();
+        if (preds[i] <= f_ + tol && (cands[i] - u_).norm() > far) {
+          far = (cands[i] - u_).norm();
           pick = i;
         }
       if (far < 0) return false;
     }
     const VectorXd cand = cands[pick];
-    const auto rcand = cheap_batch({ToStd(cand)});
+    const auto rcand = CheapBatch({ToStd(cand)});
     const double corrected = (ToVector(rcand[0]) + delta).squaredNorm();
-    if (corrected > f + tol || s.target_evaluations >= o.max_target_evaluations) return false;
-    const auto pe = Residuals(p.target({{ToStd(cand), 0}}), "target-scale");
-    ++s.target_evaluations;
-    const VectorXd rt = ToVector(pe[0]);
+    if (corrected > f_ + tol || s_.target_evaluations >= o_.max_target_evaluations) return false;
+    const VectorXd rt = TargetBatch({{ToStd(cand), 0}})[0];
     const double ft = rt.squaredNorm();
-    BridgeIteration it{s.target_evaluations, ToStd(cand), ft, corrected, radius, false, false, ""};
+    BridgeIteration it{
+        s_.target_evaluations, ToStd(cand), ft, corrected, radius_, false, false, ""};
     bool moved = false;
     // Move when clearly better; and also when merely lower while the misfit
     // is still above the noise floor: the valley here is exhausted (the
     // linear model promises nothing), so the budget left is better spent
     // iterating in the other one than stopping (the best objective never
     // rises: the bridge only ever moves down).
-    const bool above_floor = f - s.noise_objective > tol;
-    if (f - ft > tol || (ft < f && above_floor)) {
-      s.alternatives.push_back({ToStd(u), f, f, false});
-      u = cand;
-      r = rt;
-      f = ft;
-      refresh();
-      radius = o.initial_radius;
+    const bool above_floor = f_ - s_.noise_objective > tol;
+    if (f_ - ft > tol || (ft < f_ && above_floor)) {
+      s_.alternatives.push_back({ToStd(u_), f_, f_, false});
+      u_ = cand;
+      r_ = rt;
+      f_ = ft;
+      Refresh();
+      radius_ = o_.initial_radius;
       it.accepted = true;
       it.note = "other valley (probe)";
       moved = true;
@@ -594,153 +611,193 @@ ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOp
       // One probe point is not that valley's bottom: the others refitted
       // there on the linear model say where it is and how well it fits,
       // and that is what the best must be compared with.
-      const VectorXd sa = TrustRegionStep(cand, rt, Jo, 2 * o.initial_radius);
+      const VectorXd sa = TrustRegionStep(cand, rt, Jo, 2 * o_.initial_radius);
       const double fa = std::min(ft, (rt + Jo * sa).squaredNorm());
-      s.alternatives.push_back({ToStd(VectorXd(cand + sa)), ft, fa, false});
-      it.note = fa < f + tol ? "probed valley, within the noise" : "probed valley, worse";
+      s_.alternatives.push_back({ToStd(VectorXd(cand + sa)), ft, fa, false});
+      it.note = fa < f_ + tol ? "probed valley, within the noise" : "probed valley, worse";
     }
-    note(it);
+    Note(it);
     return moved;
-  };
+  }
+
+  // One trust-region step at the target scale from where the bridge stands.
+  // Returns true when the valley is converged (the step is inside the
+  // noise, or the radius below its minimum).
+  bool Step() {
+    const double sd_diff = SdDiffAt(r_);
+    const VectorXd step = TrustRegionStep(u_, r_, J_, radius_);
+    const double predicted = (r_ + J_ * step).squaredNorm();
+    if (f_ - predicted <= o_.progress_z * sd_diff) {
+      // Above the noise floor with a Jacobian from elsewhere: look again
+      // where the bridge stands before giving up.
+      if (!fresh_ && f_ - s_.noise_objective > o_.progress_z * sd_diff) {
+        Refresh();
+        return false;
+      }
+      s_.message = "the linear model predicts less than the noise";
+      return true;
+    }
+    if (const Valley* v = MostPromising(); v && v->promise < predicted) {
+      SwitchTo(v);  // a waiting valley promises more
+      return false;
+    }
+    const VectorXd trial = u_ + step;
+    const VectorXd rt = TargetBatch({{ToStd(trial), 0}})[0];
+    const double ft = rt.squaredNorm();
+    BridgeIteration it{
+        s_.target_evaluations, ToStd(trial), ft, predicted, radius_, false, false, ""};
+    // Broyden: the secant along the step, when the change it saw is above
+    // the noise (below it the update would write noise into J).
+    const VectorXd y = rt - r_;
+    if (o_.broyden_updates && y.norm() > noise_norm_) {
+      J_ += (y - J_ * step) * step.transpose() / step.squaredNorm();
+      it.broyden = true;
+      fresh_ = false;
+      target_secant_here_ = true;
+    }
+    if (f_ - ft > o_.progress_z * sd_diff) {
+      const double ratio = (f_ - ft) / std::max(f_ - predicted, 1e-300);
+      u_ = trial;
+      r_ = rt;
+      f_ = ft;
+      it.accepted = true;
+      it.note = "progress";
+      fresh_ = false;
+      if (ratio > 0.75) radius_ = std::min(2 * radius_, 1.0);
+    } else {
+      it.note = ft < f_ ? "within the noise" : "worse";
+      radius_ *= 0.5;
+    }
+    Note(it);
+    if (radius_ < o_.min_radius) {
+      s_.message = "trust region below its minimum";
+      return true;
+    }
+    return false;
+  }
 
   // 3. Noise-aware trust-region iterations, one target evaluation each;
-  //    one evaluation kept for the valley probe while a column is flat.
-  s.message = "target-scale budget spent";
-  const int max_probes = o.probe_points > 0 ? 2 : 0;
-  for (;;) {
-    const int reserve = probes < max_probes && !flat_columns(J).empty() ? 1 : 0;
-    bool converged = false;
-    if (s.target_evaluations >= o.max_target_evaluations - reserve) {
-      converged = reserve > 0;  // the budget's last one is the probe's
-    } else {
-      const double sd_diff = sd_diff_at(r);
-      const VectorXd step = TrustRegionStep(u, r, J, radius);
-      const double predicted = (r + J * step).squaredNorm();
-      if (f - predicted <= o.progress_z * sd_diff) {
-        // Above the noise floor with a Jacobian from elsewhere: look again
-        // where the bridge stands before giving up.
-        if (!fresh && f - s.noise_objective > o.progress_z * sd_diff) {
-          refresh();
-          continue;
-        }
-        s.message = "the linear model predicts less than the noise";
-        converged = true;
-      } else if (most_promising() && most_promising()->promise < predicted) {
-        switch_to(most_promising());  // a waiting valley promises more
-      } else {
-        const VectorXd trial = u + step;
-        const auto pe = Residuals(p.target({{ToStd(trial), 0}}), "target-scale");
-        ++s.target_evaluations;
-        const VectorXd rt = ToVector(pe[0]);
-        const double ft = rt.squaredNorm();
-        BridgeIteration it{
-            s.target_evaluations, ToStd(trial), ft, predicted, radius, false, false, ""};
-        // Broyden: the secant along the step, when the change it saw is
-        // above the noise (below it the update would write noise into J).
-        const VectorXd y = rt - r;
-        if (o.broyden_updates && y.norm() > noise_norm) {
-          J += (y - J * step) * step.transpose() / step.squaredNorm();
-          it.broyden = true;
-          fresh = false;
-          target_secant_here = true;
-        }
-        if (f - ft > o.progress_z * sd_diff) {
-          const double ratio = (f - ft) / std::max(f - predicted, 1e-300);
-          u = trial;
-          r = rt;
-          f = ft;
-          it.accepted = true;
-          it.note = "progress";
-          fresh = false;
-          if (ratio > 0.75) radius = std::min(2 * radius, 1.0);
-        } else {
-          it.note = ft < f ? "within the noise" : "worse";
-          radius *= 0.5;
-        }
-        note(it);
-        if (radius < o.min_radius) {
-          s.message = "trust region below its minimum";
-          converged = true;
-        }
+  //    one evaluation kept for the valley probe while a column is flat;
+  //    where a valley is exhausted, the probe, then a waiting valley.
+  void Iterate() {
+    s_.message = "target-scale budget spent";
+    const int max_probes = o_.probe_points > 0 ? 2 : 0;
+    for (;;) {
+      const int reserve = probes_ < max_probes && !FlatColumns().empty() ? 1 : 0;
+      bool converged;
+      if (s_.target_evaluations >= o_.max_target_evaluations - reserve)
+        converged = reserve > 0;  // the budget's last one is the probe's
+      else
+        converged = Step();
+      if (!converged) {
+        if (s_.target_evaluations >= o_.max_target_evaluations) break;
+        continue;
       }
+      if (probes_ < max_probes && s_.target_evaluations < o_.max_target_evaluations && Probe()) {
+        s_.message = "target-scale budget spent";
+        continue;  // another valley: iterate there
+      }
+      if (Explore()) {
+        s_.message = "target-scale budget spent";
+        continue;
+      }
+      if (reserve > 0 && s_.message == "target-scale budget spent" &&
+          s_.target_evaluations < o_.max_target_evaluations)
+        s_.message = "target-scale budget spent (the last evaluation kept for a valley probe)";
+      break;
     }
-    if (!converged) {
-      if (s.target_evaluations >= o.max_target_evaluations) break;
-      continue;
-    }
-    if (probes < max_probes && s.target_evaluations < o.max_target_evaluations && probe()) {
-      s.message = "target-scale budget spent";
-      continue;  // another valley: iterate there
-    }
-    if (explore()) {
-      s.message = "target-scale budget spent";
-      continue;
-    }
-    if (reserve > 0 && s.message == "target-scale budget spent" &&
-        s.target_evaluations < o.max_target_evaluations)
-      s.message = "target-scale budget spent (the last evaluation kept for a valley probe)";
-    break;
   }
 
-  // The lowest evaluated valley is the result; the others are alternatives
-  // at their linear model's bottom.
-  for (const Valley& v : pending)
-    if (v.f < f) {
-      switch_to(&v);
-      s.message += "; ended in the lowest valley evaluated";
+  // The lowest evaluated valley is the result, with its own noise and
+  // slopes; the others are alternatives at their linear model's bottom,
+  // and the intervals cover those the noise cannot tell from the best.
+  void Finish() {
+    for (const Valley& v : pending_)
+      if (v.f < f_) {
+        SwitchTo(&v);
+        s_.message += "; ended in the lowest valley evaluated";
+      }
+    s_.chosen_valley = valley_id_;
+    // A valley other than the start's has its own packing noise (weak bonds
+    // break, strong ones do not: measured in studies/bridge_known_answer.md),
+    // and a Jacobian carried there by the cheap descent's secants is not its
+    // own (one the target's steps updated is kept: it holds their secants).
+    if ((u_ - ToVector(p_.start_unit)).norm() > o_.valley_separation) {
+      if (s_.target_evaluations < o_.max_target_evaluations) {
+        const VectorXd rep = TargetBatch({{ToStd(u_), 1}})[0];
+        Note({s_.target_evaluations, ToStd(u_), Squared(ToStd(rep)), f_, radius_, false, false,
+              "replicate packing at the best"});
+        s_.noise_difference = ToStd(VectorXd(rep - r_));
+        s_.noise_objective = scale2_ * Squared(s_.noise_difference);
+        s_.noise_at_best = true;
+      } else {
+        s_.message +=
+            "; the noise is the start's (no target evaluation left for a replicate at the best)";
+      }
     }
-  s.chosen_valley = valley_id;
-  // The intervals need the noise and the slopes where the bridge ended: a
-  // valley other than the start's has its own packing noise (weak bonds
-  // break, strong ones do not: measured in studies/bridge_known_answer.md),
-  // and a Jacobian carried there by the cheap descent's secants is not its
-  // own (one the target's steps updated is kept: it holds their secants).
-  if ((u - ToVector(p.start_unit)).norm() > o.valley_separation) {
-    if (s.target_evaluations < o.max_target_evaluations) {
-      const auto rep = Residuals(p.target({{ToStd(u), 1}}), "target-scale");
-      ++s.target_evaluations;
-      note({s.target_evaluations, ToStd(u), Squared(rep[0]), f, radius, false, false,
-            "replicate packing at the best"});
-      for (size_t i = 0; i < m; ++i) s.noise_difference[i] = rep[0][i] - r(i);
-      s.noise_objective = scale2 * Squared(s.noise_difference);
-      s.noise_at_best = true;
-    } else {
-      s.message +=
-          "; the noise is the start's (no target evaluation left for a replicate at the best)";
+    if (!fresh_ && !target_secant_here_) Refresh();
+    for (const Valley& v : pending_)
+      s_.alternatives.push_back({ToStd(v.bottom), v.f, v.promise, false});
+    s_.best_unit = ToStd(u_);
+    s_.best_residuals = ToStd(r_);
+    s_.objective_best = f_;
+    s_.jacobian = ToStd(J_);
+    s_.objective_noise_sd = ObjectiveNoiseSd(s_.best_residuals, s_.noise_difference, p_.blocks);
+    s_.floor_excess_sd = s_.objective_noise_sd > 0
+                             ? (s_.objective_best - s_.noise_objective) / s_.objective_noise_sd
+                             : 0;
+    std::vector<double> residual_noise = s_.noise_difference;
+    for (double& v : residual_noise) v *= p_.noise_scale;
+    s_.intervals = BridgeIntervals(s_.best_unit, s_.jacobian, s_.best_residuals, residual_noise,
+                                   p_.blocks, o_, &s_.misfit_inflation);
+    // Marginal over the valleys: another valley whose objective the noise
+    // cannot tell from the best one's (a two-sided test on the difference
+    // of two evaluations at the interval's level) is as likely, so each
+    // interval is widened to cover it.
+    const double zq = gsl_cdf_ugaussian_Pinv(0.5 + 0.5 * o_.interval_level);
+    const double sd_best = SdDiffAt(r_);
+    for (BridgeAlternative& a : s_.alternatives) {
+      a.within_noise = a.refitted_objective - f_ <= zq * sd_best;
+      if (!a.within_noise) continue;
+      for (size_t i = 0; i < n_; ++i) {
+        BridgeParameterInterval& iv = s_.intervals[i];
+        if (a.unit[i] < iv.low_unit || a.unit[i] > iv.high_unit) iv.covers_other_valley = true;
+        iv.low_unit = std::min(iv.low_unit, a.unit[i]);
+        iv.high_unit = std::max(iv.high_unit, a.unit[i]);
+        iv.determined = (iv.high_unit - iv.low_unit) <= o_.undetermined_fraction;
+      }
     }
   }
-  if (!fresh && !target_secant_here) refresh();
-  for (const Valley& v : pending)
-    s.alternatives.push_back({ToStd(v.bottom), v.f, v.promise, false});
-  s.best_unit = ToStd(u);
-  s.best_residuals = ToStd(r);
-  s.objective_best = f;
-  s.jacobian = ToStd(J);
-  s.objective_noise_sd = ObjectiveNoiseSd(s.best_residuals, s.noise_difference, p.blocks);
-  s.floor_excess_sd =
-      s.objective_noise_sd > 0 ? (s.objective_best - s.noise_objective) / s.objective_noise_sd : 0;
-  std::vector<double> residual_noise = s.noise_difference;
-  for (double& v : residual_noise) v *= p.noise_scale;
-  s.intervals = BridgeIntervals(s.best_unit, s.jacobian, s.best_residuals, residual_noise, p.blocks,
-                                o, &s.misfit_inflation);
-  // Marginal over the valleys: another valley whose objective the noise
-  // cannot tell from the best one's (a two-sided test on the difference of
-  // two evaluations at the interval's level) is as likely, so each interval
-  // is widened to cover it.
-  const double zq = gsl_cdf_ugaussian_Pinv(0.5 + 0.5 * o.interval_level);
-  const double sd_best = sd_diff_at(r);
-  for (BridgeAlternative& a : s.alternatives) {
-    a.within_noise = a.refitted_objective - f <= zq * sd_best;
-    if (!a.within_noise) continue;
-    for (size_t i = 0; i < n; ++i) {
-      BridgeParameterInterval& iv = s.intervals[i];
-      if (a.unit[i] < iv.low_unit || a.unit[i] > iv.high_unit) iv.covers_other_valley = true;
-      iv.low_unit = std::min(iv.low_unit, a.unit[i]);
-      iv.high_unit = std::max(iv.high_unit, a.unit[i]);
-      iv.determined = (iv.high_unit - iv.low_unit) <= o.undetermined_fraction;
-    }
-  }
-  return s;
+
+  const ScaleBridgeProblem& p_;
+  const ScaleBridgeOptions& o_;
+  const BridgeProgress& progress_;
+  const size_t n_;    // free parameters
+  size_t m_ = 0;      // residuals per point, set by the first cheap batch
+  size_t total_ = 0;  // residuals the test blocks cover
+  const double scale2_ = p_.noise_scale * p_.noise_scale;
+  ScaleBridgeSummary s_;
+  // Where the bridge stands.
+  VectorXd u_, r_, rc_u_;  // point, target residuals, cheap residuals where J was made
+  MatrixXd J_;
+  double f_ = 0, radius_ = 0, noise_norm_ = 0;
+  bool fresh_ = true;                // J is the cheap model's at u (no Broyden update since)
+  bool target_secant_here_ = false;  // a target step's Broyden update is in J
+  bool converged_ = false;
+  int valley_id_ = -1;  // the cheap valley it stands in (-1: the start's)
+  int probes_ = 0;
+  std::vector<Valley> pending_;
+};
+
+}  // namespace
+
+ScaleBridgeSummary BridgeScales(const ScaleBridgeProblem& p, const ScaleBridgeOptions& o,
+                                const BridgeProgress& progress) {
+  std::string err;
+  if (!o.IsValid(&err)) throw std::invalid_argument(err);
+  if (!p.cheap || !p.target) throw std::invalid_argument("scale bridge: a model is missing");
+  if (!(p.noise_scale > 0)) throw std::invalid_argument("scale bridge: noise_scale must be > 0");
+  return Bridge(p, o, progress).Run();
 }
 
 }  // namespace demcal
