@@ -16,6 +16,7 @@
 #include <string>
 
 #include "calibrate/calibration/calibration_config.h"
+#include "calibrate/calibration/calibration_stages.h"
 #include "calibrate/calibration/scale_bridge.h"
 #include "runs/files/calibration_file.h"
 #include "runs/jobs/synthetic_lab.h"
@@ -690,6 +691,37 @@ TEST_CASE("a bridge to a scale no finer than the calibration's is refused", "[br
           "[calibration]\nstages = [\"clay\", \"bridge\"]\n[stages.bridge]\nvalleys = 0\n",
           "c.toml"),
       Contains("valleys must be >= 1"));
+}
+
+TEST_CASE("the bridge's other valleys are seeded from the last clay stage's evaluated points",
+          "[bridge]") {
+  const CalibrationConfig c = DefaultCalibrationConfig();
+  ParameterSpace space = c.space;
+  space.SetFree({"clay.friction", "clay.effective_modulus"});
+  auto row = [&](const std::string& stage, double friction, double modulus, bool ok, double f) {
+    HistoryRow h;
+    h.stage = stage;
+    h.ok = ok;
+    h.objective = f;
+    for (const auto& p : c.space.parameters())
+      h.values.push_back(p.name == "clay.friction"            ? friction
+                         : p.name == "clay.effective_modulus" ? modulus
+                                                              : p.value);
+    return h;
+  };
+  const std::vector<HistoryRow> history = {
+      row("geogrid", 0.3, 5e6, true, 0.1),  // another kind of stage: not a seed
+      row("clay", 0.6, 2e7, true, 1.5),
+      row("clay", 1.2, 8e7, false, 0.0),  // failed: not a seed
+      row("clay", 0.9, 5e7, true, 0.7),
+      row("interface", 0.4, 3e7, true, 0.2),  // its objective is over other tests
+  };
+  const auto clay = CheapSamples(c, {"geogrid", "clay", "cohesion", "interface"}, history, space);
+  REQUIRE(clay.size() == 2);
+  CHECK(clay[0].objective == 1.5);
+  CHECK(clay[1].objective == 0.7);
+  CHECK(clay[1].unit == space.ToUnit({0.9, 5e7}));
+  CHECK(CheapSamples(c, {"geogrid"}, history, space).empty());  // no clay stage ran
 }
 
 TEST_CASE("scale bridge: a parameter the curves do not respond to is not determined", "[bridge]") {

@@ -360,19 +360,16 @@ std::vector<std::string> BridgeFree(const CalibrationConfig& config, const Stage
   }
   return free;
 }
-// Where the bridge looks for other valleys: the points the last clay stage
-// before it evaluated, in the bridge's free coordinates (a point whose other
-// parameters differ from the bridge's start is still a seed: it is
-// descended at the cheap scale first). Another stage's objective is over
-// other tests, so its points are not ranked with the clay stage's.
+}  // namespace
+
 std::vector<CheapSample> CheapSamples(const CalibrationConfig& config,
                                       const std::vector<std::string>& before,
                                       const std::vector<HistoryRow>& history,
                                       const ParameterSpace& space) {
-  std::string clay;
+  std::vector<std::string> clay;
   for (const auto& name : before) {
     const auto it = config.stage.find(name);
-    if (it != config.stage.end() && it->second.kind == StageKind::kClay) clay = name;
+    if (it != config.stage.end() && it->second.kind == StageKind::kClay) clay.push_back(name);
   }
   std::vector<size_t> index;  // of each free parameter in a history row
   const auto& all = space.parameters();
@@ -382,14 +379,15 @@ std::vector<CheapSample> CheapSamples(const CalibrationConfig& config,
   std::vector<CheapSample> out;
   if (clay.empty() || index.size() != space.FreeCount()) return out;
   for (const HistoryRow& h : history) {
-    if (h.stage != clay || !h.ok || h.values.size() != all.size()) continue;
+    if (std::find(clay.begin(), clay.end(), h.stage) == clay.end() || !h.ok ||
+        h.values.size() != all.size())
+      continue;
     std::vector<double> v;
     for (size_t i : index) v.push_back(h.values[i]);
     out.push_back({space.ToUnit(v), h.objective});
   }
   return out;
 }
-}  // namespace
 
 BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& st,
                        const std::vector<std::string>& stages_before,

@@ -196,11 +196,22 @@ FullScaleOutput RunFullScale(const CalibrationConfig& config, const LabData& lab
                              const ParameterSpace& space, const MicroParameters& packing_clay,
                              ModelEvaluator& evaluator, const CalibrationLog& log);
 
+// Where the bridge looks for other valleys: the points the clay-kind stages
+// of `before` evaluated (ok ones; the plain-soil curves, one objective), in
+// `space`'s free coordinates, with their objectives (a point whose other
+// parameters differ from the bridge's start is still a seed: it is
+// descended at the cheap scale first). Another kind's objective is over
+// other tests, so its points are not ranked with theirs.
+std::vector<CheapSample> CheapSamples(const CalibrationConfig& config,
+                                      const std::vector<std::string>& before,
+                                      const std::vector<HistoryRow>& history,
+                                      const ParameterSpace& space);
+
 // The bridge from config.scale to config.target_scale on the stage's tests
 // (all recorded by default), from `space` (the cheap calibration's point);
 // `stages_before`: the stages that ran before it (their free lists are the
 // bridge's when the stage lists none); `history`: their evaluated points
-// (the last clay stage's are where the bridge looks for other valleys).
+// (the clay-kind stages' are where the bridge looks for other valleys).
 BridgeOutput RunBridge(const CalibrationConfig& config, const StageConfig& stage,
                        const std::vector<std::string>& stages_before,
                        const std::vector<HistoryRow>& history, const LabData& lab,
