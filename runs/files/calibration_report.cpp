@@ -505,9 +505,8 @@ void Report(const CalibrationConfig& config, const LabData& lab, const TensileTa
         path.size() > 1 ? "; the difference of two means is scaled to the residual's noise, "
                           "sqrt((k + 1) / 2)"
                         : "");
-    std::fprintf(f,
-                 "The bridged objective lies %.1f s.d. of its noise above the noise floor%s.\n\n",
-                 n.floor_excess_sd,
+    std::fprintf(f, "The bridged objective lies %.1f s.d. of its noise %s the noise floor%s.\n\n",
+                 std::fabs(n.floor_excess_sd), n.floor_excess_sd < 0 ? "below" : "above",
                  n.floor_excess_sd > 2
                      ? ": worse than the packing noise explains, so the intervals are conditional "
                        "on the valley it ended in (another may fit better; more cheap valleys "
