@@ -444,7 +444,10 @@ class Bridge {
   //     promises the lowest objective (optimism under uncertainty: a
   //     promise is tested, and a broken one lowers that valley's rank).
   void RankCheapValleys() {
-    const int room = o_.max_target_evaluations - s_.target_evaluations - 1;
+    // At most half the budget left goes to ranking, and one evaluation is
+    // always left for a step.
+    const int left = o_.max_target_evaluations - s_.target_evaluations;
+    const int room = std::min(left - 1, left / 2);
     const std::vector<VectorXd> seeds =
         ValleySeeds(p_.cheap_samples, u_, o_.valley_separation, std::min(o_.valleys - 1, room));
     if (seeds.empty()) return;

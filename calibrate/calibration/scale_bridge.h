@@ -63,7 +63,8 @@ struct ScaleBridgeOptions {
   // another valley's when it lies farther than valley_separation (unit
   // coordinates, Euclidean) from the start and from every valley taken;
   // it is descended valley_descent_steps trust-region steps at the cheap
-  // scale first. At least one target evaluation is always left for a step.
+  // scale first. At most half the target evaluations left after the start
+  // go to ranking them, and at least one is always left for a step.
   int valleys = 3;
   double valley_separation = 0.3;
   int valley_descent_steps = 3;
