@@ -47,6 +47,15 @@ std::vector<double> Numbers(const toml::node& n, const std::string& what) {
   for (const auto& e : *a) out.push_back(Number(e, what));
   return out;
 }
+std::vector<uint64_t> Seeds(const toml::node& n, const std::string& what) {
+  std::vector<uint64_t> out;
+  for (double d : Numbers(n, what)) {
+    if (!(d >= 0) || d != std::floor(d))
+      throw std::invalid_argument(what + " must list whole, non-negative seeds");
+    out.push_back(static_cast<uint64_t>(d));
+  }
+  return out;
+}
 }  // namespace
 
 CalibrationConfig ParseCalibrationToml(const std::string& text, const std::string& source) {
@@ -95,16 +104,8 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
       if (key == "target_inertial_number") c.target_inertial_number = Number(v, what);
       if (key == "target_replicate_seed")
         c.target_replicate_seed = static_cast<uint64_t>(Number(v, what));
-      if (key == "target_packing_seeds" || key == "target_replicate_seeds") {
-        std::vector<uint64_t>& to =
-            key == "target_packing_seeds" ? c.target_packing_seeds : c.target_replicate_seeds;
-        to.clear();
-        for (double d : Numbers(v, what)) {
-          if (!(d >= 0) || d != std::floor(d))
-            throw std::invalid_argument(what + " must list whole, non-negative seeds");
-          to.push_back(static_cast<uint64_t>(d));
-        }
-      }
+      if (key == "target_packing_seeds") c.target_packing_seeds = Seeds(v, what);
+      if (key == "target_replicate_seeds") c.target_replicate_seeds = Seeds(v, what);
       if (key == "full_scale_sigma3") c.full_scale_sigma3_kpa = TomlQuantity(v, "kPa", what);
       if (key == "full_scale_loading_ramp") c.full_scale_loading_ramp = Number(v, what);
       if (key == "grid_points") c.objective.grid_points = static_cast<int>(Number(v, what));
@@ -235,14 +236,7 @@ CalibrationConfig ParseCalibrationToml(const std::string& text, const std::strin
                                           "interface.grid_soil_friction");
         }
         if (key == "sigma3") st.sigma3_kpa = Numbers(sv, what);
-        if (key == "packing_seeds") {
-          st.packing_seeds.clear();
-          for (double d : Numbers(sv, what)) {
-            if (!(d >= 0) || d != std::floor(d))
-              throw std::invalid_argument(what + " must list whole, non-negative seeds");
-            st.packing_seeds.push_back(static_cast<uint64_t>(d));
-          }
-        }
+        if (key == "packing_seeds") st.packing_seeds = Seeds(sv, what);
         if (key == "global") o.global = str();
         if (key == "local") o.local = str();
         if (key == "global_evaluations") o.global_evaluations = static_cast<int>(Number(sv, what));
