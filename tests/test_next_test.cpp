@@ -415,3 +415,53 @@ TEST_CASE("self-test judgement: named right inside the interval, or said unseen 
   JudgeSelftestCase(wrong, &n);
   CHECK(!n.passed_issue30);
 }
+
+TEST_CASE("self-test detection-limit check: detected at or above the limit, not below") {
+  // Rolling resistance concealed, its score at the calibrated point
+  // hand-made: the check compares significance at alpha with the limit.
+  DiagnosisSummary ds;
+  CandidateScore other, own;
+  other.effect = "platen_friction";
+  other.p_value = 1e-6;  // another effect's score is not the concealed one's
+  own.effect = "rolling_resistance";
+  own.detection_limit = 0.05;
+  ds.ranking = {other, own};
+  auto check = [&](double truth, double p) {
+    SelftestCase c;
+    c.concealed = "rolling_resistance";
+    c.truth_value = truth;
+    ds.ranking[1].p_value = p;
+    JudgeDetectionLimit(ds, 0.01, &c);
+    REQUIRE(c.limit_checked);
+    CHECK(c.concealed_limit == ds.ranking[1].detection_limit);
+    return c;
+  };
+  SelftestCase c = check(0.1, 0.001);  // above, detected
+  CHECK(c.concealed_detected);
+  CHECK(c.limit_agrees);
+  c = check(0.02, 0.3);  // below, not detected
+  CHECK(!c.concealed_detected);
+  CHECK(c.limit_agrees);
+  c = check(0.02, 0.001);  // below, yet detected: the limit was too high
+  CHECK(!c.limit_agrees);
+  c = check(0.1, 0.02);  // above, not significant at 0.01: the limit was too low
+  CHECK(!c.concealed_detected);
+  CHECK(!c.limit_agrees);
+  // Significant with the wrong sign is not a detection.
+  ds.ranking[1].admissible = false;
+  c = check(0.1, 0.001);
+  CHECK(!c.concealed_detected);
+  ds.ranking[1].admissible = true;
+  // Not observable (infinite limit): agrees only when not detected.
+  ds.ranking[1].detection_limit = HUGE_VAL;
+  CHECK(check(0.1, 0.3).limit_agrees);
+  CHECK(!check(0.1, 0.001).limit_agrees);
+  // Not a candidate, or no effect concealed: not checked.
+  SelftestCase none;
+  JudgeDetectionLimit(ds, 0.01, &none);
+  CHECK(!none.limit_checked);
+  SelftestCase absent;
+  absent.concealed = "membrane_restraint";
+  JudgeDetectionLimit(ds, 0.01, &absent);
+  CHECK(!absent.limit_checked);
+}

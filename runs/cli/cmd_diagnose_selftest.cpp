@@ -2,6 +2,8 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "runs/cli/diagnosis_args.h"
 #include "runs/cli/subcommand.h"
@@ -16,6 +18,7 @@ struct SelftestArgs {
   std::string params, effects, sigma3 = "50,200", layers = "0,2", candidates, free,
                                packing_seeds = "1", noise_seeds = "2,3,4,5", truth_seeds = "101";
   bool no_null = false, no_calibrate = false, no_plots = false;
+  std::vector<std::string> reuse_runs;
   SelftestOptions o;
 };
 
@@ -28,6 +31,7 @@ int CmdSelftest(SelftestArgs a) {
   d.noise_seeds = a.noise_seeds;
   d.no_plots = a.no_plots;
   ApplyDiagnoseLists(d, &a.o.diagnosis);
+  a.o.diagnosis.reuse_journals = a.reuse_runs;
   a.o.effects = NameList(a.effects);
   a.o.sigma3_kpa = NumberList(a.sigma3, "--sigma3");
   a.o.layers.clear();
@@ -94,6 +98,11 @@ Subcommand AddDiagnoseSelftestCommand(CLI::App& app) {
   stc->add_flag("--no-calibrate", s->st.no_calibrate, "diagnose at the true parameters");
   AddDiagnosisOptions(stc, s->st.o.diagnosis, s->st.candidates, s->st.free, s->st.packing_seeds,
                       s->st.noise_seeds, s->st.no_plots);
+  stc->add_option("--reuse-runs", s->st.reuse_runs,
+                  "run journals (journal.csv) whose finished runs serve each case's diagnosis "
+                  "where they are its runs (repeatable; e.g. a diagnosis of the same protocol "
+                  "at the same point: its base and noise-packing runs)")
+      ->check(CLI::ExistingFile);
   stc->add_option("--out", s->st.o.out_dir, "output folder")->capture_default_str();
 
   return {stc, [s] { return CmdSelftest(s->st); }};

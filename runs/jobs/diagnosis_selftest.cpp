@@ -163,6 +163,15 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
                            {"named_after", c.next_named},
                            {"error", c.next_error}})
                     : nlohmann::json()},
+         {"detection_limit_check",
+          c.limit_checked
+              ? nlohmann::json({{"p_value", c.concealed_p},
+                                {"detection_limit", std::isfinite(c.concealed_limit)
+                                                        ? nlohmann::json(c.concealed_limit)
+                                                        : nlohmann::json("infinite")},
+                                {"detected", c.concealed_detected},
+                                {"agrees_with_limit", c.limit_agrees}})
+              : nlohmann::json()},
          {"dem_runs", c.dem_runs},
          {"wall_time_s", c.wall_time_s}});
   j["passed"] = s.passed;
@@ -281,6 +290,24 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
                    c.next_a.c_str(), c.next_b.empty() ? "(no effect)" : c.next_b.c_str(),
                    c.next_test.c_str(), c.next_expected_sd, c.gap_before, after.c_str(),
                    label(c.next_named).c_str());
+    }
+  }
+  if (std::any_of(s.cases.begin(), s.cases.end(), [](const auto& c) { return c.limit_checked; })) {
+    std::fprintf(f,
+                 "\n## Detection limits checked\n\nThe score test on the concealed effect at the "
+                 "calibrated point (before any model step) against the detection limit it "
+                 "reports for these recordings (alpha %g, power %g): detected at a truth at or "
+                 "above the limit, not below it.\n\n| concealed | truth | detection limit | "
+                 "truth / limit | p | detected | agrees |\n|---|---|---|---|---|---|---|\n",
+                 o.diagnosis.alpha, o.diagnosis.detection_power);
+    for (const auto& c : s.cases) {
+      if (!c.limit_checked) continue;
+      const bool finite = std::isfinite(c.concealed_limit);
+      std::fprintf(
+          f, "| %s | %.4g | %s | %s | %.2g | %s | %s |\n", c.concealed.c_str(), c.truth_value,
+          finite ? fmt::format("{:.3g}", c.concealed_limit).c_str() : "not observable",
+          finite ? fmt::format("{:.2f}", c.truth_value / c.concealed_limit).c_str() : "–",
+          c.concealed_p, c.concealed_detected ? "yes" : "no", c.limit_agrees ? "**yes**" : "no");
     }
   }
   std::set<std::string> methods;
@@ -418,6 +445,20 @@ void JudgeSelftestCase(const DiagnosisSummary& ds, SelftestCase* c) {
                                                  (c->named.empty() && c->reported_unseen);
 }
 
+void JudgeDetectionLimit(const DiagnosisSummary& ds, double alpha, SelftestCase* c) {
+  c->limit_checked = false;
+  if (c->concealed.empty()) return;
+  for (const CandidateScore& s : ds.ranking) {
+    if (s.effect != c->concealed) continue;
+    c->limit_checked = true;
+    c->concealed_p = s.p_value;
+    c->concealed_limit = s.detection_limit;
+    c->concealed_detected = s.ok && s.admissible && s.above_chaos && s.p_value < alpha;
+    c->limit_agrees = c->concealed_detected == (c->truth_value >= s.detection_limit);
+    return;
+  }
+}
+
 SelftestSummary RunDiagnosisSelftest(const SelftestOptions& o) {
   std::string err;
   if (!o.IsValid(&err)) throw std::invalid_argument("diagnose-selftest: " + err);
@@ -477,6 +518,7 @@ SelftestSummary RunDiagnosisSelftest(const SelftestOptions& o) {
     const DiagnosisSummary ds = RunDiagnosis(lab, start, d);
     FollowAdvice(o, so, lab, start, d, ds, dir, &c);
     JudgeSelftestCase(ds, &c);
+    JudgeDetectionLimit(ds, o.diagnosis.alpha, &c);
     c.dem_runs = ds.dem_runs;
     c.wall_time_s = Since(tc);
     s.passed += c.passed;

@@ -99,6 +99,18 @@ struct SelftestCase {
   // with the truth inside the reported interval, or not named (nor another
   // effect) and reported unseen with the test that would show it.
   bool passed_issue30 = false;
+  // The detection limit checked (JudgeDetectionLimit): the score test on
+  // the concealed effect at the calibrated point (the name step, before any
+  // model step), the limit it reports for these recordings (the parameter's
+  // value; infinite where not observable), whether the concealed effect was
+  // detected (significant at the diagnosis' alpha, admissible, above the
+  // chaos), and whether that agrees with the limit: detected at a truth at
+  // or above it, not below. At the limit the test detects with the limit's
+  // power (80% by default), so a disagreement is expected now and then near
+  // it; far from it (a factor 2) one is a wrong limit.
+  bool limit_checked = false;
+  double concealed_p = NAN, concealed_limit = NAN;
+  bool concealed_detected = false, limit_agrees = false;
   double wall_time_s = 0;
   size_t dem_runs = 0;
 };
@@ -116,5 +128,9 @@ SelftestSummary RunDiagnosisSelftest(const SelftestOptions& options);
 // reported unseen) and both judgements; `c` holds the concealed effect, its
 // truth and the advice FollowAdvice filled.
 void JudgeSelftestCase(const DiagnosisSummary& diagnosis, SelftestCase* c);
+// The case's detection-limit check (SelftestCase::limit_checked and after)
+// from the main pass's ranking; not checked when the concealed effect was
+// not a candidate or there is none.
+void JudgeDetectionLimit(const DiagnosisSummary& diagnosis, double alpha, SelftestCase* c);
 
 }  // namespace demcal
