@@ -151,6 +151,7 @@ py::list Effects() {
       d["geogrid_only"] = e.geogrid_only;
       d["description"] = p.description;
       d["effect_description"] = e.description;
+      d["direct_measurement"] = e.direct_measurement;  // "" = none
       list.append(d);
     }
   return list;

@@ -465,3 +465,65 @@ TEST_CASE("self-test detection-limit check: detected at or above the limit, not 
   JudgeDetectionLimit(ds, 0.01, &absent);
   CHECK(!absent.limit_checked);
 }
+
+TEST_CASE("what the curves cannot show is said with how to measure it directly") {
+  // The registry: apparatus and moisture effects have a direct measurement,
+  // particle-scale parameters none.
+  REQUIRE(FindEffect("membrane_restraint"));
+  CHECK_THAT(FindEffect("membrane_restraint")->direct_measurement, Contains("strip"));
+  CHECK(!FindEffect("platen_friction")->direct_measurement.empty());
+  CHECK(!FindEffect("suction_cohesion")->direct_measurement.empty());
+  CHECK(FindEffect("rolling_resistance")->direct_measurement.empty());
+  CHECK(FindEffect("bond_strength_scatter")->direct_measurement.empty());
+
+  RevealAdvice r;
+  r.effect = "membrane_restraint";
+  r.unit = "N/m";
+  r.why = "its detection limit here, 2.1e4 N/m, is above its bound";
+  r.upper = 5000;
+  r.direct_measurement = FindEffect("membrane_restraint")->direct_measurement;
+  NextTestRow far;
+  far.test.words = "record the volume change of the tests at 50, 100, 200 kPa";
+  far.detection_limit = 1e4;  // beyond its range
+  r.advice.rows = {far};
+  CHECK_THAT(RevealWords(r), Contains("none of the further tests simulated would show it") &&
+                                 Contains("Measure it directly instead: stretch a strip"));
+  NextTestRow near = far;
+  near.detection_limit = 3000;  // inside its range
+  r.advice.rows = {near};
+  CHECK_THAT(RevealWords(r), Contains("to see it, record the volume change") &&
+                                 Contains("Or measure it directly: stretch a strip"));
+  RevealAdvice rolling = r;
+  rolling.effect = "rolling_resistance";
+  rolling.direct_measurement.clear();
+  rolling.advice.rows = {far};
+  CHECK_THAT(RevealWords(rolling), !Contains("directly"));
+
+  // The self-test's judgement: a membrane no further test shows at its
+  // strength is reported unseen with the direct measurement; without one it
+  // is not reported at all.
+  auto judge = [](const RevealAdvice& x) {
+    DiagnosisSummary ds;
+    ds.reveal = {x};
+    SelftestCase c;
+    c.concealed = x.effect;
+    c.truth_value = 1500;
+    JudgeSelftestCase(ds, &c);
+    return c;
+  };
+  r.advice.rows = {far};
+  SelftestCase c = judge(r);
+  CHECK(c.reported_unseen);
+  CHECK_THAT(c.reported_test, Contains("measure it directly: stretch a strip"));
+  CHECK(std::isnan(c.reported_limit));
+  CHECK(c.passed_issue30);
+  r.direct_measurement.clear();
+  CHECK(!judge(r).passed_issue30);
+  // A further test that detects it at the concealed strength is preferred.
+  r.direct_measurement = FindEffect("membrane_restraint")->direct_measurement;
+  near.detection_limit = 1200;
+  r.advice.rows = {far, near};
+  c = judge(r);
+  CHECK(c.reported_test == near.test.words);
+  CHECK(c.reported_limit == 1200);
+}

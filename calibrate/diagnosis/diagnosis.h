@@ -354,6 +354,9 @@ struct RevealAdvice {
   std::string why;
   double neutral = 0, simulated = 0, upper = 0;  // simulated: its strength in the advice
   NextTestAdvice advice;                         // a: the effect, b: "" (the calibrated point)
+  // The effect's EffectDefinition::direct_measurement ("" = none): what
+  // measures it outside the curves, said with the further tests.
+  std::string direct_measurement;
 };
 
 // The free parameters refitted without a further effect (the model step's

@@ -417,6 +417,7 @@ std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const Lo
     r.neutral = q.neutral;
     r.simulated = q.neutral + fp.step_value[k];
     r.upper = q.upper;
+    r.direct_measurement = problem.candidates[k]->direct_measurement;
     // The effect at its fingerprint's strength against the calibrated
     // point: they differ on the present windows by the fingerprint, which
     // the free parameters take up (mimicked) or which is under the noise.
@@ -441,15 +442,21 @@ std::string RevealWords(const RevealAdvice& r) {
   for (const auto& row : r.advice.rows)
     if (row.ok && (!best || row.detection_limit < best->detection_limit)) best = &row;
   const std::string u = r.unit.empty() || r.unit == "-" ? "" : " " + r.unit;
-  if (!best) return t + "; the further tests could not be simulated.";
+  // Where the curves cannot show it, the value can still be measured.
+  const std::string direct = r.direct_measurement.empty()
+                                 ? ""
+                                 : " Measure it directly instead: " + r.direct_measurement + ".";
+  if (!best) return t + "; the further tests could not be simulated." + direct;
   if (!(best->detection_limit <= r.upper))
     return t + "; none of the further tests simulated would show it within its range (up to " +
            G(r.upper) + u + "): the best, to " + best->test.words + ", detects it from " +
            (std::isfinite(best->detection_limit) ? G(best->detection_limit) + u : "no strength") +
-           ".";
+           "." + direct;
   return t + "; to see it, " + best->test.words + ": that detects it from " +
          G(best->detection_limit) + u + " (linearised; its range goes up to " + G(r.upper) + u +
-         ").";
+         ")." +
+         (r.direct_measurement.empty() ? ""
+                                       : " Or measure it directly: " + r.direct_measurement + ".");
 }
 
 std::string MissingForAdvisedTest(const LabData& lab, const NextTestOption& t) {

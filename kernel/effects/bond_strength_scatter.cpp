@@ -20,7 +20,9 @@ EffectDefinition BondStrengthScatter::Definition() {
               p.inv_modulus = 1.0 / p.weibull_modulus;
               p.gamma = std::tgamma(1.0 + p.inv_modulus);
             }
-          }};
+          },
+          /*geogrid_only=*/false,
+          /*direct_measurement=*/""};
 }
 
 double WeibullModulusForCv(double cv) {

@@ -31,6 +31,12 @@ struct EffectDefinition {
   // Acts only between soil and geogrid particles: a plain-soil test runs
   // bit-identically without it (tested), so runners may leave it out there.
   bool geogrid_only = false;
+  // How the first parameter can be measured outside the triaxial curves
+  // (an apparatus calibration or a separate test), where such a test
+  // exists: what the diagnosis advises when the curves cannot see the
+  // effect (the value then goes into the params file, not into a fit).
+  // Empty for particle-scale parameters no test measures.
+  std::string direct_measurement;
 };
 
 }  // namespace demcal

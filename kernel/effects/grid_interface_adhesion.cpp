@@ -28,7 +28,8 @@ EffectDefinition GridInterfaceAdhesion::Definition() {
               if (v[1] > 0) p->bond_modulus = v[1];
             }
           },
-          /*geogrid_only=*/true};
+          /*geogrid_only=*/true,
+          /*direct_measurement=*/""};
 }
 
 bool GridInterfaceBonded(const PhysicsModel& model) {

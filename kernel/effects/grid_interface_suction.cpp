@@ -17,7 +17,8 @@ EffectDefinition GridInterfaceSuction::Definition() {
             Coeffs<GridInterfaceSuction>(model.pair[s][g]).suction = v[0];
             Coeffs<GridInterfaceSuction>(model.pair[g][s]).suction = v[0];
           },
-          /*geogrid_only=*/true};
+          /*geogrid_only=*/true,
+          /*direct_measurement=*/""};
 }
 
 }  // namespace demcal

@@ -14,7 +14,11 @@ EffectDefinition MembraneRestraint::Definition() {
             2000.0}},
           [](const std::vector<double>& v, PhysicsModel& model) {
             BoundaryCoeffs<MembraneRestraint>(model).modulus_thickness = v[0];
-          }};
+          },
+          /*geogrid_only=*/false,
+          "stretch a strip of the membrane in a tension test for E_m t_m (the modulus the "
+          "membrane correction of ASTM D4767 uses) and set [effects.membrane_restraint] "
+          "modulus_thickness in the params file"};
 }
 
 }  // namespace demcal

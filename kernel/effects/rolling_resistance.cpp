@@ -12,7 +12,9 @@ EffectDefinition RollingResistance::Definition() {
           [](const std::vector<double>& v, PhysicsModel& model) {
             for (auto& row : model.pair)
               for (auto& p : row) Coeffs<RollingResistance>(p).friction = v[0];
-          }};
+          },
+          /*geogrid_only=*/false,
+          /*direct_measurement=*/""};
 }
 
 }  // namespace demcal

@@ -13,7 +13,10 @@ EffectDefinition SuctionCohesion::Definition() {
       [](const std::vector<double>& v, PhysicsModel& model) {
         const int s = static_cast<int>(Group::kSoil);
         Coeffs<SuctionCohesion>(model.pair[s][s]).suction = v[0];
-      }};
+      },
+      /*geogrid_only=*/false,
+      "measure the specimens' matric suction on a trimming (filter paper, ASTM D5298, or a "
+      "tensiometer) and set [effects.suction_cohesion] suction in the params file"};
 }
 
 }  // namespace demcal

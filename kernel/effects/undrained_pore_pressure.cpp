@@ -14,7 +14,9 @@ EffectDefinition UndrainedPorePressure::Definition() {
             3e6}},
           [](const std::vector<double>& v, PhysicsModel& model) {
             BoundaryCoeffs<UndrainedPorePressure>(model).fluid_modulus_over_porosity = v[0];
-          }};
+          },
+          /*geogrid_only=*/false,
+          /*direct_measurement=*/""};
 }
 
 }  // namespace demcal

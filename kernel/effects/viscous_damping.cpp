@@ -13,7 +13,9 @@ EffectDefinition ViscousDamping::Definition() {
           [](const std::vector<double>& v, PhysicsModel& model) {
             for (auto& row : model.pair)
               for (auto& p : row) Coeffs<ViscousDamping>(p).critical_ratio = v[0];
-          }};
+          },
+          /*geogrid_only=*/false,
+          /*direct_measurement=*/""};
 }
 
 }  // namespace demcal

@@ -24,10 +24,13 @@ int CmdEffects(bool json) {
                           {"upper", p.upper},
                           {"typical", p.typical},
                           {"description", p.description}});
-      list.push_back({{"name", e.name},
-                      {"description", e.description},
-                      {"geogrid_only", e.geogrid_only},
-                      {"parameters", params}});
+      list.push_back(
+          {{"name", e.name},
+           {"description", e.description},
+           {"geogrid_only", e.geogrid_only},
+           {"direct_measurement",
+            e.direct_measurement.empty() ? nlohmann::json() : nlohmann::json(e.direct_measurement)},
+           {"parameters", params}});
     }
     std::printf("%s\n", list.dump(2).c_str());
     return 0;
@@ -39,6 +42,8 @@ int CmdEffects(bool json) {
     for (const auto& p : e.parameters)
       std::printf("  - %s [%s]: neutral %g, bounds [%g, %g], typical %g; %s\n", p.name.c_str(),
                   p.unit.c_str(), p.neutral, p.lower, p.upper, p.typical, p.description.c_str());
+    if (!e.direct_measurement.empty())
+      std::printf("  measured directly: %s\n", e.direct_measurement.c_str());
   }
   return 0;
 }

@@ -434,6 +434,15 @@ void JudgeSelftestCase(const DiagnosisSummary& ds, SelftestCase* c) {
             c->reported_limit = row.detection_limit;
           }
       }
+    // No further triaxial test shows it at this strength, but the diagnosis
+    // said how to measure it outside the curves: reported unseen, with that.
+    if (!c->reported_unseen)
+      for (const DiagnosisSummary* pass : {&own, &ds})
+        for (const RevealAdvice& r : pass->reveal)
+          if (r.effect == c->concealed && !r.direct_measurement.empty() && !c->reported_unseen) {
+            c->reported_unseen = true;
+            c->reported_test = "measure it directly: " + r.direct_measurement;
+          }
     if (!c->reported_unseen && c->advised &&
         (c->next_a == c->concealed || c->next_b == c->concealed) && c->next_expected_sd >= 2) {
       c->reported_unseen = true;
