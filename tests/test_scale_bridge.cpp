@@ -7,6 +7,7 @@
 // its 95% intervals cover the truth about 95% of the time (an
 // overconfident interval fails here), that steps inside the noise are not
 // taken, and its bad input.
+#include <Eigen/Dense>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
@@ -275,6 +276,79 @@ TEST_CASE("scale bridge: a decrease inside the noise is not taken as progress", 
   int undetermined = 0;
   for (const auto& iv : s.intervals) undetermined += !iv.determined;
   CHECK(undetermined >= 1);
+}
+
+TEST_CASE("scale bridge: a rejected step is not evaluated again", "[bridge]") {
+  // The cheap model promises that a short step (0.07 in unit space, under
+  // the trust radius) removes the target's residual, but the target does
+  // not respond (its residual is the same plus packing noise anywhere), and
+  // the change it sees is noise, so the Jacobian is not updated. Halving
+  // the radius alone would give the same step again and spend an
+  // evaluation on the same point (the known answer with the volume change
+  // and two packings did, at its last evaluation): every trial point must
+  // be new.
+  const size_t tests = 3, points = 8, n = tests * points;
+  Eigen::MatrixXd A(n, 3);
+  for (size_t i = 0; i < n; ++i)
+    for (int j = 0; j < 3; ++j) A(i, j) = std::sin(1.0 + 3.7 * i + 1.9 * j * j + j);
+  const Eigen::Vector3d s0(0.05, -0.04, 0.03);
+  const Eigen::VectorXd r0 = A * s0;
+  const std::vector<double> u0 = {0.5, 0.5, 0.5};
+  // A packing's noise (by its seed, the same at every point) and a chaos
+  // a tenth of it (by the point).
+  auto noise = [&](uint64_t seed, const std::vector<double>& u) {
+    std::mt19937_64 g(seed);
+    uint64_t h = seed;
+    for (double v : u) h = h * 31 + static_cast<uint64_t>(std::llround(v * 1e12));
+    std::mt19937_64 c(h);
+    std::normal_distribution<double> e(0, 1e-2), chaos(0, 1e-3);
+    Eigen::VectorXd out(n);
+    for (size_t i = 0; i < n; ++i) out(i) = e(g) + chaos(c);
+    return out;
+  };
+  ScaleBridgeProblem p;
+  p.cheap = [&](const std::vector<std::vector<double>>& pts) {
+    std::vector<PointEvaluation> out;
+    for (const auto& u : pts) {
+      Eigen::VectorXd r = r0;
+      for (int j = 0; j < 3; ++j) r += A.col(j) * (u[j] - u0[j]);
+      PointEvaluation e;
+      e.ok = true;
+      e.residuals.assign(r.data(), r.data() + n);
+      out.push_back(e);
+    }
+    return out;
+  };
+  p.target = [&](const std::vector<TargetPoint>& pts) {
+    std::vector<PointEvaluation> out;
+    for (const auto& tp : pts) {
+      const Eigen::VectorXd r = r0 + noise(tp.replica == 0 ? 11 : 13, tp.unit);
+      PointEvaluation e;
+      e.ok = true;
+      e.residuals.assign(r.data(), r.data() + n);
+      out.push_back(e);
+    }
+    return out;
+  };
+  p.blocks.assign(tests, points);
+  p.start_unit = u0;
+  ScaleBridgeOptions o;
+  o.max_target_evaluations = 8;
+  const ScaleBridgeSummary s = BridgeScales(p, o);
+  int rejected = 0;
+  for (size_t i = 0; i < s.iterations.size(); ++i) {
+    const BridgeIteration& a = s.iterations[i];
+    rejected += a.note == "worse" || a.note == "within the noise";
+    if (a.note == "replicate packing") continue;  // the same point on another packing
+    for (size_t j = 0; j < i; ++j) {
+      const BridgeIteration& b = s.iterations[j];
+      if (b.note == "replicate packing") continue;
+      INFO("evaluations " << b.target_evaluation << " and " << a.target_evaluation);
+      CHECK(a.unit != b.unit);
+    }
+  }
+  CHECK(rejected >= 2);                                        // the case asked for
+  for (int j = 0; j < 3; ++j) CHECK(s.best_unit[j] == u0[j]);  // nothing was progress
 }
 
 TEST_CASE("scale bridge: a valley the start's Jacobian cannot see is found by the probe",

@@ -669,7 +669,10 @@ class Bridge {
       if (ratio > 0.75) radius_ = std::min(2 * radius_, 1.0);
     } else {
       it.note = ft < f_ ? "within the noise" : "worse";
-      radius_ *= 0.5;
+      // Half the step taken, not half the radius: a step shorter than the
+      // radius would otherwise come back unchanged and spend a target
+      // evaluation on the same point.
+      radius_ = 0.5 * std::min(radius_, step.norm());
     }
     Note(it);
     if (radius_ < o_.min_radius) {
