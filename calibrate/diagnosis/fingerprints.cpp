@@ -371,7 +371,8 @@ std::vector<CandidateScore> ScoreCandidates(const DiagnosisProblem& pr, const Lo
       cs.not_observable = "its response at the step is within the packing chaos";
     } else if (limit * std::fabs(fp.step_value[c]) > reach) {
       cs.observable = false;
-      cs.not_observable = "even its strongest admissible value (" + ExactNumber(q.upper) +
+      cs.not_observable = "even its strongest admissible value (" + G(q.upper) +
+                          (q.unit.empty() || q.unit == "-" ? "" : " " + q.unit) +
                           ") stays below the detection limit: its response on these tests is "
                           "smaller than their noise (e.g. a rate effect in single-rate, "
                           "quasi-static tests)";
