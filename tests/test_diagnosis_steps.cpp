@@ -668,6 +668,21 @@ TEST_CASE("diagnosis: a refit that ends at the neutral value still gets its prof
   std::vector<ModelStep> two = s.steps;
   two[0].alternatives = {other};  // at its neutral value too
   CHECK(!ConfusablePair(two, o.min_bic_drop, &a, &b, &why));
+  // Not an explanation, but not excluded either: the reveal takes it up as
+  // not resolved by these recordings, with the further tests that would
+  // resolve it (the self-test's judgement then has a test to check).
+  o.next_tests = DiagnosisOptions{}.next_tests;
+  PlatenResponseModel again(Threshold);
+  const DiagnosisSummary r = Diagnose(lab, AtTruth(), o, again, {});
+  const RevealAdvice* rv = nullptr;
+  for (const auto& x : r.reveal)
+    if (x.effect == "platen_friction") rv = &x;
+  REQUIRE(rv);
+  CHECK(rv->unresolved);
+  CHECK_THAT(rv->why, Contains("refitted, not kept") && Contains("including none at all"));
+  CHECK_THAT(RevealWords(*rv), Contains("platen_friction is not resolved by these recordings"));
+  CHECK(!rv->advice.rows.empty());
+  CHECK_THAT(r.plain_words, Contains("is not resolved by these recordings"));
 }
 
 TEST_CASE("diagnosis: a calibration that had not converged is said, not called nothing missing") {

@@ -171,7 +171,7 @@ DiagnosisSummary DiagnoseOnce(const DiagnosisProblem& problem, ModelEvaluator& m
       s.next_test.push_back(RecommendNextTest(problem, located, fp, a, b, why, model, log));
     // 5. what these recordings cannot see, and what would show it
     if (options.reveal_candidates > 0)
-      s.reveal = RevealUnseen(problem, located, fp, s.ranking, model, log);
+      s.reveal = RevealUnseen(problem, located, fp, s.ranking, s.steps, model, log);
   }
   s.plain_words = PlainWords(s, options);
   const RunnerStats st = model.stats();

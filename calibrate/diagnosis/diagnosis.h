@@ -349,8 +349,10 @@ struct NextTestAdvice {
 struct RevealAdvice {
   std::string effect, parameter, unit;
   // Not observable here (CandidateScore::observable false), or observable
-  // but with a typical strength under its detection limit; why.
-  bool observable = false;
+  // but with a typical strength under its detection limit, or (unresolved)
+  // refitted by a model step and not kept with an interval that includes
+  // its absence; why.
+  bool observable = false, unresolved = false;
   std::string why;
   double neutral = 0, simulated = 0, upper = 0;  // simulated: its strength in the advice
   NextTestAdvice advice;                         // a: the effect, b: "" (the calibrated point)

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <random>
 
 #include "calibrate/diagnosis/diagnosis_steps.h"
@@ -373,20 +374,30 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
 std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const LocateResult& located,
                                        const Fingerprints& fp,
                                        const std::vector<CandidateScore>& ranking,
-                                       ModelEvaluator& model, const DiagnosisLog& log) {
+                                       const std::vector<ModelStep>& steps, ModelEvaluator& model,
+                                       const DiagnosisLog& log) {
   const DiagnosisOptions& o = problem.options;
   auto typical = [&](const CandidateScore& c) {
     const EffectParameter& q = FindEffect(c.effect)->parameters.front();
     return q.neutral + q.typical;
   };
+  // Refitted, not kept, its absence not excluded: the step's words.
+  std::map<std::string, std::string> unresolved;
+  for (const ModelStep& st : steps)
+    if (!st.kept && st.interval.method == "profile" && st.interval.open_below &&
+        !unresolved.count(st.effect))
+      unresolved[st.effect] = "refitted, not kept: its " + DescribeInterval(st);
   // Not observable at all, or a typical strength under the detection limit.
   std::vector<const CandidateScore*> unseen;
   for (const auto& c : ranking)
     if (c.ok && c.fingerprint_method != "prescreened" && c.fingerprint_rms_kpa > 0 &&
-        (!c.observable || !(c.detection_limit <= typical(c))))
+        (unresolved.count(c.effect) || !c.observable || !(c.detection_limit <= typical(c))))
       unseen.push_back(&c);
-  // The largest responses first: the likeliest to show elsewhere.
-  std::stable_sort(unseen.begin(), unseen.end(), [](const auto* x, const auto* y) {
+  // The unresolved first, then the largest responses: the likeliest to
+  // show elsewhere.
+  std::stable_sort(unseen.begin(), unseen.end(), [&](const auto* x, const auto* y) {
+    const bool ux = unresolved.count(x->effect) > 0, uy = unresolved.count(y->effect) > 0;
+    if (ux != uy) return ux;
     return x->fingerprint_rms_kpa > y->fingerprint_rms_kpa;
   });
   if (unseen.size() > static_cast<size_t>(o.reveal_candidates))
@@ -410,10 +421,13 @@ std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const Lo
     r.parameter = q.name;
     r.unit = q.unit;
     r.observable = c->observable;
-    r.why = c->observable ? "its detection limit here, " + G(c->detection_limit) +
-                                (q.unit.empty() || q.unit == "-" ? "" : " " + q.unit) +
-                                ", is above its typical value " + G(typical(*c))
-                          : c->not_observable;
+    const auto u = unresolved.find(c->effect);
+    r.unresolved = u != unresolved.end();
+    r.why = r.unresolved    ? u->second
+            : c->observable ? "its detection limit here, " + G(c->detection_limit) +
+                                  (q.unit.empty() || q.unit == "-" ? "" : " " + q.unit) +
+                                  ", is above its typical value " + G(typical(*c))
+                            : c->not_observable;
     r.neutral = q.neutral;
     r.simulated = q.neutral + fp.step_value[k];
     r.upper = q.upper;
@@ -435,8 +449,9 @@ std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const Lo
 
 std::string RevealWords(const RevealAdvice& r) {
   std::string t = r.effect +
-                  (r.observable ? " at a typical strength would go unseen in these recordings ("
-                                : " is not observable in these recordings (") +
+                  (r.unresolved   ? " is not resolved by these recordings ("
+                   : r.observable ? " at a typical strength would go unseen in these recordings ("
+                                  : " is not observable in these recordings (") +
                   r.why + ")";
   const NextTestRow* best = nullptr;
   for (const auto& row : r.advice.rows)

@@ -69,11 +69,16 @@ NextTestAdvice RecommendNextTest(const DiagnosisProblem& problem, const LocateRe
 // left for the free parameters to take up), and each further test's
 // linearised detection limit: the strength at which the separation reaches
 // t_(1-alpha/2) + t_power noise s.d. on the noise realisations' degrees of
-// freedom (reveal). No candidate: no runs.
+// freedom (reveal). Also, first, the candidates a model step refitted and
+// did not keep while their profile interval includes their absence
+// (`steps`; RevealAdvice::unresolved): a significant score the refit could
+// not turn into a kept effect is not evidence either way, and what would
+// resolve it is the same question. No candidate: no runs.
 std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const LocateResult& located,
                                        const Fingerprints& fingerprints,
                                        const std::vector<CandidateScore>& ranking,
-                                       ModelEvaluator& model, const DiagnosisLog& log);
+                                       const std::vector<ModelStep>& steps, ModelEvaluator& model,
+                                       const DiagnosisLog& log);
 // One of them in a sentence.
 std::string RevealWords(const RevealAdvice& reveal);
 

@@ -65,16 +65,20 @@ nlohmann::json NextTestJson(const DiagnosisSummary& s) {
 nlohmann::json RevealJson(const DiagnosisSummary& s) {
   nlohmann::json out = nlohmann::json::array();
   for (const RevealAdvice& r : s.reveal)
-    out.push_back({{"effect", r.effect},
-                   {"parameter", r.parameter},
-                   {"unit", r.unit},
-                   {"observable", r.observable},
-                   {"why", r.why},
-                   {"neutral", r.neutral},
-                   {"simulated", r.simulated},
-                   {"upper", r.upper},
-                   {"advice", AdviceJson(r.advice)},
-                   {"words", RevealWords(r)}});
+    out.push_back(
+        {{"effect", r.effect},
+         {"parameter", r.parameter},
+         {"unit", r.unit},
+         {"observable", r.observable},
+         {"unresolved", r.unresolved},
+         {"why", r.why},
+         {"direct_measurement",
+          r.direct_measurement.empty() ? nlohmann::json() : nlohmann::json(r.direct_measurement)},
+         {"neutral", r.neutral},
+         {"simulated", r.simulated},
+         {"upper", r.upper},
+         {"advice", AdviceJson(r.advice)},
+         {"words", RevealWords(r)}});
   return out;
 }
 nlohmann::json AdviceJson(const NextTestAdvice& a) {
