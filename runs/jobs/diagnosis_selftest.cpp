@@ -327,8 +327,24 @@ void FollowAdvice(const SelftestOptions& o, const SyntheticLabOptions& so, const
                   const ModelParameters& start, const DiagnosisJobOptions& d,
                   const DiagnosisSummary& ds, const std::string& dir, SelftestCase* c) {
   const DiagnosisSummary& own = ds.held_taken ? ds.held_pass.front() : ds;
-  if (own.next_test.empty()) return;
-  const NextTestAdvice& adv = own.next_test.front();
+  // The advice on the step's pair, or else the reveal's on an effect the
+  // step refitted and could not resolve from no effect (its BICs the step's).
+  NextTestAdvice adv;
+  if (!own.next_test.empty()) {
+    adv = own.next_test.front();
+  } else {
+    for (const RevealAdvice& r : own.reveal) {
+      if (!r.unresolved) continue;
+      adv = r.advice;
+      for (const ModelStep& st : own.steps)
+        if (st.effect == r.effect) {
+          adv.bic_a = st.bic_after;
+          adv.bic_b = st.bic_null;
+          break;
+        }
+      break;
+    }
+  }
   if (adv.rows.empty() || !adv.rows.front().ok) return;
   const NextTestOption& t = adv.rows.front().test;
   c->advised = true;
