@@ -9,12 +9,6 @@
 
 namespace demcal {
 
-namespace {
-std::string G(double v) { return fmt::format("{:.3g}", v); }
-// " Pa" after a value; nothing for a dimensionless one ("-").
-std::string Unit(const std::string& u) { return u.empty() || u == "-" ? "" : " " + u; }
-}  // namespace
-
 DiagnosisSummary Diagnose(const LabData& lab, const ModelParameters& params,
                           const DiagnosisOptions& options, ModelEvaluator& model,
                           const DiagnosisLog& log) {

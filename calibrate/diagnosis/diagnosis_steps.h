@@ -9,6 +9,8 @@
 // Every model run goes through a ResidualEvaluator, which turns parameter
 // points into residual vectors through a ModelEvaluator.
 #pragma once
+#include <fmt/format.h>
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <map>
@@ -24,6 +26,11 @@ namespace demcal {
 // like the kPa of q's in the tables (whitening makes the unit irrelevant to
 // the statistics).
 inline constexpr double kVolumetricUnit = 1e3;
+
+// The diagnosis' words: a value to 3 significant digits, and the unit
+// after it (" Pa"; nothing for a dimensionless one, "-").
+inline std::string G(double v) { return fmt::format("{:.3g}", v); }
+inline std::string Unit(const std::string& u) { return u.empty() || u == "-" ? "" : " " + u; }
 
 struct DiagnosisProblem {
   const LabData* lab = nullptr;

@@ -14,8 +14,6 @@ namespace demcal {
 
 namespace {
 
-std::string G(double v) { return fmt::format("{:.3g}", v); }
-
 // Whether candidate e is pre-screened: it must act on some pre-screen test
 // (a geogrid-only effect on plain tests would read as nothing).
 bool Prescreened(const DiagnosisProblem& pr, const EffectDefinition& e) {
@@ -371,8 +369,7 @@ std::vector<CandidateScore> ScoreCandidates(const DiagnosisProblem& pr, const Lo
       cs.not_observable = "its response at the step is within the packing chaos";
     } else if (limit * std::fabs(fp.step_value[c]) > reach) {
       cs.observable = false;
-      cs.not_observable = "even its strongest admissible value (" + G(q.upper) +
-                          (q.unit.empty() || q.unit == "-" ? "" : " " + q.unit) +
+      cs.not_observable = "even its strongest admissible value (" + G(q.upper) + Unit(q.unit) +
                           ") stays below the detection limit: its response on these tests is "
                           "smaller than their noise (e.g. a rate effect in single-rate, "
                           "quasi-static tests)";

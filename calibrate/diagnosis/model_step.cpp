@@ -20,8 +20,6 @@ namespace demcal {
 
 namespace {
 
-std::string G(double v) { return fmt::format("{:.3g}", v); }
-
 // The model step's working state over its refits: the exact unit
 // coordinates of the current point and the finite-difference Jacobian
 // columns taken so far for linearised fingerprints.

@@ -16,8 +16,6 @@ namespace demcal {
 
 namespace {
 
-std::string G(double v) { return fmt::format("{:.3g}", v); }
-
 std::string TestWords(double s3, int layers) {
   return ExactNumber(s3) + " kPa" +
          (layers > 0 ? " with " + std::to_string(layers) + " layer" + (layers > 1 ? "s" : "") : "");
@@ -424,8 +422,7 @@ std::vector<RevealAdvice> RevealUnseen(const DiagnosisProblem& problem, const Lo
     const auto u = unresolved.find(c->effect);
     r.unresolved = u != unresolved.end();
     r.why = r.unresolved    ? u->second
-            : c->observable ? "its detection limit here, " + G(c->detection_limit) +
-                                  (q.unit.empty() || q.unit == "-" ? "" : " " + q.unit) +
+            : c->observable ? "its detection limit here, " + G(c->detection_limit) + Unit(q.unit) +
                                   ", is above its typical value " + G(typical(*c))
                             : c->not_observable;
     r.neutral = q.neutral;
@@ -456,7 +453,7 @@ std::string RevealWords(const RevealAdvice& r) {
   const NextTestRow* best = nullptr;
   for (const auto& row : r.advice.rows)
     if (row.ok && (!best || row.detection_limit < best->detection_limit)) best = &row;
-  const std::string u = r.unit.empty() || r.unit == "-" ? "" : " " + r.unit;
+  const std::string u = Unit(r.unit);
   // Where the curves cannot show it, the value can still be measured.
   const std::string direct = r.direct_measurement.empty()
                                  ? ""

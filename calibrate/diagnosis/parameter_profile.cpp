@@ -9,13 +9,12 @@
 #include <map>
 #include <set>
 
+#include "calibrate/diagnosis/diagnosis_steps.h"
 #include "calibrate/profile_interval.h"
 
 namespace demcal {
 
 namespace {
-
-std::string G(double v) { return fmt::format("{:.3g}", v); }
 
 // One profile's runs and their state; Run() is the whole of it.
 class Profiler {
