@@ -16,6 +16,10 @@ bool ProfileIntervalOptions::IsValid(std::string* error) const {
     if (error) *error = "the interval's level must be in (0, 1), e.g. 0.95";
     return false;
   }
+  if (!(direction_halfwidth >= 0)) {
+    if (error) *error = "the direction's half-width must be >= 0 (0: the neighbours)";
+    return false;
+  }
   return true;
 }
 
@@ -47,40 +51,54 @@ ProfileInterval ProfileIntervalOf(std::vector<ProfilePoint> points, const Eigen:
   const double first = points.front().value, last = points.back().value;
   for (const auto& p : points) out.values.push_back(p.value);
   // The profile's centre: the point of the smallest objective. The
-  // profiled response's direction there: the least-squares slope of the
-  // residuals on the value over the centre and its neighbours on each side
+  // profiled response's direction at a point: the least-squares slope of
+  // the residuals on the value over it and its neighbours on each side
   // (local: far from the centre the response may turn, e.g. where the
-  // others' predicted values reach their bounds), the others' span removed.
+  // others' predicted values reach their bounds), the others' span removed,
+  // unit length; empty where the others reproduce it.
   size_t centre = 0;
   for (size_t j = 1; j < points.size(); ++j)
     if (points[j].r.squaredNorm() < points[centre].r.squaredNorm()) centre = j;
-  const size_t from = centre == 0 ? 0 : centre == points.size() - 1 ? centre - 2 : centre - 1;
-  const size_t to = std::min(from + 3, points.size());
-  double mean_value = 0;
-  Eigen::VectorXd mean_r = Eigen::VectorXd::Zero(n);
-  for (size_t j = from; j < to; ++j) {
-    mean_value += points[j].value / static_cast<double>(to - from);
-    mean_r += points[j].r / static_cast<double>(to - from);
-  }
-  Eigen::VectorXd slope = Eigen::VectorXd::Zero(n);
-  double sxx = 0;
-  for (size_t j = from; j < to; ++j) {
-    slope += (points[j].value - mean_value) * (points[j].r - mean_r);
-    sxx += (points[j].value - mean_value) * (points[j].value - mean_value);
-  }
-  slope /= sxx;
-  const Eigen::VectorXd a = ProjectOut(others, slope);
-  if (!(a.squaredNorm() > 1e-10 * slope.squaredNorm()) || !(a.squaredNorm() > 0)) {
+  auto direction = [&](size_t c) -> Eigen::VectorXd {
+    size_t from = c == 0 ? 0 : c == points.size() - 1 ? c - 2 : c - 1;
+    size_t to = std::min(from + 3, points.size());
+    const double h = options.direction_halfwidth, vc = points[c].value;
+    size_t wf = c, wt = c + 1;  // the window [wf, wt)
+    while (wf > 0 && vc - points[wf - 1].value <= h) --wf;
+    while (wt < points.size() && points[wt].value - vc <= h) ++wt;
+    if (wt - wf >= 3) {
+      from = wf;
+      to = wt;
+    }
+    double mean_value = 0;
+    Eigen::VectorXd mean_r = Eigen::VectorXd::Zero(n);
+    for (size_t j = from; j < to; ++j) {
+      mean_value += points[j].value / static_cast<double>(to - from);
+      mean_r += points[j].r / static_cast<double>(to - from);
+    }
+    Eigen::VectorXd slope = Eigen::VectorXd::Zero(n);
+    double sxx = 0;
+    for (size_t j = from; j < to; ++j) {
+      slope += (points[j].value - mean_value) * (points[j].r - mean_r);
+      sxx += (points[j].value - mean_value) * (points[j].value - mean_value);
+    }
+    slope /= sxx;
+    const Eigen::VectorXd a = ProjectOut(others, slope);
+    if (!(a.squaredNorm() > 1e-10 * slope.squaredNorm()) || !(a.squaredNorm() > 0)) return {};
+    return a.normalized();
+  };
+  const Eigen::VectorXd u = direction(centre);
+  if (u.size() == 0) {
     out.lo = first;
     out.hi = last;
     out.lo_at_range_end = out.hi_at_range_end = true;
     out.estimate = points[points.size() / 2].value;
+    out.regions = {{first, last}};
     out.message =
         "the other free parameters reproduce the profiled response: the recordings do not "
         "bound this parameter";
     return out;
   }
-  const Eigen::VectorXd u = a.normalized();
   const NoiseVarianceAlong v = VarianceAlong(u, noise, white_variance, "ProfileIntervalOf");
   out.score_sd = std::sqrt(std::max(v.total(), 1e-300));
   out.effective_dof = v.effective_dof;
@@ -88,8 +106,8 @@ ProfileInterval ProfileIntervalOf(std::vector<ProfilePoint> points, const Eigen:
   for (const auto& p : points) out.z.push_back(u.dot(p.r) / out.score_sd);
 
   // The accepted set {|z| <= t} of the piecewise-linear z(value): its
-  // piece around the centre (another piece far away is where the response
-  // has turned, not a fit), and the zero crossing in it nearest the centre.
+  // piece around the centre, and the zero crossing in it nearest the centre
+  // (another piece: below).
   const double t = out.critical;
   const size_t m = points.size();
   out.estimate = out.values[centre];
@@ -152,6 +170,7 @@ ProfileInterval ProfileIntervalOf(std::vector<ProfilePoint> points, const Eigen:
   }
   out.lo = piece->first;
   out.hi = piece->second;
+  out.regions = {*piece};
   // A piece with no run inside it rests on the interpolation alone (only
   // when the centre is rejected: otherwise the centre is in it). z need
   // not be linear across the gap (an effect with a threshold: z 2.3 at
@@ -168,8 +187,32 @@ ProfileInterval ProfileIntervalOf(std::vector<ProfilePoint> points, const Eigen:
       if (out.values[j] > piece->second) out.hi = out.values[j];
     out.between_runs = true;
   }
-  out.lo_at_range_end = piece->first == first;  // never so between runs
-  out.hi_at_range_end = piece->second == last;
+  double hull_lo = piece->first, hull_hi = piece->second;
+  // Another piece counts when a run in it passes its own score test too
+  // (the response's direction there): a second fit, not the centre's
+  // direction crossing zero where the response has turned.
+  auto fits_here = [&](size_t j) {
+    const Eigen::VectorXd uj = direction(j);
+    if (uj.size() == 0) return true;  // the others reproduce it there: not rejected
+    const NoiseVarianceAlong vj = VarianceAlong(uj, noise, white_variance, "ProfileIntervalOf");
+    const double tj = gsl_cdf_tdist_Pinv(0.5 + options.level / 2, std::max(vj.effective_dof, 1.0));
+    return std::fabs(uj.dot(points[j].r)) <= tj * std::sqrt(std::max(vj.total(), 1e-300));
+  };
+  for (const auto& q : pieces) {
+    if (&q == piece) continue;
+    bool second_fit = false;
+    for (size_t j = 0; j < m && !second_fit; ++j)
+      second_fit = out.values[j] >= q.first && out.values[j] <= q.second && fits_here(j);
+    if (!second_fit) continue;
+    out.regions.push_back(q);
+    hull_lo = std::min(hull_lo, q.first);
+    hull_hi = std::max(hull_hi, q.second);
+    out.lo = std::min(out.lo, q.first);
+    out.hi = std::max(out.hi, q.second);
+  }
+  std::sort(out.regions.begin(), out.regions.end());
+  out.lo_at_range_end = hull_lo == first;  // never so between runs
+  out.hi_at_range_end = hull_hi == last;
   out.ok = true;
   return out;
 }

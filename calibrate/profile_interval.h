@@ -13,8 +13,14 @@
 // it is zero, and under the noise it has variance var(u'e) (the
 // realisations plus the white part, Welch-Satterthwaite degrees of freedom
 // nu). theta is inside the interval when |s(theta)| <= t_{(1+level)/2, nu}
-// sd(u'e); the interval is the piece of that set around the centre (far
-// from it the response can turn and s cross zero again without a fit).
+// sd(u'e); the interval is the piece of that set around the centre,
+// extended to the hull of every other piece that holds a run passing its
+// own score test too (u taken there, from its neighbours): far from the
+// centre the response can turn and s cross zero again without a fit (then
+// the run's own test rejects it), or the profile be non-monotone with a
+// second fit (the follow-up's suction: z 0.55 at 24.7 kPa, 4.2 at the
+// truth 40, 1.06 at 120, -1.40 at 160 kPa), which the recordings do not
+// exclude, so neither does the interval.
 //   - Why not the objective's rise: with correlated (packing) noise and a
 //     chaotic model, ||r||^2 jumps between neighbouring runs by far more
 //     than a chi^2_1 quantile; s(theta) sees only the part along u. In the
@@ -35,6 +41,7 @@
 #pragma once
 #include <Eigen/Dense>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace demcal {
@@ -46,6 +53,16 @@ struct ProfilePoint {
 
 struct ProfileIntervalOptions {
   double level = 0.95;
+  // The response's direction at a point is the slope over the points
+  // within this distance of it (in the parameter's unit), or its two
+  // neighbours where that holds fewer than three. 0: always the
+  // neighbours. On a chaotic model each run carries its own divergence, so
+  // the slope between close runs is mostly that divergence, and the score
+  // along it zigzags with the runs (the follow-up's suction, refined to
+  // 15 kPa apart: z -2.66, 1.97, 2.74, -1.54 at 40, 60, 74, 80 kPa, every
+  // strength accepted); a window as wide as the coarse grid's spacing
+  // averages it out.
+  double direction_halfwidth = 0;
   bool IsValid(std::string* error) const;
 };
 
@@ -66,6 +83,9 @@ struct ProfileInterval {
   // No run lies inside the piece where |z| <= t: lo and hi are the runs on
   // either side of it, since z between them is interpolated.
   bool between_runs = false;
+  // The pieces the interval is the hull of, ascending (one: the centre's;
+  // more: a non-monotone profile, the values between them rejected).
+  std::vector<std::pair<double, double>> regions;
   double score_sd = 0, effective_dof = 0, critical = 0;  // sd(u'e), nu, t
   // Per point, ascending in value: s(theta) / sd(u'e).
   std::vector<double> values, z;

@@ -8,6 +8,7 @@
 // objective's profile where the model is linear, that a response that
 // saturates gives an interval open at the range's end (where a standard
 // error at the start would be narrow), and its bad input.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <random>
@@ -25,10 +26,14 @@ constexpr int kTests = 3, kPoints = 20, kN = kTests * kPoints;
 double X(int g) { return (g + 1.0) / kPoints; }
 
 // The effect's response at strength theta (range [0, 1]); `tau` > 0 makes
-// it saturate: tau (1 - exp(-theta / tau)) instead of theta.
-Eigen::VectorXd Response(double theta, double tau) {
+// it saturate: tau (1 - exp(-theta / tau)) instead of theta; `turns` makes
+// it rise and fall back, 20 theta (1 - theta), so that theta and 1 - theta
+// give the same curves.
+Eigen::VectorXd Response(double theta, double tau, bool turns = false) {
   Eigen::VectorXd v(kN);
-  const double m = tau > 0 ? tau * (1 - std::exp(-theta / tau)) : theta;
+  const double m = turns     ? 20 * theta * (1 - theta)
+                   : tau > 0 ? tau * (1 - std::exp(-theta / tau))
+                             : theta;
   for (int t = 0; t < kTests; ++t)
     for (int g = 0; g < kPoints; ++g)
       v[t * kPoints + g] = 60.0 * m * (1 + t) * X(g) * (1 - X(g)) * std::exp(-X(g));
@@ -60,6 +65,7 @@ Eigen::VectorXd Noise(std::mt19937_64& g, double packing_sd, double white_sd) {
 
 struct Case {
   double tau = 0;          // saturation (0: linear)
+  bool turns = false;      // rises and falls back (Response)
   double chaos_sd = 0;     // a fresh packing-like divergence per run
   double refit_error = 0;  // error of the others' refit at each point
   int realisations = 4;    // noise reruns behind the variance
@@ -75,7 +81,7 @@ struct Recording {
 // white sd).
 Eigen::VectorXd Residual(const Case& c, const Recording& rec, double theta, std::mt19937_64& g) {
   const Eigen::MatrixXd J = Others();
-  Eigen::VectorXd m = Response(theta, c.tau);
+  Eigen::VectorXd m = Response(theta, c.tau, c.turns);
   if (c.chaos_sd > 0) m += Noise(g, c.chaos_sd, 0);
   const Eigen::VectorXd d = m - rec.y;
   Eigen::VectorXd x = -J.colPivHouseholderQr().solve(d);
@@ -85,7 +91,8 @@ Eigen::VectorXd Residual(const Case& c, const Recording& rec, double theta, std:
 }
 
 ProfileInterval Interval(const Case& c, const Recording& rec, std::mt19937_64& g,
-                         const std::vector<double>& grid, double level = 0.95) {
+                         const std::vector<double>& grid, double level = 0.95,
+                         double direction_halfwidth = 0) {
   std::vector<ProfilePoint> pts;
   for (double v : grid) pts.push_back({v, Residual(c, rec, v, g)});
   // The noise of the residual, measured as the diagnosis does: reruns on
@@ -96,11 +103,12 @@ ProfileInterval Interval(const Case& c, const Recording& rec, std::mt19937_64& g
     noise.push_back(Noise(g, std::hypot(0.8, c.chaos_sd), 0));
   ProfileIntervalOptions o;
   o.level = level;
+  o.direction_halfwidth = direction_halfwidth;
   return ProfileIntervalOf(pts, Others(), noise, Eigen::VectorXd::Ones(kN), o);
 }
 
 Recording Record(const Case& c, double truth, std::mt19937_64& g) {
-  return {truth, Response(truth, c.tau) + Noise(g, 0.8, 1.0)};
+  return {truth, Response(truth, c.tau, c.turns) + Noise(g, 0.8, 1.0)};
 }
 
 std::vector<double> Grid(int points) {
@@ -182,6 +190,42 @@ TEST_CASE("profile interval: coverage holds with chaos at every run and others r
   CHECK(cov >= 0.92);
 }
 
+TEST_CASE("profile interval: runs refined close together, with chaos, need a wide direction",
+          "[profile]") {
+  // A coarse grid of six and eight runs 0.02 apart around the truth (the
+  // refinement's passes), a fresh divergence at every run as large as the
+  // packing noise: the slope between runs 0.02 apart is mostly their
+  // divergences, and the score along it zigzags; over the coarse grid's
+  // spacing it is the response's.
+  Case c;
+  c.chaos_sd = 0.8;
+  std::vector<double> grid = Grid(6);
+  for (int i = 0; i < 8; ++i) grid.push_back(0.27 + 0.02 * i);
+  std::sort(grid.begin(), grid.end());
+  const int n = 300;
+  int in[2] = {0, 0}, whole[2] = {0, 0};
+  double width[2] = {0, 0};
+  for (int w = 0; w < 2; ++w) {
+    std::mt19937_64 g(41);
+    for (int k = 0; k < n; ++k) {
+      const Recording rec = Record(c, 0.35, g);
+      const ProfileInterval p = Interval(c, rec, g, grid, 0.95, w == 0 ? 0.0 : 0.2);
+      in[w] += p.ok && p.lo <= 0.35 && 0.35 <= p.hi;
+      whole[w] += p.ok && p.lo_at_range_end && p.hi_at_range_end;
+      width[w] += p.ok ? (p.hi - p.lo) / n : 1.0 / n;
+    }
+  }
+  INFO("neighbours: covering " << in[0] << ", the whole range " << whole[0] << ", mean width "
+                               << width[0] << "; window 0.2: covering " << in[1]
+                               << ", the whole range " << whole[1] << ", mean width " << width[1]);
+  CHECK(in[1] >= 0.92 * n);
+  CHECK(whole[1] <= 0.05 * n);
+  // The neighbours alone: every value accepted on a fifth of the draws or
+  // more (measured 89 of 300), the intervals twice as wide.
+  CHECK(whole[0] >= 0.2 * n);
+  CHECK(width[1] < 0.7 * width[0]);
+}
+
 TEST_CASE("profile interval: a saturating response is open at the range's end, and covers",
           "[profile]") {
   // Response tau (1 - exp(-theta / tau)) with tau = 0.15: above ~0.45 the
@@ -215,15 +259,17 @@ TEST_CASE("profile interval: a saturating response is open at the range's end, a
 
 TEST_CASE("profile interval: the piece around the best point, not where the response turns",
           "[profile]") {
-  // s(theta) = -10, 0, 10 around the best point, then the response turns
-  // and crosses zero again far from it (z -0.5 at 0.75, where the objective
-  // is not at its smallest): the interval is the piece around 0.25.
+  // s(theta) = -10, 0, 10 around the best point along e1; then the response
+  // turns into e3 (a direction the noise does not explain) and the centre's
+  // score crosses zero again far from it (z -0.5 at 0.75) with no fit there:
+  // that run's own score test (the response's direction from its
+  // neighbours) rejects it, so the interval is the piece around 0.25.
   const Eigen::Index n = 10;
-  const Eigen::VectorXd e1 = Eigen::VectorXd::Unit(n, 0);
+  const Eigen::VectorXd e1 = Eigen::VectorXd::Unit(n, 0), e3 = Eigen::VectorXd::Unit(n, 2);
   const std::vector<Eigen::VectorXd> noise = {e1, -e1, e1, -e1};  // sd 1 along e1, 4 dof
   std::vector<ProfilePoint> pts;
-  const double z[] = {-10, 0, 10, -0.5, 8};
-  for (int j = 0; j < 5; ++j) pts.push_back({0.25 * j, z[j] * e1});
+  const double z[] = {-10, 0, 10, -0.5, 8}, turned[] = {0, 0, 0, 6, 12};
+  for (int j = 0; j < 5; ++j) pts.push_back({0.25 * j, z[j] * e1 + turned[j] * e3});
   const ProfileInterval p = ProfileIntervalOf(pts, Eigen::MatrixXd(n, 0), noise, {});
   REQUIRE(p.ok);
   const double t = p.critical;
@@ -231,8 +277,75 @@ TEST_CASE("profile interval: the piece around the best point, not where the resp
   CHECK(p.estimate == Approx(0.25));
   CHECK(p.lo == Approx(0.25 - 0.25 * t / 10));
   CHECK(p.hi == Approx(0.25 + 0.25 * t / 10));
+  CHECK(p.regions.size() == 1);
   CHECK(!p.lo_at_range_end);
   CHECK(!p.hi_at_range_end);
+}
+
+TEST_CASE("profile interval: a non-monotone profile's second fit is inside the interval",
+          "[profile]") {
+  // The same centre, but the far run fits in every direction (its residual
+  // -0.5 s.d. along the response, nothing else): the recordings cannot
+  // exclude it, so the interval is the hull of both pieces, the values
+  // between them (rejected, z 10 at 0.5) inside it.
+  const Eigen::Index n = 10;
+  const Eigen::VectorXd e1 = Eigen::VectorXd::Unit(n, 0);
+  const std::vector<Eigen::VectorXd> noise = {e1, -e1, e1, -e1};
+  std::vector<ProfilePoint> pts;
+  const double z[] = {-10, 0, 10, -0.5, 8};
+  for (int j = 0; j < 5; ++j) pts.push_back({0.25 * j, z[j] * e1});
+  const ProfileInterval p = ProfileIntervalOf(pts, Eigen::MatrixXd(n, 0), noise, {});
+  REQUIRE(p.ok);
+  const double t = p.critical;
+  CHECK(p.estimate == Approx(0.25));  // the centre's zero, not the far one
+  REQUIRE(p.regions.size() == 2);
+  CHECK(p.regions[0].first == Approx(0.25 - 0.25 * t / 10));
+  CHECK(p.regions[0].second == Approx(0.25 + 0.25 * t / 10));
+  // z from 10 at 0.5 to -0.5 at 0.75 to 8 at 1.0: |z| <= t between the
+  // crossings of +t on either side.
+  CHECK(p.regions[1].first == Approx(0.5 + 0.25 * (10 - t) / 10.5));
+  CHECK(p.regions[1].second == Approx(0.75 + 0.25 * (t + 0.5) / 8.5));
+  CHECK(p.lo == Approx(p.regions[0].first));
+  CHECK(p.hi == Approx(p.regions[1].second));
+  CHECK(!p.hi_at_range_end);
+  // Reaching the last run: open above.
+  pts[4].r = 2 * e1;
+  const ProfileInterval q = ProfileIntervalOf(pts, Eigen::MatrixXd(n, 0), noise, {});
+  REQUIRE(q.ok);
+  CHECK(q.regions.size() == 2);
+  CHECK(q.hi == 1.0);
+  CHECK(q.hi_at_range_end);
+  CHECK(!q.lo_at_range_end);
+}
+
+TEST_CASE("profile interval: a response that turns back covers its twin too", "[profile]") {
+  // 20 theta (1 - theta): the truth 0.3 and 0.7 give the same curves, so the
+  // profile's best point falls near either, and the piece around it alone
+  // would miss the truth whenever it falls near the twin. The hull of the
+  // pieces that fit covers.
+  Case c;
+  c.turns = true;
+  std::mt19937_64 g(31);
+  const int n = 400;
+  int in = 0, in_other_piece = 0, twin_too = 0;
+  for (int k = 0; k < n; ++k) {
+    const Recording rec = Record(c, 0.3, g);
+    const ProfileInterval p = Interval(c, rec, g, Grid(11));
+    if (!(p.ok && p.lo <= 0.3 && 0.3 <= p.hi)) continue;
+    ++in;
+    twin_too += p.lo <= 0.7 && 0.7 <= p.hi;
+    bool in_estimates_piece = false;
+    for (const auto& q : p.regions)
+      in_estimates_piece = in_estimates_piece || (q.first <= p.estimate && p.estimate <= q.second &&
+                                                  q.first <= 0.3 && 0.3 <= q.second);
+    in_other_piece += !in_estimates_piece;
+  }
+  INFO("covering " << in << " of " << n << ", the truth only in another piece than the estimate's "
+                   << in_other_piece << ", the twin inside too " << twin_too);
+  CHECK(in >= 0.92 * n);
+  // The centre's piece alone would have missed these (so this can fail).
+  CHECK(in_other_piece >= 0.1 * n);
+  CHECK(twin_too >= 0.8 * in);
 }
 
 TEST_CASE("profile interval: a rejected lowest point takes the score's zero nearest it",

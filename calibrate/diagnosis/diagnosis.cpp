@@ -189,6 +189,16 @@ std::string DescribeInterval(const ProfiledInterval& v, const std::string& unit,
          G(v.lo) + " and " + G(v.hi) + Unit(unit) +
          ", both rejected, so the values that fit lie between them; runs in between, e.g. "
          "more --profile-points, would narrow it)";
+  if (v.regions.size() > 1) {
+    t += " (the profile is not monotone: the strengths in";
+    for (size_t i = 0; i < v.regions.size(); ++i)
+      t += std::string(i == 0                      ? " "
+                       : i + 1 == v.regions.size() ? " and "
+                                                   : ", ") +
+           G(v.regions[i].first) + " to " + G(v.regions[i].second) + Unit(unit);
+    t += " fit, those between them do not; the interval is their hull, since these recordings "
+         "exclude none of them)";
+  }
   if (v.unsettled_below || v.unsettled_above) {
     // Widened where the others' refits did not settle (model_step.cpp).
     t += std::string(" (the profile's own ") + G(v.settled_lo) + " to " + G(v.settled_hi) +

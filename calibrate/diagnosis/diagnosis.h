@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "calibrate/model_parameters.h"
@@ -259,6 +260,9 @@ struct ProfiledInterval {
   // No profile run inside the accepted piece fits (the score changes sign
   // between two runs that both reject): lo and hi are those runs.
   bool between_runs = false;
+  // More than one: the profile is not monotone and the interval is the hull
+  // of these pieces, each of which fits (profile_interval.h).
+  std::vector<std::pair<double, double>> regions;
 };
 
 struct ModelStep {

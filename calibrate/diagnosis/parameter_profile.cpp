@@ -74,6 +74,8 @@ class Profiler {
   ProfileInterval Interval() const {
     ProfileIntervalOptions po;
     po.level = o_.interval_level;
+    // The coarse grid's spacing (ProfileIntervalOptions::direction_halfwidth).
+    po.direction_halfwidth = std::fabs(v1_ - v0_) / std::max(o_.profile_points, 1);
     return ProfileIntervalOf(points_, others_, noise_.WhitenedIndependent(), noise_.WhiteWhitened(),
                              po);
   }
@@ -203,8 +205,28 @@ class Profiler {
     return end;
   }
 
+  // The run points between the interval's regions (a non-monotone
+  // profile, profile_interval.h), rejected where the others are still off
+  // their best: refitted too, since with the others there they may fit and
+  // join the regions (the follow-up's suction: the truth 40 kPa at z 4.2
+  // between 8.5-34.8 and 110-170 kPa, with the others moved to first order).
+  std::vector<size_t> UnsettledBetween(const ProfileInterval& at) const {
+    std::vector<size_t> out;
+    if (!at.ok || at.regions.size() < 2) return out;
+    for (const auto& [idx, x0] : point_unit_) {
+      const double v = points_[idx].value;
+      bool inside = false;
+      for (const auto& q : at.regions) inside = inside || (v >= q.first && v <= q.second);
+      if (v > at.lo && v < at.hi && !inside && !stuck_.count(idx) &&
+          InSpan(points_[idx].r) > span_limit_)
+        out.push_back(idx);
+    }
+    return out;
+  }
+
   // The others refitted at the excluded points next to the interval's
-  // ends: damped Gauss-Newton steps of the others on the frozen Jacobian
+  // ends and between its regions (UnsettledBetween): damped Gauss-Newton
+  // steps of the others on the frozen Jacobian
   // (1, 1/2 and 1/4 of the step, and the refitted neighbour's others moved
   // on along the tangent, in one batch; the best kept if it lowers the
   // objective), profile_refits batches over the whole profile. Far along a
@@ -218,8 +240,10 @@ class Profiler {
       std::vector<ParameterSpace> pts;
       std::vector<size_t> which;
       std::vector<std::vector<double>> xs;
-      for (const size_t idx : UnsettledEnds(at)) {
-        if (idx == SIZE_MAX) continue;
+      std::vector<size_t> unsettled = UnsettledBetween(at);
+      for (const size_t idx : UnsettledEnds(at))
+        if (idx != SIZE_MAX) unsettled.push_back(idx);
+      for (const size_t idx : unsettled) {
         const std::vector<double>& x0 = point_unit_.at(idx);
         auto add = [&](std::vector<double> x) {
           ParameterSpace p = rq_.fit;
@@ -379,6 +403,7 @@ class Profiler {
     }
     iv_->lo = pi->lo;
     iv_->hi = pi->hi;
+    iv_->regions = pi->regions;
     iv_->open_below = pi->ok && pi->lo_at_range_end;
     iv_->open_above = pi->ok && pi->hi_at_range_end;
     iv_->searched_hi = v1_;

@@ -33,6 +33,8 @@ std::string TestName(double s3, int layers) {
 nlohmann::json IntervalJson(const ProfiledInterval& v, const std::string& words) {
   nlohmann::json profile = nlohmann::json::array();
   for (const auto& p : v.profile) profile.push_back({{"value", p.value}, {"z", p.z}});
+  nlohmann::json regions = nlohmann::json::array();
+  for (const auto& [lo, hi] : v.regions) regions.push_back({lo, hi});
   const bool ok = v.method == "profile";
   return {{"level", v.level},
           {"lo", ok ? nlohmann::json(v.lo) : nlohmann::json(nullptr)},
@@ -49,6 +51,7 @@ nlohmann::json IntervalJson(const ProfiledInterval& v, const std::string& words)
           {"settled_hi", v.settled_hi},
           {"searched_hi", v.searched_hi},
           {"between_runs", v.between_runs},
+          {"regions", regions},
           {"profile", profile}};
 }
 nlohmann::json Interval(const ModelStep& st) {
