@@ -16,8 +16,8 @@ bool ProfileIntervalOptions::IsValid(std::string* error) const {
     if (error) *error = "the interval's level must be in (0, 1), e.g. 0.95";
     return false;
   }
-  if (!(direction_halfwidth >= 0)) {
-    if (error) *error = "the direction's half-width must be >= 0 (0: the neighbours)";
+  if (!(run_divergence >= 0)) {
+    if (error) *error = "a run's divergence must be >= 0 (0: a smooth model)";
     return false;
   }
   return true;
@@ -59,33 +59,40 @@ ProfileInterval ProfileIntervalOf(std::vector<ProfilePoint> points, const Eigen:
   size_t centre = 0;
   for (size_t j = 1; j < points.size(); ++j)
     if (points[j].r.squaredNorm() < points[centre].r.squaredNorm()) centre = j;
+  // (ProfileIntervalOptions::run_divergence)
+  constexpr double kSlopeOverDivergence = 3;
   auto direction = [&](size_t c) -> Eigen::VectorXd {
     size_t from = c == 0 ? 0 : c == points.size() - 1 ? c - 2 : c - 1;
     size_t to = std::min(from + 3, points.size());
-    const double h = options.direction_halfwidth, vc = points[c].value;
-    size_t wf = c, wt = c + 1;  // the window [wf, wt)
-    while (wf > 0 && vc - points[wf - 1].value <= h) --wf;
-    while (wt < points.size() && points[wt].value - vc <= h) ++wt;
-    if (wt - wf >= 3) {
-      from = wf;
-      to = wt;
+    for (;;) {
+      double mean_value = 0;
+      Eigen::VectorXd mean_r = Eigen::VectorXd::Zero(n);
+      for (size_t j = from; j < to; ++j) {
+        mean_value += points[j].value / static_cast<double>(to - from);
+        mean_r += points[j].r / static_cast<double>(to - from);
+      }
+      Eigen::VectorXd slope = Eigen::VectorXd::Zero(n);
+      double sxx = 0;
+      for (size_t j = from; j < to; ++j) {
+        slope += (points[j].value - mean_value) * (points[j].r - mean_r);
+        sxx += (points[j].value - mean_value) * (points[j].value - mean_value);
+      }
+      slope /= sxx;
+      const Eigen::VectorXd a = ProjectOut(others, slope);
+      const bool wider = from > 0 || to < points.size();
+      if (wider && a.norm() * std::sqrt(sxx) < kSlopeOverDivergence * options.run_divergence) {
+        // The nearer of the next points below and above joins.
+        const double vc = points[c].value;
+        if (to == points.size() ||
+            (from > 0 && vc - points[from - 1].value <= points[to].value - vc))
+          --from;
+        else
+          ++to;
+        continue;
+      }
+      if (!(a.squaredNorm() > 1e-10 * slope.squaredNorm()) || !(a.squaredNorm() > 0)) return {};
+      return a.normalized();
     }
-    double mean_value = 0;
-    Eigen::VectorXd mean_r = Eigen::VectorXd::Zero(n);
-    for (size_t j = from; j < to; ++j) {
-      mean_value += points[j].value / static_cast<double>(to - from);
-      mean_r += points[j].r / static_cast<double>(to - from);
-    }
-    Eigen::VectorXd slope = Eigen::VectorXd::Zero(n);
-    double sxx = 0;
-    for (size_t j = from; j < to; ++j) {
-      slope += (points[j].value - mean_value) * (points[j].r - mean_r);
-      sxx += (points[j].value - mean_value) * (points[j].value - mean_value);
-    }
-    slope /= sxx;
-    const Eigen::VectorXd a = ProjectOut(others, slope);
-    if (!(a.squaredNorm() > 1e-10 * slope.squaredNorm()) || !(a.squaredNorm() > 0)) return {};
-    return a.normalized();
   };
   const Eigen::VectorXd u = direction(centre);
   if (u.size() == 0) {

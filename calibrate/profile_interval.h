@@ -53,16 +53,16 @@ struct ProfilePoint {
 
 struct ProfileIntervalOptions {
   double level = 0.95;
-  // The response's direction at a point is the slope over the points
-  // within this distance of it (in the parameter's unit), or its two
-  // neighbours where that holds fewer than three. 0: always the
-  // neighbours. On a chaotic model each run carries its own divergence, so
-  // the slope between close runs is mostly that divergence, and the score
-  // along it zigzags with the runs (the follow-up's suction, refined to
-  // 15 kPa apart: z -2.66, 1.97, 2.74, -1.54 at 40, 60, 74, 80 kPa, every
-  // strength accepted); a window as wide as the coarse grid's spacing
-  // averages it out.
-  double direction_halfwidth = 0;
+  // The whitened norm of one run's own divergence from the smooth model
+  // (a chaotic model's run-to-run scatter at a fixed packing; 0: a smooth
+  // model). The response's direction at a point is the slope over it and
+  // its neighbours; with runs close together on a chaotic model that slope
+  // is mostly their divergences, and the score along it zigzags with the
+  // runs (the follow-up's suction refined to 15 kPa apart: z -2.66, 1.97,
+  // 2.74, -1.54 at 40, 60, 74, 80 kPa, every strength accepted). So the
+  // slope's window grows, nearest points first, until the response across
+  // it (|slope| sqrt(Sxx)) is kSlopeOverDivergence times this.
+  double run_divergence = 0;
   bool IsValid(std::string* error) const;
 };
 

@@ -616,50 +616,85 @@ double Threshold(double mu_p) { return std::max(0.0, mu_p - 0.2); }
 double Saturating(double mu_p) { return 0.3 * std::tanh(mu_p / 0.03); }
 }  // namespace
 
-TEST_CASE("diagnosis: a refit that ends at the neutral value still gets its profile interval") {
-  // The recordings carry a small upturn the score test reads as a little
-  // platen friction; its refit from the neutral value finds no response
-  // there and stays at it, where the null refit is the same profile point
-  // (once a "two points at the same value" error that stopped the DEM
-  // diagnosis).
+namespace {
+// Recordings with the threshold platen friction's upturn at a strength
+// `above` the threshold (0.2), on the fake model's curves; `mixed`: a
+// downturn 1.5 times as large instead in the tests above 150 kPa (a
+// shape no strength makes, nor helps with).
+LabData ThresholdUpturn(double above, bool mixed = false) {
+  LabData lab = FakeRecordings(0, 0);
+  for (auto& t : lab.tests)
+    for (size_t k = 0; k < t.axial_strain.size(); ++k) {
+      const double x = t.axial_strain[k] / 0.15;
+      const double sign = mixed && t.sigma3_kpa > 150 ? -1.5 : 1;
+      t.deviator_stress_kpa[k] += sign * t.sigma3_kpa * 3.0 * above * x * x;
+    }
+  return lab;
+}
+DiagnosisOptions ThresholdOptions() {
   DiagnosisOptions o = FakeOptions();
   o.effects = {"platen_friction"};
   o.alpha = 0.49;
   o.min_signal_to_chaos = 0;
   o.max_effects = 1;
   o.next_tests.clear();
-  LabData lab = FakeRecordings(0, 0);
-  for (auto& t : lab.tests)
-    for (size_t k = 0; k < t.axial_strain.size(); ++k) {
-      const double x = t.axial_strain[k] / 0.15;
-      t.deviator_stress_kpa[k] += t.sigma3_kpa * 3.0 * 0.02 * x * x;
-    }
+  return o;
+}
+}  // namespace
+
+TEST_CASE("diagnosis: a refit stuck at a threshold's neutral value; the profile finds the fit") {
+  // The recordings carry platen friction 0.22, 0.02 above its threshold;
+  // its refit from the neutral value finds no response there and stays at
+  // it (the null refit is then the same profile point: once a "two points
+  // at the same value" error that stopped the DEM diagnosis). The profile
+  // runs the whole range: the strengths under the threshold fit as well as
+  // none (the others held, the score flat), and a second piece around the
+  // truth fits too; the interval is their hull, and the profile's better
+  // point is taken. Once the far piece was dropped as "where the response
+  // turned", and the step said "not resolved" of an effect it could see.
+  const DiagnosisOptions o = ThresholdOptions();
+  PlatenResponseModel model(Threshold);
+  const DiagnosisSummary s = Diagnose(ThresholdUpturn(0.02), AtTruth(), o, model, {});
+  INFO(s.plain_words);
+  REQUIRE(s.steps.size() == 1);
+  const ModelStep& st = s.steps[0];
+  INFO("refitted " << st.value << ", " << st.interval.method);
+  CHECK(st.interval.method == "profile");
+  CHECK(st.refit_by_profile);
+  CHECK(st.value == Approx(0.22).margin(0.01));
+  CHECK(st.interval.lo <= 0.22);
+  CHECK(0.22 <= st.interval.hi);
+  CHECK(st.kept);
+  for (size_t i = 1; i < st.interval.profile.size(); ++i)
+    CHECK(st.interval.profile[i].value > st.interval.profile[i - 1].value);
+}
+
+TEST_CASE("diagnosis: a refit that ends at the neutral value still gets its profile interval") {
+  // The upturn where sigma3 <= 100 kPa, a downturn 1.5 times as large
+  // where it is 200 kPa: a shape that no strength makes, nor helps with, so
+  // the refit stays at the neutral value. The neutral value is consistent
+  // and said so: once the others were only moved along the secant's
+  // tangent, which misfit where nothing responds (z 2.3 at 0.05), and the
+  // neutral value was excluded ("no value is consistent" before that, then
+  // "between runs" around 0.2).
+  DiagnosisOptions o = ThresholdOptions();
+  const LabData lab = ThresholdUpturn(0.02, true);
   PlatenResponseModel model(Threshold);
   const DiagnosisSummary s = Diagnose(lab, AtTruth(), o, model, {});
   INFO(s.plain_words);
   REQUIRE(s.steps.size() == 1);
   const ModelStep& st = s.steps[0];
   INFO("refitted " << st.value << ", " << st.interval.method);
-  REQUIRE(st.value == 0);
-  // The profile was taken, each value once. Under the threshold the
-  // effect does nothing: with the others held there the score is flat at
-  // the null refit's (|z| < 0.1 up to 0.2), and the neutral value is
-  // consistent, said so. Once the others were only moved along the
-  // secant's tangent, which misfit where nothing responds: z 2.3 at 0.05,
-  // and the neutral value was excluded ("no value is consistent" before
-  // that, then "between runs" around 0.2).
   CHECK(st.interval.method == "profile");
   CHECK(!st.interval.between_runs);
   CHECK(st.interval.open_below);
   CHECK(st.interval.lo == 0);
-  CHECK(st.interval.hi > 0.2);
-  for (const auto& p : st.interval.profile)
-    if (p.value <= 0.2) CHECK(std::fabs(p.z) < 0.1);
-  CHECK_THAT(DescribeInterval(st), Contains("including none at all"));
+  CHECK(st.value == 0);
+  CHECK_THAT(DescribeInterval(st), Contains("do not exclude its absence"));
   for (size_t i = 1; i < st.interval.profile.size(); ++i)
     CHECK(st.interval.profile[i].value > st.interval.profile[i - 1].value);
   CHECK(!st.kept);
-  // Refitted to nothing, it is no explanation to separate from another.
+  // Not kept, it is no explanation to separate from another.
   Explanation a, b;
   std::string why;
   CHECK(!ConfusablePair(s.steps, o.min_bic_drop, &a, &b, &why));
@@ -679,7 +714,7 @@ TEST_CASE("diagnosis: a refit that ends at the neutral value still gets its prof
     if (x.effect == "platen_friction") rv = &x;
   REQUIRE(rv);
   CHECK(rv->unresolved);
-  CHECK_THAT(rv->why, Contains("refitted, not kept") && Contains("including none at all"));
+  CHECK_THAT(rv->why, Contains("refitted, not kept") && Contains("do not exclude its absence"));
   CHECK_THAT(RevealWords(*rv), Contains("platen_friction is not resolved by these recordings"));
   CHECK(!rv->advice.rows.empty());
   CHECK_THAT(r.plain_words, Contains("is not resolved by these recordings"));

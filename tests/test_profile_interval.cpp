@@ -92,7 +92,7 @@ Eigen::VectorXd Residual(const Case& c, const Recording& rec, double theta, std:
 
 ProfileInterval Interval(const Case& c, const Recording& rec, std::mt19937_64& g,
                          const std::vector<double>& grid, double level = 0.95,
-                         double direction_halfwidth = 0) {
+                         double run_divergence = 0) {
   std::vector<ProfilePoint> pts;
   for (double v : grid) pts.push_back({v, Residual(c, rec, v, g)});
   // The noise of the residual, measured as the diagnosis does: reruns on
@@ -103,7 +103,7 @@ ProfileInterval Interval(const Case& c, const Recording& rec, std::mt19937_64& g
     noise.push_back(Noise(g, std::hypot(0.8, c.chaos_sd), 0));
   ProfileIntervalOptions o;
   o.level = level;
-  o.direction_halfwidth = direction_halfwidth;
+  o.run_divergence = run_divergence;
   return ProfileIntervalOf(pts, Others(), noise, Eigen::VectorXd::Ones(kN), o);
 }
 
@@ -190,18 +190,24 @@ TEST_CASE("profile interval: coverage holds with chaos at every run and others r
   CHECK(cov >= 0.92);
 }
 
-TEST_CASE("profile interval: runs refined close together, with chaos, need a wide direction",
+TEST_CASE("profile interval: runs refined close together, with chaos, average the direction",
           "[profile]") {
   // A coarse grid of six and eight runs 0.02 apart around the truth (the
   // refinement's passes), a fresh divergence at every run as large as the
   // packing noise: the slope between runs 0.02 apart is mostly their
-  // divergences, and the score along it zigzags; over the coarse grid's
-  // spacing it is the response's.
+  // divergences, and the score along it zigzags; the window grown until
+  // the response across it is three times a run's divergence, it is the
+  // response's.
   Case c;
   c.chaos_sd = 0.8;
   std::vector<double> grid = Grid(6);
   for (int i = 0; i < 8; ++i) grid.push_back(0.27 + 0.02 * i);
   std::sort(grid.begin(), grid.end());
+  // A run's divergence (a + b x per test, a, b ~ N(0, chaos_sd), white sd
+  // 1): its expected norm.
+  double mean_x2 = 0;
+  for (int k = 0; k < kPoints; ++k) mean_x2 += X(k) * X(k) / kPoints;
+  const double divergence = c.chaos_sd * std::sqrt(kN * (1 + mean_x2));
   const int n = 300;
   int in[2] = {0, 0}, whole[2] = {0, 0};
   double width[2] = {0, 0};
@@ -209,15 +215,16 @@ TEST_CASE("profile interval: runs refined close together, with chaos, need a wid
     std::mt19937_64 g(41);
     for (int k = 0; k < n; ++k) {
       const Recording rec = Record(c, 0.35, g);
-      const ProfileInterval p = Interval(c, rec, g, grid, 0.95, w == 0 ? 0.0 : 0.2);
+      const ProfileInterval p = Interval(c, rec, g, grid, 0.95, w == 0 ? 0.0 : divergence);
       in[w] += p.ok && p.lo <= 0.35 && 0.35 <= p.hi;
       whole[w] += p.ok && p.lo_at_range_end && p.hi_at_range_end;
       width[w] += p.ok ? (p.hi - p.lo) / n : 1.0 / n;
     }
   }
   INFO("neighbours: covering " << in[0] << ", the whole range " << whole[0] << ", mean width "
-                               << width[0] << "; window 0.2: covering " << in[1]
-                               << ", the whole range " << whole[1] << ", mean width " << width[1]);
+                               << width[0] << "; window grown with the divergence: covering "
+                               << in[1] << ", the whole range " << whole[1] << ", mean width "
+                               << width[1]);
   CHECK(in[1] >= 0.92 * n);
   CHECK(whole[1] <= 0.05 * n);
   // The neighbours alone: every value accepted on a fifth of the draws or

@@ -290,6 +290,7 @@ class ModelStepper {
     rq.null_r = null_r;
     rq.admissible_hi = admissible_hi;
     rq.want_better = better != nullptr;
+    rq.run_chaos_kpa = fp.chaos_rms_kpa;
     ProfileResult res = ProfileParameter(rq, located.noise, o, evaluator_, log_);
     st->interval = std::move(res.interval);
     if (better && res.better) {

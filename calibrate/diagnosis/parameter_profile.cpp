@@ -74,8 +74,9 @@ class Profiler {
   ProfileInterval Interval() const {
     ProfileIntervalOptions po;
     po.level = o_.interval_level;
-    // The coarse grid's spacing (ProfileIntervalOptions::direction_halfwidth).
-    po.direction_halfwidth = std::fabs(v1_ - v0_) / std::max(o_.profile_points, 1);
+    // One run's divergence, whitened: the chaos probe measures two runs'
+    // difference, sqrt(2) times one's.
+    po.run_divergence = rq_.run_chaos_kpa / std::sqrt(2.0) * wt_.norm();
     return ProfileIntervalOf(points_, others_, noise_.WhitenedIndependent(), noise_.WhiteWhitened(),
                              po);
   }

@@ -37,6 +37,11 @@ struct ProfileRequest {
   // ModelSpace): an interval open at the range's top is reported up to it,
   // since nothing the profile ran excludes the strengths above.
   double admissible_hi = -HUGE_VAL;
+  // The chaos probe's rms difference between two runs a 1e-9 move apart
+  // (Fingerprints::chaos_rms_kpa; 0: not measured, a smooth model): it
+  // sets how far the profile's direction is averaged
+  // (ProfileIntervalOptions::run_divergence).
+  double run_chaos_kpa = 0;
   // Whether to look for a better point than the refit's (ProfileResult).
   bool want_better = false;
 };

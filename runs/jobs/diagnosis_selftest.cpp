@@ -161,6 +161,12 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
                            {"bic_gap_after", std::isnan(c.gap_after) ? nlohmann::json()
                                                                      : nlohmann::json(c.gap_after)},
                            {"named_after", c.next_named},
+                           {"recovered_after", std::isnan(c.next_recovered)
+                                                   ? nlohmann::json()
+                                                   : nlohmann::json({{"value", c.next_recovered},
+                                                                     {"lo", c.next_lo},
+                                                                     {"hi", c.next_hi}})},
+                           {"truth_in_interval_after", c.next_truth_in_interval},
                            {"error", c.next_error}})
                     : nlohmann::json()},
          {"detection_limit_check",
@@ -279,17 +285,24 @@ void WriteReport(const SelftestOptions& o, const SelftestSummary& s) {
                  "separated, the advised test recorded at the truth and added, the pair refitted "
                  "on it. BIC gap: b's BIC - a's (positive prefers a; separated at |gap| >= 6).\n\n"
                  "| concealed | a | b | advised test | expected separation (s.d.) | BIC gap "
-                 "before | BIC gap with it | named with it |\n|---|---|---|---|---|---|---|---|\n");
+                 "before | BIC gap with it | named with it | its value [95%% interval] | truth "
+                 "inside |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for (const auto& c : s.cases) {
       if (!c.advised) continue;
       const std::string after =
           !c.followed ? (o.follow_next_test ? "failed: " + c.next_error : "not followed")
           : std::isnan(c.gap_after) ? c.next_error
                                     : fmt::format("{:.2f}", c.gap_after);
-      std::fprintf(f, "| %s | %s | %s | %s | %.3g | %.2f | %s | %s |\n", label(c.concealed).c_str(),
-                   c.next_a.c_str(), c.next_b.empty() ? "(no effect)" : c.next_b.c_str(),
-                   c.next_test.c_str(), c.next_expected_sd, c.gap_before, after.c_str(),
-                   label(c.next_named).c_str());
+      const bool got = !std::isnan(c.next_recovered);
+      std::fprintf(
+          f, "| %s | %s | %s | %s | %.3g | %.2f | %s | %s | %s | %s |\n",
+          label(c.concealed).c_str(), c.next_a.c_str(),
+          c.next_b.empty() ? "(no effect)" : c.next_b.c_str(), c.next_test.c_str(),
+          c.next_expected_sd, c.gap_before, after.c_str(), label(c.next_named).c_str(),
+          got ? fmt::format("{:.3g} [{:.3g}, {:.3g}]", c.next_recovered, c.next_lo, c.next_hi)
+                    .c_str()
+              : "–",
+          got ? (c.next_truth_in_interval ? "**yes**" : "no") : "–");
     }
   }
   if (std::any_of(s.cases.begin(), s.cases.end(), [](const auto& c) { return c.limit_checked; })) {
@@ -398,6 +411,13 @@ void FollowAdvice(const SelftestOptions& o, const SyntheticLabOptions& so, const
     c->followed = true;
     c->next_named = f.verdict.empty() ? "" : f.verdict.front().name;
     c->gap_after = PairBicGap(f, adv.a, adv.b, &c->next_error);
+    for (const auto& st : f.steps)
+      if (st.kept && st.effect == c->concealed && st.interval.method == "profile") {
+        c->next_recovered = st.value;
+        c->next_lo = st.interval.lo;
+        c->next_hi = st.interval.hi;
+        c->next_truth_in_interval = c->next_lo <= c->truth_value && c->truth_value <= c->next_hi;
+      }
   } catch (const StopRequestedError&) {
     throw;  // not a failed run: nothing is journaled for it
   } catch (const std::exception& e) {

@@ -88,6 +88,10 @@ struct SelftestCase {
   std::string next_a, next_b, next_test, next_error, next_named;
   double next_expected_sd = 0;
   double gap_before = NAN, gap_after = NAN;
+  // The follow-up's kept step of the concealed effect, when it named it:
+  // its value and interval, and whether the truth lies inside.
+  double next_recovered = NAN, next_lo = NAN, next_hi = NAN;
+  bool next_truth_in_interval = false;
   // Not named, but said: the concealed effect among what the recordings
   // cannot see (DiagnosisSummary::reveal) with a further test that detects
   // it at the concealed strength, or one of the advice's unseparated pair
