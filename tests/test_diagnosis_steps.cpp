@@ -642,7 +642,8 @@ DiagnosisOptions ThresholdOptions() {
 }
 }  // namespace
 
-TEST_CASE("diagnosis: a refit stuck at a threshold's neutral value; the profile finds the fit") {
+TEST_CASE(
+    "diagnosis: a refit stuck at a threshold's neutral value, and the profile finds the fit") {
   // The recordings carry platen friction 0.22, 0.02 above its threshold;
   // its refit from the neutral value finds no response there and stays at
   // it (the null refit is then the same profile point: once a "two points
