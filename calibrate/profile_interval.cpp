@@ -59,7 +59,8 @@ ProfileInterval ProfileIntervalOf(std::vector<ProfilePoint> points, const Eigen:
   size_t centre = 0;
   for (size_t j = 1; j < points.size(); ++j)
     if (points[j].r.squaredNorm() < points[centre].r.squaredNorm()) centre = j;
-  // (ProfileIntervalOptions::run_divergence)
+  // The slope's window grows until the response across it is this many
+  // times one run's divergence (ProfileIntervalOptions::run_divergence).
   constexpr double kSlopeOverDivergence = 3;
   auto direction = [&](size_t c) -> Eigen::VectorXd {
     size_t from = c == 0 ? 0 : c == points.size() - 1 ? c - 2 : c - 1;
